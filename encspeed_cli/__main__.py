@@ -1,0 +1,3 @@
+from encspeed_cli.cli import main
+
+main()

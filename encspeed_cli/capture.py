@@ -1,0 +1,104 @@
+"""The record every reader returns: a :class:`Capture` of one or more :class:`Channel`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from encspeed_cli.errors import InputError
+
+
+@dataclass
+class Channel:
+    """One sampled trace in its native dtype.
+
+    Attributes
+    ----------
+    name : str
+        Channel name (variable, dataset, column or probe name).
+    raw : numpy.ndarray
+        The samples as stored (float64, float32, int16, ...), 1-D.
+    gain, offset : float
+        volts = raw * gain + offset.
+    """
+
+    name: str
+    raw: np.ndarray
+    gain: float = 1.0
+    offset: float = 0.0
+
+    def volts(self) -> np.ndarray:
+        """The trace in volts as float64 (a copy unless the data already are float64 volts)."""
+        if self.gain == 1.0 and self.offset == 0.0 and self.raw.dtype == np.float64:
+            return self.raw
+        return self.raw.astype(np.float64) * self.gain + self.offset
+
+
+@dataclass
+class Capture:
+    """A sampled capture: channels, sample rate and where everything came from.
+
+    Attributes
+    ----------
+    path : str
+        The file it was read from.
+    channels : list of Channel
+        The traces, all of the same length.
+    fs : float or None
+        Sample rate in Hz; None until known (see :meth:`with_rate`).
+    fs_source : str
+        Where ``fs`` came from, e.g. ``"variable fs"`` or ``"--fs"``.
+    metadata : dict
+        Other scalars and attributes found in the file (``voltage``, simulator truth, ...).
+    """
+
+    path: str
+    channels: list[Channel]
+    fs: float | None = None
+    fs_source: str = ""
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return len(self.channels[0].raw) if self.channels else 0
+
+    @property
+    def ts(self) -> float:
+        """Sample period in seconds."""
+        return 1.0 / self.fs
+
+    def with_rate(self, fs: float | None = None, ts: float | None = None) -> "Capture":
+        """Apply ``--fs``/``--ts`` if given, and insist that a sample rate is known.
+
+        Raises
+        ------
+        InputError
+            When neither the user nor the file gives a sample rate.
+        """
+        if fs is not None:
+            self.fs, self.fs_source = float(fs), "--fs"
+        elif ts is not None:
+            self.fs, self.fs_source = 1.0 / float(ts), "--ts"
+        if self.fs is None:
+            raise InputError(
+                f"{self.path}: no sample rate in the file (no fs, ts or time vector): "
+                f"give it with --fs HZ or --ts DURATION")
+        if not (np.isfinite(self.fs) and self.fs > 0):
+            raise InputError(f"{self.path}: sample rate {self.fs!r} Hz is not positive: give --fs HZ")
+        return self
+
+    def channel(self, key: str | int) -> Channel:
+        """A channel by name or by index (an int or a string of digits)."""
+        names = [c.name for c in self.channels]
+        if isinstance(key, str) and key in names:
+            return self.channels[names.index(key)]
+        try:
+            index = int(key)
+        except (TypeError, ValueError):
+            index = None
+        if index is not None and -len(names) <= index < len(names):
+            return self.channels[index]
+        raise InputError(f"{self.path}: no channel {key!r}; the channels are "
+                         f"{', '.join(names)} (give --channel NAME or INDEX)")

@@ -1,0 +1,107 @@
+"""CSV captures: optional header row, delimiter detected, optional time column.
+
+Comment lines ``# name = value`` (or ``# name: value``) before the data carry scalars such as
+``fs`` or ``voltage``, the CSV counterpart of a MAT-file's scalar variables.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from encspeed_cli.errors import InputError
+from encspeed_cli.io.common import atomic_output, build_capture
+
+_DELIMITERS = (",", ";", "\t", "|")
+_COMMENT_KV = re.compile(r"^#\s*([A-Za-z_][A-Za-z0-9_]*)\s*[:=]\s*([-+0-9.eE]+)\s*$")
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return False
+
+
+def _split(line: str, delimiter):
+    return [p.strip().strip('"') for p in (line.split(delimiter) if delimiter else line.split())]
+
+
+def _layout(path: str, lines: list[str]):
+    """Delimiter (None for whitespace), header names or None, and the comment scalars."""
+    scalars, body = {}, []
+    for line in lines:
+        stripped = line.strip()
+        if not stripped:
+            continue
+        if stripped.startswith("#"):
+            m = _COMMENT_KV.match(stripped)
+            if m:
+                scalars[m.group(1)] = float(m.group(2))
+            continue
+        body.append(stripped)
+    if not body:
+        raise InputError(f"{path}: the CSV file has no data rows")
+    sample = body[:20]
+    delimiter = None
+    for cand in _DELIMITERS:
+        counts = {s.count(cand) for s in sample[1:] or sample}
+        if len(counts) == 1 and counts.pop() > 0:
+            delimiter = cand
+            break
+    first = _split(body[0], delimiter)
+    header = None if all(_is_number(p) for p in first) else first
+    return delimiter, header, scalars
+
+
+def read_csv(path: str):
+    """Read a CSV capture: every column but the time column is a channel."""
+    try:
+        with open(path, "r", encoding="utf-8-sig", errors="replace") as f:
+            head = [f.readline() for _ in range(64)]
+    except OSError as exc:
+        raise InputError(f"{path}: cannot open ({exc.strerror})") from None
+    delimiter, header, scalars = _layout(path, head)
+    try:
+        data = np.loadtxt(path, delimiter=delimiter, comments="#", ndmin=2,
+                          skiprows=_header_row(head) + 1 if header else 0, dtype=np.float64,
+                          encoding="utf-8-sig")
+    except ValueError as exc:
+        raise InputError(f"{path}: the CSV rows are not all numeric with the same number of "
+                         f"columns ({str(exc).splitlines()[0]}); is the file truncated?") from None
+    if data.size == 0:
+        raise InputError(f"{path}: the CSV file has no data rows")
+    names = header if header and len(header) == data.shape[1] else [
+        f"ch{j}" for j in range(data.shape[1])]
+    arrays = {name: data[:, j] for j, name in enumerate(names)}
+    return build_capture(path, arrays, scalars)
+
+
+def _header_row(lines: list[str]) -> int:
+    """Index of the first line that is neither blank nor a comment."""
+    for i, line in enumerate(lines):
+        if line.strip() and not line.strip().startswith("#"):
+            return i
+    return 0
+
+
+def write_csv(path: str, arrays: dict, scalars: dict, truth: dict | None = None,
+              time: bool = True) -> None:
+    """Write traces as columns with a header, a ``time`` column and ``# name = value`` lines."""
+    names = list(arrays)
+    n = len(arrays[names[0]])
+    fs = scalars.get("fs")
+    columns = [arrays[name] for name in names]
+    fmt = ["%.6g" if a.dtype.kind == "f" else "%d" for a in columns]
+    if time and fs:
+        columns.insert(0, np.arange(n) / fs)
+        names.insert(0, "time")
+        fmt.insert(0, "%.9g")
+    table = np.column_stack([c.astype(np.float64) for c in columns])
+    with atomic_output(path, mode="w") as f:
+        for key, value in scalars.items():
+            if key != "fs" or not time:
+                f.write(f"# {key} = {value!r}\n")
+        np.savetxt(f, table, fmt=fmt, delimiter=",", header=",".join(names), comments="")

@@ -1,0 +1,70 @@
+"""HDF5 captures (``.h5``, ``.hdf5``) through h5py."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from encspeed_cli.errors import InputError
+from encspeed_cli.io.common import TRUTH_GROUP, atomic_output, build_capture
+
+
+def _attrs(obj) -> dict:
+    out = {}
+    for key, value in obj.attrs.items():
+        value = value.decode() if isinstance(value, bytes) else value
+        if isinstance(value, np.ndarray) and value.size == 1:
+            value = value.reshape(-1)[0]
+        out[key] = value.item() if isinstance(value, np.generic) else value
+    return out
+
+
+def read_hdf5(path: str):
+    """Read every numeric dataset (outside a ``truth`` group) of an HDF5 file.
+
+    Vectors and matrices are traces; scalar datasets and the attributes of the file and of
+    each dataset give the sample rate, ``scale``/``offset`` and other metadata.
+    """
+    import h5py
+
+    arrays, scalars, attrs, truth = {}, {}, {}, {}
+    try:
+        with h5py.File(path, "r") as f:
+            scalars.update(_attrs(f))
+
+            def visit(name, obj):
+                if name == TRUTH_GROUP or name.startswith(TRUTH_GROUP + "/"):
+                    if isinstance(obj, h5py.Dataset):
+                        truth[name.split("/", 1)[1]] = np.asarray(obj[()]).reshape(-1)
+                    return
+                if not isinstance(obj, h5py.Dataset) or obj.dtype.kind not in "biuf":
+                    return
+                if obj.size == 1:
+                    scalars[name.rsplit("/", 1)[-1]] = float(np.asarray(obj[()]).reshape(-1)[0])
+                else:
+                    arrays[name] = obj[()]
+                    attrs[name] = _attrs(obj)
+
+            f.visititems(visit)
+    except Exception as exc:
+        raise InputError(f"{path}: not a readable HDF5 file ({exc}); check that it was "
+                         f"written completely") from None
+    capture = build_capture(path, arrays, scalars, attrs)
+    if truth:
+        capture.metadata[TRUTH_GROUP] = truth
+    return capture
+
+
+def write_hdf5(path: str, arrays: dict, scalars: dict, truth: dict | None = None) -> None:
+    """Write traces as compressed datasets, scalars as file attributes, truth as a group."""
+    import h5py
+
+    with atomic_output(path, mode=None) as tmp:
+        with h5py.File(tmp, "w") as f:
+            for name, a in arrays.items():
+                f.create_dataset(name, data=a, compression="gzip", shuffle=True, chunks=True)
+            for name, v in scalars.items():
+                f.attrs[name] = float(v)
+            if truth:
+                g = f.create_group(TRUTH_GROUP)
+                for k, v in truth.items():
+                    g.create_dataset(k, data=np.asarray(v, dtype=np.float64))

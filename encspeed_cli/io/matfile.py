@@ -1,0 +1,133 @@
+"""MATLAB ``.mat`` captures: v5 through scipy.io, v7.3 (HDF5 inside) through h5py."""
+
+from __future__ import annotations
+
+import datetime
+
+import numpy as np
+
+from encspeed_cli.errors import InputError
+from encspeed_cli.io.common import TRUTH_GROUP, atomic_output, build_capture
+
+_V73_SKIP = ("#refs#", "#subsystem#")
+
+
+def read_mat(path: str):
+    """Read a v5 or v7.3 MAT-file into a Capture (sample rate from the file if it has one)."""
+    import h5py
+
+    if h5py.is_hdf5(path):
+        return _read_v73(path)
+    import scipy.io
+
+    try:
+        content = scipy.io.loadmat(path, squeeze_me=False, mat_dtype=False)
+    except Exception as exc:  # scipy raises many types for damaged files
+        raise InputError(f"{path}: not a readable MAT-file ({type(exc).__name__}: "
+                         f"{str(exc).splitlines()[0] if str(exc) else 'damaged'}); "
+                         f"check that it was written completely") from None
+    arrays, scalars, truth = {}, {}, {}
+    for name, value in content.items():
+        if name.startswith("__"):
+            continue
+        if name == TRUTH_GROUP and value.dtype.names:
+            truth = {f: np.asarray(value[f][0, 0]).reshape(-1) for f in value.dtype.names}
+            continue
+        if not isinstance(value, np.ndarray) or value.dtype.kind not in "biuf":
+            continue
+        if value.size == 1:
+            scalars[name] = float(value.reshape(-1)[0])
+        else:
+            arrays[name] = value
+    capture = build_capture(path, arrays, scalars)
+    if truth:
+        capture.metadata[TRUTH_GROUP] = truth
+    return capture
+
+
+def _read_v73(path: str):
+    import h5py
+
+    arrays, scalars, truth = {}, {}, {}
+    try:
+        with h5py.File(path, "r") as f:
+            for name, obj in f.items():
+                if name in _V73_SKIP:
+                    continue
+                if isinstance(obj, h5py.Group):
+                    if name == TRUTH_GROUP:
+                        truth = {k: np.asarray(v[()]).reshape(-1) for k, v in obj.items()
+                                 if isinstance(v, h5py.Dataset)}
+                    continue
+                cls = obj.attrs.get("MATLAB_class", b"double")
+                cls = cls.decode() if isinstance(cls, bytes) else str(cls)
+                if cls in ("char", "logical", "cell", "struct") or obj.dtype.kind not in "biuf":
+                    continue
+                value = obj[()]
+                if np.ndim(value) == 0 or np.size(value) == 1:
+                    scalars[name] = float(np.asarray(value).reshape(-1)[0])
+                else:
+                    arrays[name] = np.asarray(value).T  # MATLAB is column-major
+    except InputError:
+        raise
+    except Exception as exc:
+        raise InputError(f"{path}: not a readable MAT-file v7.3 ({exc}); check that it was "
+                         f"written completely") from None
+    capture = build_capture(path, arrays, scalars)
+    if truth:
+        capture.metadata[TRUTH_GROUP] = truth
+    return capture
+
+
+def write_mat(path: str, arrays: dict, scalars: dict, truth: dict | None = None,
+              version: str = "5") -> None:
+    """Write a MAT-file: v5 (compressed, scipy) or v7.3 (HDF5 with MATLAB's 512-byte header).
+
+    Parameters
+    ----------
+    arrays : dict of str -> numpy.ndarray
+        Traces, written as N x 1 column vectors (or N x C matrices).
+    scalars : dict of str -> float
+        Scalars such as ``fs``, ``scale``, ``offset`` and ``voltage``.
+    truth : dict of str -> numpy.ndarray, optional
+        Stored as a struct (v5) or group (v7.3) named ``truth``.
+    version : {"5", "7.3"}
+    """
+    if version == "7.3":
+        _write_v73(path, arrays, scalars, truth)
+        return
+    import scipy.io
+
+    content = {name: (a.reshape(-1, 1) if a.ndim == 1 else a) for name, a in arrays.items()}
+    content.update({name: np.float64(v) for name, v in scalars.items()})
+    if truth:
+        content[TRUTH_GROUP] = {k: np.asarray(v).reshape(-1, 1) for k, v in truth.items()}
+    with atomic_output(path, mode=None) as tmp:
+        scipy.io.savemat(tmp, content, do_compression=True, oned_as="column")
+
+
+def _write_v73(path, arrays, scalars, truth):
+    import h5py
+
+    header = (f"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: "
+              f"{datetime.datetime.now():%a %b %d %H:%M:%S %Y} HDF5 schema 1.00 .").encode()
+    header = header.ljust(116, b" ") + b"\x00" * 8 + b"\x00\x02" + b"IM"
+    classes = {"f8": "double", "f4": "single", "i2": "int16", "u2": "uint16", "i4": "int32"}
+    with atomic_output(path, mode=None) as tmp:
+        with h5py.File(tmp, "w", userblock_size=512) as f:
+            for name, a in arrays.items():
+                a = a.reshape(-1, 1) if a.ndim == 1 else a
+                ds = f.create_dataset(name, data=a.T, compression="gzip", shuffle=True,
+                                      chunks=True)
+                ds.attrs["MATLAB_class"] = np.bytes_(classes.get(a.dtype.str[1:], "double"))
+            for name, v in scalars.items():
+                ds = f.create_dataset(name, data=np.array([[float(v)]]))
+                ds.attrs["MATLAB_class"] = np.bytes_("double")
+            if truth:
+                g = f.create_group(TRUTH_GROUP)
+                g.attrs["MATLAB_class"] = np.bytes_("struct")
+                for k, v in truth.items():
+                    ds = g.create_dataset(k, data=np.asarray(v, dtype=np.float64).reshape(1, -1))
+                    ds.attrs["MATLAB_class"] = np.bytes_("double")
+        with open(tmp, "r+b") as raw:
+            raw.write(header)
