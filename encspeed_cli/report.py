@@ -1,0 +1,172 @@
+"""Output of results: rich tables, CSV and JSON documents, series files.
+
+Nothing here computes; every function formats what :mod:`encspeed_cli.analysis` produced.
+Files are written through :func:`~encspeed_cli.io.common.atomic_output`.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+
+import numpy as np
+
+from encspeed_cli.errors import InputError
+from encspeed_cli.io.common import atomic_output
+from encspeed_cli.units import to_unit
+
+#: Output formats of ``estimate`` by file extension.
+EXTENSION_FORMATS = {".json": "json", ".csv": "csv", ".txt": "table"}
+ROW_FIELDS = ("method", "count", "mean_rev_s", "min_rev_s", "max_rev_s", "max_abs_rel_error",
+              "mean_rel_error", "bound_rel_error", "bound_sampled_rel_error")
+
+
+def format_for_output(path: str, extensions: dict = EXTENSION_FORMATS) -> str:
+    """The output format an output path's extension names."""
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in extensions:
+        raise InputError(f"{path}: unknown output extension {ext or '(none)'!r}; use "
+                         f"{', '.join(extensions)}")
+    return extensions[ext]
+
+
+def check_writable(paths, force: bool) -> None:
+    """Refuse, before any work, outputs that exist (without ``force``) or cannot be made."""
+    for path in paths:
+        if not path:
+            continue
+        if os.path.isdir(path):
+            raise InputError(f"{path}: is a folder; give a file name")
+        if os.path.exists(path) and not force:
+            raise InputError(f"{path} exists: add --force to replace it, or choose another name")
+        folder = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(folder):
+            raise InputError(f"{path}: folder {folder} does not exist")
+
+
+def _fmt(value, spec: str, scale: float = 1.0) -> str:
+    return "—" if value is None else format(value * scale, spec)
+
+
+def estimate_table(result, units: str = "rev/s"):
+    """A rich renderable (header and per-method table) for an EstimateResult."""
+    from rich.console import Group
+    from rich.table import Table
+    from rich.text import Text
+
+    doc = result.as_json()
+    p, ref = result.pulses, doc["reference"]
+    lines = [
+        f"capture  {doc['capture']}  channel {doc['channel']}  "
+        f"{doc['fs_hz']:g} Hz ({doc['fs_source']})  {doc['duration_s']:g} s",
+        f"levels   {p.low:.3f} V / {p.high:.3f} V  threshold {p.threshold:.3f} V  "
+        f"hysteresis {p.hysteresis:.3f} V  {p.edge} edges {doc['edges']}"
+        + (f"  glitches rejected {p.glitches}" if doc["conditioning"]["min_pulse_s"] else ""),
+        f"run      pul {doc['pul']}  k {doc['k']}  dt {doc['dt_s']:g} s  "
+        f"edges used {doc['edges_used']}  omega_lim {to_unit(doc['omega_lim_rev_s'], units):.6g} "
+        f"{units}",
+        f"reference {to_unit(ref['speed_rev_s'], units):.6g} {units} ({ref['method']}"
+        + (f", dt {ref['dt_s']:g} s)" if ref["dt_s"] else ")"),
+    ]
+    table = Table(show_edge=False, pad_edge=False, header_style="bold")
+    for name, justify in (("method", "left"), ("estimates", "right"), (f"mean {units}", "right"),
+                          (f"min {units}", "right"), (f"max {units}", "right"),
+                          ("max |err| %", "right"), ("mean err %", "right"),
+                          ("paper bound %", "right"), ("sampled bound %", "right")):
+        table.add_column(name, justify=justify)
+    for row in doc["estimates"]:
+        speeds = [None if row[k] is None else to_unit(row[k], units)
+                  for k in ("mean_rev_s", "min_rev_s", "max_rev_s")]
+        table.add_row(row["method"], str(row["count"]), *[_fmt(s, ".6g") for s in speeds],
+                      _fmt(row["max_abs_rel_error"], ".4f", 100),
+                      _fmt(row["mean_rel_error"], "+.4f", 100),
+                      _fmt(row["bound_rel_error"], ".4f", 100),
+                      _fmt(row["bound_sampled_rel_error"], ".4f", 100))
+    return Group(*[Text(line) for line in lines], Text(""), table)
+
+
+def render_text(renderable, width: int = 132) -> str:
+    """A rich renderable as plain text (no colour), for files and pipes."""
+    from rich.console import Console
+
+    buffer = io.StringIO()
+    Console(file=buffer, width=width, color_system=None, force_terminal=False).print(renderable)
+    return buffer.getvalue()
+
+
+def print_rich(renderable) -> None:
+    """Print to stdout: styled on a terminal, plain and wide in a pipe."""
+    from rich.console import Console
+
+    import sys
+
+    if sys.stdout.isatty():
+        Console().print(renderable)
+    else:
+        sys.stdout.write(render_text(renderable))
+
+
+def estimate_csv(result) -> str:
+    """One CSV row per method with the capture's figures repeated on each row."""
+    doc = result.as_json()
+    head = {"capture": doc["capture"], "channel": doc["channel"], "fs_hz": doc["fs_hz"],
+            "duration_s": doc["duration_s"], "edges": doc["edges"],
+            "edges_used": doc["edges_used"], "pul": doc["pul"], "k": doc["k"],
+            "dt_s": doc["dt_s"], "omega_lim_rev_s": doc["omega_lim_rev_s"],
+            "reference_method": doc["reference"]["method"],
+            "reference_rev_s": doc["reference"]["speed_rev_s"]}
+    return rows_csv([{**head, **row} for row in doc["estimates"]])
+
+
+def rows_csv(rows: list[dict], fields=None) -> str:
+    """Rows of dicts as CSV text; None becomes an empty cell."""
+    fields = list(fields or (rows[0].keys() if rows else []))
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=fields, lineterminator="\n",
+                            extrasaction="ignore")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in fields})
+    return buffer.getvalue()
+
+
+def estimate_text(result, fmt: str, units: str) -> str:
+    """The estimate report in ``fmt`` (``table``, ``csv`` or ``json``) as text."""
+    if fmt == "json":
+        return json.dumps(result.as_json(), indent=2) + "\n"
+    if fmt == "csv":
+        return estimate_csv(result)
+    return render_text(estimate_table(result, units))
+
+
+def write_text(path: str, text: str) -> None:
+    """Write text atomically."""
+    with atomic_output(path, mode="w") as f:
+        f.write(text)
+
+
+def write_series(path: str, estimates: dict, fs: float) -> None:
+    """Every estimate of every method: CSV long form (``method,time_s,speed_rev_s``) or HDF5
+    (one group per method with ``time_s`` and ``speed_rev_s``), by extension."""
+    ext = os.path.splitext(path)[1].lower()
+    if ext in (".h5", ".hdf5"):
+        import h5py
+
+        with atomic_output(path, mode=None) as tmp:
+            with h5py.File(tmp, "w") as f:
+                f.attrs["schema"] = "encspeed.series/1"
+                for name, est in estimates.items():
+                    g = f.create_group(name)
+                    g.create_dataset("time_s", data=est.time / fs)
+                    g.create_dataset("speed_rev_s", data=est.speed)
+        return
+    if ext != ".csv":
+        raise InputError(f"{path}: series files are .csv or .h5/.hdf5")
+    with atomic_output(path, mode="w") as f:
+        f.write("method,time_s,speed_rev_s\n")
+        for name, est in estimates.items():
+            if len(est):
+                np.savetxt(f, np.column_stack([est.time / fs, est.speed]),
+                           fmt=f"{name},%.10g,%.17g")
