@@ -177,6 +177,105 @@ def _check_outputs(output, series, plot, force):
     report.check_writable([output, series, plot], force)
 
 
+@cli.command()
+@click.option("-o", "--output", type=click.Path(), required=True,
+              help="Capture file (.mat .csv .h5 .hdf5), or a folder with --voltages.")
+@click.option("--speed", type=click.FloatRange(min=0), help="Constant speed, rev/s.")
+@click.option("--voltage", type=float, help="Supply voltage, V (through the motor curve).")
+@click.option("--voltages", help="A sweep folder, one capture per voltage: 3:24:0.5 or 5,12.")
+@click.option("--profile", help="ramp:W0:W1, step:W0:W1[:T], sine:MEAN:AMP:HZ or constant:W.")
+@click.option("--duration", type=DURATION, default=10.0, show_default="10s")
+@click.option("--fs", type=click.FloatRange(min=0, min_open=True), default=100_000.0,
+              show_default=True, help="Sample rate, Hz.")
+@click.option("--pul", type=click.IntRange(min=1), default=160, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--ideal", is_flag=True, help="Turn every imperfection off.")
+@click.option("--pitch-error", type=click.FloatRange(min=0), default=0.005, show_default=True,
+              help="Slot-edge position error, fraction of a pitch (s.d.).")
+@click.option("--duty", type=click.FloatRange(0, 1, min_open=True, max_open=True), default=0.48,
+              show_default=True)
+@click.option("--ripple", type=click.FloatRange(min=0), default=0.01, show_default=True,
+              help="Once-per-revolution relative speed ripple (eccentricity).")
+@click.option("--missed", type=click.FloatRange(0, 1), default=0.0, show_default=True,
+              help="Probability that a slot pass is missed.")
+@click.option("--rise-time", type=DURATION, default=2e-6, show_default="2us")
+@click.option("--noise", type=click.FloatRange(min=0), default=0.02, show_default=True,
+              help="Gaussian noise, V rms.")
+@click.option("--spikes", type=click.FloatRange(min=0), default=0.5, show_default=True,
+              help="One-sample spikes per second.")
+@click.option("--spike-amplitude", type=click.FloatRange(min=0), default=2.0,
+              show_default=True, help="Largest spike, V.")
+@click.option("--mat-version", type=click.Choice(["5", "7.3"]), default="5", show_default=True)
+@click.option("--ext", type=click.Choice([".mat", ".csv", ".h5", ".hdf5"]), default=".mat",
+              show_default=True, help="Format of the files of a --voltages folder.")
+@click.option("--force", is_flag=True, help="Replace existing files.")
+def simulate(output, speed, voltage, voltages, profile, duration, fs, pul, seed, ideal,
+             pitch_error, duty, ripple, missed, rise_time, noise, spikes, spike_amplitude,
+             mat_version, ext, force):
+    """Simulate a DAQ capture of an encoder on a DC motor, with its true speed."""
+    import os
+
+    from encspeed_cli import report, simulate as sim
+    from encspeed_cli.units import parse_range
+
+    given = [x is not None for x in (speed, voltage, voltages, profile)]
+    if sum(given) != 1:
+        raise InputError("give exactly one of --speed, --voltage, --voltages or --profile")
+    base = dict(pul=pul, fs_hz=fs, duration_s=duration, pitch_error=pitch_error, duty=duty,
+                ripple=ripple, missed=missed, rise_time_s=rise_time, noise_v=noise,
+                spikes_per_s=spikes, spike_v=spike_amplitude, seed=seed)
+    jobs = []
+    if voltages is not None:
+        if os.path.exists(output) and not os.path.isdir(output):
+            raise InputError(f"{output} is a file: --voltages writes a folder")
+        os.makedirs(output, exist_ok=True)
+        for i, v in enumerate(parse_range(voltages, "--voltages")):
+            model = sim.Model(**{**base, "seed": seed + i}, voltage_v=v,
+                              profile=f"constant:{sim.motor_speed(v)!r}")
+            jobs.append((os.path.join(output, sim.sweep_name(v, ext)), model))
+    else:
+        if voltage is not None:
+            profile = f"constant:{sim.motor_speed(voltage)!r}"
+        elif speed is not None:
+            profile = f"constant:{speed!r}"
+        jobs.append((output, sim.Model(**base, voltage_v=voltage, profile=profile)))
+    from encspeed_cli.io import format_for
+
+    for path, _ in jobs:
+        format_for(path)
+    report.check_writable([p for p, _ in jobs] + [sim.truth_path(p) for p, _ in jobs], force)
+    for path, model in jobs:
+        truth = sim.write(path, model.ideal() if ideal else model, mat_version)
+        click.echo(f"wrote {path}  ({truth['mean_speed_rev_s']:.4f} rev/s true mean)", err=True)
+
+
+@cli.command()
+@click.argument("folder", default="sample_data", type=click.Path())
+@click.option("--update", is_flag=True, help="Rewrite expected.json and say what changed.")
+def regress(folder, update):
+    """Run FOLDER/regress.toml and compare with FOLDER/expected.json (exit 1 on drift)."""
+    from encspeed_cli import regress as reg, report
+
+    drift, results = reg.regress(folder, update=update)
+    if drift:
+        from rich.table import Table
+
+        table = Table(title="changed" if update else "drift", show_edge=False)
+        for name in ("case", "field", "expected", "got"):
+            table.add_column(name)
+        for row in drift:
+            table.add_row(*[str(x) for x in row])
+        report.print_rich(table)
+    cases = len(results)
+    if update:
+        click.echo(f"updated {folder}/expected.json: {cases} cases, {len(drift)} fields changed")
+    elif drift:
+        click.echo(f"regress: {len(drift)} fields drifted in {cases} cases", err=True)
+        sys.exit(1)
+    else:
+        click.echo(f"regress: {cases} cases, no drift")
+
+
 def main():
     """Console-script entry point."""
     cli(prog_name="encspeed")

@@ -1,0 +1,241 @@
+"""Simulated DAQ captures of an optical encoder on a DC motor (the paper's rig).
+
+The model, stage by stage:
+
+* **speed profile** w(t), rev/s: constant, from a supply voltage through the motor curve
+  :func:`motor_speed`, a ramp, a step or a sine;
+* **shaft angle** theta(t) = integral of w, with a once-per-revolution eccentricity ripple
+  (angle error ``ripple / (2 pi) * sin(2 pi theta)``, i.e. a relative speed ripple ``ripple``);
+* **encoder disc**: ``pul`` slots, each edge displaced by a fixed random pitch error
+  (``pitch_error`` slot pitches, standard deviation), high for ``duty`` of a pitch, and
+  optionally missed slots (``missed`` probability each slot pass);
+* **front end**: 0/5 V levels reached through a first-order response of 10-90 % rise time
+  ``rise_time`` from exact transition times, Gaussian noise, rare one-sample spikes, and a
+  12-bit ADC over +-10 V stored as int16 with its scale (volts = code * scale).
+
+``ideal=True`` turns every imperfection off (a clean 0/5 V float trace with 50 % duty).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from encspeed_cli.errors import InputError
+
+#: DC-motor curve: w = (V - MOTOR_DEADBAND_V) / MOTOR_KE_V_PER_REV_S, about 2 to 25 rev/s
+#: over 3 to 24 V (a friction dead band, then a back-EMF constant).
+MOTOR_DEADBAND_V = 1.2
+MOTOR_KE_V_PER_REV_S = 0.912
+ADC_BITS = 12
+ADC_RANGE_V = 10.0
+TRUTH_RATE_HZ = 1000.0
+
+
+def motor_speed(voltage: float) -> float:
+    """Steady-state speed of the reference motor at a supply voltage.
+
+    Parameters
+    ----------
+    voltage : float
+        Supply, V.
+
+    Returns
+    -------
+    float
+        rev/s; 0 inside the friction dead band.
+
+    Examples
+    --------
+    >>> round(motor_speed(24.0), 2)
+    25.0
+    """
+    return max(0.0, (voltage - MOTOR_DEADBAND_V) / MOTOR_KE_V_PER_REV_S)
+
+
+@dataclass
+class Model:
+    """Every parameter of a simulated capture (units in the names)."""
+
+    pul: int = 160
+    fs_hz: float = 100_000.0
+    duration_s: float = 10.0
+    profile: str = "constant:5"
+    voltage_v: float | None = None
+    pitch_error: float = 0.005
+    duty: float = 0.48
+    ripple: float = 0.01
+    missed: float = 0.0
+    rise_time_s: float = 2e-6
+    noise_v: float = 0.02
+    spikes_per_s: float = 0.5
+    spike_v: float = 2.0
+    low_v: float = 0.0
+    high_v: float = 5.0
+    adc: bool = True
+    seed: int = 0
+
+    def ideal(self) -> "Model":
+        """The same capture with every imperfection off."""
+        return Model(pul=self.pul, fs_hz=self.fs_hz, duration_s=self.duration_s,
+                     profile=self.profile, voltage_v=self.voltage_v, pitch_error=0.0,
+                     duty=0.5, ripple=0.0, missed=0.0, rise_time_s=0.0, noise_v=0.0,
+                     spikes_per_s=0.0, low_v=self.low_v, high_v=self.high_v, adc=False,
+                     seed=self.seed)
+
+
+def speed_profile(profile: str, t: np.ndarray, duration: float) -> np.ndarray:
+    """Evaluate a profile ``kind:args`` at times ``t`` (s), rev/s.
+
+    ``constant:W``, ``ramp:W0:W1`` (linear over the capture), ``step:W0:W1[:T]`` (at T,
+    default mid-capture), ``sine:MEAN:AMP:HZ``.
+    """
+    kind, *args = profile.split(":")
+    try:
+        a = [float(x) for x in args]
+    except ValueError:
+        raise InputError(f"profile {profile!r}: arguments must be numbers") from None
+    shapes = {"constant": 1, "ramp": 2, "step": (2, 3), "sine": 3}
+    want = shapes.get(kind)
+    if want is None or len(a) not in (want if isinstance(want, tuple) else (want,)):
+        raise InputError(f"profile {profile!r}: use constant:W, ramp:W0:W1, step:W0:W1[:T] "
+                         f"or sine:MEAN:AMP:HZ (rev/s, s, Hz)")
+    if kind == "constant":
+        w = np.full(t.shape, a[0])
+    elif kind == "ramp":
+        w = a[0] + (a[1] - a[0]) * t / duration
+    elif kind == "step":
+        w = np.where(t < (a[2] if len(a) == 3 else duration / 2), a[0], a[1])
+    else:
+        w = a[0] + a[1] * np.sin(2 * np.pi * a[2] * t)
+    if np.any(w < 0):
+        raise InputError(f"profile {profile!r} goes below 0 rev/s; the simulator turns one way")
+    return w
+
+
+def _transitions(model: Model, theta_at, rng):
+    """Exact times of the encoder's switches and the level after each (True = high)."""
+    pul = model.pul
+    total = theta_at(model.duration_s)
+    pitch = rng.normal(0.0, model.pitch_error, size=(pul, 2)) if model.pitch_error else \
+        np.zeros((pul, 2))
+    first, last = 0, int(math.ceil(total * pul)) + 1
+    slots = np.arange(first, last)
+    rise = (slots + pitch[slots % pul, 0]) / pul
+    fall = (slots + model.duty + pitch[slots % pul, 1]) / pul
+    if model.missed:
+        keep = rng.random(slots.size) >= model.missed
+        rise, fall = rise[keep], fall[keep]
+    angles = np.column_stack([rise, fall]).reshape(-1)
+    level = np.tile([True, False], angles.size // 2)
+    order = np.argsort(angles, kind="stable")
+    return angles[order], level[order]
+
+
+def simulate(model: Model) -> tuple[dict, dict, dict]:
+    """Make one capture.
+
+    Returns
+    -------
+    arrays : dict
+        ``{"data": trace}``: int16 ADC codes (or float64 volts when ``adc`` is off).
+    scalars : dict
+        ``fs``, ``scale`` (V per code, with the ADC), ``voltage`` (when known).
+    truth : dict
+        ``t`` (s) and ``speed_rev_s`` at 1 kHz, the true speed profile.
+    """
+    if model.pul < 1 or not model.fs_hz > 0 or not model.duration_s > 0:
+        raise InputError("pul, fs and duration must be positive")
+    rng = np.random.default_rng(model.seed)
+    n = int(round(model.duration_s * model.fs_hz))
+    ts = 1.0 / model.fs_hz
+    # the angle on a fine grid (4 points per sample at most 1e6 points), integrated exactly
+    # for the profile by the trapezoid rule
+    grid = np.linspace(0.0, model.duration_s, min(4 * n, 1_000_000) + 1)
+    w = speed_profile(model.profile, grid, model.duration_s)
+    theta0 = rng.random()
+    ideal = theta0 + np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(grid))])
+    theta = ideal + model.ripple / (2 * np.pi) * np.sin(2 * np.pi * ideal)
+    angles, level = _transitions(model, lambda t: float(np.interp(t, grid, theta)), rng)
+    inside = (angles > theta[0]) & (angles < theta[-1])
+    angles, level = angles[inside], level[inside]
+    t_switch = np.interp(angles, theta, grid)  # theta increases: invert it
+    t = np.arange(n) * ts
+    last = np.searchsorted(t_switch, t, side="right") - 1
+    start_high = ((theta[0] * model.pul) % 1.0) < model.duty
+    high = np.where(last >= 0, level[np.maximum(last, 0)], start_high)
+    lo, hi = model.low_v, model.high_v
+    v = np.where(high, hi, lo).astype(np.float64)
+    if model.rise_time_s > 0:
+        tau = model.rise_time_s / math.log(9.0)
+        since = np.where(last >= 0, t - t_switch[np.maximum(last, 0)], np.inf)
+        settle = np.exp(-since / tau)
+        v -= (np.where(high, hi - lo, lo - hi)) * settle
+    if model.noise_v:
+        v += rng.normal(0.0, model.noise_v, n)
+    if model.spikes_per_s:
+        count = rng.poisson(model.spikes_per_s * model.duration_s)
+        where = rng.integers(0, n, count)
+        v[where] += rng.choice([-1.0, 1.0], count) * rng.uniform(0.3, 1.0, count) * model.spike_v
+    scalars = {"fs": model.fs_hz}
+    if model.adc:
+        scale = 2 * ADC_RANGE_V / 2 ** ADC_BITS
+        codes = np.clip(np.round(v / scale), -(2 ** (ADC_BITS - 1)), 2 ** (ADC_BITS - 1) - 1)
+        data = codes.astype(np.int16)
+        scalars["scale"] = scale
+    else:
+        data = v
+    if model.voltage_v is not None:
+        scalars["voltage"] = model.voltage_v
+    t_truth = np.arange(0.0, model.duration_s, 1.0 / TRUTH_RATE_HZ)
+    speed = speed_profile(model.profile, t_truth, model.duration_s)
+    ideal_at = np.interp(t_truth, grid, ideal)
+    speed = speed * (1 + model.ripple * np.cos(2 * np.pi * ideal_at))
+    truth = {"t": t_truth, "speed_rev_s": speed}
+    scalars_mean = (theta[-1] - theta[0]) / model.duration_s
+    truth["mean_speed_rev_s"] = np.array([scalars_mean])
+    return {"data": data}, scalars, truth
+
+
+def write(path: str, model: Model, mat_version: str = "5") -> dict:
+    """Simulate and write a capture (format by extension) and its ``.truth.json`` sidecar.
+
+    Returns
+    -------
+    dict
+        The sidecar's content: the model and the true mean speed.
+    """
+    from encspeed_cli.io import format_for, write_capture
+
+    fmt = format_for(path)
+    arrays, scalars, truth = simulate(model)
+    extra = {"version": mat_version} if fmt.name == "mat" else {}
+    if fmt.name == "csv" and "scale" in scalars:  # CSV holds volts, readable by anyone
+        arrays = {"volts": arrays["data"] * scalars.pop("scale")}
+    write_capture(path, arrays, scalars, truth, **extra)
+    sidecar = {"schema": "encspeed.truth/1", "capture": os.path.basename(path),
+               "model": asdict(model),
+               "mean_speed_rev_s": float(truth["mean_speed_rev_s"][0]),
+               "profile_rate_hz": TRUTH_RATE_HZ,
+               "speed_rev_s_min": float(truth["speed_rev_s"].min()),
+               "speed_rev_s_max": float(truth["speed_rev_s"].max())}
+    from encspeed_cli.io.common import atomic_output
+
+    with atomic_output(truth_path(path), mode="w") as f:
+        json.dump(sidecar, f, indent=2)
+        f.write("\n")
+    return sidecar
+
+
+def truth_path(path: str) -> str:
+    """The sidecar JSON beside a simulated capture."""
+    return os.path.splitext(path)[0] + ".truth.json"
+
+
+def sweep_name(voltage: float, ext: str = ".mat") -> str:
+    """``capture_5.5V.mat`` for 5.5 V."""
+    return f"capture_{voltage:g}V{ext}"
