@@ -1,0 +1,154 @@
+"""The error bounds of SPEC section 3: worked figures, and properties on constant-speed data."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings, strategies as st
+
+from encspeed_cli import estimators
+from encspeed_cli.bounds import paper_bound, sampled_bound
+from encspeed_cli.estimators import sync
+
+
+class TestWorkedFigures:
+    def test_reference_run_pul160_dt2s(self):
+        omega_lim = 1 / (160 * 2.0)
+        assert round(paper_bound("sync-harmonic", 2.0, omega_lim) * 100, 3) == 0.078
+        assert round(paper_bound("sync-harmonic", 24.0, omega_lim) * 100, 4) == 0.0065
+
+    def test_k40_dt1ms_under_10_percent_below_30(self):
+        omega_lim = 40 / (160 * 1e-3)
+        assert omega_lim == pytest.approx(250.0)
+        speeds = np.arange(0.5, 30.0, 0.01)
+        worst = max(paper_bound("sync-harmonic", w, omega_lim) for w in speeds)
+        assert worst < 0.10
+        assert worst == pytest.approx(1 / 17)  # N = 8 just below 250/8 = 31.25
+
+    @pytest.mark.parametrize("n", [1, 2, 3, 7, 40])
+    def test_table_high_speed(self, n):
+        w = n + 0.5
+        assert paper_bound("fixed-time", w, 1.0) == pytest.approx(1 / n)
+        assert paper_bound("sync-upper", w, 1.0) == pytest.approx(1 / n)
+        assert paper_bound("sync-lower", w, 1.0) == pytest.approx(1 / (n + 1))
+        assert paper_bound("sync-harmonic", w, 1.0) == pytest.approx(1 / (2 * n + 1))
+        ratio = paper_bound("sync-harmonic", w, 1.0) / paper_bound("sync-upper", w, 1.0)
+        assert ratio == pytest.approx(n / (2 * n + 1)) and ratio < 0.5
+        assert paper_bound("fixed-space", w, 1.0) is None
+
+    @pytest.mark.parametrize("N", [1, 2, 5])
+    def test_table_low_speed(self, N):
+        w = 1 / (N + 0.5)
+        assert paper_bound("fixed-space", w, 1.0) == pytest.approx(1 / N)
+        assert paper_bound("sync-harmonic", w, 1.0) == pytest.approx(1 / (2 * N + 1))
+        assert paper_bound("fixed-time", w, 1.0) is None
+        for m in ("period", "s-method", "mt"):
+            assert paper_bound(m, w, 1.0) is None
+
+
+class TestSampledBound:
+    def test_spec_example_5_03_rev_s(self):
+        # SPEC's illustrative JSON: 5.03 rev/s at dt = 1 ms, 10 us: 0.1716
+        assert sampled_bound("sync-harmonic", 5.03, 6.25, 100) == pytest.approx(0.17164, abs=1e-5)
+
+    def test_exceeds_paper_just_below_omega_lim_by_about_4_percent(self):
+        rs = np.linspace(0.9, 1.0, 4001)[:-1]
+        excess = max(sampled_bound("sync-harmonic", r, 1.0, 100) / paper_bound("sync-harmonic",
+                                                                                 r, 1.0)
+                     for r in rs)
+        assert 1.03 < excess < 1.05
+
+    def test_exceeds_by_about_10_percent_below_10_omega_lim(self):
+        rs = np.linspace(9.9, 10.0, 4001)[:-1]
+        excess = max(sampled_bound("sync-harmonic", r, 1.0, 100) / paper_bound("sync-harmonic",
+                                                                                 r, 1.0)
+                     for r in rs)
+        assert 1.08 < excess < 1.12
+
+    def test_equals_paper_far_from_boundaries_at_integer_period(self):
+        # exactly 25 samples per pulse at D = 100: 1/(2n+1) = 1/9 is made and is the worst
+        assert sampled_bound("sync-harmonic", 4.0, 1.0, 100) == pytest.approx(1 / 9)
+
+    def test_period_is_one_sample(self):
+        # 124.25 samples per pulse: intervals of 124 or 125 samples
+        assert sampled_bound("period", 100 / 124.25, 1.0, 100) == pytest.approx(
+            max(0.25 / 124, 0.75 / 125))
+
+
+def constant_train(P, phase, n):
+    """Edges at ceil(phase + m P) for a train that began before the capture."""
+    m = np.arange(-int(phase / P) - 2, int((n - phase) / P) + 2)
+    e = np.ceil(phase + m * P).astype(np.int64)
+    return e[(e > 0) & (e < n)]
+
+
+@settings(max_examples=300, deadline=None)
+@given(D=st.integers(1000, 100_000), P=st.integers(20, 400_000), phase=st.integers(0, 400_000))
+def test_exact_edges_lower_true_upper_and_minimax(D, P, phase):
+    """With exact edge times (integer times on a fine grid, so ties are exact):
+    sync-lower <= w <= sync-upper and sync-harmonic's error <= 1/(2n+1)."""
+    r = D / P  # speed in limit speeds
+    n = 40 * P + 5 * D
+    est = sync.estimates(constant_train(P, phase % P, n), n, D, 1.0)
+    assume(len(est["sync-upper"]) > 0)
+    assert np.all(est["sync-lower"].speed <= r * (1 + 1e-12))
+    assert np.all(est["sync-upper"].speed >= r * (1 - 1e-12))
+    err = np.abs(est["sync-harmonic"].speed / r - 1)
+    assert err.max() <= paper_bound("sync-harmonic", r, 1.0) * (1 + 1e-9)
+
+
+@settings(max_examples=300, deadline=None)
+@given(r=st.floats(0.05, 12.0), phase=st.floats(0.0, 300.0).map(lambda x: round(x, 6)),
+       D=st.integers(20, 400))
+def test_sampled_edges_within_sampled_bound(r, phase, D):
+    """On sampled edges (each seen at the first sample at or after it) every method stays
+    within its sampled bound."""
+    P = D / r
+    assume(P >= 2)
+    n = int(P * 30 + 6 * D)
+    edges = constant_train(P, phase, n)
+    got = estimators.run(estimators.METHODS, edges, n, D, 1.0)
+    for name, est in got.items():
+        bound = sampled_bound(name, r, 1.0, D)
+        if len(est) == 0:
+            continue
+        err = np.abs(est.speed / r - 1).max()
+        assert bound is not None, name
+        assert err <= bound * (1 + 1e-9) + 1e-12, (name, err, bound)
+
+
+@pytest.mark.parametrize("r", [0.3, 0.7, 1.3, 2.6, 5.5])
+def test_sampled_bound_is_reached_for_some_phase(r):
+    """Exact, not an estimate: over many phases the worst error meets the bound."""
+    D = 100
+    P = D / r
+    worst = {m: 0.0 for m in ("sync-harmonic", "sync-upper", "sync-lower", "period")}
+    for phase in np.linspace(0, 1, 257)[:-1]:
+        n = int(P * 3 + 3 * D)
+        edges = np.ceil(phase + 5 + np.arange(40) * P).astype(np.int64)
+        edges = edges[edges < n]
+        got = estimators.run(worst, edges, n, D, 1.0)
+        for name in worst:
+            if len(got[name]):
+                worst[name] = max(worst[name], float(np.abs(got[name].speed / r - 1).max()))
+    for name, err in worst.items():
+        assert err == pytest.approx(sampled_bound(name, r, 1.0, D), rel=1e-6), name
+
+
+def test_sync_settles_where_fixed_time_alternates():
+    """The paper's headline claim on a simulated capture at 1.2 omega_lim."""
+    from encspeed_cli import simulate
+    from encspeed_cli.analysis import Settings, analyse_edges, condition
+    from encspeed_cli.capture import Capture, Channel
+
+    arrays, scalars, _ = simulate.simulate(simulate.Model(profile="constant:7.5",
+                                                          duration_s=2.0).ideal())
+    cap = Capture("sim", [Channel("data", arrays["data"])], fs=scalars["fs"])
+    pulses = condition(cap, Settings(pul=160, dt=1e-3))
+    _, omega_lim, _, est = analyse_edges(pulses.edges, cap.n, cap.fs, 160, 1, 1e-3, 1,
+                                         ["fixed-time", "sync-harmonic"])
+    assert omega_lim == pytest.approx(6.25)
+    assert sorted(set(est["fixed-time"].speed.tolist())) == [6.25, 12.5]
+    harmonic = set(np.round(est["sync-harmonic"].speed, 12).tolist())
+    assert harmonic == {round(4 / 3 * 6.25, 12)}
+    assert abs(4 / 3 * 6.25 / 7.5 - 1) <= 1 / 9 + 1e-12 and math.isclose(1 / 9, 1 / (2 * 4 + 1))
