@@ -27,10 +27,10 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 
-#: DC-motor curve: w = (V - MOTOR_DEADBAND_V) / MOTOR_KE_V_PER_REV_S, about 2 to 25 rev/s
-#: over 3 to 24 V (a friction dead band, then a back-EMF constant).
-MOTOR_DEADBAND_V = 1.2
-MOTOR_KE_V_PER_REV_S = 0.912
+#: DC-motor curve w(V) = c0 + c1 V + c2 V^2 rev/s, through 2.0 rev/s at 3 V, 5.03 at 5 V
+#: (the SPEC's example capture) and 25.0 at 24 V: a friction dead band below 1.75 V and the
+#: sag of a real motor at high voltage.
+MOTOR_CURVE = (-2.876390977443608, 1.6917418546365914, -0.022092731829573934)
 ADC_BITS = 12
 ADC_RANGE_V = 10.0
 TRUTH_RATE_HZ = 1000.0
@@ -51,10 +51,12 @@ def motor_speed(voltage: float) -> float:
 
     Examples
     --------
-    >>> round(motor_speed(24.0), 2)
-    25.0
+    >>> round(motor_speed(5.0), 2), round(motor_speed(24.0), 2)
+    (5.03, 25.0)
     """
-    return max(0.0, (voltage - MOTOR_DEADBAND_V) / MOTOR_KE_V_PER_REV_S)
+    c0, c1, c2 = MOTOR_CURVE
+    v = min(float(voltage), -c1 / (2 * c2))  # flat beyond the parabola's top (38 V)
+    return max(0.0, c0 + c1 * v + c2 * v * v)
 
 
 @dataclass
