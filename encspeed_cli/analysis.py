@@ -195,3 +195,35 @@ def estimate_capture(capture: Capture, settings: Settings) -> EstimateResult:
     rows = [summarize(e, reference.speed_rev_s, omega_lim, D) for e in est.values()]
     return EstimateResult(capture, settings, pulses, reference, D, omega_lim, int(kept.size),
                           est, rows)
+
+
+def describe(capture: Capture, channel=None, threshold=None, hysteresis=None, edge="rising",
+             min_pulse: float = 0.0, pul: int | None = None) -> dict:
+    """What ``encspeed info`` reports: channels, rate, levels, edges and a rough speed.
+
+    Returns
+    -------
+    dict
+        ``json`` (the report), ``channel`` (the chosen Channel) and ``pulses``.
+    """
+    settings = Settings(pul=pul or 1, dt=1.0, channel=channel, threshold=threshold,
+                        hysteresis=hysteresis, edge=edge, min_pulse=min_pulse)
+    pulses = condition(capture, settings)
+    chosen = choose_channel(capture, channel)
+    duration = capture.n / capture.fs
+    e = pulses.edges
+    rate = (e.size - 1) * capture.fs / float(e[-1] - e[0])
+    doc = {
+        "schema": "encspeed.info/1", "capture": capture.path, "fs_hz": capture.fs,
+        "fs_source": capture.fs_source, "duration_s": duration, "samples": capture.n,
+        "channels": [{"name": c.name, "dtype": str(c.raw.dtype), "gain": c.gain,
+                      "offset": c.offset, "samples": int(c.raw.size)} for c in capture.channels],
+        "channel": pulses.channel,
+        "conditioning": {"low_v": pulses.low, "high_v": pulses.high,
+                         "threshold_v": pulses.threshold, "hysteresis_v": pulses.hysteresis,
+                         "edge": pulses.edge, "min_pulse_s": min_pulse or None,
+                         "glitches_rejected": pulses.glitches},
+        "edges": int(e.size), "edge_rate_hz": rate, "pul": pul,
+        "speed_rev_s": rate / (pul * pulses.edges_per_pulse) if pul else None,
+    }
+    return {"json": doc, "channel": chosen, "pulses": pulses}

@@ -162,3 +162,97 @@ def bound_table(methods, speeds, omega_lim: float, D: int) -> dict[str, dict[str
         out[m] = {"paper": np.array([np.nan if b is None else b for b in paper]),
                   "sampled": np.array([np.nan if b is None else b for b in sampled])}
     return out
+
+
+def segment_edges(lo: float, hi: float, omega_lim: float, limit: int = 2000) -> list[float]:
+    """Speeds ``n omega_lim`` and ``omega_lim / N`` inside [lo, hi] (rev/s), at most ``limit``
+    of each kind: where the estimators' counts step."""
+    edges = [n * omega_lim for n in range(max(1, math.ceil(lo / omega_lim)),
+                                          math.floor(hi / omega_lim) + 1)][:limit]
+    if lo < omega_lim:
+        top = math.floor(omega_lim / lo)
+        edges += [omega_lim / N for N in range(max(2, math.ceil(omega_lim / hi)), top + 1)][:limit]
+    return sorted(e for e in edges if lo <= e <= hi)
+
+
+def worst_over(method: str, lo: float, hi: float, omega_lim: float, D: int) -> tuple[float, float]:
+    """Worst paper and sampled bound of ``method`` over the speeds [lo, hi] (rev/s).
+
+    The paper's is exact (its worst is at a segment's left end). The sampled bound is taken
+    on 400 log-spaced speeds plus, below every segment edge, the band of relative width
+    ``1.5 / D`` where it can exceed the paper's bound.
+    """
+    speeds = list(np.geomspace(lo, hi, 400))
+    for edge in segment_edges(lo, hi, omega_lim):
+        speeds += [edge * (1 - j / (8 * D)) for j in range(0, 13)] + [edge]
+    speeds = [w for w in speeds if lo <= w <= hi]
+    paper = [paper_bound(method, w, omega_lim) for w in speeds]
+    sampled = [sampled_bound(method, w, omega_lim, D) for w in speeds]
+    worst = lambda xs: max((x for x in xs if x is not None), default=float("nan"))  # noqa: E731
+    return worst(paper), worst(sampled)
+
+
+def design(pul: int, lo: float, hi: float, target: float, fs: float, ks=None) -> list[dict]:
+    """The smallest dt, for each k, that keeps sync-harmonic under ``target`` on [lo, hi].
+
+    Parameters
+    ----------
+    pul : int
+        Pulses per revolution.
+    lo, hi : float
+        Speed range, rev/s.
+    target : float
+        Largest relative error allowed (0.01 for 1 %), by both the paper's and the sampled
+        bound.
+    fs : float
+        Sample rate, Hz (dt is a whole number of samples).
+    ks : iterable of int, optional
+        Decimations to try (default: the divisors of ``pul``).
+
+    Returns
+    -------
+    list of dict
+        Per k: ``k``, ``dt_s``, ``D``, ``regime`` (``high``: every speed above omega_lim,
+        ``low``: every speed below), the worst ``paper`` and ``sampled`` bounds and
+        ``delay_s``, the longest time from a window's start to its estimate (``dt`` plus one
+        pulse period at ``lo`` at high speed; one pulse period at ``lo`` at low speed).
+
+    Notes
+    -----
+    ``1/(2m+1) <= target`` needs ``m >= M = ceil((1/target - 1)/2)`` over the whole range,
+    so either ``lo / omega_lim >= M`` (high) or ``omega_lim / hi >= M`` (low); the sampled
+    bound then decides among the dt next to those limits.
+    """
+    if not (0 < lo < hi) or not 0 < target < 1:
+        from encspeed_cli.errors import InputError
+
+        raise InputError("--speeds needs 0 < lo < hi and --target a fraction below 100 %")
+    M = math.ceil((1 / target - 1) / 2)
+    ts = 1.0 / fs
+    ks = list(ks) if ks else [k for k in range(1, pul + 1) if pul % k == 0]
+    out = []
+    for k in ks:
+        angle = k / pul
+        period_lo = angle / lo  # s per pulse at the slowest speed
+        found = None
+        D_low = math.floor(angle / (M * hi) / ts)
+        tries = sorted({d for d in (1, 2, 4, 8, 16, 32, 64, 128, 256) if d <= D_low}
+                       | set(range(max(1, D_low - 3), D_low + 1)))
+        for D in tries:  # ascending: the first that holds is the smallest dt
+            paper, sampled = worst_over("sync-harmonic", lo, hi, angle / (D * ts), D)
+            if max(paper, sampled) <= target:
+                found = (D, "low", paper, sampled, period_lo)
+                break
+        if found is None:
+            D = math.ceil(M * angle / lo / ts - 1e-9)
+            for _ in range(200):
+                paper, sampled = worst_over("sync-harmonic", lo, hi, angle / (D * ts), D)
+                if max(paper, sampled) <= target:
+                    found = (D, "high", paper, sampled, D * ts + period_lo)
+                    break
+                D = max(D + 1, int(D * 1.01))
+        if found:
+            D, regime, paper, sampled, delay = found
+            out.append({"k": k, "dt_s": D * ts, "D": D, "regime": regime, "paper": float(paper),
+                        "sampled": float(sampled), "delay_s": float(delay)})
+    return out

@@ -276,6 +276,179 @@ def regress(folder, update):
         click.echo(f"regress: {cases} cases, no drift")
 
 
+def _list(item, what):
+    def convert(ctx, param, value):
+        from encspeed_cli.units import parse_list
+
+        try:
+            return tuple(parse_list(value, item, what)) if value is not None else None
+        except InputError as exc:
+            raise click.BadParameter(str(exc)) from None
+        except ValueError:
+            raise click.BadParameter(f"{value!r}: give a comma-separated list") from None
+
+    return convert
+
+
+def _positive_int(text):
+    value = int(text)
+    if value < 1:
+        raise InputError(f"k must be a positive integer, got {text}")
+    return value
+
+
+def _duration_item(text):
+    from encspeed_cli.units import parse_duration
+
+    return parse_duration(text, "--dt")
+
+
+@cli.command()
+@click.argument("inputs", nargs=-1, required=True, type=click.Path())
+@click.option("--pul", type=click.IntRange(min=1), required=True, help="Pulses per revolution.")
+@click.option("--dt", "dts", required=True, callback=_list(_duration_item, "--dt"),
+              help="Comma-separated dt values, e.g. 1ms,2ms,5ms.")
+@click.option("-k", "ks", default="1", show_default=True, callback=_list(_positive_int, "-k"),
+              help="Comma-separated k values, e.g. 1,40.")
+@click.option("--method", default="all", show_default=True)
+@capture_options
+@click.option("--reference-dt", type=DURATION, default=2.0, show_default="2s")
+@click.option("--jobs", type=click.IntRange(min=1), default=None,
+              help="Worker processes (default: the cores).")
+@click.option("-o", "--output", type=click.Path(), help="Rows file: .csv, .json or .h5.")
+@click.option("--resume", is_flag=True, help="Keep the rows in -o and skip finished captures.")
+@click.option("--force", is_flag=True, help="Replace an existing -o or --plot.")
+@click.option("--plot", type=click.Path(), help="The error-versus-speed figure (.png .svg .pdf).")
+def sweep(inputs, pul, dts, ks, method, channel, fs, ts, threshold, hysteresis, edge, min_pulse,
+          reference_dt, jobs, output, resume, force, plot):
+    """One row per capture x dt x k x method over folders or files of captures."""
+    import os
+
+    from encspeed_cli import report, sweep as sw
+    from encspeed_cli.estimators import parse_methods
+
+    if output:
+        report.format_for_output(output, sw.OUTPUT_FORMATS)
+    if plot:
+        from encspeed_cli.plots import check_figure_path
+
+        check_figure_path(plot)
+    report.check_writable([None if resume else output, plot], force)
+    plan = sw.Plan(pul=pul, dts=dts, ks=ks, methods=tuple(parse_methods(method)),
+                   fs=fs if fs else (1 / ts if ts else None), channel=channel,
+                   threshold=None if threshold in (None, "auto") else threshold,
+                   hysteresis=hysteresis, edge=edge, min_pulse=min_pulse or 0.0,
+                   reference_dt=reference_dt)
+    captures, skipped = sw.collect(inputs)
+    for path in skipped:
+        click.echo(f"skipped {path} (not a capture)", err=True)
+    jobs = jobs or os.cpu_count() or 1
+    with report.progress_bar(len(captures), "sweep") as advance:
+        result = sw.run(inputs, plan, output=output, jobs=jobs, resume=resume,
+                        progress=lambda path, ok: advance())
+    for path, message in result.failed:
+        click.echo(f"failed {path}: {message}", err=True)
+    if result.rows:
+        report.print_rich(report.sweep_summary(result.rows))
+    if output:
+        click.echo(f"wrote {output} ({len(result.rows)} rows"
+                   + (f", {result.resumed} captures resumed" if result.resumed else "") + ")",
+                   err=True)
+    if plot and result.rows:
+        from encspeed_cli import plots
+
+        plots.sweep_figure(result.rows, plot)
+        click.echo(f"wrote {plot}", err=True)
+    if result.failed:
+        click.echo(f"sweep: {len(result.failed)} of {len(captures)} captures failed", err=True)
+        sys.exit(1)
+
+
+@cli.command()
+@click.option("--pul", type=click.IntRange(min=1), required=True, help="Pulses per revolution.")
+@click.option("--dt", type=DURATION, help="Estimator sampling time (not with --target).")
+@click.option("-k", "k", type=click.IntRange(min=1), default=1, show_default=True)
+@click.option("--speeds", default="1:30:0.5", show_default=True,
+              help="Speeds, rev/s: start:stop:step or a,b,c.")
+@click.option("--method", default="all", show_default=True)
+@click.option("--fs", type=click.FloatRange(min=0, min_open=True), default=100_000.0,
+              show_default=True, help="Sample rate of the sampled bound, Hz.")
+@click.option("--target", help="Design: the smallest dt (and k) keeping sync-harmonic under "
+                               "this error over --speeds, e.g. 1%.")
+@click.option("--format", "fmt", type=click.Choice(["table", "csv", "json"]), default="table")
+@click.option("-o", "--output", type=click.Path(), help="Write the table (.csv .json .txt).")
+@click.option("--plot", type=click.Path(), help="Bounds against speed (.png .svg .pdf).")
+@click.option("--force", is_flag=True)
+def bounds(pul, dt, k, speeds, method, fs, target, fmt, output, plot, force):
+    """Every method's theoretical max relative error against speed, or a dt design."""
+    from encspeed_cli import bounds as bd, report
+    from encspeed_cli.estimators import parse_methods
+    from encspeed_cli.units import parse_range, samples_per
+
+    values = parse_range(speeds, "--speeds")
+    if not values or min(values) <= 0:
+        raise InputError("--speeds must be positive rev/s")
+    _check_outputs(output, None, plot, force)
+    if target is not None:
+        goal = float(target.rstrip("%")) / (100 if target.endswith("%") else 1)
+        rows = bd.design(pul, min(values), max(values), goal, fs,
+                         None if k == 1 else [k])
+        text = report.design_text(rows, pul, min(values), max(values), goal, fs, fmt)
+    else:
+        if dt is None:
+            raise InputError("give --dt (or --target to choose one)")
+        D = samples_per(dt, 1 / fs, "--dt")
+        omega_lim = k / (pul * dt)
+        methods = parse_methods(method)
+        table = bd.bound_table(methods, values, omega_lim, D)
+        text = report.bounds_text(table, values, omega_lim, bd.segment_edges(
+            min(values), max(values), omega_lim), fmt, pul, k, dt)
+        if plot:
+            from encspeed_cli import plots
+
+            grid = __import__("numpy").linspace(min(values), max(values), 1200)
+            plots.bounds_figure(bd.bound_table(methods, grid, omega_lim, D), grid, omega_lim,
+                                plot, f"pul {pul}, k {k}, dt {dt * 1e3:g} ms, "
+                                      f"omega_lim {omega_lim:.4g} rev/s, fs {fs:g} Hz")
+            click.echo(f"wrote {plot}", err=True)
+    if output:
+        report.write_text(output, text)
+        click.echo(f"wrote {output}", err=True)
+    else:
+        click.echo(text, nl=False)
+
+
+@cli.command()
+@click.argument("capture", type=click.Path())
+@capture_options
+@click.option("--pul", type=click.IntRange(min=1), help="Pulses per revolution (for rev/s).")
+@click.option("--format", "fmt", type=click.Choice(["table", "json"]), default="table")
+@click.option("--plot", type=click.Path(), help="The first milliseconds of the trace.")
+@click.option("--span", type=DURATION, default=None, help="Time drawn by --plot (default: ~6 pulses).")
+@click.option("--force", is_flag=True)
+def info(capture, channel, fs, ts, threshold, hysteresis, edge, min_pulse, pul, fmt, plot, span,
+         force):
+    """What a capture holds: channels, sample rate, levels, edges, a rough speed."""
+    import json
+
+    from encspeed_cli import analysis, report
+    from encspeed_cli.io import read_capture
+
+    _check_outputs(None, None, plot, force)
+    cap = read_capture(capture, fs=fs, ts=ts)
+    facts = analysis.describe(cap, channel, None if threshold in (None, "auto") else threshold,
+                              hysteresis, edge, min_pulse or 0.0, pul)
+    if fmt == "json":
+        click.echo(json.dumps(facts["json"], indent=2))
+    else:
+        report.print_rich(report.info_table(facts["json"]))
+    if plot:
+        from encspeed_cli import plots
+
+        plots.trace_figure(cap, facts["channel"], facts["pulses"], plot, span)
+        click.echo(f"wrote {plot}", err=True)
+
+
 def main():
     """Console-script entry point."""
     cli(prog_name="encspeed")

@@ -79,3 +79,151 @@ def estimate_figure(result, path: str, units: str = "rev/s") -> None:
     zoom.set_title(f"the first {span * 1e3:g} ms of estimates, full scale", fontsize=9)
     top.legend(loc="upper right", fontsize=7, ncol=2)
     save(fig, path)
+
+
+def sweep_figure(rows: list, path: str) -> None:
+    """The paper's Fig. 11: relative error against reference speed.
+
+    One panel per (method, k); in each, one colour per dt: circles for the measured max
+    |relative error| of every capture, a dotted curve for the paper's bound, and a short
+    bar at each capture's speed for its sampled bound (so a circle above its bar is an error
+    the constant-speed model does not explain). A last panel shows speed against supply
+    voltage. Log scales where the values span decades.
+    """
+    import numpy as np
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+    from encspeed_cli.bounds import paper_bound
+
+    plt = _pyplot()
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    dts = sorted({r["dt_s"] for r in rows})
+    ks = sorted({r["k"] for r in rows})
+    has_voltage = any(r["voltage_v"] is not None for r in rows)
+    cols = min(4, len(methods))
+    per_k = -(-len(methods) // cols)
+    nrows = per_k * len(ks) + (1 if has_voltage else 0)
+    fig, axes = plt.subplots(nrows, cols, figsize=(4.6 * cols, 3.4 * nrows), squeeze=False)
+    for ax in axes.ravel():
+        ax.set_visible(False)
+    colors = plt.get_cmap("viridis")(np.linspace(0, 0.9, max(1, len(dts))))
+    speeds_all = [r["reference_rev_s"] for r in rows]
+    lo, hi = min(speeds_all) * 0.9, max(speeds_all) * 1.1
+    grid = np.geomspace(lo, hi, 600)
+    for kk, k in enumerate(ks):
+        for mm, method in enumerate(methods):
+            ax = axes[kk * per_k + mm // cols][mm % cols]
+            ax.set_visible(True)
+            values = []
+            for i, dt in enumerate(dts):
+                pts = [r for r in rows if r["method"] == method and r["k"] == k
+                       and r["dt_s"] == dt and r["max_abs_rel_error"] is not None]
+                if not pts:
+                    continue
+                paper = [paper_bound(method, w, pts[0]["omega_lim_rev_s"]) for w in grid]
+                if any(p is not None for p in paper):
+                    ax.plot(grid, [np.nan if p is None else p for p in paper], ":",
+                            color=colors[i], lw=1.3)
+                w = [r["reference_rev_s"] for r in pts]
+                err = [max(r["max_abs_rel_error"], 1e-7) for r in pts]
+                sampled = [r["bound_sampled_rel_error"] for r in pts]
+                ax.plot(w, err, "o", color=colors[i], ms=4.5, mfc="none", mew=1.2)
+                ax.plot([x for x, b in zip(w, sampled) if b], [b for b in sampled if b], "_",
+                        color=colors[i], ms=9, mew=1.5)
+                values += err + [b for b in sampled if b]
+            positive = [v for v in values if v > 0]
+            if positive and max(positive) / min(positive) > 20:
+                ax.set_yscale("log")
+            if hi / lo > 5:
+                ax.set_xscale("log")
+                ax.xaxis.set_major_formatter(ScalarFormatter())
+                ax.xaxis.set_minor_formatter(NullFormatter())
+                ax.set_xticks([t for t in (1, 2, 3, 5, 10, 20, 30, 50, 100, 200) if lo <= t <= hi])
+            ax.set_title(f"{method}, k = {k}", fontsize=10)
+            ax.set_xlabel("reference speed (rev/s)", fontsize=8)
+            ax.set_ylabel("max |relative error|", fontsize=8)
+            ax.grid(True, which="both", alpha=0.25)
+    if has_voltage:
+        ax = axes[-1][0]
+        ax.set_visible(True)
+        seen = {r["capture"]: (r["voltage_v"], r["reference_rev_s"]) for r in rows
+                if r["voltage_v"] is not None}
+        v, w = zip(*sorted(seen.values()))
+        ax.plot(v, w, "o-", color="black", ms=4)
+        ax.set_xlabel("supply voltage (V)", fontsize=8)
+        ax.set_ylabel("reference speed (rev/s)", fontsize=8)
+        ax.set_title("speed against voltage", fontsize=10)
+        ax.grid(True, alpha=0.3)
+    handles = [Line2D([], [], color=colors[i], marker="o", mfc="none", ls=":",
+                      label=f"dt {dt * 1e3:g} ms") for i, dt in enumerate(dts)]
+    handles += [Line2D([], [], color="grey", ls=":", label="paper's bound"),
+                Line2D([], [], color="grey", marker="o", mfc="none", ls="none",
+                       label="measured max |error|"),
+                Line2D([], [], color="grey", marker="_", ms=9, mew=1.5, ls="none",
+                       label="sampled bound at that speed")]
+    fig.legend(handles=handles, loc="lower right", fontsize=8, ncol=2,
+               bbox_to_anchor=(0.98, 0.02))
+    fig.suptitle("relative error against speed", fontsize=12)
+    fig.tight_layout()
+    save(fig, path)
+
+
+def bounds_figure(table: dict, speeds, omega_lim: float, path: str, title: str) -> None:
+    """Every method's paper (dotted) and sampled (solid) bound against speed, with the
+    segment edges n omega_lim and omega_lim / N marked (the paper's Fig. 3 and 7)."""
+    import numpy as np
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(9, 5.5))
+    colors = plt.get_cmap("tab10")
+    for i, (method, b) in enumerate(table.items()):
+        if np.isfinite(b["paper"]).any():
+            ax.plot(speeds, b["paper"], ls=":", lw=1.6, color=colors(i), label=f"{method} (paper)")
+        if np.isfinite(b["sampled"]).any():
+            ax.plot(speeds, b["sampled"], ls="-", lw=0.9, color=colors(i),
+                    label=f"{method} (sampled)")
+    from encspeed_cli.bounds import segment_edges
+
+    lo, hi = min(speeds), max(speeds)
+    for edge in segment_edges(lo, hi, omega_lim):
+        ax.axvline(edge, color="grey", lw=0.6, alpha=0.5)
+    ax.set_yscale("log")
+    ax.set_xlabel("speed (rev/s)")
+    ax.set_ylabel("max relative error")
+    ax.set_title(title + " (grey: segment edges)", fontsize=10)
+    ax.grid(True, which="both", alpha=0.25)
+    ax.legend(fontsize=7, ncol=2)
+    save(fig, path)
+
+
+
+def trace_figure(capture, channel, pulses, path: str, span: float | None = None) -> None:
+    """The first milliseconds of a trace with the threshold, the hysteresis band and the
+    detected edges marked."""
+    import numpy as np
+
+    plt = _pyplot()
+    fs = capture.fs
+    edges = pulses.edges
+    if span is None:
+        span = (edges[min(6, edges.size - 1)] + 1) / fs if edges.size else 0.005
+    count = max(2, min(capture.n, int(round(span * fs))))
+    v = (channel.raw[:count].astype(np.float64) * channel.gain + channel.offset)
+    t = np.arange(count) / fs * 1e3
+    fig, ax = plt.subplots(figsize=(9, 4))
+    ax.plot(t, v, lw=0.8, color="tab:blue", marker="." if count < 400 else None, ms=2,
+            label=f"{channel.name} (V)")
+    half = pulses.hysteresis / 2
+    ax.axhline(pulses.threshold, color="black", lw=0.8, label=f"threshold {pulses.threshold:.3g} V")
+    ax.axhspan(pulses.threshold - half, pulses.threshold + half, color="grey", alpha=0.2,
+               label=f"hysteresis {pulses.hysteresis:.3g} V")
+    shown = edges[edges < count]
+    ax.plot(shown / fs * 1e3, v[shown], "v", color="tab:red", ms=7,
+            label=f"{pulses.edge} edges ({edges.size} in all)")
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel("volts")
+    ax.set_title(f"{os.path.basename(capture.path)}: first {span * 1e3:.3g} ms", fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="upper right")
+    save(fig, path)

@@ -170,3 +170,158 @@ def write_series(path: str, estimates: dict, fs: float) -> None:
             if len(est):
                 np.savetxt(f, np.column_stack([est.time / fs, est.speed]),
                            fmt=f"{name},%.10g,%.17g")
+
+
+class _NoProgress:
+    def __enter__(self):
+        return lambda: None
+
+    def __exit__(self, *exc):
+        return False
+
+
+class _RichProgress:
+    def __init__(self, total: int, label: str):
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+        self.progress = Progress("[progress.description]{task.description}", BarColumn(),
+                                 MofNCompleteColumn(), TimeRemainingColumn(),
+                                 console=Console(stderr=True), transient=True)
+        self.total, self.label = total, label
+
+    def __enter__(self):
+        self.progress.start()
+        task = self.progress.add_task(self.label, total=self.total)
+        return lambda: self.progress.advance(task)
+
+    def __exit__(self, *exc):
+        self.progress.stop()
+        return False
+
+
+def progress_bar(total: int, label: str):
+    """A rich progress bar on stderr when it is a terminal; otherwise quiet."""
+    import sys
+
+    return _RichProgress(total, label) if sys.stderr.isatty() else _NoProgress()
+
+
+def sweep_summary(rows: list):
+    """Per dt x k x method: captures, worst max |err|, and how many exceed the sampled bound."""
+    from rich.table import Table
+
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault((r["dt_s"], r["k"], r["method"]), []).append(r)
+    table = Table(title="sweep summary", show_edge=False, header_style="bold")
+    for name in ("dt ms", "k", "method", "captures", "worst max |err| %", "median max |err| %",
+                 "over sampled bound"):
+        table.add_column(name, justify="left" if name == "method" else "right")
+    for (dt, k, method), group in groups.items():
+        errs = sorted(r["max_abs_rel_error"] for r in group if r["max_abs_rel_error"] is not None)
+        over = sum(1 for r in group if r["max_abs_rel_error"] is not None
+                   and r["bound_sampled_rel_error"] is not None
+                   and r["max_abs_rel_error"] > r["bound_sampled_rel_error"] * (1 + 1e-9))
+        table.add_row(f"{dt * 1e3:g}", str(k), method, str(len(group)),
+                      _fmt(errs[-1] if errs else None, ".4f", 100),
+                      _fmt(errs[len(errs) // 2] if errs else None, ".4f", 100), str(over))
+    return table
+
+
+def bounds_text(table: dict, speeds, omega_lim: float, edges, fmt: str, pul: int, k: int,
+                dt: float) -> str:
+    """The bounds table (paper's and sampled, per method) in ``fmt``."""
+    rows = []
+    for i, w in enumerate(speeds):
+        row = {"speed_rev_s": w}
+        for method, b in table.items():
+            for kind in ("paper", "sampled"):
+                v = float(b[kind][i])
+                row[f"{method}.{kind}"] = None if v != v else v
+        rows.append(row)
+    if fmt == "json":
+        return json.dumps({"schema": "encspeed.bounds/1", "pul": pul, "k": k, "dt_s": dt,
+                           "omega_lim_rev_s": omega_lim, "segment_edges_rev_s": edges,
+                           "rows": rows}, indent=1) + "\n"
+    if fmt == "csv":
+        return rows_csv(rows)
+    from rich.console import Group
+    from rich.table import Table
+    from rich.text import Text
+
+    t = Table(show_edge=False, header_style="bold")
+    t.add_column("rev/s", justify="right")
+    for method in table:
+        t.add_column(f"{method} %\npaper / sampled", justify="right")
+    for row in rows:
+        t.add_row(f"{row['speed_rev_s']:g}", *[
+            f"{_fmt(row[f'{m}.paper'], '.4g', 100)} / {_fmt(row[f'{m}.sampled'], '.4g', 100)}"
+            for m in table])
+    shown = ", ".join(f"{e:.4g}" for e in edges[:12]) + (" ..." if len(edges) > 12 else "")
+    head = Text(f"pul {pul}, k {k}, dt {dt:g} s: omega_lim {omega_lim:.6g} rev/s\n"
+                f"segment edges in range (rev/s): {shown or 'none'}")
+    return render_text(Group(head, Text(""), t), width=60 + 26 * len(table))
+
+
+def design_text(rows: list, pul: int, lo: float, hi: float, target: float, fs: float,
+                fmt: str) -> str:
+    """The answer of ``bounds --target``: per k the smallest dt, and the recommendation."""
+    best = min(rows, key=lambda r: (r["dt_s"], r["delay_s"])) if rows else None
+    quickest = min(rows, key=lambda r: r["delay_s"]) if rows else None
+    if fmt == "json":
+        return json.dumps({"schema": "encspeed.design/1", "pul": pul, "speeds_rev_s": [lo, hi],
+                           "target": target, "fs_hz": fs, "candidates": rows,
+                           "smallest_dt": best, "shortest_delay": quickest}, indent=1) + "\n"
+    if fmt == "csv":
+        return rows_csv(rows)
+    from rich.console import Group
+    from rich.table import Table
+    from rich.text import Text
+
+    t = Table(show_edge=False, header_style="bold")
+    for name in ("k", "dt", "samples", "regime", "worst paper %", "worst sampled %",
+                 "delay ms"):
+        t.add_column(name, justify="right")
+    for r in rows:
+        t.add_row(str(r["k"]), f"{r['dt_s'] * 1e3:.6g} ms", str(r["D"]), r["regime"],
+                  f"{r['paper'] * 100:.4f}", f"{r['sampled'] * 100:.4f}",
+                  f"{r['delay_s'] * 1e3:.4g}")
+    if best is None:
+        answer = (f"no dt keeps sync-harmonic under {target:.4g} on {lo:g}..{hi:g} rev/s at "
+                  f"{fs:g} Hz with these k")
+    else:
+        answer = (f"smallest dt: {best['dt_s'] * 1e3:.6g} ms with k {best['k']} "
+                  f"({best['regime']} speed everywhere, worst {max(best['paper'], best['sampled']) * 100:.3f} %, "
+                  f"delay up to {best['delay_s'] * 1e3:.4g} ms); shortest delay: k {quickest['k']}, "
+                  f"dt {quickest['dt_s'] * 1e3:.6g} ms, {quickest['delay_s'] * 1e3:.4g} ms")
+    head = Text(f"sync-harmonic under {target * 100:g} % for {lo:g}..{hi:g} rev/s, pul {pul}, "
+                f"fs {fs:g} Hz (both the paper's and the sampled bound)")
+    return render_text(Group(head, Text(""), t, Text(""), Text(answer)), width=140)
+
+
+def info_table(doc: dict):
+    """A rich renderable for ``encspeed info``."""
+    from rich.console import Group
+    from rich.table import Table
+    from rich.text import Text
+
+    ch = Table(title="channels", show_edge=False, header_style="bold")
+    for name in ("channel", "dtype", "gain V", "offset V", "samples"):
+        ch.add_column(name)
+    for c in doc["channels"]:
+        ch.add_row(c["name"] + (" *" if c["name"] == doc["channel"] else ""), c["dtype"],
+                   f"{c['gain']:g}", f"{c['offset']:g}", str(c["samples"]))
+    c = doc["conditioning"]
+    lines = [
+        f"capture   {doc['capture']}",
+        f"rate      {doc['fs_hz']:g} Hz ({doc['fs_source']}), {doc['duration_s']:g} s",
+        f"channel   {doc['channel']} (* above)",
+        f"levels    {c['low_v']:.4g} V / {c['high_v']:.4g} V, threshold {c['threshold_v']:.4g} V, "
+        f"hysteresis {c['hysteresis_v']:.4g} V",
+        f"edges     {doc['edges']} {c['edge']}, glitches rejected {c['glitches_rejected']}",
+        f"pulses    {doc['edge_rate_hz']:.6g} per s"
+        + (f", about {doc['speed_rev_s']:.6g} rev/s at pul {doc['pul']}" if doc.get("pul") else
+           " (give --pul for rev/s)"),
+    ]
+    return Group(ch, Text(""), *[Text(line) for line in lines])
