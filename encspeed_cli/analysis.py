@@ -1,7 +1,8 @@
 """From a capture to the numbers of the report: reference speed, estimates, error tables.
 
-:func:`estimate_capture` is the main job (``encspeed estimate``); :func:`analyse_edges` is
-the part a sweep repeats for every dt and k on edges found once.
+:func:`scan_capture` makes one pass over a capture and feeds its edges to the reference run
+and to a :class:`Run` per (dt, k); :func:`estimate_capture` is the main job
+(``encspeed estimate``), a sweep asks for many (dt, k) at once.
 """
 
 from __future__ import annotations
@@ -13,8 +14,8 @@ import numpy as np
 from encspeed_cli import bounds, estimators
 from encspeed_cli.capture import Capture
 from encspeed_cli.errors import InputError
-from encspeed_cli.estimators import Estimates
-from encspeed_cli.pulses import Pulses, choose_channel, decimate, detect
+from encspeed_cli.estimators.base import Accumulator
+from encspeed_cli.pulses import Decimator, Pulses, choose_channel, scan
 from encspeed_cli.units import samples_per
 
 SCHEMA = "encspeed.estimate/1"
@@ -79,78 +80,113 @@ class Reference:
         return {"method": self.method, "dt_s": self.dt_s, "speed_rev_s": self.speed_rev_s}
 
 
-def condition(capture: Capture, settings: Settings) -> Pulses:
-    """Pick the channel and find its edges; refuse a capture with fewer than two."""
-    channel = choose_channel(capture, settings.channel)
-    min_samples = int(round(settings.min_pulse * capture.fs)) if settings.min_pulse else 0
-    pulses = detect(channel, settings.threshold, settings.hysteresis, settings.edge, min_samples)
-    if pulses.edges.size < 2:
-        raise InputError(
-            f"{capture.path}: channel {channel.name!r} has {pulses.edges.size} "
-            f"{settings.edge} edge(s) between {pulses.low:.3g} V and {pulses.high:.3g} V: "
-            f"check --channel and --threshold")
-    return pulses
+@dataclass
+class Run:
+    """The estimators at one (dt, k), fed by a scan."""
+
+    dt: float
+    k: int
+    D: int
+    omega_lim: float
+    bank: estimators.Bank
+    decimator: Decimator
+    edges_used: int = 0
+
+    def __call__(self, edges: np.ndarray, upto: int) -> None:
+        kept = self.decimator(edges)
+        self.edges_used += int(kept.size)
+        self.bank.feed(kept, upto)
 
 
-def mt_whole(edges: np.ndarray, fs: float, angle: float) -> float:
+def make_run(fs: float, pul: int, edges_per_pulse: int, dt: float, k: int, methods,
+             keep: bool) -> Run:
+    """A Run with ``D = dt * fs`` (checked whole) and ``omega_lim = k / (pul e dt)``."""
+    D = samples_per(dt, 1.0 / fs, "dt")
+    omega_lim = k / (pul * edges_per_pulse * dt)
+    return Run(dt, k, D, omega_lim, estimators.Bank(methods, D, omega_lim, keep), Decimator(k))
+
+
+def mt_whole(count: int, first: int, last: int, fs: float, angle: float) -> float:
     """Mean speed from the first to the last edge, rev/s (``angle`` rev between edges)."""
-    if edges.size < 2:
+    if count < 2:
         raise InputError("fewer than two edges: no mean speed")
-    return (edges.size - 1) * angle * fs / float(edges[-1] - edges[0])
+    return (count - 1) * angle * fs / float(last - first)
 
 
-def reference_speed(pulses: Pulses, n: int, fs: float, pul: int, settings: Settings) -> Reference:
-    """The capture's reference speed: sync-harmonic at ``reference_dt`` on every edge (k = 1),
-    the plain mean of its estimates; mt over the whole capture when that run has no complete
-    cycle or when asked; or the number given.
-    """
-    angle = 1.0 / (pul * pulses.edges_per_pulse)
-    if isinstance(settings.reference, (int, float)) and not isinstance(settings.reference, bool):
-        if not settings.reference > 0:
-            raise InputError(f"--reference must be a positive speed in rev/s, got "
-                             f"{settings.reference!r}")
-        return Reference("given", None, float(settings.reference))
-    if settings.reference != "mt":
-        D = samples_per(settings.reference_dt, 1.0 / fs, "--reference-dt")
-        est = estimators.run(["sync-harmonic"], pulses.edges, n, D, angle * fs / D)
-        values = est["sync-harmonic"].speed
-        if values.size:
-            return Reference("sync-harmonic", settings.reference_dt, float(values.mean()))
-    return Reference("mt-whole", None, mt_whole(pulses.edges, fs, angle))
+def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False):
+    """One pass over a capture: its edges, its reference run and a Run per (dt, k).
 
-
-def summarize(est: Estimates, reference: float, omega_lim: float, D: int) -> dict:
-    """The statistics of one method's estimates against the reference (rev/s, fractions)."""
-    row = {"method": est.method, "count": len(est), "mean_rev_s": None, "min_rev_s": None,
-           "max_rev_s": None, "max_abs_rel_error": None, "mean_rel_error": None}
-    if len(est):
-        rel = (est.speed - reference) / reference
-        row.update(mean_rev_s=float(est.speed.mean()), min_rev_s=float(est.speed.min()),
-                   max_rev_s=float(est.speed.max()), max_abs_rel_error=float(np.abs(rel).max()),
-                   mean_rel_error=float(rel.mean()))
-    row["bound_rel_error"] = bounds.paper_bound(est.method, reference, omega_lim)
-    row["bound_sampled_rel_error"] = bounds.sampled_bound(est.method, reference, omega_lim, D)
-    return row
-
-
-def analyse_edges(edges: np.ndarray, n: int, fs: float, pul: int, edges_per_pulse: int,
-                  dt: float, k: int, methods) -> tuple[int, float, np.ndarray, dict]:
-    """Decimate and run the estimators at one (dt, k).
+    Parameters
+    ----------
+    capture : Capture
+    settings : Settings
+        Conditioning, reference and method settings (its dt and k are not used).
+    pairs : iterable of (dt, k)
+    keep : bool
+        Keep every estimate (series, plots, regression digests).
 
     Returns
     -------
-    D : int
-        dt in samples.
-    omega_lim : float
-        ``k / (pul * edges_per_pulse * dt)``, rev/s.
-    kept : numpy.ndarray
-        The kept edges.
-    estimates : dict of str -> Estimates
+    pulses : Pulses
+    reference : Reference
+    runs : list of Run
     """
-    D = samples_per(dt, 1.0 / fs, "dt")
-    omega_lim = k / (pul * edges_per_pulse * dt)
-    kept = decimate(edges, k)
-    return D, omega_lim, kept, estimators.run(methods, kept, n, D, omega_lim)
+    fs = capture.fs
+    per_pulse = 2 if settings.edge == "both" else 1
+    angle = 1.0 / (settings.pul * per_pulse)
+    runs = [make_run(fs, settings.pul, per_pulse, dt, k, settings.methods, keep)
+            for dt, k in pairs]
+    given = settings.reference
+    if isinstance(given, (int, float)) and not isinstance(given, bool) and not given > 0:
+        raise InputError(f"--reference must be a positive speed in rev/s, got {given!r}")
+    ref_run = None
+    if given is None:
+        D_ref = samples_per(settings.reference_dt, 1.0 / fs, "--reference-dt")
+        ref_run = estimators.Bank(["sync-harmonic"], D_ref, angle * fs / D_ref, keep=False)
+    channel = choose_channel(capture, settings.channel)
+    min_samples = int(round(settings.min_pulse * fs)) if settings.min_pulse else 0
+    sinks = list(runs) + ([ref_run.feed] if ref_run else [])
+    pulses = scan(channel, settings.threshold, settings.hysteresis, settings.edge, min_samples,
+                  sinks)
+    if pulses.count < 2:
+        raise InputError(
+            f"{capture.path}: channel {channel.name!r} has {pulses.count} {settings.edge} "
+            f"edge(s) between {pulses.low:.3g} V and {pulses.high:.3g} V: check --channel and "
+            f"--threshold")
+    if isinstance(given, (int, float)) and not isinstance(given, bool):
+        reference = Reference("given", None, float(given))
+    elif ref_run is not None and ref_run.stats["sync-harmonic"].count:
+        reference = Reference("sync-harmonic", settings.reference_dt,
+                              ref_run.stats["sync-harmonic"].mean)
+    else:
+        reference = Reference("mt-whole", None,
+                              mt_whole(pulses.count, pulses.first, pulses.last, fs, angle))
+    return pulses, reference, runs
+
+
+def summarize(method: str, stats: Accumulator, reference: float, omega_lim: float,
+              D: int) -> dict:
+    """The statistics of one method's estimates against the reference (rev/s, fractions).
+
+    The largest |relative error| is at the smallest or the largest estimate, so it comes from
+    the running min and max; the mean error from the running mean.
+    """
+    row = {"method": method, "count": stats.count, "mean_rev_s": None, "min_rev_s": None,
+           "max_rev_s": None, "max_abs_rel_error": None, "mean_rel_error": None}
+    if stats.count:
+        row.update(mean_rev_s=stats.mean, min_rev_s=stats.min, max_rev_s=stats.max,
+                   max_abs_rel_error=max(abs((stats.min - reference) / reference),
+                                         abs((stats.max - reference) / reference)),
+                   mean_rel_error=(stats.mean - reference) / reference)
+    row["bound_rel_error"] = bounds.paper_bound(method, reference, omega_lim)
+    row["bound_sampled_rel_error"] = bounds.sampled_bound(method, reference, omega_lim, D)
+    return row
+
+
+def run_rows(run: Run, reference: Reference) -> list[dict]:
+    """One summary row per method of a Run."""
+    return [summarize(m, run.bank.stats[m], reference.speed_rev_s, run.omega_lim, run.D)
+            for m in run.bank.methods]
 
 
 @dataclass
@@ -174,7 +210,7 @@ class EstimateResult:
             "schema": SCHEMA,
             "capture": c.path, "channel": p.channel,
             "fs_hz": c.fs, "fs_source": c.fs_source, "duration_s": c.n / c.fs,
-            "edges": int(p.edges.size), "edges_used": self.edges_used,
+            "edges": p.count, "edges_used": self.edges_used,
             "pul": s.pul, "k": s.k, "dt_s": s.dt, "omega_lim_rev_s": self.omega_lim,
             "conditioning": {"low_v": p.low, "high_v": p.high, "threshold_v": p.threshold,
                              "hysteresis_v": p.hysteresis, "edge": p.edge,
@@ -184,17 +220,17 @@ class EstimateResult:
         }
 
 
-def estimate_capture(capture: Capture, settings: Settings) -> EstimateResult:
-    """The main job: condition, reference run, every asked estimator, error statistics."""
-    D = samples_per(settings.dt, capture.ts, "dt")  # refuse a bad dt before any work
-    pulses = condition(capture, settings)
-    reference = reference_speed(pulses, capture.n, capture.fs, settings.pul, settings)
-    D, omega_lim, kept, est = analyse_edges(pulses.edges, capture.n, capture.fs, settings.pul,
-                                            pulses.edges_per_pulse, settings.dt, settings.k,
-                                            settings.methods)
-    rows = [summarize(e, reference.speed_rev_s, omega_lim, D) for e in est.values()]
-    return EstimateResult(capture, settings, pulses, reference, D, omega_lim, int(kept.size),
-                          est, rows)
+def estimate_capture(capture: Capture, settings: Settings, keep: bool = True) -> EstimateResult:
+    """The main job: condition, reference run, every asked estimator, error statistics.
+
+    ``keep=False`` keeps only the statistics (no per-estimate arrays), for long captures.
+    """
+    samples_per(settings.dt, capture.ts, "dt")  # refuse a bad dt before any work
+    pulses, reference, (run,) = scan_capture(capture, settings, [(settings.dt, settings.k)],
+                                             keep)
+    return EstimateResult(capture, settings, pulses, reference, run.D, run.omega_lim,
+                          run.edges_used, run.bank.estimates() if keep else {},
+                          run_rows(run, reference))
 
 
 def describe(capture: Capture, channel=None, threshold=None, hysteresis=None, edge="rising",
@@ -207,12 +243,11 @@ def describe(capture: Capture, channel=None, threshold=None, hysteresis=None, ed
         ``json`` (the report), ``channel`` (the chosen Channel) and ``pulses``.
     """
     settings = Settings(pul=pul or 1, dt=1.0, channel=channel, threshold=threshold,
-                        hysteresis=hysteresis, edge=edge, min_pulse=min_pulse)
-    pulses = condition(capture, settings)
+                        hysteresis=hysteresis, edge=edge, min_pulse=min_pulse, reference="mt")
+    pulses, _, _ = scan_capture(capture, settings, [])
     chosen = choose_channel(capture, channel)
     duration = capture.n / capture.fs
-    e = pulses.edges
-    rate = (e.size - 1) * capture.fs / float(e[-1] - e[0])
+    rate = (pulses.count - 1) * capture.fs / float(pulses.last - pulses.first)
     doc = {
         "schema": "encspeed.info/1", "capture": capture.path, "fs_hz": capture.fs,
         "fs_source": capture.fs_source, "duration_s": duration, "samples": capture.n,
@@ -223,7 +258,7 @@ def describe(capture: Capture, channel=None, threshold=None, hysteresis=None, ed
                          "threshold_v": pulses.threshold, "hysteresis_v": pulses.hysteresis,
                          "edge": pulses.edge, "min_pulse_s": min_pulse or None,
                          "glitches_rejected": pulses.glitches},
-        "edges": int(e.size), "edge_rate_hz": rate, "pul": pul,
+        "edges": pulses.count, "edge_rate_hz": rate, "pul": pul,
         "speed_rev_s": rate / (pul * pulses.edges_per_pulse) if pul else None,
     }
     return {"json": doc, "channel": chosen, "pulses": pulses}

@@ -128,7 +128,9 @@ def sampled_bound(method: str, speed: float, omega_lim: float, D: int) -> float 
     -----
     Each edge is seen at the first sample at or after its true time. The estimate of every
     method is a function of a few integer counts, and those are piecewise constant in the
-    phase, so the maximum is taken exactly over the pieces.
+    phase, so the maximum is taken exactly over the pieces. A pulse period within 1e-9
+    (relative) of a whole number of samples is taken as whole: speeds reach this function as
+    rounded floats, and such a period would gain a sample once in 1e9 pulses.
     """
     if not speed > 0:
         return None

@@ -144,7 +144,8 @@ def estimate(capture, pul, dt, k, method, channel, fs, ts, threshold, hysteresis
                          reference_dt, reference)
     fmt = fmt or (report.format_for_output(output) if output else "table")
     _check_outputs(output, series, plot, force)
-    result = analysis.estimate_capture(read_capture(capture, fs=fs, ts=ts), settings)
+    result = analysis.estimate_capture(read_capture(capture, fs=fs, ts=ts), settings,
+                                       keep=bool(series or plot))
     if output:
         report.write_text(output, report.estimate_text(result, fmt, units))
         click.echo(f"wrote {output}", err=True)

@@ -205,7 +205,7 @@ def trace_figure(capture, channel, pulses, path: str, span: float | None = None)
 
     plt = _pyplot()
     fs = capture.fs
-    edges = pulses.edges
+    edges = pulses.head
     if span is None:
         span = (edges[min(6, edges.size - 1)] + 1) / fs if edges.size else 0.005
     count = max(2, min(capture.n, int(round(span * fs))))
@@ -220,7 +220,7 @@ def trace_figure(capture, channel, pulses, path: str, span: float | None = None)
                label=f"hysteresis {pulses.hysteresis:.3g} V")
     shown = edges[edges < count]
     ax.plot(shown / fs * 1e3, v[shown], "v", color="tab:red", ms=7,
-            label=f"{pulses.edge} edges ({edges.size} in all)")
+            label=f"{pulses.edge} edges ({pulses.count} in all)")
     ax.set_xlabel("time (ms)")
     ax.set_ylabel("volts")
     ax.set_title(f"{os.path.basename(capture.path)}: first {span * 1e3:.3g} ms", fontsize=10)

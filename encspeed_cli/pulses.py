@@ -1,14 +1,16 @@
-"""From a voltage trace to edge sample indices (SPEC section 1).
+"""From a voltage trace to edge sample indices (SPEC section 1), in chunks.
 
 State levels from a histogram (as MATLAB's ``statelevels``), a comparator with hysteresis,
 edge detection, glitch rejection (``--min-pulse``) and decimation. Everything runs on the
 raw samples with the thresholds mapped into raw units, so int16 captures are never converted
-to float.
+to float, and everything runs chunk by chunk with its state carried across chunk
+boundaries: two passes over the samples (levels, then edges), whatever the capture's length,
+with results that do not depend on the chunk size.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -17,6 +19,159 @@ from encspeed_cli.errors import InputError
 
 EDGE_MODES = ("rising", "falling", "both")
 HISTOGRAM_BINS = 100
+#: Samples per chunk (4 Mi: 8 MB of int16, 32 MB of float64).
+CHUNK = 1 << 22
+#: Samples for the noise estimate (spread evenly over the capture).
+NOISE_SAMPLES = 200_000
+#: Samples from the start that decide which channel is the most pulse-like.
+LIKENESS_SAMPLES = 1 << 20
+
+
+def chunks(raw, size: int = CHUNK):
+    """(offset, samples) of ``raw`` (an array or a lazy column) in order."""
+    if hasattr(raw, "chunks"):
+        yield from raw.chunks(size)
+        return
+    for a in range(0, len(raw), size):
+        yield a, np.asarray(raw[a:a + size])
+
+
+@dataclass
+class Levels:
+    """State levels and noise of a trace, in the trace's raw units."""
+
+    low: float
+    high: float
+    sigma: float
+
+
+def measure_levels(raw, bins: int = HISTOGRAM_BINS, chunk: int = CHUNK) -> Levels:
+    """Low and high state levels and the noise around them, in one pass for integer data.
+
+    Returns
+    -------
+    Levels
+        ``low``/``high``: the centres of the most populated bin in the lower and upper half
+        of a ``bins``-bin histogram over [min, max] (MATLAB ``statelevels``, ``mode``);
+        ``sigma``: the standard deviation of the samples within a quarter swing of either
+        level, over ``NOISE_SAMPLES`` samples spread evenly.
+    """
+    n = len(raw)
+    step = max(1, n // NOISE_SAMPLES)
+    sub, codes = [], None
+    integer = np.dtype(raw.dtype).kind in "iu" and np.dtype(raw.dtype).itemsize <= 2
+    lo, hi = np.inf, -np.inf
+    for offset, x in chunks(raw, chunk):
+        sub.append(x[(-offset) % step::step])
+        if integer:
+            c = np.bincount(x.astype(np.int64) - np.iinfo(raw.dtype).min,
+                            minlength=1 << (8 * np.dtype(raw.dtype).itemsize))
+            codes = c if codes is None else codes + c
+        else:
+            lo, hi = min(lo, float(x.min())), max(hi, float(x.max()))
+    if integer:
+        present = np.flatnonzero(codes)
+        values = (present + np.iinfo(raw.dtype).min).astype(np.float64)
+        lo, hi = float(values[0]), float(values[-1])
+        counts = np.histogram(values, bins=bins, range=(lo, hi), weights=codes[present])[0] \
+            if hi > lo else None
+    elif hi > lo:
+        counts = np.zeros(bins)
+        for _, x in chunks(raw, chunk):
+            counts += np.histogram(x, bins=bins, range=(lo, hi))[0]
+    if not hi > lo:
+        return Levels(lo, hi, 0.0)
+    edges = np.linspace(lo, hi, bins + 1)
+    centres = 0.5 * (edges[:-1] + edges[1:])
+    half = bins // 2
+    low = float(centres[np.argmax(counts[:half])])
+    high = float(centres[half + np.argmax(counts[half:])])
+    x = np.concatenate(sub).astype(np.float64)
+    swing = high - low
+    resid = np.concatenate([x[np.abs(x - low) < 0.25 * swing] - low,
+                            x[np.abs(x - high) < 0.25 * swing] - high])
+    return Levels(low, high, float(np.std(resid)) if resid.size else 0.0)
+
+
+def state_levels(raw, bins: int = HISTOGRAM_BINS) -> tuple[float, float]:
+    """Low and high state levels of a two-level trace, in its own units (see
+    :func:`measure_levels`)."""
+    levels = measure_levels(raw, bins)
+    return levels.low, levels.high
+
+
+class Comparator:
+    """A hysteresis comparator with glitch merging, fed chunks of raw samples in order.
+
+    The output goes high at the first sample above ``hi`` after being low, and low at the
+    first sample below ``lo`` after being high; it starts in ``start_high``, so sample 0 is
+    never a switch. With ``min_samples > 1`` a run (high or low) shorter than that is merged
+    into its neighbours together with the switch that ends it, scanning from the start; the
+    first run (it began before the capture) and the last (it may go on) are kept. The last
+    switch of a chunk waits for the next one, which decides whether it was a glitch.
+    """
+
+    def __init__(self, lo: float, hi: float, start_high: bool, min_samples: int = 0):
+        self.lo, self.hi = lo, hi
+        self.state = 1 if start_high else -1
+        self.last_decided = None
+        self.min_samples = min_samples
+        self.held = (np.zeros(0, np.int64), np.zeros(0, bool))
+        self.glitches = 0
+
+    def feed(self, x: np.ndarray, offset: int):
+        """Switches that became final, and ``upto``: every final switch before it is out.
+
+        Returns
+        -------
+        index : numpy.ndarray of int64
+        rising : numpy.ndarray of bool
+        upto : int
+        """
+        decided = (x > self.hi).view(np.int8) - (x < self.lo).view(np.int8)
+        if self.last_decided is None:
+            change = np.flatnonzero(decided[1:] != decided[:-1]) + 1
+        else:
+            change = np.flatnonzero(np.diff(decided, prepend=self.last_decided))
+        if decided.size:
+            self.last_decided = decided[-1]
+        change = change[decided[change] != 0]
+        values = decided[change]
+        prev = np.empty_like(values)
+        if values.size:
+            prev[0] = self.state
+            prev[1:] = values[:-1]
+            self.state = int(values[-1])
+        switch = values != prev
+        index = change[switch].astype(np.int64) + offset
+        return self._merge(index, values[switch] > 0, offset + x.size, final=False)
+
+    def finish(self, n: int):
+        """The switch still held at the end of the capture."""
+        return self._merge(np.zeros(0, np.int64), np.zeros(0, bool), n, final=True)
+
+    def _merge(self, index, rising, upto, final):
+        if self.min_samples <= 1:
+            return index, rising, upto
+        index = np.concatenate([self.held[0], index])
+        rising = np.concatenate([self.held[1], rising])
+        if index.size == 0:
+            return index, rising, upto
+        drop = np.zeros(index.size, dtype=bool)
+        last = -1
+        for i in np.flatnonzero(np.diff(index) < self.min_samples).tolist():
+            if i > last:  # only the short runs, rare in a real capture
+                drop[i] = drop[i + 1] = True
+                last = i + 1
+        self.glitches += int(drop.sum() // 2)
+        keep = ~drop
+        if not final and not drop[-1]:  # the last switch's run is not over yet
+            self.held = (index[-1:], rising[-1:])
+            keep[-1] = False
+            upto = int(index[-1])
+        else:
+            self.held = (np.zeros(0, np.int64), np.zeros(0, bool))
+        return index[keep], rising[keep], upto
 
 
 @dataclass
@@ -34,10 +189,16 @@ class Pulses:
         Full hysteresis width, V (the comparator switches at threshold +- hysteresis / 2).
     edge : str
         ``rising``, ``falling`` or ``both``.
-    edges : numpy.ndarray of int64
-        Sample indices of the selected edges, before decimation.
+    count : int
+        Edges found (before decimation).
+    first, last : int or None
+        Samples of the first and last edge.
     glitches : int
         Runs shorter than ``--min-pulse`` merged into their neighbours.
+    edges : numpy.ndarray of int64 or None
+        Every edge, when the scan kept them.
+    head : numpy.ndarray of int64
+        The first edges (for figures).
     """
 
     channel: str
@@ -46,8 +207,12 @@ class Pulses:
     threshold: float
     hysteresis: float
     edge: str
-    edges: np.ndarray
+    count: int = 0
+    first: int | None = None
+    last: int | None = None
     glitches: int = 0
+    edges: np.ndarray | None = None
+    head: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     @property
     def edges_per_pulse(self) -> int:
@@ -55,97 +220,10 @@ class Pulses:
         return 2 if self.edge == "both" else 1
 
 
-def state_levels(raw: np.ndarray, bins: int = HISTOGRAM_BINS) -> tuple[float, float]:
-    """Low and high state levels of a two-level trace, in the trace's own units.
-
-    Parameters
-    ----------
-    raw : numpy.ndarray
-        The samples.
-    bins : int
-        Histogram bins over [min, max].
-
-    Returns
-    -------
-    (float, float)
-        The centres of the most populated bin in the lower and in the upper half of the
-        histogram (MATLAB ``statelevels`` with the ``mode`` statistic).
-    """
-    lo, hi = float(np.min(raw)), float(np.max(raw))
-    if not hi > lo:
-        return lo, hi
-    counts, edges = np.histogram(raw, bins=bins, range=(lo, hi))
-    half = bins // 2
-    centres = 0.5 * (edges[:-1] + edges[1:])
-    return float(centres[np.argmax(counts[:half])]), float(centres[half + np.argmax(counts[half:])])
-
-
-def noise_sigma(raw: np.ndarray, low: float, high: float) -> float:
-    """Standard deviation of the samples within a quarter swing of either level (raw units)."""
-    swing = high - low
-    if not swing > 0:
-        return 0.0
-    step = max(1, raw.size // 200_000)
-    x = raw[::step].astype(np.float64)
-    near_low = x[np.abs(x - low) < 0.25 * swing] - low
-    near_high = x[np.abs(x - high) < 0.25 * swing] - high
-    resid = np.concatenate([near_low, near_high])
-    return float(np.std(resid)) if resid.size else 0.0
-
-
-def transitions(raw: np.ndarray, lo: float, hi: float, start_high: bool):
-    """Every switch of a hysteresis comparator.
-
-    The output goes high at the first sample above ``hi`` after being low, and low at the first
-    sample below ``lo`` after being high; it starts in ``start_high``.
-
-    Returns
-    -------
-    index : numpy.ndarray of int64
-        Samples at which the output switches (never sample 0).
-    rising : numpy.ndarray of bool
-        True where the switch is to high. The switches alternate.
-    """
-    decided = (raw > hi).view(np.int8) - (raw < lo).view(np.int8)
-    change = np.flatnonzero(decided[1:] != decided[:-1]) + 1
-    change = change[decided[change] != 0]
-    values = decided[change]
-    prev = np.empty_like(values)
-    if values.size:
-        prev[0] = 1 if start_high else -1
-        prev[1:] = values[:-1]
-    switch = values != prev
-    return change[switch].astype(np.int64), values[switch] > 0
-
-
-def merge_glitches(index: np.ndarray, rising: np.ndarray, min_samples: int):
-    """Merge runs shorter than ``min_samples`` into their neighbours.
-
-    Scanning from the start, a run (high or low) that ends less than ``min_samples`` after it
-    began is removed together with the switch that ends it, so the states stay alternating.
-    The first run (it began before the capture) and the last (it may go on) are kept.
-
-    Returns
-    -------
-    index, rising, glitches
-        The surviving switches and the number of runs removed.
-    """
-    if min_samples <= 1 or index.size < 2:
-        return index, rising, 0
-    short = np.flatnonzero(np.diff(index) < min_samples)
-    drop = np.zeros(index.size, dtype=bool)
-    last = -1
-    for i in short.tolist():  # only the short runs, rare in a real capture
-        if i > last:
-            drop[i] = drop[i + 1] = True
-            last = i + 1
-    keep = ~drop
-    return index[keep], rising[keep], int(drop.sum() // 2)
-
-
-def detect(channel: Channel, threshold: float | None = None, hysteresis: float | None = None,
-           edge: str = "rising", min_pulse_samples: int = 0) -> Pulses:
-    """Levels, comparator and edges of one channel.
+def scan(channel: Channel, threshold: float | None = None, hysteresis: float | None = None,
+         edge: str = "rising", min_pulse_samples: int = 0, sinks=(), keep: bool = False,
+         chunk: int = CHUNK) -> Pulses:
+    """Levels, comparator and edges of one channel, feeding the edges to ``sinks``.
 
     Parameters
     ----------
@@ -158,6 +236,13 @@ def detect(channel: Channel, threshold: float | None = None, hysteresis: float |
     edge : {"rising", "falling", "both"}
     min_pulse_samples : int
         Runs shorter than this many samples are glitches (0: off).
+    sinks : iterable of callables
+        Each is called as ``sink(edges, upto)`` with the edges (int64) of the samples before
+        ``upto`` not passed before, in order.
+    keep : bool
+        Keep every edge in the result's ``edges``.
+    chunk : int
+        Samples per chunk.
 
     Returns
     -------
@@ -165,46 +250,109 @@ def detect(channel: Channel, threshold: float | None = None, hysteresis: float |
     """
     if edge not in EDGE_MODES:
         raise InputError(f"unknown edge mode {edge!r}: use rising, falling or both")
-    raw = channel.raw
-    if raw.dtype.kind == "f" and not np.isfinite(raw).all():
-        bad = int(np.count_nonzero(~np.isfinite(raw)))
-        raise InputError(f"channel {channel.name!r} has {bad} NaN or infinite samples: "
-                         f"clean or cut the capture first")
-    gain, offset = channel.gain, channel.offset
+    raw, gain, offset = channel.raw, channel.gain, channel.offset
     if gain < 0:  # compare in volts; int16 data with a negative gain are rare
         raw, gain, offset = channel.volts(), 1.0, 0.0
-    low_r, high_r = state_levels(raw)
-    low, high = low_r * gain + offset, high_r * gain + offset
+    if np.dtype(raw.dtype).kind == "f":
+        for _, x in chunks(raw, chunk):
+            if not np.isfinite(x).all():
+                raise InputError(f"channel {channel.name!r} has NaN or infinite samples: clean "
+                                 f"or cut the capture first")
+    levels = measure_levels(raw, chunk=chunk)
+    low, high = levels.low * gain + offset, levels.high * gain + offset
     swing = high - low
     if not swing > 0:
         raise InputError(f"channel {channel.name!r} is constant at {low:g} V: no edges "
                          f"(wrong channel? give --channel)")
     mid = 0.5 * (low + high) if threshold is None else float(threshold)
     if hysteresis is None:
-        sigma = noise_sigma(raw, low_r, high_r) * gain
-        hysteresis = min(0.5 * swing, max(0.1 * swing, 6.0 * sigma))
+        hysteresis = min(0.5 * swing, max(0.1 * swing, 6.0 * levels.sigma * gain))
     if hysteresis < 0:
         raise InputError(f"hysteresis must not be negative, got {hysteresis:g} V")
     to_raw = lambda v: (v - offset) / gain  # noqa: E731
-    start_high = bool(raw[0] > to_raw(mid))
-    index, rising = transitions(raw, to_raw(mid - hysteresis / 2), to_raw(mid + hysteresis / 2),
-                                start_high)
-    index, rising, glitches = merge_glitches(index, rising, min_pulse_samples)
-    if edge == "rising":
-        edges = index[rising]
-    elif edge == "falling":
-        edges = index[~rising]
-    else:
-        edges = index
-    return Pulses(channel.name, low, high, mid, float(hysteresis), edge, edges, glitches)
+    start = np.asarray(raw[0:1])[0]
+    comparator = Comparator(to_raw(mid - hysteresis / 2), to_raw(mid + hysteresis / 2),
+                            bool(start > to_raw(mid)), min_pulse_samples)
+    result = Pulses(channel.name, low, high, mid, float(hysteresis), edge)
+    kept = []
+
+    def emit(index, rising, upto):
+        e = index if edge == "both" else index[rising] if edge == "rising" else index[~rising]
+        if e.size:
+            if result.first is None:
+                result.first = int(e[0])
+            result.last = int(e[-1])
+            if result.head.size < 64:
+                result.head = np.concatenate([result.head, e[: 64 - result.head.size]])
+            result.count += int(e.size)
+            if keep:
+                kept.append(e)
+        for sink in sinks:
+            sink(e, upto)
+
+    n = 0
+    for offset_, x in chunks(raw, chunk):
+        emit(*comparator.feed(x, offset_))
+        n = offset_ + x.size
+    emit(*comparator.finish(n))
+    result.glitches = comparator.glitches
+    if keep:
+        result.edges = np.concatenate(kept) if kept else np.zeros(0, np.int64)
+    return result
+
+
+def detect(channel: Channel, threshold: float | None = None, hysteresis: float | None = None,
+           edge: str = "rising", min_pulse_samples: int = 0, chunk: int = CHUNK) -> Pulses:
+    """:func:`scan` keeping every edge (``result.edges``)."""
+    return scan(channel, threshold, hysteresis, edge, min_pulse_samples, keep=True, chunk=chunk)
+
+
+def transitions(raw: np.ndarray, lo: float, hi: float, start_high: bool):
+    """Every switch of a hysteresis comparator over a whole trace: (index, rising)."""
+    index, rising, _ = Comparator(lo, hi, start_high).feed(np.asarray(raw), 0)
+    return index, rising
+
+
+def merge_glitches(index: np.ndarray, rising: np.ndarray, min_samples: int):
+    """Merge runs shorter than ``min_samples`` (see :class:`Comparator`).
+
+    Returns
+    -------
+    index, rising, glitches
+    """
+    c = Comparator(0.0, 0.0, True, min_samples)
+    index, rising, _ = c._merge(index, rising, 0, final=True)
+    return index, rising, c.glitches
+
+
+class Decimator:
+    """Keep edges 0, k, 2k, ... of a stream of edge chunks (the paper's emulation of an
+    encoder with pul/k slots)."""
+
+    def __init__(self, k: int):
+        if k < 1:
+            raise InputError(f"k must be a positive integer, got {k}")
+        self.k, self.seen = k, 0
+
+    def __call__(self, edges: np.ndarray) -> np.ndarray:
+        skip = (-self.seen) % self.k
+        self.seen += edges.size
+        return edges[skip::self.k]
+
+
+def decimate(edges: np.ndarray, k: int) -> np.ndarray:
+    """Keep edges 0, k, 2k, ... of a whole capture."""
+    return Decimator(k)(edges)
 
 
 def pulse_likeness(channel: Channel) -> tuple[float, int]:
-    """How much a channel looks like a pulse train: (fraction of samples near a level, edges)."""
-    raw = channel.raw
+    """How much the start of a channel looks like a pulse train: (fraction of samples near a
+    level, switches), over its first ``LIKENESS_SAMPLES`` samples."""
+    raw = np.asarray(channel.raw[:LIKENESS_SAMPLES])
     if raw.dtype.kind == "f" and not np.isfinite(raw).all():
         return 0.0, 0
-    low, high = state_levels(raw)
+    levels = measure_levels(raw)
+    low, high = levels.low, levels.high
     swing = high - low
     if not swing > 0:
         return 0.0, 0
@@ -222,12 +370,5 @@ def choose_channel(capture: Capture, key: str | int | None = None) -> Channel:
     if len(capture.channels) == 1:
         return capture.channels[0]
     scored = [(pulse_likeness(c), i) for i, c in enumerate(capture.channels)]
-    (score, _), best = max(scored)
+    _, best = max(scored)
     return capture.channels[best]
-
-
-def decimate(edges: np.ndarray, k: int) -> np.ndarray:
-    """Keep edges 0, k, 2k, ... (the paper's emulation of an encoder with pul/k slots)."""
-    if k < 1:
-        raise InputError(f"k must be a positive integer, got {k}")
-    return edges[::k]

@@ -59,7 +59,7 @@ def run_case(folder: str, case: dict, defaults: dict) -> dict:
                         k=int(c.get("k", 1)), methods=parse_methods(str(c.get("methods", "all"))),
                         edge=c.get("edge", "rising"))
     result = estimate_capture(read_capture(os.path.join(folder, c["capture"])), settings)
-    out = {"edges": int(result.pulses.edges.size), "edges_used": result.edges_used,
+    out = {"edges": result.pulses.count, "edges_used": result.edges_used,
            "reference_rev_s": result.reference.speed_rev_s}
     for row in result.rows:
         m = row["method"]

@@ -91,29 +91,24 @@ def sweep_capture(path: str, plan: Plan) -> list[dict]:
     from encspeed_cli.io import read_capture
 
     capture = read_capture(path, fs=plan.fs)
-    base = analysis.Settings(pul=plan.pul, dt=plan.dts[0], methods=list(plan.methods),
-                             channel=plan.channel, threshold=plan.threshold,
-                             hysteresis=plan.hysteresis, edge=plan.edge,
-                             min_pulse=plan.min_pulse, reference_dt=plan.reference_dt)
-    pulses = analysis.condition(capture, base)
-    reference = analysis.reference_speed(pulses, capture.n, capture.fs, plan.pul, base)
+    settings = analysis.Settings(pul=plan.pul, dt=plan.dts[0], methods=list(plan.methods),
+                                 channel=plan.channel, threshold=plan.threshold,
+                                 hysteresis=plan.hysteresis, edge=plan.edge,
+                                 min_pulse=plan.min_pulse, reference_dt=plan.reference_dt)
+    pairs = [(dt, k) for dt in plan.dts for k in plan.ks]
+    pulses, reference, runs = analysis.scan_capture(capture, settings, pairs)
     voltage = voltage_from_name(path)
     if voltage is None and isinstance(capture.metadata.get("voltage"), (int, float)):
         voltage = float(capture.metadata["voltage"])
     rows = []
-    for dt in plan.dts:
-        for k in plan.ks:
-            D, omega_lim, kept, est = analysis.analyse_edges(
-                pulses.edges, capture.n, capture.fs, plan.pul, pulses.edges_per_pulse, dt, k,
-                plan.methods)
-            for e in est.values():
-                row = analysis.summarize(e, reference.speed_rev_s, omega_lim, D)
-                rows.append({"capture": path, "voltage_v": voltage, "dt_s": dt, "k": k,
-                             "reference_rev_s": reference.speed_rev_s,
-                             "reference_method": reference.method, **row,
-                             "omega_lim_rev_s": omega_lim, "fs_hz": capture.fs,
-                             "channel": pulses.channel,
-                             "edges": int(pulses.edges.size), "edges_used": int(kept.size)})
+    for run in runs:
+        for row in analysis.run_rows(run, reference):
+            rows.append({"capture": path, "voltage_v": voltage, "dt_s": run.dt, "k": run.k,
+                         "reference_rev_s": reference.speed_rev_s,
+                         "reference_method": reference.method, **row,
+                         "omega_lim_rev_s": run.omega_lim, "fs_hz": capture.fs,
+                         "channel": pulses.channel, "edges": pulses.count,
+                         "edges_used": run.edges_used})
     return rows
 
 

@@ -76,9 +76,17 @@ class TestSampledBound:
 
 
 def constant_train(P, phase, n):
-    """Edges at ceil(phase + m P) for a train that began before the capture."""
-    m = np.arange(-int(phase / P) - 2, int((n - phase) / P) + 2)
-    e = np.ceil(phase + m * P).astype(np.int64)
+    """Edges at ceil(phase + m P) for a train that began before the capture, computed
+    exactly: P and phase are taken as fractions (to 1e-7), so a true edge that falls on a
+    sample is seen there and not one sample late through float rounding."""
+    from fractions import Fraction
+
+    Pf = Fraction(P).limit_denominator(10**7)
+    ph = Fraction(phase).limit_denominator(10**7)
+    den = Pf.denominator * ph.denominator
+    a, b = ph.numerator * Pf.denominator, Pf.numerator * ph.denominator  # (a + m b) / den
+    m = np.arange(-int(phase / P) - 2, int((n - phase) / P) + 2, dtype=np.int64)
+    e = -((-(a + m * b)) // den)  # exact ceil
     return e[(e > 0) & (e < n)]
 
 
@@ -105,6 +113,8 @@ def test_sampled_edges_within_sampled_bound(r, phase, D):
     within its sampled bound."""
     P = D / r
     assume(P >= 2)
+    for x in (P, r):  # periods within 1e-9 of whole are whole for the bound (its docstring)
+        assume(x == round(x) or abs(x - round(x)) > 1e-9 * x)
     n = int(P * 30 + 6 * D)
     edges = constant_train(P, phase, n)
     got = estimators.run(estimators.METHODS, edges, n, D, 1.0)
@@ -138,15 +148,16 @@ def test_sampled_bound_is_reached_for_some_phase(r):
 def test_sync_settles_where_fixed_time_alternates():
     """The paper's headline claim on a simulated capture at 1.2 omega_lim."""
     from encspeed_cli import simulate
-    from encspeed_cli.analysis import Settings, analyse_edges, condition
+    from encspeed_cli.analysis import Settings, scan_capture
     from encspeed_cli.capture import Capture, Channel
 
     arrays, scalars, _ = simulate.simulate(simulate.Model(profile="constant:7.5",
                                                           duration_s=2.0).ideal())
     cap = Capture("sim", [Channel("data", arrays["data"])], fs=scalars["fs"])
-    pulses = condition(cap, Settings(pul=160, dt=1e-3))
-    _, omega_lim, _, est = analyse_edges(pulses.edges, cap.n, cap.fs, 160, 1, 1e-3, 1,
-                                         ["fixed-time", "sync-harmonic"])
+    settings = Settings(pul=160, dt=1e-3, methods=["fixed-time", "sync-harmonic"],
+                        reference="mt")
+    _, _, (run,) = scan_capture(cap, settings, [(1e-3, 1)], keep=True)
+    omega_lim, est = run.omega_lim, run.bank.estimates()
     assert omega_lim == pytest.approx(6.25)
     assert sorted(set(est["fixed-time"].speed.tolist())) == [6.25, 12.5]
     harmonic = set(np.round(est["sync-harmonic"].speed, 12).tolist())

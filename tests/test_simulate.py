@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from encspeed_cli import simulate as sim
-from encspeed_cli.analysis import Settings, condition, estimate_capture
+from encspeed_cli.analysis import Settings, estimate_capture, scan_capture
 from encspeed_cli.io import read_capture
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -112,15 +112,15 @@ def test_ideal_is_clean_square_wave():
 @pytest.mark.parametrize("profile,lo,hi", [("ramp:2:20", 2, 20), ("step:5:10", 5, 10),
                                            ("sine:10:3:2", 7, 13)])
 def test_profiles_follow_truth(profile, lo, hi):
-    from encspeed_cli.analysis import analyse_edges
     from encspeed_cli.capture import Capture, Channel
 
     arrays, scalars, truth = sim.simulate(sim.Model(profile=profile, duration_s=2.0).ideal())
     assert truth["speed_rev_s"].min() == pytest.approx(lo, abs=0.05)
     assert truth["speed_rev_s"].max() == pytest.approx(hi, abs=0.05)
     cap = Capture("p", [Channel("data", arrays["data"])], fs=scalars["fs"])
-    pulses = condition(cap, Settings(pul=160, dt=1e-3))
-    _, _, _, est = analyse_edges(pulses.edges, cap.n, cap.fs, 160, 1, 0.01, 1, ["mt"])
+    _, _, (run,) = scan_capture(cap, Settings(pul=160, dt=0.01, methods=["mt"]), [(0.01, 1)],
+                                keep=True)
+    est = run.bank.estimates()
     # an mt estimate is the mean speed over its 10 ms window: compare it with the truth at
     # the window's middle, half a window before it is known
     t = est["mt"].time / cap.fs - 0.005

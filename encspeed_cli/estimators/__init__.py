@@ -1,7 +1,8 @@
-"""Every speed estimator of SPEC section 2, behind one call: :func:`run`.
+"""Every speed estimator of SPEC section 2 behind one interface: :class:`Bank` and :func:`run`.
 
-Each takes the kept edge samples, the capture length n, ``D = dt / ts`` and ``omega_lim``
-(rev/s), and returns :class:`~encspeed_cli.estimators.base.Estimates`.
+Each estimator family is a streaming state machine over edge sample indices
+(:mod:`~encspeed_cli.estimators.base`); a Bank feeds the families the asked methods need,
+keeps each method's statistics and, if asked, every estimate.
 """
 
 from __future__ import annotations
@@ -9,15 +10,14 @@ from __future__ import annotations
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.estimators import counting, sync
-from encspeed_cli.estimators.base import Estimates
+from encspeed_cli.estimators.base import Accumulator, Estimates
+from encspeed_cli.estimators.counting import ChangeTicks, FixedTime, Intervals
+from encspeed_cli.estimators.sync import Sync
 
 #: Method names in the order tables show them.
 METHODS = ("fixed-time", "fixed-space", "period", "sync-upper", "sync-lower", "sync-harmonic",
            "s-method", "mt")
-
-_SINGLE = {"fixed-time": counting.fixed_time, "fixed-space": counting.fixed_space,
-           "period": counting.period, "s-method": counting.s_method, "mt": counting.mt}
+FAMILIES = (FixedTime, Intervals, Sync, ChangeTicks)
 
 
 def parse_methods(text: str) -> list[str]:
@@ -32,8 +32,47 @@ def parse_methods(text: str) -> list[str]:
     return list(dict.fromkeys(names))
 
 
+class Bank:
+    """The asked estimators at one (D, omega_lim), fed edge chunks in order.
+
+    Parameters
+    ----------
+    methods : iterable of str
+    D : int
+        dt in samples.
+    omega_lim : float
+        Limit speed, rev/s.
+    keep : bool
+        Keep every estimate (for series and plots); otherwise only the statistics.
+    """
+
+    def __init__(self, methods, D: int, omega_lim: float, keep: bool = True):
+        self.methods = list(methods)
+        self.families = [f(D, omega_lim) for f in FAMILIES
+                         if any(m in f.methods for m in self.methods)]
+        self.stats = {m: Accumulator() for m in self.methods}
+        self.parts: dict[str, list] | None = {m: [] for m in self.methods} if keep else None
+
+    def feed(self, edges: np.ndarray, upto: int) -> None:
+        """Edges (int64 samples, increasing) of the samples before ``upto`` not fed before."""
+        for family in self.families:
+            for method, parts in family.feed(edges, upto).items():
+                if method not in self.stats:
+                    continue
+                for part in parts:
+                    self.stats[method].add(part.speed)
+                    if self.parts is not None:
+                        self.parts[method].append(part)
+
+    def estimates(self) -> dict[str, Estimates]:
+        """Every kept estimate, by method, in the asked order."""
+        if self.parts is None:
+            raise ValueError("this Bank was made with keep=False")
+        return {m: Estimates.join(m, self.parts[m]) for m in self.methods}
+
+
 def run(methods, edges: np.ndarray, n: int, D: int, omega_lim: float) -> dict[str, Estimates]:
-    """Run the named estimators on one set of kept edges.
+    """Run the named estimators over the kept edges of a whole capture.
 
     Parameters
     ----------
@@ -50,19 +89,10 @@ def run(methods, edges: np.ndarray, n: int, D: int, omega_lim: float) -> dict[st
     Returns
     -------
     dict of str -> Estimates
-        In the order of ``methods``.
     """
-    edges = np.asarray(edges, dtype=np.int64)
-    out: dict[str, Estimates] = {}
-    synced = None
-    for name in methods:
-        if name in sync.METHODS:
-            if synced is None:
-                synced = sync.estimates(edges, n, D, omega_lim)
-            out[name] = synced[name]
-        else:
-            out[name] = _SINGLE[name](edges, n, D, omega_lim)
-    return out
+    bank = Bank(methods, D, omega_lim)
+    bank.feed(np.asarray(edges, dtype=np.int64), n)
+    return bank.estimates()
 
 
-__all__ = ["METHODS", "Estimates", "parse_methods", "run"]
+__all__ = ["METHODS", "Bank", "Estimates", "parse_methods", "run"]

@@ -1,4 +1,11 @@
-"""The result every estimator returns."""
+"""What every estimator returns and accumulates, and the protocol of its streaming form.
+
+Every estimator is a state machine over edge sample indices. Its streaming form is fed the
+edges in order, in chunks: ``feed(edges, upto)`` takes the edges of samples ``< upto`` not fed
+before, and returns the estimates that became final; ``upto`` is the number of samples seen,
+so feeding everything at once with ``upto = n`` is the whole capture. The results do not
+depend on how the edges were cut into chunks.
+"""
 
 from __future__ import annotations
 
@@ -6,10 +13,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+EMPTY = np.zeros(0, dtype=np.int64)
+#: Estimates are summed in blocks of this many, in order, so that a mean does not depend on
+#: how the capture was cut into chunks.
+SUM_BLOCK = 1 << 16
+
 
 @dataclass
 class Estimates:
-    """The estimates of one method over one capture.
+    """The estimates of one method over one capture (or one chunk of it).
 
     Attributes
     ----------
@@ -30,3 +42,56 @@ class Estimates:
 
     def __len__(self) -> int:
         return int(self.speed.size)
+
+    @staticmethod
+    def join(method: str, parts: list) -> "Estimates":
+        """Concatenate chunks of one method's estimates."""
+        if not parts:
+            return Estimates(method, EMPTY.copy(), np.zeros(0))
+        keys = parts[0].counts.keys()
+        return Estimates(method, np.concatenate([p.time for p in parts]),
+                         np.concatenate([p.speed for p in parts]),
+                         {k: np.concatenate([p.counts[k] for p in parts]) for k in keys})
+
+
+class Accumulator:
+    """Running count, mean, min and max of a stream of estimates (rev/s).
+
+    The sum is taken over fixed blocks of :data:`SUM_BLOCK` estimates in order, so the mean is
+    the same to the last bit whatever the chunking of the input.
+    """
+
+    def __init__(self):
+        self.count = 0
+        self.total = 0.0
+        self.min = np.inf
+        self.max = -np.inf
+        self._block: list[np.ndarray] = []
+        self._in_block = 0
+
+    def add(self, speed: np.ndarray) -> None:
+        if speed.size == 0:
+            return
+        self.count += int(speed.size)
+        self.min = min(self.min, float(speed.min()))
+        self.max = max(self.max, float(speed.max()))
+        while speed.size:
+            take = SUM_BLOCK - self._in_block
+            self._block.append(speed[:take])
+            self._in_block += min(take, speed.size)
+            speed = speed[take:]
+            if self._in_block == SUM_BLOCK:
+                self._flush()
+
+    def _flush(self) -> None:
+        if self._block:
+            self.total += float(np.sum(np.concatenate(self._block)))
+        self._block, self._in_block = [], 0
+
+    @property
+    def mean(self) -> float | None:
+        if not self.count:
+            return None
+        if self._block:
+            self._flush()
+        return self.total / self.count

@@ -1,18 +1,18 @@
-"""Estimators that count on the free-running dt clock: fixed-time, fixed-space, s-method.
+"""Estimators that count on the free-running dt clock, and the period (T) method.
 
-All take the kept edge samples ``edges`` (int64, increasing), the capture length ``n``
-(samples), ``D = dt / ts`` (samples) and ``omega_lim = k / (pul * dt)`` (rev/s). Ticks are
-at samples D, 2D, 3D, ...; an estimate known at sample n or later does not exist.
+Each is a streaming state machine (see :mod:`encspeed_cli.estimators.base`) built with
+``D = dt / ts`` (samples) and ``omega_lim = k / (pul * dt)`` (rev/s). Ticks are at samples
+D, 2D, 3D, ...; an estimate known at sample n or later does not exist.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from encspeed_cli.estimators.base import Estimates
+from encspeed_cli.estimators.base import EMPTY, Estimates
 
 
-def fixed_time(edges: np.ndarray, n: int, D: int, omega_lim: float) -> Estimates:
+class FixedTime:
     """M method: ``Nep_j * omega_lim`` over windows ``[jD, (j+1)D)``, known at ``(j+1)D``.
 
     Notes
@@ -20,73 +20,116 @@ def fixed_time(edges: np.ndarray, n: int, D: int, omega_lim: float) -> Estimates
     The first window starts at the capture start, so it is warm-up and left out. A window
     without a pulse is an estimate of 0. Paper bound: ``1/n`` above omega_lim.
     """
-    windows = (n - 1) // D  # windows j whose end (j+1)D is < n
-    counts = np.bincount(edges // D, minlength=windows)[:windows]
-    j = np.arange(1, windows, dtype=np.int64)
-    return Estimates("fixed-time", (j + 1) * D, counts[1:].astype(np.float64) * omega_lim,
-                     {"nep": counts[1:]})
+
+    methods = ("fixed-time",)
+
+    def __init__(self, D: int, omega_lim: float):
+        self.D, self.omega_lim = D, omega_lim
+        self.pending = EMPTY
+        self.next_window = 0
+
+    def feed(self, edges: np.ndarray, upto: int) -> dict:
+        D = self.D
+        pending = np.concatenate([self.pending, edges]) if self.pending.size else edges
+        done = (upto - 1) // D  # windows j < done end at (j+1)D <= upto - 1: known
+        out = []
+        if done > self.next_window:
+            first = self.next_window
+            counts = np.bincount(pending // D - first, minlength=done - first)[: done - first]
+            j = np.arange(first, done, dtype=np.int64)
+            keep = j >= 1
+            out.append(Estimates("fixed-time", (j[keep] + 1) * D,
+                                 counts[keep].astype(np.float64) * self.omega_lim,
+                                 {"nep": counts[keep]}))
+            pending = pending[pending >= done * D]
+            self.next_window = done
+        self.pending = pending
+        return {"fixed-time": out}
 
 
-def fixed_space(edges: np.ndarray, n: int, D: int, omega_lim: float) -> Estimates:
-    """T method on the dt clock: ``omega_lim / Ndt`` between consecutive edges.
-
-    Notes
-    -----
-    ``Ndt`` is the number of ticks in ``(e_{m-1}, e_m]``; where it is 0 (more than one pulse
-    per dt) there is no estimate. Known at ``e_m``. Paper bound: ``1/N`` below omega_lim.
-    """
-    ticks = edges // D
-    ndt = np.diff(ticks)
-    ok = ndt > 0
-    return Estimates("fixed-space", edges[1:][ok], omega_lim / ndt[ok], {"ndt": ndt[ok]})
-
-
-def _change_ticks(edges: np.ndarray, n: int, D: int):
-    """Ticks (indices i, tick at iD < n) at which the count P(i) of edges before iD changes.
-
-    Returns
-    -------
-    ticks : numpy.ndarray of int64
-    P : numpy.ndarray of int64
-        P at each of those ticks.
-    """
-    first_tick = edges // D + 1  # the first tick after each edge sees it
-    ticks, first = np.unique(first_tick, return_index=True)
-    P = np.append(first[1:], first_tick.size)[: ticks.size]
-    valid = ticks * D < n
-    return ticks[valid], P[valid]
-
-
-def s_method(edges: np.ndarray, n: int, D: int, omega_lim: float) -> Estimates:
-    """Tsuji's S method (the paper's eq. 18): update only when the pulse count changes.
+class Intervals:
+    """Fixed-space and period: one estimate per pair of consecutive edges, known at the later.
 
     Notes
     -----
-    At a tick i at which ``P`` changes, with ``Ndt`` ticks since the previous change:
-    ``(P(i) - P(i - Ndt)) / Ndt * omega_lim``, known at ``iD``. The first change only starts it.
+    fixed-space (T method on the dt clock): ``omega_lim / Ndt`` with ``Ndt`` the ticks in
+    ``(e_{m-1}, e_m]``; none where ``Ndt = 0``. Paper bound ``1/N`` below omega_lim.
+    period (T method on the sample clock): ``angle / ((e_m - e_{m-1}) ts)``, which is
+    ``omega_lim * D / (e_m - e_{m-1})``.
     """
-    ticks, P = _change_ticks(edges, n, D)
-    ndt = np.diff(ticks)
-    dp = np.diff(P)
-    return Estimates("s-method", ticks[1:] * D, dp / ndt * omega_lim, {"nep": dp, "ndt": ndt})
+
+    methods = ("fixed-space", "period")
+
+    def __init__(self, D: int, omega_lim: float):
+        self.D, self.omega_lim = D, omega_lim
+        self.last = None
+
+    def feed(self, edges: np.ndarray, upto: int) -> dict:
+        if edges.size == 0:
+            return {"fixed-space": [], "period": []}
+        e = edges if self.last is None else np.concatenate([[self.last], edges])
+        self.last = int(e[-1])
+        ndt = np.diff(e // self.D)
+        ok = ndt > 0
+        return {"fixed-space": [Estimates("fixed-space", e[1:][ok], self.omega_lim / ndt[ok],
+                                          {"ndt": ndt[ok]})],
+                "period": [Estimates("period", e[1:], self.omega_lim * self.D / np.diff(e))]}
 
 
-def mt(edges: np.ndarray, n: int, D: int, omega_lim: float) -> Estimates:
-    """M/T method (Ohmae 1982): pulses counted over a dt, timed on the sample clock.
+class ChangeTicks:
+    """S method (Tsuji et al. 2009, the paper's eq. 18) and M/T method (Ohmae 1982).
 
     Notes
     -----
-    At each tick that sees a newer edge ``E_i`` than last time's ``E_prev``:
-    ``(E_i - E_prev) * angle / ((e[E_i] - e[E_prev]) * ts)``, which is
-    ``(E_i - E_prev) * omega_lim * D / (e[E_i] - e[E_prev])``. Known at the tick; the first
-    tick that sees an edge only sets ``E_prev``.
+    ``P(i)`` counts the edges before the tick ``iD``. At a tick where ``P`` changes, with
+    ``Ndt`` ticks since the previous change: s-method ``(P(i) - P(i - Ndt)) / Ndt * omega_lim``;
+    mt ``(E_i - E_prev) * omega_lim * D / (e[E_i] - e[E_prev])`` with ``E_i`` the last edge
+    before the tick. Both known at ``iD``; the first change only starts them.
     """
-    ticks, P = _change_ticks(edges, n, D)
-    last = P - 1
-    span = np.diff(edges[last])
-    return Estimates("mt", ticks[1:] * D, np.diff(last) * omega_lim * D / span)
+
+    methods = ("s-method", "mt")
+
+    def __init__(self, D: int, omega_lim: float):
+        self.D, self.omega_lim = D, omega_lim
+        self.pending = EMPTY
+        self.seen = 0  # edges counted by ticks already processed
+        self.prev = None  # (tick, P, sample of the last edge) at the last change
+
+    def feed(self, edges: np.ndarray, upto: int) -> dict:
+        D = self.D
+        pending = np.concatenate([self.pending, edges]) if self.pending.size else edges
+        last_tick = (upto - 1) // D  # ticks i with iD <= upto - 1 are known
+        first_tick = pending // D + 1  # the first tick after each edge sees it
+        used = int(np.searchsorted(first_tick, last_tick, side="right"))
+        ticks, first = np.unique(first_tick[:used], return_index=True)
+        P = self.seen + np.append(first[1:], used)[: ticks.size]
+        last_edge = pending[P - self.seen - 1] if ticks.size else EMPTY
+        self.seen += used
+        self.pending = pending[used:]
+        if self.prev is not None and ticks.size:
+            ticks = np.concatenate([[self.prev[0]], ticks])
+            P = np.concatenate([[self.prev[1]], P])
+            last_edge = np.concatenate([[self.prev[2]], last_edge])
+        if ticks.size:
+            self.prev = (int(ticks[-1]), int(P[-1]), int(last_edge[-1]))
+        ndt, dp = np.diff(ticks), np.diff(P)
+        known = ticks[1:] * D
+        return {"s-method": [Estimates("s-method", known, dp / ndt * self.omega_lim,
+                                       {"nep": dp, "ndt": ndt})],
+                "mt": [Estimates("mt", known, dp * self.omega_lim * D / np.diff(last_edge))]}
 
 
-def period(edges: np.ndarray, n: int, D: int, omega_lim: float) -> Estimates:
-    """T method on the sample clock: ``angle / ((e_m - e_{m-1}) * ts)``, known at ``e_m``."""
-    return Estimates("period", edges[1:], omega_lim * D / np.diff(edges))
+def _once(cls, method):
+    def run(edges: np.ndarray, n: int, D: int, omega_lim: float) -> Estimates:
+        return Estimates.join(method, cls(D, omega_lim).feed(np.asarray(edges, np.int64), n)[method])
+
+    run.__name__ = method.replace("-", "_")
+    run.__doc__ = f"{method} over a whole capture (see :class:`{cls.__name__}`)."
+    return run
+
+
+fixed_time = _once(FixedTime, "fixed-time")
+fixed_space = _once(Intervals, "fixed-space")
+period = _once(Intervals, "period")
+s_method = _once(ChangeTicks, "s-method")
+mt = _once(ChangeTicks, "mt")

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from encspeed_cli.estimators.base import Estimates
+from encspeed_cli.estimators.base import EMPTY, Estimates
 
 METHODS = ("sync-upper", "sync-lower", "sync-harmonic")
 
@@ -41,25 +41,8 @@ def orbit(successor: np.ndarray) -> np.ndarray:
     return nodes[: np.searchsorted(nodes, m)]
 
 
-def cycles(edges: np.ndarray, D: int):
-    """The synchronised cycles: ``(s, nep, ndt)`` for each complete cycle.
-
-    Returns
-    -------
-    known : numpy.ndarray of int64
-        ``s_{j+1}``, the sample at which cycle j's estimate is known.
-    nep, ndt : numpy.ndarray of int64
-        Pulses in ``[s_j, s_j + D]`` and ticks in ``(s_j, s_{j+1}]``.
-    """
-    nxt = np.searchsorted(edges, edges + D, side="left")
-    idx = orbit(nxt)
-    s = edges[idx]
-    nep = np.searchsorted(edges, s + D, side="right") - idx
-    return s[1:], nep[:-1], np.diff(s) // D
-
-
-def estimates(edges: np.ndarray, n: int, D: int, omega_lim: float) -> dict[str, Estimates]:
-    """All three synchronized outputs (eq. 1, the lower estimate and their harmonic mean).
+def values(nep: np.ndarray, ndt: np.ndarray, omega_lim: float):
+    """(upper, lower, harmonic) in rev/s from the counts of each cycle.
 
     Notes
     -----
@@ -68,10 +51,45 @@ def estimates(edges: np.ndarray, n: int, D: int, omega_lim: float) -> dict[str, 
     ``omega_m3 = 2 omega_m omega_m2 / (omega_m + omega_m2)``, whose worst relative error
     ``1 / (2n + 1)`` is the minimax.
     """
-    known, nep, ndt = cycles(edges, D)
     upper = nep / ndt * omega_lim
     lower = np.where(nep >= 2, (nep - 1) / ndt, 1.0 / (ndt + 1)) * omega_lim
-    harmonic = 2.0 * upper * lower / (upper + lower)
-    counts = {"nep": nep, "ndt": ndt}
-    return {name: Estimates(name, known, values, counts)
-            for name, values in zip(METHODS, (upper, lower, harmonic))}
+    return upper, lower, 2.0 * upper * lower / (upper + lower)
+
+
+class Sync:
+    """The synchronized state machine over edge chunks.
+
+    It keeps the edges from the open cycle's synchronising pulse on; a cycle is final when
+    the first edge at or after its window's end has been fed.
+    """
+
+    methods = METHODS
+
+    def __init__(self, D: int, omega_lim: float):
+        self.D, self.omega_lim = D, omega_lim
+        self.carry = EMPTY
+
+    def feed(self, edges: np.ndarray, upto: int) -> dict:
+        e = np.concatenate([self.carry, edges]) if self.carry.size else edges
+        D = self.D
+        idx = orbit(np.searchsorted(e, e + D, side="left"))
+        s = e[idx]
+        nep = np.searchsorted(e, s[:-1] + D, side="right") - idx[:-1]
+        ndt = np.diff(s) // D
+        self.carry = e[idx[-1]:] if idx.size else EMPTY
+        counts = {"nep": nep, "ndt": ndt}
+        return {m: [Estimates(m, s[1:], v, counts)]
+                for m, v in zip(METHODS, values(nep, ndt, self.omega_lim))}
+
+
+def cycles(edges: np.ndarray, D: int):
+    """The complete cycles of a whole capture: ``(known, nep, ndt)`` arrays."""
+    est = Sync(D, 1.0).feed(np.asarray(edges), 0)["sync-upper"]
+    est = Estimates.join("sync-upper", est)
+    return est.time, est.counts.get("nep", EMPTY), est.counts.get("ndt", EMPTY)
+
+
+def estimates(edges: np.ndarray, n: int, D: int, omega_lim: float) -> dict[str, Estimates]:
+    """All three synchronized outputs over a whole capture."""
+    out = Sync(D, omega_lim).feed(np.asarray(edges), n)
+    return {m: Estimates.join(m, parts) for m, parts in out.items()}
