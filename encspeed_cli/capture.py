@@ -17,8 +17,9 @@ class Channel:
     ----------
     name : str
         Channel name (variable, dataset, column or probe name).
-    raw : numpy.ndarray
-        The samples as stored (float64, float32, int16, ...), 1-D.
+    raw : numpy.ndarray or LazyColumn
+        The samples as stored (float64, float32, int16, ...), 1-D; a long HDF5 or MATLAB
+        v7.3 trace is a :class:`~encspeed_cli.io.common.LazyColumn`, read chunk by chunk.
     gain, offset : float
         volts = raw * gain + offset.
     """
@@ -30,9 +31,10 @@ class Channel:
 
     def volts(self) -> np.ndarray:
         """The trace in volts as float64 (a copy unless the data already are float64 volts)."""
-        if self.gain == 1.0 and self.offset == 0.0 and self.raw.dtype == np.float64:
-            return self.raw
-        return self.raw.astype(np.float64) * self.gain + self.offset
+        raw = np.asarray(self.raw)
+        if self.gain == 1.0 and self.offset == 0.0 and raw.dtype == np.float64:
+            return raw
+        return raw.astype(np.float64) * self.gain + self.offset
 
 
 @dataclass

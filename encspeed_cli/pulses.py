@@ -27,8 +27,10 @@ NOISE_SAMPLES = 200_000
 LIKENESS_SAMPLES = 1 << 20
 
 
-def chunks(raw, size: int = CHUNK):
-    """(offset, samples) of ``raw`` (an array or a lazy column) in order."""
+def chunks(raw, size: int | None = None):
+    """(offset, samples) of ``raw`` (an array or a lazy column) in order, ``size`` (default
+    :data:`CHUNK`) samples at a time."""
+    size = size or CHUNK
     if hasattr(raw, "chunks"):
         yield from raw.chunks(size)
         return
@@ -45,7 +47,7 @@ class Levels:
     sigma: float
 
 
-def measure_levels(raw, bins: int = HISTOGRAM_BINS, chunk: int = CHUNK) -> Levels:
+def measure_levels(raw, bins: int = HISTOGRAM_BINS, chunk: int | None = None) -> Levels:
     """Low and high state levels and the noise around them, in one pass for integer data.
 
     Returns
@@ -222,7 +224,7 @@ class Pulses:
 
 def scan(channel: Channel, threshold: float | None = None, hysteresis: float | None = None,
          edge: str = "rising", min_pulse_samples: int = 0, sinks=(), keep: bool = False,
-         chunk: int = CHUNK) -> Pulses:
+         chunk: int | None = None) -> Pulses:
     """Levels, comparator and edges of one channel, feeding the edges to ``sinks``.
 
     Parameters
@@ -241,8 +243,8 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
         ``upto`` not passed before, in order.
     keep : bool
         Keep every edge in the result's ``edges``.
-    chunk : int
-        Samples per chunk.
+    chunk : int, optional
+        Samples per chunk (default :data:`CHUNK`).
 
     Returns
     -------
@@ -302,7 +304,7 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
 
 
 def detect(channel: Channel, threshold: float | None = None, hysteresis: float | None = None,
-           edge: str = "rising", min_pulse_samples: int = 0, chunk: int = CHUNK) -> Pulses:
+           edge: str = "rising", min_pulse_samples: int = 0, chunk: int | None = None) -> Pulses:
     """:func:`scan` keeping every edge (``result.edges``)."""
     return scan(channel, threshold, hysteresis, edge, min_pulse_samples, keep=True, chunk=chunk)
 

@@ -22,6 +22,79 @@ META_NAMES = set(RATE_NAMES) | set(PERIOD_NAMES) | {"scale", "offset", "voltage"
 TRUTH_GROUP = "truth"
 
 
+#: Datasets with more samples than this are read lazily, chunk by chunk.
+EAGER_LIMIT = 1 << 24
+
+
+class LazyArray:
+    """An HDF5 dataset holding traces, not read until asked.
+
+    Parameters
+    ----------
+    dataset : h5py.Dataset
+        Kept open with its file.
+    transposed : bool
+        True for MATLAB v7.3, which stores an N x C matrix as C x N.
+    """
+
+    def __init__(self, dataset, transposed: bool = False):
+        self.dataset, self.transposed = dataset, transposed
+        shape = dataset.shape[::-1] if transposed else dataset.shape
+        self.shape, self.dtype = tuple(shape), dataset.dtype
+        self.ndim, self.size = len(shape), int(np.prod(shape))
+
+    def column(self, j: int | None) -> "LazyColumn":
+        """Trace j of an N x C matrix, or the trace of a vector (``j`` None)."""
+        return LazyColumn(self, j)
+
+
+class LazyColumn:
+    """One trace of a :class:`LazyArray`: slicing reads only the samples asked for."""
+
+    def __init__(self, array: LazyArray, j: int | None):
+        self.array, self.j = array, j
+        shape = array.shape
+        if j is None:  # a vector, possibly stored 1 x N or N x 1
+            self.n = max(shape) if len(shape) == 2 else shape[0]
+        else:
+            self.n = shape[0]
+        self.dtype = array.dtype
+        self.shape, self.ndim, self.size = (self.n,), 1, self.n
+
+    def __len__(self) -> int:
+        return self.n
+
+    def _read(self, a: int, b: int) -> np.ndarray:
+        ds, shape = self.array.dataset, self.array.shape
+        if len(shape) == 1:
+            return ds[a:b]
+        j = self.j
+        if j is None:
+            j = 0
+            tall = shape[0] >= shape[1]  # N x 1 (as MATLAB sees it) or 1 x N
+            if not tall:
+                return ds[a:b, 0] if self.array.transposed else ds[0, a:b]
+        return ds[j, a:b] if self.array.transposed else ds[a:b, j]
+
+    def __getitem__(self, key):
+        if isinstance(key, slice) and key.step in (None, 1):
+            a, b, _ = key.indices(self.n)
+            return np.asarray(self._read(a, max(a, b)))
+        return np.asarray(self)[key]
+
+    def __array__(self, dtype=None, copy=None):
+        out = self._read(0, self.n)
+        return out if dtype is None else out.astype(dtype)
+
+    def astype(self, dtype):
+        return np.asarray(self).astype(dtype)
+
+    def chunks(self, size: int):
+        """(offset, samples) in order, ``size`` samples at a time."""
+        for a in range(0, self.n, size):
+            yield a, np.asarray(self._read(a, min(self.n, a + size)))
+
+
 def _scalar(value):
     """``value`` as a Python float if it is one real number, else None."""
     try:
@@ -46,19 +119,31 @@ def rate_from_scalars(scalars: dict) -> tuple[float | None, str]:
     return None, ""
 
 
-def rate_from_time(path: str, name: str, t: np.ndarray) -> float:
-    """The sample rate of a time vector, checked to be uniform to 1 % of a sample period."""
-    t = np.asarray(t, dtype=np.float64).reshape(-1)
-    if t.size < 2:
+def rate_from_time(path: str, name: str, t) -> float:
+    """The sample rate of a time vector, checked to be uniform to 1 % of a sample period
+    (chunk by chunk for a lazy one)."""
+    if not hasattr(t, "chunks"):
+        t = np.asarray(t, dtype=np.float64).reshape(-1)
+    n = len(t)
+    if n < 2:
         raise InputError(f"{path}: time vector {name!r} has fewer than 2 samples")
-    span = t[-1] - t[0]
+    first, last = float(np.asarray(t[0:1])[0]), float(np.asarray(t[n - 1:n])[0])
+    span = last - first
     if not span > 0:
         raise InputError(f"{path}: time vector {name!r} does not increase: give --fs HZ")
-    ts = span / (t.size - 1)
-    step = np.diff(t)
-    if np.max(np.abs(step - ts)) > 0.01 * ts:
+    ts = span / (n - 1)
+    lo, hi, prev = np.inf, -np.inf, None
+    from encspeed_cli.pulses import chunks
+
+    for _, x in chunks(t):
+        x = x.astype(np.float64)
+        step = np.diff(x if prev is None else np.concatenate([prev, x]))
+        if step.size:
+            lo, hi = min(lo, float(step.min())), max(hi, float(step.max()))
+        prev = x[-1:]
+    if max(abs(hi - ts), abs(lo - ts)) > 0.01 * ts:
         raise InputError(f"{path}: time vector {name!r} is not uniform (steps from "
-                         f"{step.min():g} to {step.max():g} s): resample it or give --fs HZ")
+                         f"{lo:g} to {hi:g} s): resample it or give --fs HZ")
     return snap_rate(1.0 / ts)
 
 
@@ -93,12 +178,13 @@ def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = N
     channels: list[Channel] = []
     time_arrays = {}
     for name, arr in arrays.items():
-        arr = np.asarray(arr)
+        lazy = isinstance(arr, LazyArray)
+        arr = arr if lazy else np.asarray(arr)
         base = name.rsplit("/", 1)[-1]
         if arr.dtype.kind not in "biuf" or arr.size < 2:
             continue
         if base in TIME_NAMES:
-            time_arrays[name] = arr
+            time_arrays[name] = arr.column(None) if lazy else arr
             continue
         if base in META_NAMES:
             continue
@@ -112,11 +198,12 @@ def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = N
         gain = 1.0 if gain is None else gain
         offset = 0.0 if offset is None else offset
         if arr.ndim == 1 or (arr.ndim == 2 and 1 in arr.shape):
-            channels.append(Channel(name, arr.reshape(-1), gain, offset))
+            channels.append(Channel(name, arr.column(None) if lazy else arr.reshape(-1), gain,
+                                    offset))
         elif arr.ndim == 2:
             for j in range(arr.shape[1]):
-                channels.append(Channel(f"{name}[{j}]", np.ascontiguousarray(arr[:, j]),
-                                        gain, offset))
+                channels.append(Channel(f"{name}[{j}]", arr.column(j) if lazy else
+                                        np.ascontiguousarray(arr[:, j]), gain, offset))
     if fs is None and time_arrays:
         name, t = next(iter(time_arrays.items()))
         fs = rate_from_time(path, name, t)
@@ -128,7 +215,7 @@ def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = N
     if len(lengths) > 1:
         longest = max(lengths)
         channels = [c for c in channels if len(c.raw) == longest]
-    if channels[0].raw.size < 2:
+    if len(channels[0].raw) < 2:
         raise InputError(f"{path}: the trace is empty")
     metadata = {k: v for k, v in scalars.items() if k not in RATE_NAMES + PERIOD_NAMES}
     return Capture(path=path, channels=channels, fs=fs, fs_source=source, metadata=metadata)

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.io.common import TRUTH_GROUP, atomic_output, build_capture
+from encspeed_cli.io import common
+from encspeed_cli.io.common import TRUTH_GROUP, LazyArray, atomic_output, build_capture
 
 
 def _attrs(obj) -> dict:
@@ -28,7 +29,8 @@ def read_hdf5(path: str):
 
     arrays, scalars, attrs, truth = {}, {}, {}, {}
     try:
-        with h5py.File(path, "r") as f:
+        f = h5py.File(path, "r")
+        with _closing_unless_lazy(f) as lazy:
             scalars.update(_attrs(f))
 
             def visit(name, obj):
@@ -40,6 +42,10 @@ def read_hdf5(path: str):
                     return
                 if obj.size == 1:
                     scalars[name.rsplit("/", 1)[-1]] = float(np.asarray(obj[()]).reshape(-1)[0])
+                elif obj.size > common.EAGER_LIMIT:
+                    arrays[name] = LazyArray(obj)
+                    attrs[name] = _attrs(obj)
+                    lazy.append(name)
                 else:
                     arrays[name] = obj[()]
                     attrs[name] = _attrs(obj)
@@ -52,6 +58,21 @@ def read_hdf5(path: str):
     if truth:
         capture.metadata[TRUTH_GROUP] = truth
     return capture
+
+
+class _closing_unless_lazy:
+    """Close an h5py file on leaving, unless a lazy dataset of it was handed out."""
+
+    def __init__(self, f):
+        self.f, self.lazy = f, []
+
+    def __enter__(self):
+        return self.lazy
+
+    def __exit__(self, kind, value, tb):
+        if kind is not None or not self.lazy:
+            self.f.close()
+        return False
 
 
 def write_hdf5(path: str, arrays: dict, scalars: dict, truth: dict | None = None) -> None:

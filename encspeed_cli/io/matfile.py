@@ -7,7 +7,8 @@ import datetime
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.io.common import TRUTH_GROUP, atomic_output, build_capture
+from encspeed_cli.io import common
+from encspeed_cli.io.common import TRUTH_GROUP, LazyArray, atomic_output, build_capture
 
 _V73_SKIP = ("#refs#", "#subsystem#")
 
@@ -48,9 +49,12 @@ def read_mat(path: str):
 def _read_v73(path: str):
     import h5py
 
+    from encspeed_cli.io.hdf5file import _closing_unless_lazy
+
     arrays, scalars, truth = {}, {}, {}
     try:
-        with h5py.File(path, "r") as f:
+        f = h5py.File(path, "r")
+        with _closing_unless_lazy(f) as lazy:
             for name, obj in f.items():
                 if name in _V73_SKIP:
                     continue
@@ -63,11 +67,13 @@ def _read_v73(path: str):
                 cls = cls.decode() if isinstance(cls, bytes) else str(cls)
                 if cls in ("char", "logical", "cell", "struct") or obj.dtype.kind not in "biuf":
                     continue
-                value = obj[()]
-                if np.ndim(value) == 0 or np.size(value) == 1:
-                    scalars[name] = float(np.asarray(value).reshape(-1)[0])
+                if obj.size == 1:
+                    scalars[name] = float(np.asarray(obj[()]).reshape(-1)[0])
+                elif obj.size > common.EAGER_LIMIT:
+                    arrays[name] = LazyArray(obj, transposed=True)  # MATLAB is column-major
+                    lazy.append(name)
                 else:
-                    arrays[name] = np.asarray(value).T  # MATLAB is column-major
+                    arrays[name] = np.asarray(obj[()]).T
     except InputError:
         raise
     except Exception as exc:
