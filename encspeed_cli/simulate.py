@@ -138,69 +138,96 @@ def _transitions(model: Model, theta_at, rng):
     return angles[order], level[order]
 
 
-def simulate(model: Model) -> tuple[dict, dict, dict]:
-    """Make one capture.
+#: Samples generated at a time.
+BLOCK = 1 << 21
+
+
+def simulate_blocks(model: Model):
+    """Make one capture block by block.
 
     Returns
     -------
-    arrays : dict
-        ``{"data": trace}``: int16 ADC codes (or float64 volts when ``adc`` is off).
+    blocks : Blocks
+        The trace, ``n`` samples of int16 ADC codes (float64 volts when ``adc`` is off),
+        generated ``BLOCK`` samples at a time when iterated.
     scalars : dict
         ``fs``, ``scale`` (V per code, with the ADC), ``voltage`` (when known).
     truth : dict
-        ``t`` (s) and ``speed_rev_s`` at 1 kHz, the true speed profile.
+        ``t`` (s) and ``speed_rev_s`` at 1 kHz, the true speed profile, and
+        ``mean_speed_rev_s``.
+
+    Notes
+    -----
+    The disc, the spikes and each block's noise draw from their own streams, keyed by
+    ``[seed, stream, block]``: the samples are the same whether the capture is made at once
+    or written block by block.
     """
+    from encspeed_cli.io.common import Blocks
+
     if model.pul < 1 or not model.fs_hz > 0 or not model.duration_s > 0:
         raise InputError("pul, fs and duration must be positive")
-    rng = np.random.default_rng(model.seed)
+    disc_rng = np.random.default_rng([model.seed, 0])
+    spike_rng = np.random.default_rng([model.seed, 2])
     n = int(round(model.duration_s * model.fs_hz))
     ts = 1.0 / model.fs_hz
-    # the angle on a fine grid (4 points per sample at most 1e6 points), integrated exactly
-    # for the profile by the trapezoid rule
+    # the angle on a grid of at most 1e6 points (4 per sample), trapezoid-integrated
     grid = np.linspace(0.0, model.duration_s, min(4 * n, 1_000_000) + 1)
     w = speed_profile(model.profile, grid, model.duration_s)
-    theta0 = rng.random()
+    theta0 = disc_rng.random()
     ideal = theta0 + np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(grid))])
     theta = ideal + model.ripple / (2 * np.pi) * np.sin(2 * np.pi * ideal)
-    angles, level = _transitions(model, lambda t: float(np.interp(t, grid, theta)), rng)
+    angles, level = _transitions(model, lambda t: float(np.interp(t, grid, theta)), disc_rng)
     inside = (angles > theta[0]) & (angles < theta[-1])
     angles, level = angles[inside], level[inside]
     t_switch = np.interp(angles, theta, grid)  # theta increases: invert it
-    t = np.arange(n) * ts
-    last = np.searchsorted(t_switch, t, side="right") - 1
     start_high = ((theta[0] * model.pul) % 1.0) < model.duty
-    high = np.where(last >= 0, level[np.maximum(last, 0)], start_high)
+    spikes = spike_rng.poisson(model.spikes_per_s * model.duration_s) if model.spikes_per_s else 0
+    spike_at = np.sort(spike_rng.integers(0, n, spikes))
+    spike_v = spike_rng.choice([-1.0, 1.0], spikes) * spike_rng.uniform(0.3, 1.0, spikes) * \
+        model.spike_v
+    scale = 2 * ADC_RANGE_V / 2 ** ADC_BITS
     lo, hi = model.low_v, model.high_v
-    v = np.where(high, hi, lo).astype(np.float64)
-    if model.rise_time_s > 0:
-        tau = model.rise_time_s / math.log(9.0)
-        since = np.where(last >= 0, t - t_switch[np.maximum(last, 0)], np.inf)
-        settle = np.exp(-since / tau)
-        v -= (np.where(high, hi - lo, lo - hi)) * settle
-    if model.noise_v:
-        v += rng.normal(0.0, model.noise_v, n)
-    if model.spikes_per_s:
-        count = rng.poisson(model.spikes_per_s * model.duration_s)
-        where = rng.integers(0, n, count)
-        v[where] += rng.choice([-1.0, 1.0], count) * rng.uniform(0.3, 1.0, count) * model.spike_v
+
+    def block(offset: int, count: int) -> np.ndarray:
+        t = (offset + np.arange(count)) * ts
+        last = np.searchsorted(t_switch, t, side="right") - 1
+        high = np.where(last >= 0, level[np.maximum(last, 0)], start_high)
+        v = np.where(high, hi, lo).astype(np.float64)
+        if model.rise_time_s > 0:
+            tau = model.rise_time_s / math.log(9.0)
+            since = np.where(last >= 0, t - t_switch[np.maximum(last, 0)], np.inf)
+            v -= np.where(high, hi - lo, lo - hi) * np.exp(-since / tau)
+        if model.noise_v:  # one stream per block, keyed by the seed and the block's index
+            v += np.random.default_rng([model.seed, 1, offset // BLOCK]).normal(
+                0.0, model.noise_v, count)
+        a, b = np.searchsorted(spike_at, [offset, offset + count])
+        np.add.at(v, spike_at[a:b] - offset, spike_v[a:b])
+        if not model.adc:
+            return v
+        codes = np.clip(np.round(v / scale), -(2 ** (ADC_BITS - 1)), 2 ** (ADC_BITS - 1) - 1)
+        return codes.astype(np.int16)
+
+    dtype = np.int16 if model.adc else np.float64
+    blocks = Blocks(n, dtype, lambda: ((o, block(o, min(BLOCK, n - o)))
+                                       for o in range(0, n, BLOCK)))
     scalars = {"fs": model.fs_hz}
     if model.adc:
-        scale = 2 * ADC_RANGE_V / 2 ** ADC_BITS
-        codes = np.clip(np.round(v / scale), -(2 ** (ADC_BITS - 1)), 2 ** (ADC_BITS - 1) - 1)
-        data = codes.astype(np.int16)
         scalars["scale"] = scale
-    else:
-        data = v
     if model.voltage_v is not None:
         scalars["voltage"] = model.voltage_v
     t_truth = np.arange(0.0, model.duration_s, 1.0 / TRUTH_RATE_HZ)
     speed = speed_profile(model.profile, t_truth, model.duration_s)
     ideal_at = np.interp(t_truth, grid, ideal)
-    speed = speed * (1 + model.ripple * np.cos(2 * np.pi * ideal_at))
-    truth = {"t": t_truth, "speed_rev_s": speed}
-    scalars_mean = (theta[-1] - theta[0]) / model.duration_s
-    truth["mean_speed_rev_s"] = np.array([scalars_mean])
-    return {"data": data}, scalars, truth
+    truth = {"t": t_truth, "speed_rev_s": speed * (1 + model.ripple * np.cos(2 * np.pi * ideal_at)),
+             "mean_speed_rev_s": np.array([(theta[-1] - theta[0]) / model.duration_s])}
+    return blocks, scalars, truth
+
+
+def simulate(model: Model) -> tuple[dict, dict, dict]:
+    """Make one capture in memory: ``({"data": trace}, scalars, truth)`` (see
+    :func:`simulate_blocks`)."""
+    blocks, scalars, truth = simulate_blocks(model)
+    return {"data": blocks.array()}, scalars, truth
 
 
 def write(path: str, model: Model, mat_version: str = "5") -> dict:
@@ -214,8 +241,10 @@ def write(path: str, model: Model, mat_version: str = "5") -> dict:
     from encspeed_cli.io import format_for, write_capture
 
     fmt = format_for(path)
-    arrays, scalars, truth = simulate(model)
+    blocks, scalars, truth = simulate_blocks(model)
     extra = {"version": mat_version} if fmt.name == "mat" else {}
+    streams = fmt.name == "hdf5" or (fmt.name == "mat" and mat_version == "7.3")
+    arrays = {"data": blocks if streams else blocks.array()}
     if fmt.name == "csv" and "scale" in scalars:  # CSV holds volts, readable by anyone
         arrays = {"volts": arrays["data"] * scalars.pop("scale")}
     write_capture(path, arrays, scalars, truth, **extra)

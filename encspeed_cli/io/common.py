@@ -95,6 +95,31 @@ class LazyColumn:
             yield a, np.asarray(self._read(a, min(self.n, a + size)))
 
 
+class Blocks:
+    """A trace made block by block (the simulator's), for writers that can stream it.
+
+    ``make()`` returns an iterator of ``(offset, samples)``.
+    """
+
+    def __init__(self, n: int, dtype, make):
+        self.n, self.dtype, self.make = n, np.dtype(dtype), make
+        self.ndim, self.shape = 1, (n,)
+
+    def array(self) -> np.ndarray:
+        out = np.empty(self.n, self.dtype)
+        for offset, x in self.make():
+            out[offset:offset + x.size] = x
+        return out
+
+    def fill(self, dataset, transposed: bool = False) -> None:
+        """Write every block into a dataset of shape (n,) or, transposed, (1, n)."""
+        for offset, x in self.make():
+            if transposed:
+                dataset[0, offset:offset + x.size] = x
+            else:
+                dataset[offset:offset + x.size] = x
+
+
 def _scalar(value):
     """``value`` as a Python float if it is one real number, else None."""
     try:

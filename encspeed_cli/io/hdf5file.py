@@ -6,7 +6,7 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import common
-from encspeed_cli.io.common import TRUTH_GROUP, LazyArray, atomic_output, build_capture
+from encspeed_cli.io.common import TRUTH_GROUP, Blocks, LazyArray, atomic_output, build_capture
 
 
 def _attrs(obj) -> dict:
@@ -82,7 +82,12 @@ def write_hdf5(path: str, arrays: dict, scalars: dict, truth: dict | None = None
     with atomic_output(path, mode=None) as tmp:
         with h5py.File(tmp, "w") as f:
             for name, a in arrays.items():
-                f.create_dataset(name, data=a, compression="gzip", shuffle=True, chunks=True)
+                if isinstance(a, Blocks):
+                    ds = f.create_dataset(name, shape=a.shape, dtype=a.dtype, compression="gzip",
+                                          shuffle=True, chunks=(min(a.n, 1 << 18),))
+                    a.fill(ds)
+                else:
+                    f.create_dataset(name, data=a, compression="gzip", shuffle=True, chunks=True)
             for name, v in scalars.items():
                 f.attrs[name] = float(v)
             if truth:

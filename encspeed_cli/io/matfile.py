@@ -8,7 +8,7 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import common
-from encspeed_cli.io.common import TRUTH_GROUP, LazyArray, atomic_output, build_capture
+from encspeed_cli.io.common import TRUTH_GROUP, Blocks, LazyArray, atomic_output, build_capture
 
 _V73_SKIP = ("#refs#", "#subsystem#")
 
@@ -122,9 +122,14 @@ def _write_v73(path, arrays, scalars, truth):
     with atomic_output(path, mode=None) as tmp:
         with h5py.File(tmp, "w", userblock_size=512) as f:
             for name, a in arrays.items():
-                a = a.reshape(-1, 1) if a.ndim == 1 else a
-                ds = f.create_dataset(name, data=a.T, compression="gzip", shuffle=True,
-                                      chunks=True)
+                if isinstance(a, Blocks):  # an N x 1 column, stored 1 x N
+                    ds = f.create_dataset(name, shape=(1, a.n), dtype=a.dtype, compression="gzip",
+                                          shuffle=True, chunks=(1, min(a.n, 1 << 18)))
+                    a.fill(ds, transposed=True)
+                else:
+                    a = a.reshape(-1, 1) if a.ndim == 1 else a
+                    ds = f.create_dataset(name, data=a.T, compression="gzip", shuffle=True,
+                                          chunks=True)
                 ds.attrs["MATLAB_class"] = np.bytes_(classes.get(a.dtype.str[1:], "double"))
             for name, v in scalars.items():
                 ds = f.create_dataset(name, data=np.array([[float(v)]]))
