@@ -172,8 +172,8 @@ def run(paths, plan: Plan, output: str | None = None, jobs: int = 1, resume: boo
     def finish(path, rows, error):
         if error is None:
             result.rows.extend(rows)
-            result.rows = _ordered(result.rows, captures, plan.methods)
             if output:
+                result.rows = _ordered(result.rows, captures, plan.methods)
                 write_rows(output, result)
         else:
             result.failed.append((path, error))
@@ -188,6 +188,7 @@ def run(paths, plan: Plan, output: str | None = None, jobs: int = 1, resume: boo
             futures = [pool.submit(_run_one, path, plan) for path in captures_todo]
             for future in as_completed(futures):
                 finish(*future.result())
+    result.rows = _ordered(result.rows, captures, plan.methods)
     if output and not result.rows and not os.path.exists(output):
         write_rows(output, result)
     return result

@@ -110,3 +110,30 @@ def test_mean_does_not_depend_on_chunking():
         b.add(v[start:cut])
         start = cut
     assert a.mean == b.mean and a.count == b.count and a.min == b.min and a.max == b.max
+
+
+def test_large_csv_spilled_equals_in_memory(tmp_path, monkeypatch):
+    from encspeed_cli.io import csvfile
+
+    x = noisy_trace()
+    path = str(tmp_path / "c.csv")
+    with open(path, "w") as f:
+        f.write("# voltage = 7\n")
+        np.savetxt(f, np.column_stack([np.arange(x.size) / 10_000.0, x]), delimiter=",",
+                   header="time,enc", comments="", fmt="%.9g")
+    settings = Settings(pul=16, dt=0.005, min_pulse=3e-4, reference_dt=0.5)
+    eager = estimate_capture(read_capture(path), settings)
+    monkeypatch.setattr(csvfile, "EAGER_BYTES", 0)
+    monkeypatch.setattr(csvfile, "BLOCK_BYTES", 4096)  # blocks of ~300 rows
+    monkeypatch.setattr(pulses, "CHUNK", 777)
+    cap = read_capture(path)
+    assert type(cap.channels[0].raw).__name__ == "FileColumn"
+    assert cap.fs == 10_000.0 and cap.metadata["voltage"] == 7
+    lazy = estimate_capture(cap, settings)
+    same(lazy.estimates, eager.estimates)
+    assert lazy.rows == eager.rows
+    truncated = tmp_path / "t.csv"
+    text = open(path).read()
+    truncated.write_text(text[: text.rindex(",")])  # the last row lost its second column
+    with pytest.raises(Exception, match="truncated"):
+        read_capture(str(truncated))

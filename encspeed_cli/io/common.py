@@ -48,33 +48,30 @@ class LazyArray:
         return LazyColumn(self, j)
 
 
-class LazyColumn:
-    """One trace of a :class:`LazyArray`: slicing reads only the samples asked for."""
+class Column:
+    """A 1-D trace read on demand: slicing reads only the samples asked for.
 
-    def __init__(self, array: LazyArray, j: int | None):
-        self.array, self.j = array, j
-        shape = array.shape
-        if j is None:  # a vector, possibly stored 1 x N or N x 1
-            self.n = max(shape) if len(shape) == 2 else shape[0]
-        else:
-            self.n = shape[0]
-        self.dtype = array.dtype
-        self.shape, self.ndim, self.size = (self.n,), 1, self.n
+    Subclasses give ``n``, ``dtype`` and ``_read(a, b)``.
+    """
+
+    n: int
+    dtype: np.dtype
+
+    @property
+    def shape(self):
+        return (self.n,)
+
+    ndim = 1
+
+    @property
+    def size(self) -> int:
+        return self.n
 
     def __len__(self) -> int:
         return self.n
 
     def _read(self, a: int, b: int) -> np.ndarray:
-        ds, shape = self.array.dataset, self.array.shape
-        if len(shape) == 1:
-            return ds[a:b]
-        j = self.j
-        if j is None:
-            j = 0
-            tall = shape[0] >= shape[1]  # N x 1 (as MATLAB sees it) or 1 x N
-            if not tall:
-                return ds[a:b, 0] if self.array.transposed else ds[0, a:b]
-        return ds[j, a:b] if self.array.transposed else ds[a:b, j]
+        raise NotImplementedError
 
     def __getitem__(self, key):
         if isinstance(key, slice) and key.step in (None, 1):
@@ -83,7 +80,7 @@ class LazyColumn:
         return np.asarray(self)[key]
 
     def __array__(self, dtype=None, copy=None):
-        out = self._read(0, self.n)
+        out = np.asarray(self._read(0, self.n))
         return out if dtype is None else out.astype(dtype)
 
     def astype(self, dtype):
@@ -93,6 +90,49 @@ class LazyColumn:
         """(offset, samples) in order, ``size`` samples at a time."""
         for a in range(0, self.n, size):
             yield a, np.asarray(self._read(a, min(self.n, a + size)))
+
+
+class LazyColumn(Column):
+    """One trace of a :class:`LazyArray` (an HDF5 dataset)."""
+
+    def __init__(self, array: LazyArray, j: int | None):
+        self.array, self.j = array, j
+        shape = array.shape
+        if j is None:  # a vector, possibly stored 1 x N or N x 1
+            self.n = max(shape) if len(shape) == 2 else shape[0]
+        else:
+            self.n = shape[0]
+        self.dtype = array.dtype
+
+    def _read(self, a: int, b: int) -> np.ndarray:
+        ds, shape = self.array.dataset, self.array.shape
+        if len(shape) == 1:
+            return ds[a:b]
+        j = self.j
+        if j is None:
+            j = 0
+            if shape[0] < shape[1]:  # a 1 x N vector as MATLAB sees it
+                return ds[a:b, 0] if self.array.transposed else ds[0, a:b]
+        return ds[j, a:b] if self.array.transposed else ds[a:b, j]
+
+
+class FileColumn(Column):
+    """A float64 trace spilled to an anonymous temporary file (a large CSV's columns)."""
+
+    def __init__(self):
+        import tempfile
+
+        self.file = tempfile.TemporaryFile()
+        self.n, self.dtype = 0, np.dtype(np.float64)
+
+    def append(self, x: np.ndarray) -> None:
+        self.file.write(np.ascontiguousarray(x, dtype=np.float64).tobytes())
+        self.n += x.size
+
+    def _read(self, a: int, b: int) -> np.ndarray:
+        self.file.flush()
+        raw = os.pread(self.file.fileno(), (b - a) * 8, a * 8)
+        return np.frombuffer(raw, dtype=np.float64)
 
 
 class Blocks:
@@ -118,6 +158,17 @@ class Blocks:
                 dataset[0, offset:offset + x.size] = x
             else:
                 dataset[offset:offset + x.size] = x
+
+
+class _ColumnAsArray:
+    """A Column seen as a 1-D array (for :func:`build_capture`)."""
+
+    def __init__(self, column: Column):
+        self.col, self.dtype = column, column.dtype
+        self.ndim, self.shape, self.size = 1, (column.n,), column.n
+
+    def column(self, j):
+        return self.col
 
 
 def _scalar(value):
@@ -203,7 +254,9 @@ def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = N
     channels: list[Channel] = []
     time_arrays = {}
     for name, arr in arrays.items():
-        lazy = isinstance(arr, LazyArray)
+        if isinstance(arr, Column):  # a lazy vector: one channel
+            arr = _ColumnAsArray(arr)
+        lazy = isinstance(arr, (LazyArray, _ColumnAsArray))
         arr = arr if lazy else np.asarray(arr)
         base = name.rsplit("/", 1)[-1]
         if arr.dtype.kind not in "biuf" or arr.size < 2:

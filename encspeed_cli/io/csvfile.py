@@ -11,7 +11,13 @@ import re
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.io.common import atomic_output, build_capture
+from encspeed_cli.io import common
+from encspeed_cli.io.common import FileColumn, atomic_output, build_capture
+
+#: CSV files larger than this are parsed in blocks of about this many bytes and their
+#: columns spilled to temporary files, so memory stays bounded.
+EAGER_BYTES = 256 << 20
+BLOCK_BYTES = 16 << 20
 
 _DELIMITERS = (",", ";", "\t", "|")
 _COMMENT_KV = re.compile(r"^#\s*([A-Za-z_][A-Za-z0-9_]*)\s*[:=]\s*([-+0-9.eE]+)\s*$")
@@ -64,19 +70,49 @@ def read_csv(path: str):
     except OSError as exc:
         raise InputError(f"{path}: cannot open ({exc.strerror})") from None
     delimiter, header, scalars = _layout(path, head)
+    skip = _header_row(head) + 1 if header else 0
+    import os
+
+    if os.path.getsize(path) > EAGER_BYTES:
+        columns = _spill(path, delimiter, skip)
+    else:
+        data = _parse(path, path, delimiter, skip)
+        columns = [data[:, j] for j in range(data.shape[1])]
+    if not columns or len(columns[0]) == 0:
+        raise InputError(f"{path}: the CSV file has no data rows")
+    names = header if header and len(header) == len(columns) else [
+        f"ch{j}" for j in range(len(columns))]
+    return build_capture(path, dict(zip(names, columns)), scalars)
+
+
+def _parse(path: str, source, delimiter, skip: int) -> np.ndarray:
     try:
-        data = np.loadtxt(path, delimiter=delimiter, comments="#", ndmin=2,
-                          skiprows=_header_row(head) + 1 if header else 0, dtype=np.float64,
-                          encoding="utf-8-sig")
+        return np.loadtxt(source, delimiter=delimiter, comments="#", ndmin=2, skiprows=skip,
+                          dtype=np.float64, encoding="utf-8-sig")
     except ValueError as exc:
         raise InputError(f"{path}: the CSV rows are not all numeric with the same number of "
                          f"columns ({str(exc).splitlines()[0]}); is the file truncated?") from None
-    if data.size == 0:
-        raise InputError(f"{path}: the CSV file has no data rows")
-    names = header if header and len(header) == data.shape[1] else [
-        f"ch{j}" for j in range(data.shape[1])]
-    arrays = {name: data[:, j] for j, name in enumerate(names)}
-    return build_capture(path, arrays, scalars)
+
+
+def _spill(path: str, delimiter, skip: int) -> list:
+    """Parse a large CSV in blocks of lines into one :class:`FileColumn` per column."""
+    columns = None
+    with open(path, "r", encoding="utf-8-sig", errors="replace") as f:
+        for _ in range(skip):
+            f.readline()
+        while True:
+            lines = f.readlines(BLOCK_BYTES)
+            if not lines:
+                break
+            block = _parse(path, lines, delimiter, 0)
+            if columns is None:
+                columns = [FileColumn() for _ in range(block.shape[1])]
+            if block.shape[1] != len(columns):
+                raise InputError(f"{path}: the CSV rows do not all have {len(columns)} columns; "
+                                 f"is the file truncated?")
+            for j, col in enumerate(columns):
+                col.append(block[:, j])
+    return columns or []
 
 
 def _header_row(lines: list[str]) -> int:
