@@ -341,8 +341,12 @@ def sweep(inputs, pul, dts, ks, method, channel, fs, ts, threshold, hysteresis, 
                    hysteresis=hysteresis, edge=edge, min_pulse=min_pulse or 0.0,
                    reference_dt=reference_dt)
     captures, skipped = sw.collect(inputs)
-    for path in skipped:
-        click.echo(f"skipped {path} (not a capture)", err=True)
+    if skipped:
+        import os.path
+
+        names = [os.path.basename(p) for p in skipped]
+        shown = ", ".join(names[:8]) + (f" and {len(names) - 8} more" if len(names) > 8 else "")
+        click.echo(f"skipped {len(names)} file(s) that are not captures: {shown}", err=True)
     jobs = jobs or os.cpu_count() or 1
     with report.progress_bar(len(captures), "sweep") as advance:
         result = sw.run(inputs, plan, output=output, jobs=jobs, resume=resume,

@@ -64,7 +64,7 @@ def measure_levels(raw, bins: int = HISTOGRAM_BINS, chunk: int | None = None) ->
     integer = np.dtype(raw.dtype).kind in "iu" and np.dtype(raw.dtype).itemsize <= 2
     lo, hi = np.inf, -np.inf
     for offset, x in chunks(raw, chunk):
-        sub.append(x[(-offset) % step::step])
+        sub.append(x[(-offset) % step::step].copy())  # a view would keep the chunk alive
         if integer:
             c = np.bincount(x.astype(np.int64) - np.iinfo(raw.dtype).min,
                             minlength=1 << (8 * np.dtype(raw.dtype).itemsize))

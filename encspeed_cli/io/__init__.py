@@ -33,6 +33,8 @@ class Format:
         return self._get(self.reader)(path)
 
     def write(self, path: str, arrays: dict, scalars: dict, truth: dict | None = None, **kw):
+        if self.writer is None:
+            raise InputError(f"{path}: encspeed reads {self.name} files but does not write them")
         return self._get(self.writer)(path, arrays, scalars, truth, **kw)
 
 
@@ -40,6 +42,10 @@ FORMATS = (
     Format("mat", (".mat",), "encspeed_cli.io.matfile", "read_mat", "write_mat"),
     Format("csv", (".csv",), "encspeed_cli.io.csvfile", "read_csv", "write_csv"),
     Format("hdf5", (".h5", ".hdf5"), "encspeed_cli.io.hdf5file", "read_hdf5", "write_hdf5"),
+    Format("tdms", (".tdms",), "encspeed_cli.io.tdms", "read_tdms", "write_tdms"),
+    Format("sigrok", (".sr",), "encspeed_cli.io.sigrok", "read_sr", None),
+    Format("wav", (".wav",), "encspeed_cli.io.arrays", "read_wav", "write_wav"),
+    Format("numpy", (".npy", ".npz"), "encspeed_cli.io.arrays", "read_npy", "write_npy"),
 )
 
 

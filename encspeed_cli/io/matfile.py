@@ -13,11 +13,23 @@ from encspeed_cli.io.common import TRUTH_GROUP, Blocks, LazyArray, atomic_output
 _V73_SKIP = ("#refs#", "#subsystem#")
 
 
-def read_mat(path: str):
-    """Read a v5 or v7.3 MAT-file into a Capture (sample rate from the file if it has one)."""
+def is_v73(path: str) -> bool:
+    """True for a MAT-file v7.3: its 128-byte header says so (bytes 124-125 hold 0x0200) or
+    it is HDF5 inside. Read from the header, so v5 files need no h5py import."""
+    with open(path, "rb") as f:
+        head = f.read(128)
+    if head[:10] == b"MATLAB 7.3" or head[124:126] in (b"\x00\x02", b"\x02\x00"):
+        return True
+    if head[:6] == b"MATLAB":
+        return False
     import h5py
 
-    if h5py.is_hdf5(path):
+    return h5py.is_hdf5(path)
+
+
+def read_mat(path: str):
+    """Read a v5 or v7.3 MAT-file into a Capture (sample rate from the file if it has one)."""
+    if is_v73(path):
         return _read_v73(path)
     import scipy.io
 

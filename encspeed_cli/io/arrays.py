@@ -1,0 +1,69 @@
+"""NumPy ``.npy``/``.npz`` (``allow_pickle=False``) and WAV captures."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from encspeed_cli.errors import InputError
+from encspeed_cli.io.common import atomic_output, build_capture
+
+
+def read_npy(path: str):
+    """A ``.npy`` array (a vector or the columns of an N x C matrix; the rate comes from
+    ``--fs``), or a ``.npz`` archive whose arrays and scalars are read like a MAT-file's."""
+    try:
+        content = np.load(path, allow_pickle=False)
+    except ValueError as exc:
+        raise InputError(f"{path}: not a plain numeric NumPy file ({exc})") from None
+    except Exception as exc:
+        raise InputError(f"{path}: not a readable NumPy file ({exc}); check that it was "
+                         f"written completely") from None
+    if isinstance(content, np.ndarray):
+        return build_capture(path, {"data": content}, {})
+    with content:
+        arrays, scalars = {}, {}
+        for name in content.files:
+            value = content[name]
+            if value.dtype.kind in "biuf" and value.size == 1:
+                scalars[name] = float(value.reshape(-1)[0])
+            else:
+                arrays[name] = value
+    return build_capture(path, arrays, scalars)
+
+
+def write_npy(path: str, arrays: dict, scalars: dict, truth: dict | None = None) -> None:
+    """``.npz`` with the traces, the scalars and ``truth_*`` arrays; ``.npy`` holds the one
+    trace alone (no rate)."""
+    with atomic_output(path, mode="wb") as f:
+        if path.lower().endswith(".npy"):
+            np.save(f, next(iter(arrays.values())))
+        else:
+            content = {**arrays, **{k: np.float64(v) for k, v in scalars.items()}}
+            np.savez_compressed(f, **content)
+
+
+def read_wav(path: str):
+    """A WAV file (a sound-card DAQ): channels ``ch0``, ``ch1``, ...; full scale is 1.0."""
+    import scipy.io.wavfile
+
+    try:
+        rate, data = scipy.io.wavfile.read(path, mmap=False)
+    except Exception as exc:
+        raise InputError(f"{path}: not a readable WAV file ({exc})") from None
+    gain = 1.0 / (np.iinfo(data.dtype).max + 1) if data.dtype.kind in "iu" else 1.0
+    offset = -1.0 if data.dtype == np.uint8 else 0.0
+    data = data.reshape(data.shape[0], -1)
+    arrays = {f"ch{j}": data[:, j] for j in range(data.shape[1])}
+    capture = build_capture(path, arrays, {"fs": float(rate), "scale": gain, "offset": offset})
+    capture.fs_source = "the WAV header"
+    return capture
+
+
+def write_wav(path: str, arrays: dict, scalars: dict, truth: dict | None = None) -> None:
+    """int16 traces as they are, float traces scaled by 1/10 V (so +-10 V is full scale)."""
+    import scipy.io.wavfile
+
+    data = np.column_stack([a if a.dtype == np.int16 else np.clip(a / 10.0, -1, 1)
+                            .astype(np.float32) for a in arrays.values()])
+    with atomic_output(path, mode=None) as tmp:
+        scipy.io.wavfile.write(tmp, int(round(scalars["fs"])), data.squeeze())

@@ -1,0 +1,68 @@
+"""LabVIEW / NI TDMS captures through npTDMS: channels ``group/channel``, the rate from each
+channel's ``wf_increment`` (s), read lazily in slices."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from encspeed_cli.errors import InputError
+from encspeed_cli.io.common import Column, atomic_output, build_capture
+
+
+class TdmsColumn(Column):
+    """One TDMS channel, read in slices."""
+
+    def __init__(self, channel):
+        self.channel = channel
+        self.n = len(channel)
+        self.dtype = np.dtype(channel.dtype)
+
+    def _read(self, a: int, b: int) -> np.ndarray:
+        return np.asarray(self.channel[a:b])
+
+
+def read_tdms(path: str):
+    """Every numeric channel of a TDMS file (kept open for lazy reading)."""
+    try:
+        from nptdms import TdmsFile
+
+        f = TdmsFile.open(path)
+        arrays, attrs, scalars = {}, {}, {}
+        for key, value in f.properties.items():
+            if isinstance(value, (int, float)):
+                scalars[key] = float(value)
+        for group in f.groups():
+            for channel in group.channels():
+                if np.dtype(channel.dtype).kind not in "biuf" or len(channel) < 2:
+                    continue
+                name = f"{group.name}/{channel.name}"
+                arrays[name] = TdmsColumn(channel)
+                props = channel.properties
+                if "wf_increment" in props and float(props["wf_increment"]) > 0:
+                    attrs[name] = {"ts": float(props["wf_increment"])}
+    except InputError:
+        raise
+    except Exception as exc:
+        raise InputError(f"{path}: not a readable TDMS file ({exc}); check that it was written "
+                         f"completely") from None
+    capture = build_capture(path, arrays, scalars, attrs)
+    if capture.fs_source.startswith("ts ="):
+        capture.fs_source = capture.fs_source.replace("ts =", "wf_increment =", 1)
+    return capture
+
+
+def write_tdms(path: str, arrays: dict, scalars: dict, truth: dict | None = None) -> None:
+    """Traces as channels of group ``encspeed`` with ``wf_increment``; the ADC scale, if any,
+    applied (TDMS users store volts)."""
+    from nptdms import ChannelObject, RootObject, TdmsWriter
+
+    scale = scalars.get("scale", 1.0)
+    props = {"wf_increment": 1.0 / scalars["fs"], "wf_start_offset": 0.0}
+    root = RootObject({k: float(v) for k, v in scalars.items() if k not in ("fs", "scale")})
+    with atomic_output(path, mode=None) as tmp:
+        with TdmsWriter(tmp) as writer:
+            objects = [root] + [ChannelObject("encspeed", name, np.asarray(a, np.float64) * scale
+                                              if np.asarray(a).dtype.kind in "iu" else
+                                              np.asarray(a, np.float64), properties=props)
+                                for name, a in arrays.items()]
+            writer.write_segment(objects)
