@@ -125,5 +125,6 @@ def test_unknown_extension_and_missing_file(tmp_path):
 
 
 def test_registry_lists_every_extension():
-    assert extensions() == [".mat", ".csv", ".h5", ".hdf5"]
-    assert all(f.writer for f in FORMATS)
+    assert extensions() == [".mat", ".csv", ".h5", ".hdf5", ".tdms", ".sr", ".wav", ".npy",
+                            ".npz"]
+    assert [f.name for f in FORMATS if not f.writer] == ["sigrok"]

@@ -191,7 +191,7 @@ def rate_from_scalars(scalars: dict) -> tuple[float | None, str]:
         if name in scalars and _scalar(scalars[name]) is not None:
             ts = _scalar(scalars[name])
             if ts > 0:
-                return 1.0 / ts, f"{name} = {ts:g} s in the file"
+                return snap_rate(1.0 / ts), f"{name} = {ts:g} s in the file"
     return None, ""
 
 
