@@ -141,7 +141,7 @@ def test_npy_and_npz(tmp_path):
 
 def test_simulate_writes_the_new_formats(tmp_path):
     for ext in (".tdms", ".wav", ".npz"):
-        path = str(tmp_path / f"s{ext}")
+        path = str(tmp_path / f"s_{ext[1:]}{ext}")
         r = subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o", path,
                             "--speed", "5", "--duration", "0.3s"], capture_output=True, text=True)
         assert r.returncode == 0, r.stderr
