@@ -51,19 +51,18 @@ class TestSampledBound:
         # SPEC's illustrative JSON: 5.03 rev/s at dt = 1 ms, 10 us: 0.1716
         assert sampled_bound("sync-harmonic", 5.03, 6.25, 100) == pytest.approx(0.17164, abs=1e-5)
 
+    @staticmethod
+    def worst_excess(lo, hi, D=100):
+        """Largest sampled / paper bound of sync-harmonic over speeds in [lo, hi) omega_lim."""
+        return max(sampled_bound("sync-harmonic", r, 1.0, D) /
+                   paper_bound("sync-harmonic", r, 1.0) for r in np.linspace(lo, hi, 4001)[:-1])
+
     def test_exceeds_paper_just_below_omega_lim_by_about_4_percent(self):
-        rs = np.linspace(0.9, 1.0, 4001)[:-1]
-        excess = max(sampled_bound("sync-harmonic", r, 1.0, 100) / paper_bound("sync-harmonic",
-                                                                                 r, 1.0)
-                     for r in rs)
-        assert 1.03 < excess < 1.05
+        assert 1.03 < self.worst_excess(0.9, 1.0) < 1.05
 
     def test_exceeds_by_about_10_percent_below_10_omega_lim(self):
-        rs = np.linspace(9.9, 10.0, 4001)[:-1]
-        excess = max(sampled_bound("sync-harmonic", r, 1.0, 100) / paper_bound("sync-harmonic",
-                                                                                 r, 1.0)
-                     for r in rs)
-        assert 1.08 < excess < 1.12
+        # (2n + 1)(n + 2) = 209 > D + 1 at n = 9
+        assert 1.08 < self.worst_excess(9.9, 10.0) < 1.12
 
     def test_equals_paper_far_from_boundaries_at_integer_period(self):
         # exactly 25 samples per pulse at D = 100: 1/(2n+1) = 1/9 is made and is the worst

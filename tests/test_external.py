@@ -11,7 +11,6 @@ from encspeed_cli.bounds import sampled_bound
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 TACHO = os.path.join(HERE, "data", "tachorpm")
-SHARED = os.path.join(HERE, "..", "..", "shared", "external")
 
 
 def test_period_against_matlab_tachorpm(tmp_path):
@@ -44,6 +43,5 @@ def test_period_against_matlab_tachorpm(tmp_path):
     assert rmse / np.ptp(ref[:, 1]) < 0.025  # under 2.5 % of the 2400 rpm range
     assert rpm[0] == pytest.approx(600, rel=0.05) and rpm[-1] == pytest.approx(3000, rel=0.05)
 
-
-def test_1mhz_clock_sigrok():
-    pytest.skip("needs the sigrok .sr reader, added by the 'beyond the paper' issue")
+# The sigrok recordings (1 MHz clock, Smoothieware steppers) are tested in
+# tests/test_more_readers.py, with the .sr reader.
