@@ -45,6 +45,9 @@ class Settings:
     reference : None, "mt" or float
         None: sync-harmonic at ``reference_dt``; ``"mt"``: mt over the whole capture; a number:
         that speed in rev/s.
+    subsample : bool
+        Interpolate edge times between samples for period and mt (the count-based estimators
+        and the reference run keep the sample of each edge).
     """
 
     pul: int
@@ -58,6 +61,7 @@ class Settings:
     min_pulse: float = 0.0
     reference_dt: float = 2.0
     reference: object = None
+    subsample: bool = False
 
     def __post_init__(self):
         if not (isinstance(self.pul, (int, np.integer)) and self.pul > 0):
@@ -92,10 +96,13 @@ class Run:
     decimator: Decimator
     edges_used: int = 0
 
-    def __call__(self, edges: np.ndarray, upto: int) -> None:
-        kept = self.decimator(edges)
+    def __call__(self, edges: np.ndarray, upto: int, fine=None) -> None:
+        if fine is None:
+            kept, kept_fine = self.decimator(edges), None
+        else:
+            kept, kept_fine = self.decimator(edges, fine)
         self.edges_used += int(kept.size)
-        self.bank.feed(kept, upto)
+        self.bank.feed(kept, upto, kept_fine)
 
 
 def make_run(fs: float, pul: int, edges_per_pulse: int, dt: float, k: int, methods,
@@ -145,9 +152,9 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
         ref_run = estimators.Bank(["sync-harmonic"], D_ref, angle * fs / D_ref, keep=False)
     channel = choose_channel(capture, settings.channel)
     min_samples = int(round(settings.min_pulse * fs)) if settings.min_pulse else 0
-    sinks = list(runs) + ([ref_run.feed] if ref_run else [])
+    sinks = list(runs) + ([lambda e, upto, fine: ref_run.feed(e, upto)] if ref_run else [])
     pulses = scan(channel, settings.threshold, settings.hysteresis, settings.edge, min_samples,
-                  sinks)
+                  sinks, subsample=settings.subsample)
     if pulses.count < 2:
         raise InputError(
             f"{capture.path}: channel {channel.name!r} has {pulses.count} {settings.edge} "
@@ -214,7 +221,8 @@ class EstimateResult:
             "pul": s.pul, "k": s.k, "dt_s": s.dt, "omega_lim_rev_s": self.omega_lim,
             "conditioning": {"low_v": p.low, "high_v": p.high, "threshold_v": p.threshold,
                              "hysteresis_v": p.hysteresis, "edge": p.edge,
-                             "min_pulse_s": s.min_pulse or None, "glitches_rejected": p.glitches},
+                             "min_pulse_s": s.min_pulse or None, "glitches_rejected": p.glitches,
+                             "subsample": s.subsample},
             "reference": self.reference.as_dict(),
             "estimates": self.rows,
         }

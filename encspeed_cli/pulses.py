@@ -222,9 +222,54 @@ class Pulses:
         return 2 if self.edge == "both" else 1
 
 
+#: How far back (samples) a sub-sample crossing is looked for before an edge.
+SUBSAMPLE_LOOKBACK = 32
+
+
+def crossings(x: np.ndarray, at: np.ndarray, rising: np.ndarray, level: float,
+              origin: int = 0) -> np.ndarray:
+    """Sub-sample times at which ``x`` crosses ``level`` just before the samples ``at``.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Samples (raw units); ``at`` indexes into it.
+    at : numpy.ndarray of int64
+        The samples at which the comparator switched.
+    rising : numpy.ndarray of bool
+        Direction of each switch.
+    level : float
+        The threshold (raw units).
+    origin : int
+        The capture sample of ``x[0]``; the times are capture samples (the integer part is
+        added before the fraction, so the result does not depend on ``origin``).
+
+    Returns
+    -------
+    numpy.ndarray of float64
+        For each switch, ``k + (level - x[k]) / (x[k+1] - x[k])`` with ``k`` the last sample
+        within ``SUBSAMPLE_LOOKBACK`` before it still on the old side of ``level`` (linear
+        interpolation of the crossing); the switch sample itself where none is found.
+    """
+    W = SUBSAMPLE_LOOKBACK
+    if at.size == 0:
+        return np.zeros(0)
+    back = at[:, None] - np.arange(W, -1, -1)[None, :]  # at-W .. at
+    window = x[np.clip(back, 0, x.size - 1)].astype(np.float64)
+    old = np.where(rising[:, None], window <= level, window >= level) & (back >= 0)
+    has = old[:, :-1].any(axis=1)
+    k_rel = W - 1 - np.argmax(old[:, :-1][:, ::-1], axis=1)  # last old-side sample before at
+    rows = np.arange(at.size)
+    x0, x1 = window[rows, k_rel], window[rows, k_rel + 1]
+    step = np.where(x1 != x0, x1 - x0, 1.0)
+    frac = np.clip((level - x0) / step, 0.0, 1.0)
+    return np.where(has, (back[rows, k_rel] + origin).astype(np.float64) + frac,
+                    (at + origin).astype(np.float64))
+
+
 def scan(channel: Channel, threshold: float | None = None, hysteresis: float | None = None,
          edge: str = "rising", min_pulse_samples: int = 0, sinks=(), keep: bool = False,
-         chunk: int | None = None) -> Pulses:
+         chunk: int | None = None, subsample: bool = False) -> Pulses:
     """Levels, comparator and edges of one channel, feeding the edges to ``sinks``.
 
     Parameters
@@ -239,12 +284,15 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
     min_pulse_samples : int
         Runs shorter than this many samples are glitches (0: off).
     sinks : iterable of callables
-        Each is called as ``sink(edges, upto)`` with the edges (int64) of the samples before
-        ``upto`` not passed before, in order.
+        Each is called as ``sink(edges, upto, fine)`` with the edges (int64) of the samples
+        before ``upto`` not passed before, in order, and with ``subsample`` their interpolated
+        threshold crossings (float64 samples; else None).
     keep : bool
         Keep every edge in the result's ``edges``.
     chunk : int, optional
         Samples per chunk (default :data:`CHUNK`).
+    subsample : bool
+        Interpolate each edge's crossing of the threshold between samples (:func:`crossings`).
 
     Returns
     -------
@@ -277,9 +325,15 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
                             bool(start > to_raw(mid)), min_pulse_samples)
     result = Pulses(channel.name, low, high, mid, float(hysteresis), edge)
     kept = []
+    tail = {"x": np.zeros(0, raw.dtype), "start": 0}  # the samples an edge may look back on
 
     def emit(index, rising, upto):
-        e = index if edge == "both" else index[rising] if edge == "rising" else index[~rising]
+        select = slice(None) if edge == "both" else rising if edge == "rising" else ~rising
+        e = index[select]
+        fine = None
+        if subsample:
+            x, start = tail["x"], tail["start"]
+            fine = crossings(x, e - start, rising[select], to_raw(mid), origin=start)
         if e.size:
             if result.first is None:
                 result.first = int(e[0])
@@ -290,10 +344,16 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
             if keep:
                 kept.append(e)
         for sink in sinks:
-            sink(e, upto)
+            sink(e, upto, fine)
 
     n = 0
     for offset_, x in chunks(raw, chunk):
+        if subsample:  # keep the samples the held switch and the look-back may need
+            keep_from = min(offset_, int(comparator.held[0][0]) if comparator.held[0].size
+                            else offset_) - SUBSAMPLE_LOOKBACK - 1
+            keep_from = max(keep_from, tail["start"])
+            tail["x"] = np.concatenate([tail["x"][keep_from - tail["start"]:], x])
+            tail["start"] = keep_from
         emit(*comparator.feed(x, offset_))
         n = offset_ + x.size
     emit(*comparator.finish(n))
@@ -307,6 +367,16 @@ def detect(channel: Channel, threshold: float | None = None, hysteresis: float |
            edge: str = "rising", min_pulse_samples: int = 0, chunk: int | None = None) -> Pulses:
     """:func:`scan` keeping every edge (``result.edges``)."""
     return scan(channel, threshold, hysteresis, edge, min_pulse_samples, keep=True, chunk=chunk)
+
+
+def detect_fine(channel: Channel, threshold: float | None = None, hysteresis: float | None = None,
+                edge: str = "rising", min_pulse_samples: int = 0, chunk: int | None = None):
+    """Every edge and its interpolated crossing time: ``(Pulses, fine)`` (float64 samples)."""
+    fine = []
+    pulses = scan(channel, threshold, hysteresis, edge, min_pulse_samples,
+                  sinks=[lambda e, upto, f: fine.append(f)], keep=True, chunk=chunk,
+                  subsample=True)
+    return pulses, np.concatenate(fine) if fine else np.zeros(0)
 
 
 def transitions(raw: np.ndarray, lo: float, hi: float, start_high: bool):
@@ -336,10 +406,13 @@ class Decimator:
             raise InputError(f"k must be a positive integer, got {k}")
         self.k, self.seen = k, 0
 
-    def __call__(self, edges: np.ndarray) -> np.ndarray:
+    def __call__(self, edges: np.ndarray, fine=None):
+        """The kept edges (and, given ``fine``, ``(edges, fine)`` both kept alike)."""
         skip = (-self.seen) % self.k
         self.seen += edges.size
-        return edges[skip::self.k]
+        if fine is None:
+            return edges[skip::self.k]
+        return edges[skip::self.k], fine[skip::self.k]
 
 
 def decimate(edges: np.ndarray, k: int) -> np.ndarray:

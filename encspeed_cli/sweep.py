@@ -83,6 +83,7 @@ class Plan:
     edge: str = "rising"
     min_pulse: float = 0.0
     reference_dt: float = 2.0
+    subsample: bool = False
 
 
 def sweep_capture(path: str, plan: Plan) -> list[dict]:
@@ -94,7 +95,8 @@ def sweep_capture(path: str, plan: Plan) -> list[dict]:
     settings = analysis.Settings(pul=plan.pul, dt=plan.dts[0], methods=list(plan.methods),
                                  channel=plan.channel, threshold=plan.threshold,
                                  hysteresis=plan.hysteresis, edge=plan.edge,
-                                 min_pulse=plan.min_pulse, reference_dt=plan.reference_dt)
+                                 min_pulse=plan.min_pulse, reference_dt=plan.reference_dt,
+                                 subsample=plan.subsample)
     pairs = [(dt, k) for dt in plan.dts for k in plan.ks]
     pulses, reference, runs = analysis.scan_capture(capture, settings, pairs)
     voltage = voltage_from_name(path)

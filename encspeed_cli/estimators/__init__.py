@@ -53,10 +53,11 @@ class Bank:
         self.stats = {m: Accumulator() for m in self.methods}
         self.parts: dict[str, list] | None = {m: [] for m in self.methods} if keep else None
 
-    def feed(self, edges: np.ndarray, upto: int) -> None:
-        """Edges (int64 samples, increasing) of the samples before ``upto`` not fed before."""
+    def feed(self, edges: np.ndarray, upto: int, fine=None) -> None:
+        """Edges (int64 samples, increasing) of the samples before ``upto`` not fed before,
+        and optionally their sub-sample times (float64 samples), which period and mt use."""
         for family in self.families:
-            for method, parts in family.feed(edges, upto).items():
+            for method, parts in family.feed(edges, upto, fine).items():
                 if method not in self.stats:
                     continue
                 for part in parts:
@@ -71,7 +72,8 @@ class Bank:
         return {m: Estimates.join(m, self.parts[m]) for m in self.methods}
 
 
-def run(methods, edges: np.ndarray, n: int, D: int, omega_lim: float) -> dict[str, Estimates]:
+def run(methods, edges: np.ndarray, n: int, D: int, omega_lim: float,
+        fine=None) -> dict[str, Estimates]:
     """Run the named estimators over the kept edges of a whole capture.
 
     Parameters
@@ -85,13 +87,15 @@ def run(methods, edges: np.ndarray, n: int, D: int, omega_lim: float) -> dict[st
         dt in samples.
     omega_lim : float
         Limit speed ``k / (pul * dt)``, rev/s.
+    fine : numpy.ndarray of float64, optional
+        Sub-sample times of the same edges (samples), for period and mt.
 
     Returns
     -------
     dict of str -> Estimates
     """
     bank = Bank(methods, D, omega_lim)
-    bank.feed(np.asarray(edges, dtype=np.int64), n)
+    bank.feed(np.asarray(edges, dtype=np.int64), n, fine)
     return bank.estimates()
 
 

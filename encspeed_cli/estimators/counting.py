@@ -28,7 +28,7 @@ class FixedTime:
         self.pending = EMPTY
         self.next_window = 0
 
-    def feed(self, edges: np.ndarray, upto: int) -> dict:
+    def feed(self, edges: np.ndarray, upto: int, fine=None) -> dict:
         D = self.D
         pending = np.concatenate([self.pending, edges]) if self.pending.size else edges
         done = (upto - 1) // D  # windows j < done end at (j+1)D <= upto - 1: known
@@ -55,7 +55,8 @@ class Intervals:
     fixed-space (T method on the dt clock): ``omega_lim / Ndt`` with ``Ndt`` the ticks in
     ``(e_{m-1}, e_m]``; none where ``Ndt = 0``. Paper bound ``1/N`` below omega_lim.
     period (T method on the sample clock): ``angle / ((e_m - e_{m-1}) ts)``, which is
-    ``omega_lim * D / (e_m - e_{m-1})``.
+    ``omega_lim * D / (e_m - e_{m-1})``; with sub-sample edge times (``fine``) the interval is
+    measured between those.
     """
 
     methods = ("fixed-space", "period")
@@ -63,17 +64,22 @@ class Intervals:
     def __init__(self, D: int, omega_lim: float):
         self.D, self.omega_lim = D, omega_lim
         self.last = None
+        self.last_fine = None
 
-    def feed(self, edges: np.ndarray, upto: int) -> dict:
+    def feed(self, edges: np.ndarray, upto: int, fine=None) -> dict:
         if edges.size == 0:
             return {"fixed-space": [], "period": []}
         e = edges if self.last is None else np.concatenate([[self.last], edges])
         self.last = int(e[-1])
+        t = e
+        if fine is not None:
+            t = fine if self.last_fine is None else np.concatenate([[self.last_fine], fine])
+            self.last_fine = float(t[-1])
         ndt = np.diff(e // self.D)
         ok = ndt > 0
         return {"fixed-space": [Estimates("fixed-space", e[1:][ok], self.omega_lim / ndt[ok],
                                           {"ndt": ndt[ok]})],
-                "period": [Estimates("period", e[1:], self.omega_lim * self.D / np.diff(e))]}
+                "period": [Estimates("period", e[1:], self.omega_lim * self.D / np.diff(t))]}
 
 
 class ChangeTicks:
@@ -84,7 +90,8 @@ class ChangeTicks:
     ``P(i)`` counts the edges before the tick ``iD``. At a tick where ``P`` changes, with
     ``Ndt`` ticks since the previous change: s-method ``(P(i) - P(i - Ndt)) / Ndt * omega_lim``;
     mt ``(E_i - E_prev) * omega_lim * D / (e[E_i] - e[E_prev])`` with ``E_i`` the last edge
-    before the tick. Both known at ``iD``; the first change only starts them.
+    before the tick. Both known at ``iD``; the first change only starts them. With sub-sample
+    edge times (``fine``) mt's span is measured between those.
     """
 
     methods = ("s-method", "mt")
@@ -92,26 +99,32 @@ class ChangeTicks:
     def __init__(self, D: int, omega_lim: float):
         self.D, self.omega_lim = D, omega_lim
         self.pending = EMPTY
+        self.pending_fine = np.zeros(0)
         self.seen = 0  # edges counted by ticks already processed
-        self.prev = None  # (tick, P, sample of the last edge) at the last change
+        self.prev = None  # (tick, P, time of the last edge) at the last change
 
-    def feed(self, edges: np.ndarray, upto: int) -> dict:
+    def feed(self, edges: np.ndarray, upto: int, fine=None) -> dict:
         D = self.D
         pending = np.concatenate([self.pending, edges]) if self.pending.size else edges
+        times = pending
+        if fine is not None:
+            times = np.concatenate([self.pending_fine, fine])
         last_tick = (upto - 1) // D  # ticks i with iD <= upto - 1 are known
         first_tick = pending // D + 1  # the first tick after each edge sees it
         used = int(np.searchsorted(first_tick, last_tick, side="right"))
         ticks, first = np.unique(first_tick[:used], return_index=True)
         P = self.seen + np.append(first[1:], used)[: ticks.size]
-        last_edge = pending[P - self.seen - 1] if ticks.size else EMPTY
+        last_edge = times[P - self.seen - 1] if ticks.size else times[:0]
         self.seen += used
         self.pending = pending[used:]
+        if fine is not None:
+            self.pending_fine = times[used:]
         if self.prev is not None and ticks.size:
             ticks = np.concatenate([[self.prev[0]], ticks])
             P = np.concatenate([[self.prev[1]], P])
             last_edge = np.concatenate([[self.prev[2]], last_edge])
         if ticks.size:
-            self.prev = (int(ticks[-1]), int(P[-1]), int(last_edge[-1]))
+            self.prev = (int(ticks[-1]), int(P[-1]), last_edge[-1])
         ndt, dp = np.diff(ticks), np.diff(P)
         known = ticks[1:] * D
         return {"s-method": [Estimates("s-method", known, dp / ndt * self.omega_lim,
@@ -120,8 +133,9 @@ class ChangeTicks:
 
 
 def _once(cls, method):
-    def run(edges: np.ndarray, n: int, D: int, omega_lim: float) -> Estimates:
-        return Estimates.join(method, cls(D, omega_lim).feed(np.asarray(edges, np.int64), n)[method])
+    def run(edges: np.ndarray, n: int, D: int, omega_lim: float, fine=None) -> Estimates:
+        return Estimates.join(method, cls(D, omega_lim).feed(np.asarray(edges, np.int64), n,
+                                                             fine)[method])
 
     run.__name__ = method.replace("-", "_")
     run.__doc__ = f"{method} over a whole capture (see :class:`{cls.__name__}`)."

@@ -69,7 +69,7 @@ class Sync:
         self.D, self.omega_lim = D, omega_lim
         self.carry = EMPTY
 
-    def feed(self, edges: np.ndarray, upto: int) -> dict:
+    def feed(self, edges: np.ndarray, upto: int, fine=None) -> dict:
         e = np.concatenate([self.carry, edges]) if self.carry.size else edges
         D = self.D
         idx = orbit(np.searchsorted(e, e + D, side="left"))
