@@ -16,6 +16,7 @@ from encspeed_cli.capture import Capture
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators.base import Accumulator
 from encspeed_cli.pulses import Decimator, Pulses, choose_channel, scan
+from encspeed_cli.quality import Quality
 from encspeed_cli.units import samples_per
 
 SCHEMA = "encspeed.estimate/1"
@@ -48,6 +49,8 @@ class Settings:
     subsample : bool
         Interpolate edge times between samples for period and mt (the count-based estimators
         and the reference run keep the sample of each edge).
+    repair_missing : bool
+        Put suspected missed pulses back (:mod:`encspeed_cli.quality`) before estimating.
     """
 
     pul: int
@@ -62,6 +65,7 @@ class Settings:
     reference_dt: float = 2.0
     reference: object = None
     subsample: bool = False
+    repair_missing: bool = False
 
     def __post_init__(self):
         if not (isinstance(self.pul, (int, np.integer)) and self.pul > 0):
@@ -135,6 +139,7 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
     Returns
     -------
     pulses : Pulses
+        With ``pulses.quality``, the diagnostics block.
     reference : Reference
     runs : list of Run
     """
@@ -153,8 +158,10 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
     channel = choose_channel(capture, settings.channel)
     min_samples = int(round(settings.min_pulse * fs)) if settings.min_pulse else 0
     sinks = list(runs) + ([lambda e, upto, fine: ref_run.feed(e, upto)] if ref_run else [])
+    quality = Quality(slots=settings.pul * per_pulse, repair=settings.repair_missing)
     pulses = scan(channel, settings.threshold, settings.hysteresis, settings.edge, min_samples,
-                  sinks, subsample=settings.subsample)
+                  sinks, subsample=settings.subsample, quality=quality)
+    pulses.quality = {"glitches_rejected": pulses.glitches, **quality.report()}
     if pulses.count < 2:
         raise InputError(
             f"{capture.path}: channel {channel.name!r} has {pulses.count} {settings.edge} "
@@ -224,6 +231,7 @@ class EstimateResult:
                              "min_pulse_s": s.min_pulse or None, "glitches_rejected": p.glitches,
                              "subsample": s.subsample},
             "reference": self.reference.as_dict(),
+            "quality": p.quality,
             "estimates": self.rows,
         }
 
@@ -242,7 +250,7 @@ def estimate_capture(capture: Capture, settings: Settings, keep: bool = True) ->
 
 
 def describe(capture: Capture, channel=None, threshold=None, hysteresis=None, edge="rising",
-             min_pulse: float = 0.0, pul: int | None = None) -> dict:
+             min_pulse: float = 0.0, pul: int | None = None, subsample: bool = False) -> dict:
     """What ``encspeed info`` reports: channels, rate, levels, edges and a rough speed.
 
     Returns
@@ -267,6 +275,7 @@ def describe(capture: Capture, channel=None, threshold=None, hysteresis=None, ed
                          "edge": pulses.edge, "min_pulse_s": min_pulse or None,
                          "glitches_rejected": pulses.glitches},
         "edges": pulses.count, "edge_rate_hz": rate, "pul": pul,
+        "quality": {k: v for k, v in pulses.quality.items() if pul or k != "pitch_error"},
         "speed_rev_s": rate / (pul * pulses.edges_per_pulse) if pul else None,
     }
     return {"json": doc, "channel": chosen, "pulses": pulses}

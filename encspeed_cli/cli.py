@@ -99,20 +99,23 @@ def capture_options(f):
                      help="Merge high or low runs shorter than this (glitches)."),
         click.option("--subsample", is_flag=True,
                      help="Interpolate edge times between samples (period and mt)."),
+        click.option("--repair-missing", is_flag=True,
+                     help="Put suspected missed pulses back before estimating."),
     ]):
         f = option(f)
     return f
 
 
 def _settings(pul, dt, k, method, channel, threshold, hysteresis, edge, min_pulse,
-              reference_dt=2.0, reference=None, subsample=False):
+              reference_dt=2.0, reference=None, subsample=False, repair_missing=False):
     from encspeed_cli.analysis import Settings
     from encspeed_cli.estimators import parse_methods
 
     return Settings(pul=pul, dt=dt, k=k, methods=parse_methods(method), channel=channel,
                     threshold=None if threshold in (None, "auto") else threshold,
                     hysteresis=hysteresis, edge=edge, min_pulse=min_pulse or 0.0,
-                    reference_dt=reference_dt, reference=reference, subsample=subsample)
+                    reference_dt=reference_dt, reference=reference, subsample=subsample,
+                    repair_missing=repair_missing)
 
 
 @cli.command()
@@ -137,14 +140,14 @@ def _settings(pul, dt, k, method, channel, threshold, hysteresis, edge, min_puls
 @click.option("--series", type=click.Path(), help="Write every estimate (.csv or .h5).")
 @click.option("--plot", type=click.Path(), help="Draw estimates against time (.png .svg .pdf).")
 def estimate(capture, pul, dt, k, method, channel, fs, ts, threshold, hysteresis, edge,
-             min_pulse, subsample, reference_dt, reference, units, fmt, output, force, series,
-             plot):
+             min_pulse, subsample, repair_missing, reference_dt, reference, units, fmt, output,
+             force, series, plot):
     """Estimate the speed in CAPTURE with every asked method, and their errors."""
     from encspeed_cli import analysis, report
     from encspeed_cli.io import read_capture
 
     settings = _settings(pul, dt, k, method, channel, threshold, hysteresis, edge, min_pulse,
-                         reference_dt, reference, subsample)
+                         reference_dt, reference, subsample, repair_missing)
     fmt = fmt or (report.format_for_output(output) if output else "table")
     _check_outputs(output, series, plot, force)
     result = analysis.estimate_capture(read_capture(capture, fs=fs, ts=ts), settings,
@@ -324,7 +327,7 @@ def _duration_item(text):
 @click.option("--force", is_flag=True, help="Replace an existing -o or --plot.")
 @click.option("--plot", type=click.Path(), help="The error-versus-speed figure (.png .svg .pdf).")
 def sweep(inputs, pul, dts, ks, method, channel, fs, ts, threshold, hysteresis, edge, min_pulse,
-          subsample, reference_dt, jobs, output, resume, force, plot):
+          subsample, repair_missing, reference_dt, jobs, output, resume, force, plot):
     """One row per capture x dt x k x method over folders or files of captures."""
     import os
 
@@ -342,7 +345,8 @@ def sweep(inputs, pul, dts, ks, method, channel, fs, ts, threshold, hysteresis, 
                    fs=fs if fs else (1 / ts if ts else None), channel=channel,
                    threshold=None if threshold in (None, "auto") else threshold,
                    hysteresis=hysteresis, edge=edge, min_pulse=min_pulse or 0.0,
-                   reference_dt=reference_dt, subsample=subsample)
+                   reference_dt=reference_dt, subsample=subsample,
+                   repair_missing=repair_missing)
     captures, skipped = sw.collect(inputs)
     if skipped:
         import os.path
@@ -434,8 +438,8 @@ def bounds(pul, dt, k, speeds, method, fs, target, fmt, output, plot, force):
 @click.option("--plot", type=click.Path(), help="The first milliseconds of the trace.")
 @click.option("--span", type=DURATION, default=None, help="Time drawn by --plot (default: ~6 pulses).")
 @click.option("--force", is_flag=True)
-def info(capture, channel, fs, ts, threshold, hysteresis, edge, min_pulse, subsample, pul, fmt,
-         plot, span, force):
+def info(capture, channel, fs, ts, threshold, hysteresis, edge, min_pulse, subsample,
+         repair_missing, pul, fmt, plot, span, force):
     """What a capture holds: channels, sample rate, levels, edges, a rough speed."""
     import json
 

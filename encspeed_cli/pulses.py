@@ -192,15 +192,17 @@ class Pulses:
     edge : str
         ``rising``, ``falling`` or ``both``.
     count : int
-        Edges found (before decimation).
+        Edges found (before decimation and before any repair).
     first, last : int or None
         Samples of the first and last edge.
     glitches : int
         Runs shorter than ``--min-pulse`` merged into their neighbours.
     edges : numpy.ndarray of int64 or None
-        Every edge, when the scan kept them.
+        Every edge passed on (put-back pulses included), when the scan kept them.
     head : numpy.ndarray of int64
         The first edges (for figures).
+    quality : dict
+        Diagnostics (:mod:`encspeed_cli.quality`), when the scan had them computed.
     """
 
     channel: str
@@ -215,6 +217,7 @@ class Pulses:
     glitches: int = 0
     edges: np.ndarray | None = None
     head: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    quality: dict = field(default_factory=dict)
 
     @property
     def edges_per_pulse(self) -> int:
@@ -269,7 +272,7 @@ def crossings(x: np.ndarray, at: np.ndarray, rising: np.ndarray, level: float,
 
 def scan(channel: Channel, threshold: float | None = None, hysteresis: float | None = None,
          edge: str = "rising", min_pulse_samples: int = 0, sinks=(), keep: bool = False,
-         chunk: int | None = None, subsample: bool = False) -> Pulses:
+         chunk: int | None = None, subsample: bool = False, quality=None) -> Pulses:
     """Levels, comparator and edges of one channel, feeding the edges to ``sinks``.
 
     Parameters
@@ -293,6 +296,9 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
         Samples per chunk (default :data:`CHUNK`).
     subsample : bool
         Interpolate each edge's crossing of the threshold between samples (:func:`crossings`).
+    quality : Quality, optional
+        Sees every switch and the selected edges (:mod:`encspeed_cli.quality`); with its
+        ``repair`` the edges passed on include the missed pulses it put back.
 
     Returns
     -------
@@ -334,18 +340,31 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
         if subsample:
             x, start = tail["x"], tail["start"]
             fine = crossings(x, e - start, rising[select], to_raw(mid), origin=start)
-        if e.size:
+        if e.size:  # the edges found
             if result.first is None:
                 result.first = int(e[0])
             result.last = int(e[-1])
+            result.count += int(e.size)
+        if quality is not None:
+            quality.switches(index, rising)
+            repaired = quality.edges(e)
+            if repaired.size != e.size:
+                if fine is not None:  # put-back pulses have no crossing: their sample
+                    times = repaired.astype(np.float64)
+                    times[np.searchsorted(repaired, e)] = fine
+                    fine = times
+                e = repaired
+            if quality.repair and quality.last_edge is not None and not final[0]:
+                upto = min(upto, quality.last_edge + 1)  # a pulse may yet be put back after it
+        if e.size:  # the edges passed on
             if result.head.size < 64:
                 result.head = np.concatenate([result.head, e[: 64 - result.head.size]])
-            result.count += int(e.size)
             if keep:
                 kept.append(e)
         for sink in sinks:
             sink(e, upto, fine)
 
+    final = [False]
     n = 0
     for offset_, x in chunks(raw, chunk):
         if subsample:  # keep the samples the held switch and the look-back may need
@@ -356,6 +375,7 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
             tail["start"] = keep_from
         emit(*comparator.feed(x, offset_))
         n = offset_ + x.size
+    final[0] = True
     emit(*comparator.finish(n))
     result.glitches = comparator.glitches
     if keep:

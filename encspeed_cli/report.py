@@ -69,6 +69,7 @@ def estimate_table(result, units: str = "rev/s"):
         f"{units}",
         f"reference {to_unit(ref['speed_rev_s'], units):.6g} {units} ({ref['method']}"
         + (f", dt {ref['dt_s']:g} s)" if ref["dt_s"] else ")"),
+        quality_line(doc["quality"]),
     ]
     table = Table(show_edge=False, pad_edge=False, header_style="bold")
     for name, justify in (("method", "left"), ("estimates", "right"), (f"mean {units}", "right"),
@@ -300,6 +301,20 @@ def design_text(rows: list, pul: int, lo: float, hi: float, target: float, fs: f
     return render_text(Group(head, Text(""), t, Text(""), Text(answer)), width=140)
 
 
+def quality_line(q: dict) -> str:
+    """One line of diagnostics: duty, missed and extra pulses, pitch error."""
+    parts = [f"duty {q['duty_cycle'] * 100:.1f} %" if q.get("duty_cycle") else "duty —",
+             f"missed {q['missed_pulses']}"
+             + (f" (put back {q['repaired_pulses']})" if q.get("repaired_pulses") is not None
+                else ""),
+             f"extra {q['extra_pulses']}"]
+    pitch = q.get("pitch_error")
+    if pitch:
+        parts.append(f"pitch error rms {pitch['rms'] * 100:.2f} % max {pitch['max_abs'] * 100:.2f} % "
+                     f"over {pitch['revolutions']} rev")
+    return "quality  " + ", ".join(parts)
+
+
 def info_table(doc: dict):
     """A rich renderable for ``encspeed info``."""
     from rich.console import Group
@@ -323,5 +338,6 @@ def info_table(doc: dict):
         f"pulses    {doc['edge_rate_hz']:.6g} per s"
         + (f", about {doc['speed_rev_s']:.6g} rev/s at pul {doc['pul']}" if doc.get("pul") else
            " (give --pul for rev/s)"),
+        quality_line(doc["quality"]).replace("quality  ", "quality   "),
     ]
     return Group(ch, Text(""), *[Text(line) for line in lines])

@@ -119,23 +119,23 @@ def speed_profile(profile: str, t: np.ndarray, duration: float) -> np.ndarray:
     return w
 
 
-def _transitions(model: Model, theta_at, rng):
+def _transitions(model: Model, theta_at, rng, pitch):
     """Exact times of the encoder's switches and the level after each (True = high)."""
     pul = model.pul
     total = theta_at(model.duration_s)
-    pitch = rng.normal(0.0, model.pitch_error, size=(pul, 2)) if model.pitch_error else \
-        np.zeros((pul, 2))
     first, last = 0, int(math.ceil(total * pul)) + 1
     slots = np.arange(first, last)
     rise = (slots + pitch[slots % pul, 0]) / pul
     fall = (slots + model.duty + pitch[slots % pul, 1]) / pul
+    dropped = np.zeros(0)
     if model.missed:
         keep = rng.random(slots.size) >= model.missed
+        dropped = rise[~keep]
         rise, fall = rise[keep], fall[keep]
     angles = np.column_stack([rise, fall]).reshape(-1)
     level = np.tile([True, False], angles.size // 2)
     order = np.argsort(angles, kind="stable")
-    return angles[order], level[order]
+    return angles[order], level[order], dropped
 
 
 #: Samples generated at a time.
@@ -153,8 +153,9 @@ def simulate_blocks(model: Model):
     scalars : dict
         ``fs``, ``scale`` (V per code, with the ADC), ``voltage`` (when known).
     truth : dict
-        ``t`` (s) and ``speed_rev_s`` at 1 kHz, the true speed profile, and
-        ``mean_speed_rev_s``.
+        ``t`` (s) and ``speed_rev_s`` at 1 kHz, the true speed profile,
+        ``mean_speed_rev_s``, ``rise_pitch_error`` (each slot's rising-edge displacement, in
+        pitches) and ``missed_pulses`` (slot passes dropped).
 
     Notes
     -----
@@ -176,7 +177,11 @@ def simulate_blocks(model: Model):
     theta0 = disc_rng.random()
     ideal = theta0 + np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(grid))])
     theta = ideal + model.ripple / (2 * np.pi) * np.sin(2 * np.pi * ideal)
-    angles, level = _transitions(model, lambda t: float(np.interp(t, grid, theta)), disc_rng)
+    pitch = disc_rng.normal(0.0, model.pitch_error, size=(model.pul, 2)) if model.pitch_error \
+        else np.zeros((model.pul, 2))
+    angles, level, dropped = _transitions(model, lambda t: float(np.interp(t, grid, theta)),
+                                          disc_rng, pitch)
+    missed = int(np.count_nonzero((dropped > theta[0]) & (dropped < theta[-1])))
     inside = (angles > theta[0]) & (angles < theta[-1])
     angles, level = angles[inside], level[inside]
     t_switch = np.interp(angles, theta, grid)  # theta increases: invert it
@@ -219,7 +224,8 @@ def simulate_blocks(model: Model):
     speed = speed_profile(model.profile, t_truth, model.duration_s)
     ideal_at = np.interp(t_truth, grid, ideal)
     truth = {"t": t_truth, "speed_rev_s": speed * (1 + model.ripple * np.cos(2 * np.pi * ideal_at)),
-             "mean_speed_rev_s": np.array([(theta[-1] - theta[0]) / model.duration_s])}
+             "mean_speed_rev_s": np.array([(theta[-1] - theta[0]) / model.duration_s]),
+             "rise_pitch_error": pitch[:, 0], "missed_pulses": np.array([missed])}
     return blocks, scalars, truth
 
 

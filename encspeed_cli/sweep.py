@@ -84,6 +84,7 @@ class Plan:
     min_pulse: float = 0.0
     reference_dt: float = 2.0
     subsample: bool = False
+    repair_missing: bool = False
 
 
 def sweep_capture(path: str, plan: Plan) -> list[dict]:
@@ -96,7 +97,8 @@ def sweep_capture(path: str, plan: Plan) -> list[dict]:
                                  channel=plan.channel, threshold=plan.threshold,
                                  hysteresis=plan.hysteresis, edge=plan.edge,
                                  min_pulse=plan.min_pulse, reference_dt=plan.reference_dt,
-                                 subsample=plan.subsample)
+                                 subsample=plan.subsample,
+                                 repair_missing=plan.repair_missing)
     pairs = [(dt, k) for dt in plan.dts for k in plan.ks]
     pulses, reference, runs = analysis.scan_capture(capture, settings, pairs)
     voltage = voltage_from_name(path)

@@ -1,0 +1,103 @@
+"""Diagnostics: duty cycle, missed and extra pulses, per-slot pitch error, repair."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from encspeed_cli import simulate as sim
+from encspeed_cli.analysis import Settings, estimate_capture
+from encspeed_cli.capture import Capture, Channel
+from encspeed_cli.pulses import scan
+from encspeed_cli.quality import Quality
+
+
+def capture(**kw):
+    model = sim.Model(**{"profile": "constant:10", "duration_s": 3.0, **kw})
+    arrays, scalars, truth = sim.simulate(model)
+    ch = Channel("d", arrays["data"], gain=scalars["scale"])
+    return Capture("sim", [ch], fs=scalars["fs"]), truth
+
+
+def test_clean_capture_reports_nothing_wrong():
+    cap, truth = capture(missed=0.0, spikes_per_s=0.0)
+    q = Quality(slots=160)
+    scan(cap.channels[0], quality=q)
+    r = q.report()
+    assert r["missed_pulses"] == 0 and r["extra_pulses"] == 0
+    assert r["duty_cycle"] == pytest.approx(0.48, abs=0.005)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_missed_pulses_found_and_put_back(seed):
+    cap, truth = capture(missed=0.01, seed=seed)
+    true_missed = int(truth["missed_pulses"][0])
+    assert true_missed > 10
+    q = Quality(slots=160, repair=True)
+    p = scan(cap.channels[0], quality=q, keep=True)
+    assert q.missed == true_missed and q.repaired == true_missed
+    assert p.count == 3 * 10 * 160 - true_missed  # found
+    assert p.edges.size == 3 * 10 * 160  # every slot pass is back
+    intervals = np.diff(p.edges)
+    assert intervals.max() < 1.2 * np.median(intervals)
+
+
+def test_extra_pulses_counted():
+    cap, _ = capture(spikes_per_s=0.0)
+    x = np.asarray(cap.channels[0].raw).copy()
+    low = np.flatnonzero(x < 100)[5000::4000][:12]  # in low runs, after 8 intervals
+    x[low] = 1000
+    q = Quality()
+    scan(Channel("d", x, gain=cap.channels[0].gain), quality=q)
+    assert q.extra == 12
+
+
+def test_pitch_error_matches_the_disc():
+    """Per-slot pitch error against the simulator's own disc (no ripple, so only the disc).
+    The speed is not commensurate with the sample rate: at exactly 10 rev/s a revolution is
+    10000 samples and each slot's one-sample quantisation would repeat every revolution."""
+    cap, truth = capture(ripple=0.0, pitch_error=0.01, duration_s=8.0, profile="constant:10.37")
+    q = Quality(slots=160)
+    scan(cap.channels[0], quality=q)
+    got = np.array(q.report()["pitch_error"]["per_slot"])
+    p = truth["rise_pitch_error"]
+    want = p - np.roll(p, 1)  # interval into slot i: from edge i-1 to edge i
+    want = (1 + want) / np.mean(1 + want) - 1
+    best = max(np.corrcoef(np.roll(got, s), want)[0, 1] for s in range(160))
+    assert best > 0.98
+    assert q.report()["pitch_error"]["rms"] == pytest.approx(np.sqrt(np.mean(want ** 2)), rel=0.1)
+
+
+@pytest.mark.parametrize("chunk", [97, 1000, 1 << 22])
+def test_quality_does_not_depend_on_chunks(monkeypatch, chunk):
+    from encspeed_cli import pulses
+
+    cap, _ = capture(missed=0.01, duration_s=1.0)
+    settings = Settings(pul=160, dt=1e-3, repair_missing=True, reference="mt")
+    ref = estimate_capture(cap, settings)
+    monkeypatch.setattr(pulses, "CHUNK", chunk)
+    got = estimate_capture(cap, settings)
+    assert got.as_json()["quality"] == ref.as_json()["quality"]
+    assert got.rows == ref.rows
+
+
+def test_repair_through_the_cli(tmp_path):
+    path = tmp_path / "m.h5"
+    subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o", str(path), "--speed",
+                    "10", "--missed", "0.01", "--duration", "3s"], check=True, capture_output=True)
+    truth = json.load(open(tmp_path / "m.truth.json"))
+    args = [sys.executable, "-m", "encspeed_cli", "estimate", str(path), "--pul", "160", "--dt",
+            "5ms", "--method", "period,sync-harmonic", "--format", "json"]
+    plain = json.loads(subprocess.run(args, capture_output=True, text=True).stdout)
+    fixed = json.loads(subprocess.run(args + ["--repair-missing"], capture_output=True,
+                                      text=True).stdout)
+    assert plain["quality"]["missed_pulses"] > 0 and plain["quality"]["repaired_pulses"] is None
+    assert fixed["quality"]["repaired_pulses"] == plain["quality"]["missed_pulses"]
+    per = {r["method"]: r for r in plain["estimates"]}
+    fix = {r["method"]: r for r in fixed["estimates"]}
+    assert fix["period"]["max_abs_rel_error"] < per["period"]["max_abs_rel_error"] / 5
+    assert fixed["edges"] == plain["edges"]  # found; the put-back ones count in edges_used
+    assert fixed["edges_used"] == plain["edges"] + fixed["quality"]["repaired_pulses"]
+    assert abs(fixed["reference"]["speed_rev_s"] / truth["mean_speed_rev_s"] - 1) < 1e-3
