@@ -217,6 +217,20 @@ class EstimateResult:
     estimates: dict
     rows: list
 
+    def table(self) -> dict:
+        """The per-method table as columns: ``method`` (str array) and each statistic as a
+        float array (NaN where a figure does not exist), rev/s and fractions."""
+        columns = {"method": np.array([r["method"] for r in self.rows])}
+        for key in self.rows[0] if self.rows else ():
+            if key != "method":
+                columns[key] = np.array([np.nan if r[key] is None else r[key]
+                                         for r in self.rows], dtype=np.float64)
+        return columns
+
+    def times_s(self, method: str) -> np.ndarray:
+        """When each estimate of ``method`` became known, s."""
+        return self.estimates[method].time / self.capture.fs
+
     def as_json(self) -> dict:
         """The ``encspeed.estimate/1`` object."""
         c, s, p = self.capture, self.settings, self.pulses

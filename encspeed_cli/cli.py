@@ -190,7 +190,8 @@ def _check_outputs(output, series, plot, force):
 @click.option("--speed", type=click.FloatRange(min=0), help="Constant speed, rev/s.")
 @click.option("--voltage", type=float, help="Supply voltage, V (through the motor curve).")
 @click.option("--voltages", help="A sweep folder, one capture per voltage: 3:24:0.5 or 5,12.")
-@click.option("--profile", help="ramp:W0:W1, step:W0:W1[:T], sine:MEAN:AMP:HZ or constant:W.")
+@click.option("--profile", help="ramp:W0:W1, step:W0:W1[:T], sine:MEAN:AMP:HZ, "
+                                "triangle:W0:W1:HZ or constant:W.")
 @click.option("--duration", type=DURATION, default=10.0, show_default="10s")
 @click.option("--fs", type=click.FloatRange(min=0, min_open=True), default=100_000.0,
               show_default=True, help="Sample rate, Hz.")
@@ -387,12 +388,17 @@ def sweep(inputs, pul, dts, ks, method, channel, fs, ts, threshold, hysteresis, 
               show_default=True, help="Sample rate of the sampled bound, Hz.")
 @click.option("--target", help="Design: the smallest dt (and k) keeping sync-harmonic under "
                                "this error over --speeds, e.g. 1%.")
+@click.option("--accel", is_flag=True, help="How fast may the speed change before "
+                                            "sync-harmonic leaves its bound (simulated ramps)?")
+@click.option("--accels", default="1,2,5,10,20,50,100,200,500,1000,2000,5000,10000",
+              show_default=True, help="Accelerations tried by --accel, rev/s^2.")
 @click.option("--format", "fmt", type=click.Choice(["table", "csv", "json"]), default="table")
 @click.option("-o", "--output", type=click.Path(), help="Write the table (.csv .json .txt).")
 @click.option("--plot", type=click.Path(), help="Bounds against speed (.png .svg .pdf).")
 @click.option("--force", is_flag=True)
-def bounds(pul, dt, k, speeds, method, fs, target, fmt, output, plot, force):
-    """Every method's theoretical max relative error against speed, or a dt design."""
+def bounds(pul, dt, k, speeds, method, fs, target, accel, accels, fmt, output, plot, force):
+    """Every method's theoretical max relative error against speed, a dt design (--target),
+    or the acceleration the synchronized estimator tolerates (--accel)."""
     from encspeed_cli import bounds as bd, report
     from encspeed_cli.estimators import parse_methods
     from encspeed_cli.units import parse_range, samples_per
@@ -401,7 +407,23 @@ def bounds(pul, dt, k, speeds, method, fs, target, fmt, output, plot, force):
     if not values or min(values) <= 0:
         raise InputError("--speeds must be positive rev/s")
     _check_outputs(output, None, plot, force)
-    if target is not None:
+    if accel:
+        from encspeed_cli import accel as ac
+        from encspeed_cli.units import parse_range as pr
+
+        if dt is None:
+            raise InputError("--accel needs --dt")
+        samples_per(dt, 1 / fs, "--dt")
+        tried = [a for a in pr(accels, "--accels") if a > 0]
+        rows, answers = ac.study(pul, dt, k, min(values), max(values), tried, fs)
+        text = report.accel_text(rows, answers, pul, dt, k, min(values), max(values), fmt)
+        if plot:
+            from encspeed_cli import plots
+
+            plots.accel_figure(rows, plot, f"sync-harmonic, pul {pul}, k {k}, dt {dt * 1e3:g} ms, "
+                                           f"{min(values):g}..{max(values):g} rev/s, fs {fs:g} Hz")
+            click.echo(f"wrote {plot}", err=True)
+    elif target is not None:
         goal = float(target.rstrip("%")) / (100 if target.endswith("%") else 1)
         rows = bd.design(pul, min(values), max(values), goal, fs,
                          None if k == 1 else [k])

@@ -227,3 +227,22 @@ def trace_figure(capture, channel, pulses, path: str, span: float | None = None)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, loc="upper right")
     save(fig, path)
+
+
+def accel_figure(rows: list, path: str, title: str) -> None:
+    """Worst error over bound against acceleration, for the cycle's mean speed and for the
+    speed when the estimate is known; the bound is the line at 1."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.8))
+    a = [r["accel"] for r in rows]
+    ax.plot(a, [r["worst_ratio"] for r in rows], "o-", label="against its cycle's mean speed")
+    ax.plot(a, [r["worst_now_ratio"] for r in rows], "s--", label="against the speed when known")
+    ax.axhline(1.0, color="black", lw=1, label="the bound")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("acceleration (rev/s²)")
+    ax.set_ylabel("worst |error| / bound")
+    ax.set_title(title, fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    save(fig, path)

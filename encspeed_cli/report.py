@@ -341,3 +341,32 @@ def info_table(doc: dict):
         quality_line(doc["quality"]).replace("quality  ", "quality   "),
     ]
     return Group(ch, Text(""), *[Text(line) for line in lines])
+
+
+def accel_text(rows: list, answers: dict, pul: int, dt: float, k: int, lo: float, hi: float,
+               fmt: str) -> str:
+    """The answer of ``bounds --accel`` in ``fmt``."""
+    if fmt == "json":
+        return json.dumps({"schema": "encspeed.accel/1", "pul": pul, "dt_s": dt, "k": k,
+                           "speeds_rev_s": [lo, hi], "rows": rows,
+                           "max_accel_rev_s2": answers}, indent=1) + "\n"
+    if fmt == "csv":
+        return rows_csv(rows)
+    from rich.console import Group
+    from rich.table import Table
+    from rich.text import Text
+
+    t = Table(show_edge=False, header_style="bold")
+    for name in ("rev/s²", "estimates", "worst err / bound\n(cycle mean)", "beyond bound %",
+                 "worst err / bound\n(speed when known)", "beyond bound %"):
+        t.add_column(name, justify="right")
+    for r in rows:
+        t.add_row(f"{r['accel']:g}", str(r["estimates"]), f"{r['worst_ratio']:.3f}",
+                  f"{r['out'] * 100:.2f}", f"{r['worst_now_ratio']:.3f}", f"{r['out_now'] * 100:.2f}")
+    say = lambda a: "none of those tried" if a is None else f"up to {a:g} rev/s²"  # noqa: E731
+    answer = (f"sync-harmonic stays within its bound as a measure of its cycle's mean speed "
+              f"{say(answers['measured'])}, and as an estimate of the speed when it is known "
+              f"{say(answers['now'])}")
+    head = Text(f"pul {pul}, k {k}, dt {dt * 1e3:g} ms, speed swept {lo:g}..{hi:g} rev/s and back "
+                f"at each acceleration (simulated, no imperfections)")
+    return render_text(Group(head, Text(""), t, Text(""), Text(answer)), width=120)

@@ -94,26 +94,30 @@ def speed_profile(profile: str, t: np.ndarray, duration: float) -> np.ndarray:
     """Evaluate a profile ``kind:args`` at times ``t`` (s), rev/s.
 
     ``constant:W``, ``ramp:W0:W1`` (linear over the capture), ``step:W0:W1[:T]`` (at T,
-    default mid-capture), ``sine:MEAN:AMP:HZ``.
+    default mid-capture), ``sine:MEAN:AMP:HZ``, ``triangle:W0:W1:HZ`` (W0 to W1 and back
+    HZ times a second: a constant acceleration of 2 (W1 - W0) HZ, changing sign).
     """
     kind, *args = profile.split(":")
     try:
         a = [float(x) for x in args]
     except ValueError:
         raise InputError(f"profile {profile!r}: arguments must be numbers") from None
-    shapes = {"constant": 1, "ramp": 2, "step": (2, 3), "sine": 3}
+    shapes = {"constant": 1, "ramp": 2, "step": (2, 3), "sine": 3, "triangle": 3}
     want = shapes.get(kind)
     if want is None or len(a) not in (want if isinstance(want, tuple) else (want,)):
-        raise InputError(f"profile {profile!r}: use constant:W, ramp:W0:W1, step:W0:W1[:T] "
-                         f"or sine:MEAN:AMP:HZ (rev/s, s, Hz)")
+        raise InputError(f"profile {profile!r}: use constant:W, ramp:W0:W1, step:W0:W1[:T], "
+                         f"sine:MEAN:AMP:HZ or triangle:W0:W1:HZ (rev/s, s, Hz)")
     if kind == "constant":
         w = np.full(t.shape, a[0])
     elif kind == "ramp":
         w = a[0] + (a[1] - a[0]) * t / duration
     elif kind == "step":
         w = np.where(t < (a[2] if len(a) == 3 else duration / 2), a[0], a[1])
-    else:
+    elif kind == "sine":
         w = a[0] + a[1] * np.sin(2 * np.pi * a[2] * t)
+    else:
+        phase = (a[2] * t) % 1.0
+        w = a[0] + (a[1] - a[0]) * (1 - np.abs(2 * phase - 1))
     if np.any(w < 0):
         raise InputError(f"profile {profile!r} goes below 0 rev/s; the simulator turns one way")
     return w

@@ -1,0 +1,92 @@
+"""How fast may the speed change before the synchronized estimator leaves its bound?
+
+The paper's bounds hold at constant speed. For each acceleration a, a noiseless capture is
+simulated (every imperfection off) whose speed runs from ``lo`` to ``hi`` and back at
+constant |a| (the simulator's ``triangle`` profile), and run through sync-harmonic. Each
+estimate is compared with
+
+* the true mean speed over its own cycle ``[s_j, s_{j+1})``: what it measures;
+* the true speed when it became known: what a controller gets (the measurement and its
+  delay).
+
+The bound at a speed is the larger of the paper's and the sampled bound: the guarantee at
+constant speed on sampled data. The answer is the largest acceleration tried at and below
+which no estimate left its bound.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from encspeed_cli.bounds import paper_bound, sampled_bound
+
+#: Simulated time per acceleration, s: at least MIN_S, about CYCLES estimator cycles.
+MIN_S, MAX_S, CYCLES = 1.0, 8.0, 2000
+
+
+def triangle_errors(pul: int, dt: float, k: int, lo: float, hi: float, accel: float,
+                    fs: float = 100_000.0) -> dict:
+    """Errors of sync-harmonic while the speed sweeps ``lo..hi`` at ``accel`` rev/s^2.
+
+    Returns
+    -------
+    dict
+        ``accel``, ``estimates``, ``worst_ratio`` (largest |error| against the cycle's mean
+        speed, over the bound there), ``worst_now_ratio`` (the same against the speed when
+        known), and the fractions of estimates beyond their bound, ``out`` and ``out_now``.
+    """
+    from encspeed_cli.analysis import Settings, scan_capture
+    from encspeed_cli.capture import Capture, Channel
+    from encspeed_cli.simulate import Model, simulate, speed_profile
+
+    cycle = dt + k / (pul * lo)
+    duration = float(np.clip(CYCLES * cycle, MIN_S, MAX_S))
+    profile = f"triangle:{lo!r}:{hi!r}:{accel / (2 * (hi - lo))!r}"
+    model = Model(pul=pul, fs_hz=fs, duration_s=duration, profile=profile).ideal()
+    arrays, scalars, _ = simulate(model)
+    cap = Capture("triangle", [Channel("data", arrays["data"])], fs=scalars["fs"])
+    settings = Settings(pul=pul, dt=dt, k=k, methods=["sync-harmonic"], reference="mt")
+    _, _, (run,) = scan_capture(cap, settings, [(dt, k)], keep=True)
+    est = run.bank.estimates()["sync-harmonic"]
+    grid = np.linspace(0.0, duration, 400_001)
+    w = speed_profile(profile, grid, duration)
+    angle = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(grid))])
+    t1 = est.time[1:] / fs
+    t0 = est.time[:-1] / fs  # a cycle starts where the one before ended
+    mean = (np.interp(t1, grid, angle) - np.interp(t0, grid, angle)) / (t1 - t0)
+    now = speed_profile(profile, t1, duration)
+    speed = est.speed[1:]
+
+    def ratios(true):
+        bound = np.array([max(paper_bound("sync-harmonic", x, run.omega_lim) or 0.0,
+                              sampled_bound("sync-harmonic", x, run.omega_lim, run.D) or 0.0)
+                          for x in true])
+        return np.abs(speed / true - 1) / bound
+
+    r_mean, r_now = ratios(mean), ratios(now)
+    tol = 1 + 1e-9
+    return {"accel": float(accel), "estimates": int(speed.size),
+            "worst_ratio": float(r_mean.max()), "out": float(np.mean(r_mean > tol)),
+            "worst_now_ratio": float(r_now.max()), "out_now": float(np.mean(r_now > tol))}
+
+
+def study(pul: int, dt: float, k: int, lo: float, hi: float, accels, fs: float = 100_000.0):
+    """:func:`triangle_errors` for each acceleration, and the answers.
+
+    Returns
+    -------
+    rows : list of dict
+    answers : dict
+        ``measured`` and ``now``: the largest acceleration tried (rev/s^2) at and below which
+        every estimate stayed within its bound against the cycle's mean speed, and against
+        the speed when known; None when even the smallest left it.
+    """
+    rows = [triangle_errors(pul, dt, k, lo, hi, a, fs) for a in sorted(accels)]
+    answers = {}
+    for key, field in (("measured", "worst_ratio"), ("now", "worst_now_ratio")):
+        answers[key] = None
+        for row in rows:
+            if row[field] > 1 + 1e-9:
+                break
+            answers[key] = row["accel"]
+    return rows, answers
