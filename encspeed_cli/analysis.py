@@ -15,7 +15,7 @@ from encspeed_cli import bounds, estimators
 from encspeed_cli.capture import Capture
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators.base import Accumulator
-from encspeed_cli.pulses import Decimator, Pulses, choose_channel, scan
+from encspeed_cli.pulses import Decimator, Pulses, choose_channel, scan, scan_quadrature
 from encspeed_cli.quality import Quality
 from encspeed_cli.units import samples_per
 
@@ -51,6 +51,9 @@ class Settings:
         and the reference run keep the sample of each edge).
     repair_missing : bool
         Put suspected missed pulses back (:mod:`encspeed_cli.quality`) before estimating.
+    quadrature : {"x1", "x2", "x4"} or None
+        Decode channels A and B (``channel_a``, ``channel_b``, found by name when not given)
+        and an optional index ``channel_z``; the speeds are signed by direction.
     """
 
     pul: int
@@ -66,6 +69,10 @@ class Settings:
     reference: object = None
     subsample: bool = False
     repair_missing: bool = False
+    quadrature: str | None = None
+    channel_a: str | int | None = None
+    channel_b: str | int | None = None
+    channel_z: str | int | None = None
 
     def __post_init__(self):
         if not (isinstance(self.pul, (int, np.integer)) and self.pul > 0):
@@ -110,11 +117,33 @@ class Run:
 
 
 def make_run(fs: float, pul: int, edges_per_pulse: int, dt: float, k: int, methods,
-             keep: bool) -> Run:
+             keep: bool, signer=None) -> Run:
     """A Run with ``D = dt * fs`` (checked whole) and ``omega_lim = k / (pul e dt)``."""
     D = samples_per(dt, 1.0 / fs, "dt")
     omega_lim = k / (pul * edges_per_pulse * dt)
-    return Run(dt, k, D, omega_lim, estimators.Bank(methods, D, omega_lim, keep), Decimator(k))
+    return Run(dt, k, D, omega_lim, estimators.Bank(methods, D, omega_lim, keep, signer),
+               Decimator(k))
+
+
+def quadrature_channels(capture: Capture, settings: Settings):
+    """Channels A, B and (optional) Z: as given, else by name, else the two most pulse-like."""
+    from encspeed_cli.quadrature import find_channels
+
+    names = [c.name for c in capture.channels]
+    guess_a, guess_b, guess_z = find_channels(names)
+    a = settings.channel_a if settings.channel_a is not None else guess_a
+    b = settings.channel_b if settings.channel_b is not None else guess_b
+    if a is None or b is None:
+        if len(names) < 2:
+            raise InputError(f"{capture.path}: quadrature needs two channels, A and B; the "
+                             f"capture has {len(names)}")
+        from encspeed_cli.pulses import pulse_likeness
+
+        ranked = sorted(range(len(names)), key=lambda i: pulse_likeness(capture.channels[i]),
+                        reverse=True)
+        a, b = names[ranked[0]], names[ranked[1]]
+    z = settings.channel_z if settings.channel_z is not None else guess_z
+    return capture.channel(a), capture.channel(b), (capture.channel(z) if z is not None else None)
 
 
 def mt_whole(count: int, first: int, last: int, fs: float, angle: float) -> float:
@@ -143,10 +172,21 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
     reference : Reference
     runs : list of Run
     """
+    from encspeed_cli.pulses import EDGES_PER_PULSE
+
     fs = capture.fs
-    per_pulse = 2 if settings.edge == "both" else 1
+    mode = settings.quadrature or settings.edge
+    per_pulse = EDGES_PER_PULSE[mode] if mode in EDGES_PER_PULSE else 1
     angle = 1.0 / (settings.pul * per_pulse)
-    runs = [make_run(fs, settings.pul, per_pulse, dt, k, settings.methods, keep)
+    direction = None
+    if settings.quadrature:
+        from encspeed_cli.quadrature import Direction
+
+        if settings.min_pulse:
+            raise InputError("--min-pulse is not available with --quadrature")
+        direction = Direction()
+    signer = direction.sign if direction is not None else None
+    runs = [make_run(fs, settings.pul, per_pulse, dt, k, settings.methods, keep, signer)
             for dt, k in pairs]
     given = settings.reference
     if isinstance(given, (int, float)) and not isinstance(given, bool) and not given > 0:
@@ -154,14 +194,23 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
     ref_run = None
     if given is None:
         D_ref = samples_per(settings.reference_dt, 1.0 / fs, "--reference-dt")
-        ref_run = estimators.Bank(["sync-harmonic"], D_ref, angle * fs / D_ref, keep=False)
-    channel = choose_channel(capture, settings.channel)
-    min_samples = int(round(settings.min_pulse * fs)) if settings.min_pulse else 0
+        ref_run = estimators.Bank(["sync-harmonic"], D_ref, angle * fs / D_ref, keep=False,
+                                  signer=signer)
     sinks = list(runs) + ([lambda e, upto, fine: ref_run.feed(e, upto)] if ref_run else [])
-    quality = Quality(slots=settings.pul * per_pulse, repair=settings.repair_missing)
-    pulses = scan(channel, settings.threshold, settings.hysteresis, settings.edge, min_samples,
-                  sinks, subsample=settings.subsample, quality=quality)
-    pulses.quality = {"glitches_rejected": pulses.glitches, **quality.report()}
+    if settings.quadrature:
+        a, b, z = quadrature_channels(capture, settings)
+        pulses = scan_quadrature(a, b, z, settings.quadrature, settings.threshold,
+                                 settings.hysteresis, sinks, direction)
+        if z is not None:
+            pulses.quadrature["index"] = pulses.index.report(settings.pul)
+        channel = a
+    else:
+        channel = choose_channel(capture, settings.channel)
+        min_samples = int(round(settings.min_pulse * fs)) if settings.min_pulse else 0
+        quality = Quality(slots=settings.pul * per_pulse, repair=settings.repair_missing)
+        pulses = scan(channel, settings.threshold, settings.hysteresis, settings.edge,
+                      min_samples, sinks, subsample=settings.subsample, quality=quality)
+        pulses.quality = {"glitches_rejected": pulses.glitches, **quality.report()}
     if pulses.count < 2:
         raise InputError(
             f"{capture.path}: channel {channel.name!r} has {pulses.count} {settings.edge} "
@@ -169,7 +218,8 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
             f"--threshold")
     if isinstance(given, (int, float)) and not isinstance(given, bool):
         reference = Reference("given", None, float(given))
-    elif ref_run is not None and ref_run.stats["sync-harmonic"].count:
+    elif ref_run is not None and ref_run.stats["sync-harmonic"].count \
+            and ref_run.stats["sync-harmonic"].mean != 0:
         reference = Reference("sync-harmonic", settings.reference_dt,
                               ref_run.stats["sync-harmonic"].mean)
     else:
@@ -192,8 +242,8 @@ def summarize(method: str, stats: Accumulator, reference: float, omega_lim: floa
                    max_abs_rel_error=max(abs((stats.min - reference) / reference),
                                          abs((stats.max - reference) / reference)),
                    mean_rel_error=(stats.mean - reference) / reference)
-    row["bound_rel_error"] = bounds.paper_bound(method, reference, omega_lim)
-    row["bound_sampled_rel_error"] = bounds.sampled_bound(method, reference, omega_lim, D)
+    row["bound_rel_error"] = bounds.paper_bound(method, abs(reference), omega_lim)
+    row["bound_sampled_rel_error"] = bounds.sampled_bound(method, abs(reference), omega_lim, D)
     return row
 
 
@@ -245,7 +295,8 @@ class EstimateResult:
                              "min_pulse_s": s.min_pulse or None, "glitches_rejected": p.glitches,
                              "subsample": s.subsample},
             "reference": self.reference.as_dict(),
-            "quality": p.quality,
+            "quality": p.quality or None,
+            "quadrature": p.quadrature,
             "estimates": self.rows,
         }
 

@@ -127,6 +127,11 @@ def _settings(pul, dt, k, method, channel, threshold, hysteresis, edge, min_puls
 @click.option("--method", default="all", show_default=True,
               help="Comma-separated method names, or all.")
 @capture_options
+@click.option("--quadrature", type=click.Choice(["x1", "x2", "x4"]), default=None,
+              help="Decode quadrature channels A and B; speeds signed by direction.")
+@click.option("--channel-a", help="Quadrature channel A (default: found by name).")
+@click.option("--channel-b", help="Quadrature channel B (default: found by name).")
+@click.option("--channel-z", help="Index channel Z: steps counted per revolution.")
 @click.option("--reference-dt", type=DURATION, default=2.0, show_default="2s",
               help="dt of the sync-harmonic reference run.")
 @click.option("--reference", default=None, callback=_number_or("mt"),
@@ -140,14 +145,16 @@ def _settings(pul, dt, k, method, channel, threshold, hysteresis, edge, min_puls
 @click.option("--series", type=click.Path(), help="Write every estimate (.csv or .h5).")
 @click.option("--plot", type=click.Path(), help="Draw estimates against time (.png .svg .pdf).")
 def estimate(capture, pul, dt, k, method, channel, fs, ts, threshold, hysteresis, edge,
-             min_pulse, subsample, repair_missing, reference_dt, reference, units, fmt, output,
-             force, series, plot):
+             min_pulse, subsample, repair_missing, quadrature, channel_a, channel_b, channel_z,
+             reference_dt, reference, units, fmt, output, force, series, plot):
     """Estimate the speed in CAPTURE with every asked method, and their errors."""
     from encspeed_cli import analysis, report
     from encspeed_cli.io import read_capture
 
     settings = _settings(pul, dt, k, method, channel, threshold, hysteresis, edge, min_pulse,
                          reference_dt, reference, subsample, repair_missing)
+    settings.quadrature, settings.channel_a = quadrature, channel_a
+    settings.channel_b, settings.channel_z = channel_b, channel_z
     fmt = fmt or (report.format_for_output(output) if output else "table")
     _check_outputs(output, series, plot, force)
     result = analysis.estimate_capture(read_capture(capture, fs=fs, ts=ts), settings,
@@ -216,10 +223,12 @@ def _check_outputs(output, series, plot, force):
 @click.option("--mat-version", type=click.Choice(["5", "7.3"]), default="5", show_default=True)
 @click.option("--ext", type=click.Choice([".mat", ".csv", ".h5", ".hdf5"]), default=".mat",
               show_default=True, help="Format of the files of a --voltages folder.")
+@click.option("--quadrature", is_flag=True,
+              help="Channels A, B and Z of a quadrature encoder (the shaft may reverse).")
 @click.option("--force", is_flag=True, help="Replace existing files.")
 def simulate(output, speed, voltage, voltages, profile, duration, fs, pul, seed, ideal,
              pitch_error, duty, ripple, missed, rise_time, noise, spikes, spike_amplitude,
-             mat_version, ext, force):
+             mat_version, ext, quadrature, force):
     """Simulate a DAQ capture of an encoder on a DC motor, with its true speed."""
     import os
 
@@ -231,7 +240,7 @@ def simulate(output, speed, voltage, voltages, profile, duration, fs, pul, seed,
         raise InputError("give exactly one of --speed, --voltage, --voltages or --profile")
     base = dict(pul=pul, fs_hz=fs, duration_s=duration, pitch_error=pitch_error, duty=duty,
                 ripple=ripple, missed=missed, rise_time_s=rise_time, noise_v=noise,
-                spikes_per_s=spikes, spike_v=spike_amplitude, seed=seed)
+                spikes_per_s=spikes, spike_v=spike_amplitude, seed=seed, quadrature=quadrature)
     jobs = []
     if voltages is not None:
         if os.path.exists(output) and not os.path.isdir(output):

@@ -18,6 +18,8 @@ from encspeed_cli.capture import Capture, Channel
 from encspeed_cli.errors import InputError
 
 EDGE_MODES = ("rising", "falling", "both")
+#: Edges (or quadrature events, for x1, x2, x4) per encoder slot.
+EDGES_PER_PULSE = {"rising": 1, "falling": 1, "both": 2, "x1": 1, "x2": 2, "x4": 4}
 HISTOGRAM_BINS = 100
 #: Samples per chunk (4 Mi: 8 MB of int16, 32 MB of float64).
 CHUNK = 1 << 22
@@ -203,6 +205,8 @@ class Pulses:
         The first edges (for figures).
     quality : dict
         Diagnostics (:mod:`encspeed_cli.quality`), when the scan had them computed.
+    quadrature : dict or None
+        The quadrature report, for a decoded A/B pair.
     """
 
     channel: str
@@ -219,10 +223,12 @@ class Pulses:
     head: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     quality: dict = field(default_factory=dict)
 
+    quadrature: dict | None = None
+
     @property
     def edges_per_pulse(self) -> int:
-        """Edges per encoder slot: 2 with ``--edge both``, else 1."""
-        return 2 if self.edge == "both" else 1
+        """Edges (or quadrature events) per encoder slot."""
+        return EDGES_PER_PULSE[self.edge]
 
 
 #: How far back (samples) a sub-sample crossing is looked for before an edge.
@@ -270,6 +276,44 @@ def crossings(x: np.ndarray, at: np.ndarray, rising: np.ndarray, level: float,
                     (at + origin).astype(np.float64))
 
 
+def _comparator(channel: Channel, threshold, hysteresis, min_pulse_samples: int, chunk,
+                allow_constant: bool = False):
+    """The raw samples, a Comparator set from the channel's levels, and those levels (V).
+    A constant channel is refused unless ``allow_constant`` (a quadrature channel of a shaft
+    at rest): its comparator then never switches.
+
+    Returns
+    -------
+    raw, comparator, low, high, mid, hysteresis, to_raw
+    """
+    raw, gain, offset = channel.raw, channel.gain, channel.offset
+    if gain < 0:  # compare in volts; int16 data with a negative gain are rare
+        raw, gain, offset = channel.volts(), 1.0, 0.0
+    if np.dtype(raw.dtype).kind == "f":
+        for _, x in chunks(raw, chunk):
+            if not np.isfinite(x).all():
+                raise InputError(f"channel {channel.name!r} has NaN or infinite samples: clean "
+                                 f"or cut the capture first")
+    levels = measure_levels(raw, chunk=chunk)
+    low, high = levels.low * gain + offset, levels.high * gain + offset
+    swing = high - low
+    if not swing > 0 and not allow_constant:
+        raise InputError(f"channel {channel.name!r} is constant at {low:g} V: no edges "
+                         f"(wrong channel? give --channel)")
+    if not swing > 0:  # never switches: thresholds on either side of the constant
+        swing = 1.0
+    mid = 0.5 * (low + high) if threshold is None else float(threshold)
+    if hysteresis is None:
+        hysteresis = min(0.5 * swing, max(0.1 * swing, 6.0 * levels.sigma * gain))
+    if hysteresis < 0:
+        raise InputError(f"hysteresis must not be negative, got {hysteresis:g} V")
+    to_raw = lambda v: (v - offset) / gain  # noqa: E731
+    start = np.asarray(raw[0:1])[0]
+    comparator = Comparator(to_raw(mid - hysteresis / 2), to_raw(mid + hysteresis / 2),
+                            bool(start > to_raw(mid)), min_pulse_samples)
+    return raw, comparator, low, high, mid, float(hysteresis), to_raw
+
+
 def scan(channel: Channel, threshold: float | None = None, hysteresis: float | None = None,
          edge: str = "rising", min_pulse_samples: int = 0, sinks=(), keep: bool = False,
          chunk: int | None = None, subsample: bool = False, quality=None) -> Pulses:
@@ -306,29 +350,8 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
     """
     if edge not in EDGE_MODES:
         raise InputError(f"unknown edge mode {edge!r}: use rising, falling or both")
-    raw, gain, offset = channel.raw, channel.gain, channel.offset
-    if gain < 0:  # compare in volts; int16 data with a negative gain are rare
-        raw, gain, offset = channel.volts(), 1.0, 0.0
-    if np.dtype(raw.dtype).kind == "f":
-        for _, x in chunks(raw, chunk):
-            if not np.isfinite(x).all():
-                raise InputError(f"channel {channel.name!r} has NaN or infinite samples: clean "
-                                 f"or cut the capture first")
-    levels = measure_levels(raw, chunk=chunk)
-    low, high = levels.low * gain + offset, levels.high * gain + offset
-    swing = high - low
-    if not swing > 0:
-        raise InputError(f"channel {channel.name!r} is constant at {low:g} V: no edges "
-                         f"(wrong channel? give --channel)")
-    mid = 0.5 * (low + high) if threshold is None else float(threshold)
-    if hysteresis is None:
-        hysteresis = min(0.5 * swing, max(0.1 * swing, 6.0 * levels.sigma * gain))
-    if hysteresis < 0:
-        raise InputError(f"hysteresis must not be negative, got {hysteresis:g} V")
-    to_raw = lambda v: (v - offset) / gain  # noqa: E731
-    start = np.asarray(raw[0:1])[0]
-    comparator = Comparator(to_raw(mid - hysteresis / 2), to_raw(mid + hysteresis / 2),
-                            bool(start > to_raw(mid)), min_pulse_samples)
+    raw, comparator, low, high, mid, hysteresis, to_raw = _comparator(
+        channel, threshold, hysteresis, min_pulse_samples, chunk)
     result = Pulses(channel.name, low, high, mid, float(hysteresis), edge)
     kept = []
     tail = {"x": np.zeros(0, raw.dtype), "start": 0}  # the samples an edge may look back on
@@ -380,6 +403,73 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
     result.glitches = comparator.glitches
     if keep:
         result.edges = np.concatenate(kept) if kept else np.zeros(0, np.int64)
+    return result
+
+
+def scan_quadrature(a: Channel, b: Channel, z: Channel | None = None, mode: str = "x4",
+                    threshold: float | None = None, hysteresis: float | None = None,
+                    sinks=(), direction=None, keep: bool = False,
+                    chunk: int | None = None) -> Pulses:
+    """Decode quadrature channels A and B (and index Z) and feed the events to ``sinks``.
+
+    Each channel has its own levels and comparator; the decoder (:mod:`encspeed_cli.quadrature`)
+    turns their switches into x1, x2 or x4 events with a direction. ``direction`` (a
+    :class:`~encspeed_cli.quadrature.Direction`) records the runs, before the sinks see the
+    events, so estimates can be signed as they come.
+
+    Returns
+    -------
+    Pulses
+        Of channel A's conditioning, ``edge`` the mode, ``count`` the events, and
+        ``quadrature`` the report: events forward and backward, reversals, invalid
+        transitions and, with Z, the steps counted per revolution.
+    """
+    from encspeed_cli.quadrature import Decoder, Direction, Index
+
+    if mode not in ("x1", "x2", "x4"):
+        raise InputError(f"unknown quadrature mode {mode!r}: use x1, x2 or x4")
+    if len(a.raw) != len(b.raw):
+        raise InputError("channels A and B have different lengths")
+    direction = direction if direction is not None else Direction()
+    parts = [_comparator(ch, threshold, hysteresis, 0, chunk, allow_constant=True)
+             for ch in (a, b)]
+    (ra, ca, low, high, mid, hyst, _), (rb, cb, *_ignored) = parts
+    cz = _comparator(z, None, None, 0, chunk, allow_constant=True) if z is not None else None
+    decoder = Decoder(ca.state > 0, cb.state > 0, mode)
+    index = Index()
+    result = Pulses(f"{a.name}+{b.name}", low, high, mid, hyst, mode)
+    kept, counts = [], {"forward": 0, "backward": 0}
+    streams = [chunks(ra, chunk), chunks(rb, chunk)] + ([chunks(cz[0], chunk)] if cz else [])
+    for pieces in zip(*streams):
+        (offset, xa), (_, xb) = pieces[0], pieces[1]
+        ia, ua, _ = ca.feed(xa, offset)
+        ib, ub, _ = cb.feed(xb, offset)
+        before = decoder.pos
+        events, dirs, step_at, positions = decoder.feed(ia, ua, ib, ub)
+        if cz:
+            iz, uz, _ = cz[1].feed(pieces[2][1], offset)
+            index.add(iz[uz], step_at, positions, before)
+        direction.add(events, dirs)
+        counts["forward"] += int(np.count_nonzero(dirs > 0))
+        counts["backward"] += int(np.count_nonzero(dirs < 0))
+        if events.size:
+            if result.first is None:
+                result.first = int(events[0])
+            result.last = int(events[-1])
+            result.count += int(events.size)
+            if result.head.size < 64:
+                result.head = np.concatenate([result.head, events[: 64 - result.head.size]])
+            if keep:
+                kept.append(events)
+        for sink in sinks:
+            sink(events, offset + xa.size, None)
+    if keep:
+        result.edges = np.concatenate(kept) if kept else np.zeros(0, np.int64)
+    result.quadrature = {"mode": mode, "channels": [a.name, b.name] + ([z.name] if z else []),
+                         "events_forward": counts["forward"], "events_backward": counts["backward"],
+                         "reversals": direction.reversals, "invalid_transitions": decoder.invalid,
+                         "position_x4": decoder.pos}
+    result.index = index
     return result
 
 

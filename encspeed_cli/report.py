@@ -69,7 +69,7 @@ def estimate_table(result, units: str = "rev/s"):
         f"{units}",
         f"reference {to_unit(ref['speed_rev_s'], units):.6g} {units} ({ref['method']}"
         + (f", dt {ref['dt_s']:g} s)" if ref["dt_s"] else ")"),
-        quality_line(doc["quality"]),
+        quality_line(doc["quality"]) if doc["quality"] else quadrature_line(doc["quadrature"]),
     ]
     table = Table(show_edge=False, pad_edge=False, header_style="bold")
     for name, justify in (("method", "left"), ("estimates", "right"), (f"mean {units}", "right"),
@@ -299,6 +299,18 @@ def design_text(rows: list, pul: int, lo: float, hi: float, target: float, fs: f
     head = Text(f"sync-harmonic under {target * 100:g} % for {lo:g}..{hi:g} rev/s, pul {pul}, "
                 f"fs {fs:g} Hz (both the paper's and the sampled bound)")
     return render_text(Group(head, Text(""), t, Text(""), Text(answer)), width=140)
+
+
+def quadrature_line(q: dict) -> str:
+    """One line of a quadrature decode: events each way, reversals, invalid transitions."""
+    line = (f"quadrature {q['mode']} on {' '.join(q['channels'])}: {q['events_forward']} forward, "
+            f"{q['events_backward']} backward, {q['reversals']} reversals, "
+            f"{q['invalid_transitions']} invalid transitions")
+    index = q.get("index")
+    if index:
+        line += (f"; index: {index['revolutions']} revolutions, {index['bad_revolutions']} not "
+                 f"{index['expected_steps']} steps")
+    return line
 
 
 def quality_line(q: dict) -> str:

@@ -80,6 +80,7 @@ class Model:
     high_v: float = 5.0
     adc: bool = True
     seed: int = 0
+    quadrature: bool = False
 
     def ideal(self) -> "Model":
         """The same capture with every imperfection off."""
@@ -87,15 +88,17 @@ class Model:
                      profile=self.profile, voltage_v=self.voltage_v, pitch_error=0.0,
                      duty=0.5, ripple=0.0, missed=0.0, rise_time_s=0.0, noise_v=0.0,
                      spikes_per_s=0.0, low_v=self.low_v, high_v=self.high_v, adc=False,
-                     seed=self.seed)
+                     seed=self.seed, quadrature=self.quadrature)
 
 
-def speed_profile(profile: str, t: np.ndarray, duration: float) -> np.ndarray:
+def speed_profile(profile: str, t: np.ndarray, duration: float,
+                  signed: bool = False) -> np.ndarray:
     """Evaluate a profile ``kind:args`` at times ``t`` (s), rev/s.
 
     ``constant:W``, ``ramp:W0:W1`` (linear over the capture), ``step:W0:W1[:T]`` (at T,
     default mid-capture), ``sine:MEAN:AMP:HZ``, ``triangle:W0:W1:HZ`` (W0 to W1 and back
-    HZ times a second: a constant acceleration of 2 (W1 - W0) HZ, changing sign).
+    HZ times a second: a constant acceleration of 2 (W1 - W0) HZ, changing sign). Negative
+    speeds (reversals) only with ``signed`` (the quadrature simulator).
     """
     kind, *args = profile.split(":")
     try:
@@ -118,8 +121,9 @@ def speed_profile(profile: str, t: np.ndarray, duration: float) -> np.ndarray:
     else:
         phase = (a[2] * t) % 1.0
         w = a[0] + (a[1] - a[0]) * (1 - np.abs(2 * phase - 1))
-    if np.any(w < 0):
-        raise InputError(f"profile {profile!r} goes below 0 rev/s; the simulator turns one way")
+    if not signed and np.any(w < 0):
+        raise InputError(f"profile {profile!r} goes below 0 rev/s; a single channel cannot "
+                         f"show a reversal (use --quadrature)")
     return w
 
 
@@ -233,6 +237,58 @@ def simulate_blocks(model: Model):
     return blocks, scalars, truth
 
 
+def simulate_quadrature(model: Model) -> tuple[dict, dict, dict]:
+    """A quadrature encoder: channels A, B (a quarter pitch apart) and index Z (high for a
+    quarter pitch once per revolution), on the sample grid, so the shaft may reverse.
+
+    Forward rotation steps (A, B) through 00, 10, 11, 01. Slot pitch error, noise, spikes and
+    the ADC apply as in :func:`simulate_blocks` (no rise time: the levels change at samples).
+    Returns ``({"A", "B", "Z"}, scalars, truth)``; the truth has ``t``, ``speed_rev_s``
+    (signed) and ``position_rev`` at 1 kHz.
+    """
+    rng = np.random.default_rng([model.seed, 3])
+    n = int(round(model.duration_s * model.fs_hz))
+    t = np.arange(n) / model.fs_hz
+    grid = np.linspace(0.0, model.duration_s, min(4 * n, 1_000_000) + 1)
+    w = speed_profile(model.profile, grid, model.duration_s, signed=True)
+    theta = rng.random() + np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) *
+                                                             np.diff(grid))])
+    pitch = rng.normal(0.0, model.pitch_error, model.pul) if model.pitch_error else \
+        np.zeros(model.pul)
+    th = np.interp(t, grid, theta)
+    x = th * model.pul  # in pitches; the disc's error warps it continuously (periodic)
+    warp = np.interp(np.mod(x, model.pul), np.arange(model.pul + 1), np.append(pitch, pitch[0]))
+    q = np.floor(4 * (x - warp)).astype(np.int64) % 4
+    levels = {"A": (q == 1) | (q == 2), "B": (q == 2) | (q == 3),
+              "Z": (np.mod(th, 1.0) * model.pul) < 0.25}
+    scalars = {"fs": model.fs_hz}
+    arrays = {}
+    for i, (name, high) in enumerate(levels.items()):
+        v = np.where(high, model.high_v, model.low_v).astype(np.float64)
+        arrays[name] = _front_end(v, model, np.random.default_rng([model.seed, 4, i]), scalars)
+    t_truth = np.arange(0.0, model.duration_s, 1.0 / TRUTH_RATE_HZ)
+    truth = {"t": t_truth, "speed_rev_s": speed_profile(model.profile, t_truth,
+                                                        model.duration_s, signed=True),
+             "position_rev": np.interp(t_truth, grid, theta) - theta[0]}
+    return arrays, scalars, truth
+
+
+def _front_end(v: np.ndarray, model: Model, rng, scalars: dict) -> np.ndarray:
+    """Noise, rare spikes and the ADC of the simulated DAQ, on a volts trace."""
+    if model.noise_v:
+        v = v + rng.normal(0.0, model.noise_v, v.size)
+    if model.spikes_per_s:
+        count = rng.poisson(model.spikes_per_s * model.duration_s)
+        v[rng.integers(0, v.size, count)] += rng.choice([-1.0, 1.0], count) * \
+            rng.uniform(0.3, 1.0, count) * model.spike_v
+    if not model.adc:
+        return v
+    scale = 2 * ADC_RANGE_V / 2 ** ADC_BITS
+    scalars["scale"] = scale
+    return np.clip(np.round(v / scale), -(2 ** (ADC_BITS - 1)),
+                   2 ** (ADC_BITS - 1) - 1).astype(np.int16)
+
+
 def simulate(model: Model) -> tuple[dict, dict, dict]:
     """Make one capture in memory: ``({"data": trace}, scalars, truth)`` (see
     :func:`simulate_blocks`)."""
@@ -251,19 +307,26 @@ def write(path: str, model: Model, mat_version: str = "5") -> dict:
     from encspeed_cli.io import format_for, write_capture
 
     fmt = format_for(path)
-    blocks, scalars, truth = simulate_blocks(model)
     extra = {"version": mat_version} if fmt.name == "mat" else {}
-    streams = fmt.name == "hdf5" or (fmt.name == "mat" and mat_version == "7.3")
-    arrays = {"data": blocks if streams else blocks.array()}
+    if model.quadrature:
+        arrays, scalars, truth = simulate_quadrature(model)
+        truth["mean_speed_rev_s"] = np.array([float(np.mean(truth["speed_rev_s"]))])
+    else:
+        blocks, scalars, truth = simulate_blocks(model)
+        streams = fmt.name == "hdf5" or (fmt.name == "mat" and mat_version == "7.3")
+        arrays = {"data": blocks if streams else blocks.array()}
     if fmt.name == "csv" and "scale" in scalars:  # CSV holds volts, readable by anyone
-        arrays = {"volts": arrays["data"] * scalars.pop("scale")}
+        scale = scalars.pop("scale")
+        arrays = {("volts" if k == "data" else k): v * scale for k, v in arrays.items()}
     write_capture(path, arrays, scalars, truth, **extra)
     sidecar = {"schema": "encspeed.truth/1", "capture": os.path.basename(path),
                "model": asdict(model),
                "mean_speed_rev_s": float(truth["mean_speed_rev_s"][0]),
                "profile_rate_hz": TRUTH_RATE_HZ,
                "speed_rev_s_min": float(truth["speed_rev_s"].min()),
-               "speed_rev_s_max": float(truth["speed_rev_s"].max())}
+               "speed_rev_s_max": float(truth["speed_rev_s"].max()),
+               **({"missed_pulses": int(truth["missed_pulses"][0])} if "missed_pulses" in truth
+                  else {})}
     from encspeed_cli.io.common import atomic_output
 
     with atomic_output(truth_path(path), mode="w") as f:

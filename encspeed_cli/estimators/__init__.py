@@ -44,9 +44,13 @@ class Bank:
         Limit speed, rev/s.
     keep : bool
         Keep every estimate (for series and plots); otherwise only the statistics.
+    signer : callable, optional
+        Applied to every chunk of estimates before it is counted (quadrature: signs them by
+        direction and leaves out those spanning a reversal).
     """
 
-    def __init__(self, methods, D: int, omega_lim: float, keep: bool = True):
+    def __init__(self, methods, D: int, omega_lim: float, keep: bool = True, signer=None):
+        self.signer = signer
         self.methods = list(methods)
         self.families = [f(D, omega_lim) for f in FAMILIES
                          if any(m in f.methods for m in self.methods)]
@@ -61,6 +65,8 @@ class Bank:
                 if method not in self.stats:
                     continue
                 for part in parts:
+                    if self.signer is not None:
+                        part = self.signer(part)
                     self.stats[method].add(part.speed)
                     if self.parts is not None:
                         self.parts[method].append(part)

@@ -33,12 +33,17 @@ class Estimates:
         The estimates, rev/s.
     counts : dict of str -> numpy.ndarray
         The integer counts behind each estimate where the method has them (``nep``, ``ndt``).
+    start : numpy.ndarray or None
+        The last sample before each estimate's measurement: the edge its interval or cycle
+        starts from, or the sample before its window. An event after it and at or before
+        ``time`` is inside the measurement.
     """
 
     method: str
     time: np.ndarray
     speed: np.ndarray
     counts: dict = field(default_factory=dict)
+    start: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.speed.size)
@@ -49,9 +54,11 @@ class Estimates:
         if not parts:
             return Estimates(method, EMPTY.copy(), np.zeros(0))
         keys = parts[0].counts.keys()
+        starts = None if any(p.start is None for p in parts) else \
+            np.concatenate([p.start for p in parts])
         return Estimates(method, np.concatenate([p.time for p in parts]),
                          np.concatenate([p.speed for p in parts]),
-                         {k: np.concatenate([p.counts[k] for p in parts]) for k in keys})
+                         {k: np.concatenate([p.counts[k] for p in parts]) for k in keys}, starts)
 
 
 class Accumulator:

@@ -40,7 +40,7 @@ class FixedTime:
             keep = j >= 1
             out.append(Estimates("fixed-time", (j[keep] + 1) * D,
                                  counts[keep].astype(np.float64) * self.omega_lim,
-                                 {"nep": counts[keep]}))
+                                 {"nep": counts[keep]}, j[keep] * D - 1))
             pending = pending[pending >= done * D]
             self.next_window = done
         self.pending = pending
@@ -78,8 +78,9 @@ class Intervals:
         ndt = np.diff(e // self.D)
         ok = ndt > 0
         return {"fixed-space": [Estimates("fixed-space", e[1:][ok], self.omega_lim / ndt[ok],
-                                          {"ndt": ndt[ok]})],
-                "period": [Estimates("period", e[1:], self.omega_lim * self.D / np.diff(t))]}
+                                          {"ndt": ndt[ok]}, e[:-1][ok])],
+                "period": [Estimates("period", e[1:], self.omega_lim * self.D / np.diff(t),
+                                     start=e[:-1])]}
 
 
 class ChangeTicks:
@@ -127,9 +128,11 @@ class ChangeTicks:
             self.prev = (int(ticks[-1]), int(P[-1]), last_edge[-1])
         ndt, dp = np.diff(ticks), np.diff(P)
         known = ticks[1:] * D
+        mt_start = np.floor(last_edge[:-1]).astype(np.int64)
         return {"s-method": [Estimates("s-method", known, dp / ndt * self.omega_lim,
-                                       {"nep": dp, "ndt": ndt})],
-                "mt": [Estimates("mt", known, dp * self.omega_lim * D / np.diff(last_edge))]}
+                                       {"nep": dp, "ndt": ndt}, ticks[:-1] * D - 1)],
+                "mt": [Estimates("mt", known, dp * self.omega_lim * D / np.diff(last_edge),
+                                 start=mt_start)]}
 
 
 def _once(cls, method):

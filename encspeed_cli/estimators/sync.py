@@ -78,7 +78,7 @@ class Sync:
         ndt = np.diff(s) // D
         self.carry = e[idx[-1]:] if idx.size else EMPTY
         counts = {"nep": nep, "ndt": ndt}
-        return {m: [Estimates(m, s[1:], v, counts)]
+        return {m: [Estimates(m, s[1:], v, counts, s[:-1])]
                 for m, v in zip(METHODS, values(nep, ndt, self.omega_lim))}
 
 

@@ -1,0 +1,148 @@
+"""Quadrature decoding: the Gray-code steps, x1/x2/x4, invalid transitions, signed speed,
+reversals by one edge, the index channel; on simulated and on a real mouse sensor's A/B."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from encspeed_cli import estimators, simulate as sim
+from encspeed_cli.analysis import Settings, estimate_capture
+from encspeed_cli.capture import Capture, Channel
+from encspeed_cli.io import read_capture
+from encspeed_cli.pulses import scan_quadrature
+from encspeed_cli.quadrature import Decoder, Direction, find_channels
+
+MOUSE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "sigrok",
+                     "avago_adns_2051")
+
+
+def gray(steps, start=0, hold=10):
+    """A and B levels (0/5 V) for a sequence of x4 steps (+1/-1), each held ``hold`` samples."""
+    seq = [(0, 0), (1, 0), (1, 1), (0, 1)]
+    q = start + np.concatenate([[0], np.cumsum(steps)])
+    ab = np.array([seq[i % 4] for i in q])
+    a = np.repeat(ab[:, 0], hold) * 5.0
+    b = np.repeat(ab[:, 1], hold) * 5.0
+    return Channel("A", a), Channel("B", b)
+
+
+class TestDecoder:
+    def test_forward_and_backward_steps(self):
+        a, b = gray([1] * 12 + [-1] * 8)
+        p = scan_quadrature(a, b, keep=True)
+        q = p.quadrature
+        assert (q["events_forward"], q["events_backward"], q["reversals"]) == (12, 8, 1)
+        assert q["position_x4"] == 4 and q["invalid_transitions"] == 0
+
+    @pytest.mark.parametrize("mode,events", [("x4", 16), ("x2", 8), ("x1", 4)])
+    def test_resolutions(self, mode, events):
+        a, b = gray([1] * 16)
+        assert scan_quadrature(a, b, mode=mode).count == events
+
+    def test_x1_survives_a_reversal_inside_a_count(self):
+        # forward 6 steps, back 3, forward 5: net 8 -> two x1 counts forward at positions 4, 8
+        a, b = gray([1] * 6 + [-1] * 3 + [1] * 5)
+        p = scan_quadrature(a, b, mode="x1", keep=True)
+        assert p.quadrature["position_x4"] == 8
+        assert p.quadrature["events_forward"] - p.quadrature["events_backward"] == 2
+
+    def test_simultaneous_change_is_invalid(self):
+        d = Decoder(False, False)
+        events, dirs, _, _ = d.feed(np.array([5]), np.array([True]), np.array([5]),
+                                    np.array([True]))  # 00 -> 11 in one sample
+        assert d.invalid == 1 and events.size == 0 and d.pos == 0
+
+    def test_names(self):
+        assert find_channels(["SCLK", "XA", "XB", "YB", "YA"]) == ("XA", "XB", None)
+        assert find_channels(["enc/A", "enc/B", "enc/Z"]) == ("enc/A", "enc/B", "enc/Z")
+        assert find_channels(["ch0", "ch1"]) == (None, None, None)
+
+
+def test_reversal_by_one_edge_is_not_a_speed():
+    """A shaft resting on an edge and vibrating across it: A toggles, B stays. Every estimate
+    would span a reversal: none is reported, where an unsigned estimator would report motion."""
+    a, b = gray([1, -1] * 40, start=0, hold=25)
+    cap = Capture("jitter", [a, b], fs=1000.0)
+    res = estimate_capture(cap, Settings(pul=10, dt=0.01, quadrature="x4", reference=1.0))
+    assert res.pulses.quadrature["reversals"] == 79
+    for m in ("period", "fixed-space", "sync-harmonic", "sync-upper", "s-method", "mt"):
+        assert len(res.estimates[m]) == 0, m
+    assert np.all(res.estimates["fixed-time"].speed == 0)  # only the windows with no event
+    unsigned = estimators.run(["period"], res.pulses.head, cap.n, 10, 1.0)["period"]
+    assert len(unsigned) > 0 and unsigned.speed.min() > 0
+
+
+def quadrature_capture(profile, duration=4.0, **kw):
+    model = sim.Model(profile=profile, duration_s=duration, quadrature=True, **kw)
+    arrays, scalars, truth = sim.simulate_quadrature(model)
+    chans = [Channel(n, arrays[n], gain=scalars["scale"]) for n in ("A", "B", "Z")]
+    return Capture("q", chans, fs=scalars["fs"]), truth
+
+
+def test_signed_speed_follows_a_reversing_shaft():
+    cap, truth = quadrature_capture("sine:0:8:0.5")
+    res = estimate_capture(cap, Settings(pul=160, dt=5e-3, quadrature="x4", reference="mt",
+                                         methods=["sync-harmonic", "mt", "period"]))
+    q = res.pulses.quadrature
+    assert q["reversals"] == 3 and q["invalid_transitions"] == 0  # 8 sin(pi t): zero at 1, 2, 3 s
+    for m in ("sync-harmonic", "mt"):
+        est = res.estimates[m]
+        t = est.time / cap.fs
+        true = np.interp(t - 0.0025, truth["t"], truth["speed_rev_s"])
+        moving = np.abs(true) > 1
+        assert np.all(np.sign(est.speed[moving]) == np.sign(true[moving])), m
+        assert np.median(np.abs(est.speed[moving] / true[moving] - 1)) < 0.03, m
+
+
+def test_index_counts_steps_per_revolution():
+    cap, _ = quadrature_capture("constant:5", duration=2.0)
+    clean = estimate_capture(cap, Settings(pul=160, dt=1e-3, quadrature="x4", methods=["mt"]))
+    index = clean.pulses.quadrature["index"]
+    assert index["revolutions"] >= 9 and index["bad_revolutions"] == 0
+    assert index["steps_min"] == index["steps_max"] == 640
+    a = np.asarray(cap.channels[0].raw).copy()
+    a[40_000:40_050] = a[40_000]  # A stuck for half a millisecond: counts are lost
+    broken = Capture("q", [Channel("A", a, gain=cap.channels[0].gain), *cap.channels[1:]],
+                     fs=cap.fs)
+    index = estimate_capture(broken, Settings(pul=160, dt=1e-3, quadrature="x4",
+                                              methods=["mt"])).pulses.quadrature["index"]
+    assert index["bad_revolutions"] >= 1 and index["lost_or_extra"][0][1] != 0
+
+
+def test_real_mouse_sensor():
+    """An optical mouse's XA/XB moved left and right: both directions, a few reversals, no
+    invalid transitions, and the mouse ends near where it started."""
+    cap = read_capture(os.path.join(MOUSE, "avago_adns_2051_move_mouse_left_right.sr"))
+    res = estimate_capture(cap, Settings(pul=100, dt=0.01, quadrature="x4", reference="mt"))
+    q = res.pulses.quadrature
+    assert q["channels"] == ["XA", "XB"]
+    assert q["events_forward"] > 400 and q["events_backward"] > 400
+    assert 2 <= q["reversals"] <= 20 and q["invalid_transitions"] == 0
+    assert abs(q["position_x4"]) < 0.1 * (q["events_forward"] + q["events_backward"])
+    speeds = res.estimates["sync-harmonic"].speed
+    assert speeds.min() < 0 < speeds.max()
+
+
+def test_cli_quadrature_json(tmp_path):
+    path = tmp_path / "q.h5"
+    subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o", str(path),
+                    "--profile", "sine:2:6:1", "--quadrature", "--duration", "2s"], check=True,
+                   capture_output=True)
+    r = subprocess.run([sys.executable, "-m", "encspeed_cli", "estimate", str(path), "--pul",
+                        "160", "--dt", "5ms", "--quadrature", "x2", "--format", "json",
+                        "--reference", "mt"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["quadrature"]["mode"] == "x2" and doc["quadrature"]["channels"] == ["A", "B", "Z"]
+    assert doc["omega_lim_rev_s"] == pytest.approx(1 / (160 * 2 * 0.005))
+    assert doc["quadrature"]["reversals"] == 4
+    r = subprocess.run([sys.executable, "-m", "encspeed_cli", "estimate",
+                        os.path.join(MOUSE, "avago_adns_2051_move_mouse_fast.sr"), "--pul", "100",
+                        "--dt", "10ms", "--quadrature", "x4", "--channel-a", "YA", "--channel-b",
+                        "YB", "--format", "json", "--reference", "mt"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0 and json.loads(r.stdout)["quadrature"]["channels"] == ["YA", "YB"]
