@@ -51,6 +51,12 @@ class Settings:
         and the reference run keep the sample of each edge).
     repair_missing : bool
         Put suspected missed pulses back (:mod:`encspeed_cli.quality`) before estimating.
+    zero_speed : {"honest", "strict"}
+        honest: while no pulse arrives an estimate decays as the elapsed time allows
+        (:mod:`~encspeed_cli.estimators.decay`); strict: the paper's estimators as they are.
+        The reference run is always strict.
+    min_speed : float or None
+        rev/s below which a decaying estimate is 0 (stopped).
     quadrature : {"x1", "x2", "x4"} or None
         Decode channels A and B (``channel_a``, ``channel_b``, found by name when not given)
         and an optional index ``channel_z``; the speeds are signed by direction.
@@ -69,6 +75,8 @@ class Settings:
     reference: object = None
     subsample: bool = False
     repair_missing: bool = False
+    zero_speed: str = "honest"
+    min_speed: float | None = None
     quadrature: str | None = None
     channel_a: str | int | None = None
     channel_b: str | int | None = None
@@ -81,6 +89,8 @@ class Settings:
             raise InputError(f"k must be a positive integer, got {self.k!r}")
         if not self.dt > 0:
             raise InputError(f"dt must be positive, got {self.dt!r}")
+        if self.zero_speed not in ("honest", "strict"):
+            raise InputError(f"zero speed mode {self.zero_speed!r}: use honest or strict")
 
 
 @dataclass
@@ -117,12 +127,12 @@ class Run:
 
 
 def make_run(fs: float, pul: int, edges_per_pulse: int, dt: float, k: int, methods,
-             keep: bool, signer=None) -> Run:
+             keep: bool, signer=None, honest: bool = False, min_speed=None) -> Run:
     """A Run with ``D = dt * fs`` (checked whole) and ``omega_lim = k / (pul e dt)``."""
     D = samples_per(dt, 1.0 / fs, "dt")
     omega_lim = k / (pul * edges_per_pulse * dt)
-    return Run(dt, k, D, omega_lim, estimators.Bank(methods, D, omega_lim, keep, signer),
-               Decimator(k))
+    bank = estimators.Bank(methods, D, omega_lim, keep, signer, honest, min_speed)
+    return Run(dt, k, D, omega_lim, bank, Decimator(k))
 
 
 def quadrature_channels(capture: Capture, settings: Settings):
@@ -186,8 +196,9 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
             raise InputError("--min-pulse is not available with --quadrature")
         direction = Direction()
     signer = direction.sign if direction is not None else None
-    runs = [make_run(fs, settings.pul, per_pulse, dt, k, settings.methods, keep, signer)
-            for dt, k in pairs]
+    honest = settings.zero_speed == "honest"
+    runs = [make_run(fs, settings.pul, per_pulse, dt, k, settings.methods, keep, signer, honest,
+                     settings.min_speed) for dt, k in pairs]
     given = settings.reference
     if isinstance(given, (int, float)) and not isinstance(given, bool) and not given > 0:
         raise InputError(f"--reference must be a positive speed in rev/s, got {given!r}")
@@ -266,6 +277,7 @@ class EstimateResult:
     edges_used: int
     estimates: dict
     rows: list
+    decayed: dict = field(default_factory=dict)
 
     def table(self) -> dict:
         """The per-method table as columns: ``method`` (str array) and each statistic as a
@@ -297,6 +309,8 @@ class EstimateResult:
             "reference": self.reference.as_dict(),
             "quality": p.quality or None,
             "quadrature": p.quadrature,
+            "zero_speed": {"mode": s.zero_speed, "min_speed_rev_s": s.min_speed,
+                           "decay_estimates": self.decayed},
             "estimates": self.rows,
         }
 
@@ -311,7 +325,7 @@ def estimate_capture(capture: Capture, settings: Settings, keep: bool = True) ->
                                              keep)
     return EstimateResult(capture, settings, pulses, reference, run.D, run.omega_lim,
                           run.edges_used, run.bank.estimates() if keep else {},
-                          run_rows(run, reference))
+                          run_rows(run, reference), run.bank.decayed())
 
 
 def describe(capture: Capture, channel=None, threshold=None, hysteresis=None, edge="rising",

@@ -132,6 +132,11 @@ def _settings(pul, dt, k, method, channel, threshold, hysteresis, edge, min_puls
 @click.option("--channel-a", help="Quadrature channel A (default: found by name).")
 @click.option("--channel-b", help="Quadrature channel B (default: found by name).")
 @click.option("--channel-z", help="Index channel Z: steps counted per revolution.")
+@click.option("--zero-speed", type=click.Choice(["honest", "strict"]), default="honest",
+              show_default=True, help="honest: an estimate decays while no pulse comes; "
+                                      "strict: the paper's estimators as they are.")
+@click.option("--min-speed", type=click.FloatRange(min=0), default=None,
+              help="rev/s below which a decaying estimate is reported as 0 (stopped).")
 @click.option("--reference-dt", type=DURATION, default=2.0, show_default="2s",
               help="dt of the sync-harmonic reference run.")
 @click.option("--reference", default=None, callback=_number_or("mt"),
@@ -146,7 +151,8 @@ def _settings(pul, dt, k, method, channel, threshold, hysteresis, edge, min_puls
 @click.option("--plot", type=click.Path(), help="Draw estimates against time (.png .svg .pdf).")
 def estimate(capture, pul, dt, k, method, channel, fs, ts, threshold, hysteresis, edge,
              min_pulse, subsample, repair_missing, quadrature, channel_a, channel_b, channel_z,
-             reference_dt, reference, units, fmt, output, force, series, plot):
+             zero_speed, min_speed, reference_dt, reference, units, fmt, output, force, series,
+             plot):
     """Estimate the speed in CAPTURE with every asked method, and their errors."""
     from encspeed_cli import analysis, report
     from encspeed_cli.io import read_capture
@@ -155,6 +161,7 @@ def estimate(capture, pul, dt, k, method, channel, fs, ts, threshold, hysteresis
                          reference_dt, reference, subsample, repair_missing)
     settings.quadrature, settings.channel_a = quadrature, channel_a
     settings.channel_b, settings.channel_z = channel_b, channel_z
+    settings.zero_speed, settings.min_speed = zero_speed, min_speed
     fmt = fmt or (report.format_for_output(output) if output else "table")
     _check_outputs(output, series, plot, force)
     result = analysis.estimate_capture(read_capture(capture, fs=fs, ts=ts), settings,

@@ -47,10 +47,18 @@ class Bank:
     signer : callable, optional
         Applied to every chunk of estimates before it is counted (quadrature: signs them by
         direction and leaves out those spanning a reversal).
+    honest : bool
+        Honest zero speed (:mod:`~encspeed_cli.estimators.decay`) for every method but
+        fixed-time; ``min_speed`` (rev/s) is where a decaying estimate becomes 0.
     """
 
-    def __init__(self, methods, D: int, omega_lim: float, keep: bool = True, signer=None):
+    def __init__(self, methods, D: int, omega_lim: float, keep: bool = True, signer=None,
+                 honest: bool = False, min_speed: float | None = None):
+        from encspeed_cli.estimators.decay import Decay
+
         self.signer = signer
+        self.decay = {m: Decay(m, D, omega_lim, min_speed) for m in methods
+                      if honest and m != "fixed-time"}
         self.methods = list(methods)
         self.families = [f(D, omega_lim) for f in FAMILIES
                          if any(m in f.methods for m in self.methods)]
@@ -64,12 +72,18 @@ class Bank:
             for method, parts in family.feed(edges, upto, fine).items():
                 if method not in self.stats:
                     continue
+                if self.signer is not None:
+                    parts = [self.signer(part) for part in parts]
+                if method in self.decay:
+                    parts = self.decay[method](parts, edges, upto)
                 for part in parts:
-                    if self.signer is not None:
-                        part = self.signer(part)
                     self.stats[method].add(part.speed)
                     if self.parts is not None:
                         self.parts[method].append(part)
+
+    def decayed(self) -> dict[str, int]:
+        """Decay estimates added per method (honest zero speed)."""
+        return {m: d.added for m, d in self.decay.items()}
 
     def estimates(self) -> dict[str, Estimates]:
         """Every kept estimate, by method, in the asked order."""

@@ -1,0 +1,105 @@
+"""Honest zero speed: estimates decay while no pulse arrives; strict keeps the paper's."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from encspeed_cli import simulate as sim
+from encspeed_cli.analysis import Settings, estimate_capture
+from encspeed_cli.capture import Capture, Channel
+from encspeed_cli.estimators.decay import OVERDUE
+
+METHODS = ["fixed-space", "period", "sync-harmonic", "sync-upper", "s-method", "mt"]
+
+
+def stopping_capture():
+    """5 rev/s for 1 s, then stopped for 1 s (the ideal simulator)."""
+    arrays, scalars, _ = sim.simulate(sim.Model(profile="step:5:0:1.0", duration_s=2.0).ideal())
+    return Capture("stop", [Channel("d", arrays["data"])], fs=scalars["fs"])
+
+
+@pytest.fixture(scope="module")
+def both():
+    cap = stopping_capture()
+    kw = dict(pul=160, dt=1e-3, methods=["fixed-time", *METHODS], reference=5.0)
+    return (cap, estimate_capture(cap, Settings(**kw, zero_speed="strict")),
+            estimate_capture(cap, Settings(**kw, zero_speed="honest")),
+            estimate_capture(cap, Settings(**kw, zero_speed="honest", min_speed=0.1)))
+
+
+def test_strict_freezes_honest_decays(both):
+    cap, strict, honest, _ = both
+    stop = cap.fs * 1.0
+    for m in METHODS:
+        s, h = strict.estimates[m], honest.estimates[m]
+        assert s.time.max() < stop + 2000, m  # no estimate long after the stop
+        after = h.time > stop + 0.1 * cap.fs
+        assert after.sum() > 500, m  # honest keeps reporting at every tick
+        tail = h.speed[after]
+        assert np.all(np.diff(tail) <= 0) and tail[-1] < 0.05, m  # decays towards 0
+        # never above the bound one pulse angle over the elapsed time allows
+        edge = np.max(h.start[after])
+        assert np.all(tail <= honest.omega_lim * honest.D / (h.time[after] - edge) + 1e-12)
+
+
+def test_min_speed_reports_stopped(both):
+    cap, _, honest, floored = both
+    for m in METHODS:
+        f = floored.estimates[m]
+        late = f.time > cap.fs * 1.9
+        assert np.all(f.speed[late] == 0), m
+        assert np.count_nonzero(honest.estimates[m].speed[late]) == late.sum()
+
+
+def test_steady_speed_adds_nothing():
+    # 7.3 rev/s is 1.17 omega_lim: sync-upper reads 12.5, far above; still nothing is added
+    arrays, scalars, _ = sim.simulate(sim.Model(profile="constant:7.3", duration_s=2.0))
+    cap = Capture("c", [Channel("d", arrays["data"], gain=scalars["scale"])], fs=scalars["fs"])
+    kw = dict(pul=160, dt=1e-3, methods=METHODS)
+    a = estimate_capture(cap, Settings(**kw, zero_speed="strict"))
+    b = estimate_capture(cap, Settings(**kw))
+    assert a.rows == b.rows and sum(b.decayed.values()) == 0
+
+
+def test_decay_starts_when_overdue(both):
+    cap, strict, honest, _ = both
+    h, s = honest.estimates["period"], strict.estimates["period"]
+    first_decay = h.time[np.isin(h.time, s.time, invert=True)].min()
+    last_pulse, period = s.time.max(), 100_000 / (5 * 160)
+    assert first_decay - last_pulse == pytest.approx(OVERDUE * period, abs=honest.D + 1)
+
+
+def test_json_says_which(tmp_path):
+    path = tmp_path / "stop.h5"
+    subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o", str(path),
+                    "--profile", "step:5:0:0.5", "--duration", "1s", "--ideal"], check=True,
+                   capture_output=True)
+    args = [sys.executable, "-m", "encspeed_cli", "estimate", str(path), "--pul", "160", "--dt",
+            "1ms", "--format", "json", "--reference", "5"]
+    honest = json.loads(subprocess.run(args + ["--min-speed", "0.2"], capture_output=True,
+                                       text=True).stdout)
+    strict = json.loads(subprocess.run(args + ["--zero-speed", "strict"], capture_output=True,
+                                       text=True).stdout)
+    assert honest["zero_speed"]["mode"] == "honest" and honest["zero_speed"]["min_speed_rev_s"] == 0.2
+    assert honest["zero_speed"]["decay_estimates"]["period"] > 400
+    assert strict["zero_speed"] == {"mode": "strict", "min_speed_rev_s": None,
+                                    "decay_estimates": {}}
+    h = {r["method"]: r for r in honest["estimates"]}
+    assert h["period"]["min_rev_s"] == 0.0  # reported as stopped
+
+
+@pytest.mark.parametrize("chunk", [333, 10_007])
+def test_decay_does_not_depend_on_chunks(both, monkeypatch, chunk):
+    from encspeed_cli import pulses
+
+    cap, _, honest, _ = both
+    monkeypatch.setattr(pulses, "CHUNK", chunk)
+    again = estimate_capture(cap, Settings(pul=160, dt=1e-3, methods=["fixed-time", *METHODS],
+                                           reference=5.0))
+    assert again.rows == honest.rows
+    for m in METHODS:
+        assert again.estimates[m].time.tolist() == honest.estimates[m].time.tolist()
+        assert again.estimates[m].speed.tolist() == honest.estimates[m].speed.tolist()
