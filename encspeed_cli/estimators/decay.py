@@ -42,24 +42,42 @@ class Decay:
         self.added = 0
         self.keys: tuple = ()  # the method's counts, for the decay estimates too
 
+    def _late_ticks(self, seen: np.ndarray, lo: int, hi: int, upto: int) -> np.ndarray:
+        """Tick samples in [lo, hi] at which the next pulse is overdue: inside a gap longer
+        than 1.5 times the interval before it, past that point (found at edge level, so
+        steady pulses cost nothing per tick)."""
+        if seen.size < 2 or hi < lo:
+            return np.zeros(0, np.int64)
+        interval = np.diff(seen)
+        ends = np.append(seen[2:], upto)  # each gap runs from seen[m] to the next edge
+        starts, before = seen[1:], interval  # the gap after seen[m], the interval before it
+        after = np.append(interval[1:], upto - seen[-1])
+        long_gap = after > OVERDUE * before
+        out = []
+        for a, b, prev in zip(starts[long_gap].tolist(), ends[long_gap].tolist(),
+                              before[long_gap].tolist()):  # the long gaps only: rare
+            first = max(lo, (int(a + OVERDUE * prev) // self.D + 1) * self.D)
+            last = min(hi, ((b - 1) // self.D) * self.D)
+            if last >= first:
+                out.append(np.arange(first, last + 1, self.D, dtype=np.int64))
+        return np.concatenate(out) if out else np.zeros(0, np.int64)
+
     def __call__(self, parts: list, edges: np.ndarray, upto: int) -> list:
         if parts:
             self.keys = tuple(parts[0].counts)
         est = Estimates.join(self.method, parts)
-        last_tick = (upto - 1) // self.D
-        t = np.arange(self.next_tick, last_tick + 1, dtype=np.int64) * self.D
+        first_tick, last_tick = self.next_tick, (upto - 1) // self.D
         self.next_tick = max(self.next_tick, last_tick + 1)
         seen = np.concatenate([self.last_edges, edges])
         out = parts
-        if t.size and seen.size >= 2:
+        t = self._late_ticks(seen, first_tick * self.D, last_tick * self.D, upto)
+        if t.size:
             times = np.concatenate([[-1], est.time])
             values = np.concatenate([[self.last_value], est.speed])
             last = values[np.searchsorted(times, t, side="right") - 1]
             k = np.searchsorted(seen, t, side="right") - 1
-            gap = (t - seen[np.maximum(k, 0)]).astype(np.float64)
-            interval = (seen[np.maximum(k, 1)] - seen[np.maximum(k, 1) - 1]).astype(np.float64)
-            with np.errstate(invalid="ignore"):
-                late = (k >= 1) & np.isfinite(last) & (last != 0) & (gap > OVERDUE * interval)
+            gap = (t - seen[k]).astype(np.float64)
+            late = np.isfinite(last) & (last != 0)
             if late.any():
                 value = np.sign(last[late]) * np.minimum(np.abs(last[late]),
                                                          self.scale / gap[late])
@@ -67,7 +85,7 @@ class Decay:
                     value[np.abs(value) < self.min_speed] = 0.0
                 decay = Estimates(self.method, t[late], value,
                                   {key: np.full(value.size, -1, np.int64) for key in self.keys},
-                                  seen[np.maximum(k, 0)][late])
+                                  seen[k][late])
                 merged = Estimates.join(self.method, [*parts, decay])
                 order = np.argsort(merged.time, kind="stable")
                 out = [Estimates(self.method, merged.time[order], merged.speed[order],
