@@ -229,10 +229,9 @@ def main():
     t1 = median_time(lambda: run(*args, "--jobs", "1"), repeat=max(1, REPEAT // 2))
     t2 = median_time(lambda: run(*args, "--jobs", "2"), repeat=max(1, REPEAT // 2))
     from encspeed_cli import sweep as sw
-    from encspeed_cli.estimators import METHODS
 
-    plan = sw.Plan(pul=160, dts=(1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1), ks=(1, 40),
-                   methods=METHODS)
+    plan = sw.Plan(Settings(pul=160, dt=1e-3), dts=(1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1),
+                   ks=(1, 40))
     i1 = median_time(lambda: sw.run([sweep_dir], plan, jobs=1), repeat=max(1, REPEAT // 2))
     i2 = median_time(lambda: sw.run([sweep_dir], plan, jobs=2), repeat=max(1, REPEAT // 2))
     results["e"] = {"captures": 43, "jobs1_s": t1, "jobs2_s": t2, "speedup": t1 / t2,

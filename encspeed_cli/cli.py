@@ -349,7 +349,6 @@ def sweep(inputs, pul, dts, ks, method, channel, fs, ts, threshold, hysteresis, 
     import os
 
     from encspeed_cli import report, sweep as sw
-    from encspeed_cli.estimators import parse_methods
 
     if output:
         report.format_for_output(output, sw.OUTPUT_FORMATS)
@@ -358,12 +357,9 @@ def sweep(inputs, pul, dts, ks, method, channel, fs, ts, threshold, hysteresis, 
 
         check_figure_path(plot)
     report.check_writable([None if resume else output, plot], force)
-    plan = sw.Plan(pul=pul, dts=dts, ks=ks, methods=tuple(parse_methods(method)),
-                   fs=fs if fs else (1 / ts if ts else None), channel=channel,
-                   threshold=None if threshold in (None, "auto") else threshold,
-                   hysteresis=hysteresis, edge=edge, min_pulse=min_pulse or 0.0,
-                   reference_dt=reference_dt, subsample=subsample,
-                   repair_missing=repair_missing)
+    settings = _settings(pul, dts[0], 1, method, channel, threshold, hysteresis, edge,
+                         min_pulse, reference_dt, None, subsample, repair_missing)
+    plan = sw.Plan(settings, dts, ks, fs if fs else (1 / ts if ts else None))
     captures, skipped = sw.collect(inputs)
     if skipped:
         import os.path

@@ -70,21 +70,17 @@ def _extensions():
 
 @dataclass(frozen=True)
 class Plan:
-    """What every capture of a sweep is run with."""
+    """What every capture of a sweep is run with: one Settings (conditioning, methods,
+    reference; its own dt and k unused), the dt and k lists, and ``--fs``."""
 
-    pul: int
+    settings: object
     dts: tuple
     ks: tuple
-    methods: tuple
     fs: float | None = None
-    channel: str | None = None
-    threshold: float | None = None
-    hysteresis: float | None = None
-    edge: str = "rising"
-    min_pulse: float = 0.0
-    reference_dt: float = 2.0
-    subsample: bool = False
-    repair_missing: bool = False
+
+    @property
+    def methods(self) -> tuple:
+        return tuple(self.settings.methods)
 
 
 def sweep_capture(path: str, plan: Plan) -> list[dict]:
@@ -93,14 +89,8 @@ def sweep_capture(path: str, plan: Plan) -> list[dict]:
     from encspeed_cli.io import read_capture
 
     capture = read_capture(path, fs=plan.fs)
-    settings = analysis.Settings(pul=plan.pul, dt=plan.dts[0], methods=list(plan.methods),
-                                 channel=plan.channel, threshold=plan.threshold,
-                                 hysteresis=plan.hysteresis, edge=plan.edge,
-                                 min_pulse=plan.min_pulse, reference_dt=plan.reference_dt,
-                                 subsample=plan.subsample,
-                                 repair_missing=plan.repair_missing)
     pairs = [(dt, k) for dt in plan.dts for k in plan.ks]
-    pulses, reference, runs = analysis.scan_capture(capture, settings, pairs)
+    pulses, reference, runs = analysis.scan_capture(capture, plan.settings, pairs)
     voltage = voltage_from_name(path)
     if voltage is None and isinstance(capture.metadata.get("voltage"), (int, float)):
         voltage = float(capture.metadata["voltage"])
