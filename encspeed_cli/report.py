@@ -19,8 +19,6 @@ from encspeed_cli.units import to_unit
 
 #: Output formats of ``estimate`` by file extension.
 EXTENSION_FORMATS = {".json": "json", ".csv": "csv", ".txt": "table"}
-ROW_FIELDS = ("method", "count", "mean_rev_s", "min_rev_s", "max_rev_s", "max_abs_rel_error",
-              "mean_rel_error", "bound_rel_error", "bound_sampled_rel_error")
 
 
 def format_for_output(path: str, extensions: dict = EXTENSION_FORMATS) -> str:
