@@ -70,7 +70,8 @@ def estimate_table(result, units: str = "rev/s"):
         quality_line(doc["quality"]) if doc["quality"] else quadrature_line(doc["quadrature"]),
     ]
     table = Table(show_edge=False, pad_edge=False, header_style="bold")
-    for name, justify in (("method", "left"), ("estimates", "right"), (f"mean {units}", "right"),
+    table.add_column("method", justify="left", no_wrap=True, min_width=13)
+    for name, justify in (("estimates", "right"), (f"mean {units}", "right"),
                           (f"min {units}", "right"), (f"max {units}", "right"),
                           ("max |err| %", "right"), ("mean err %", "right"),
                           ("paper bound %", "right"), ("sampled bound %", "right")):
@@ -216,7 +217,8 @@ def sweep_summary(rows: list):
     table = Table(title="sweep summary", show_edge=False, header_style="bold")
     for name in ("dt ms", "k", "method", "captures", "worst max |err| %", "median max |err| %",
                  "over sampled bound"):
-        table.add_column(name, justify="left" if name == "method" else "right")
+        table.add_column(name, justify="left" if name == "method" else "right",
+                         no_wrap=name == "method", min_width=13 if name == "method" else None)
     for (dt, k, method), group in groups.items():
         errs = sorted(r["max_abs_rel_error"] for r in group if r["max_abs_rel_error"] is not None)
         over = sum(1 for r in group if r["max_abs_rel_error"] is not None

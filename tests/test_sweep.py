@@ -175,3 +175,31 @@ def test_info_table_json_plot(tmp_path):
                               "--format", "json").stdout)
     assert doc["edges"] == 8047 and doc["speed_rev_s"] == pytest.approx(5.03, rel=2e-3)
     assert doc["conditioning"]["low_v"] == pytest.approx(0, abs=0.05)
+
+
+def test_progress_bar_on_a_terminal_quiet_otherwise(folder):
+    """Under a pseudo-terminal the sweep draws a rich progress bar; in a pipe it does not."""
+    import pty
+
+    args = [sys.executable, "-m", "encspeed_cli", "sweep", str(folder / "capture_4V.mat"),
+            str(folder / "capture_9V.mat"), "--pul", "160", "--dt", "1ms", "--method",
+            "sync-harmonic", "--jobs", "1"]
+    master, slave = pty.openpty()
+    proc = subprocess.Popen(args, stdin=slave, stdout=slave, stderr=slave, close_fds=True)
+    os.close(slave)
+    out = b""
+    while True:
+        try:
+            chunk = os.read(master, 65536)
+        except OSError:
+            break
+        if not chunk:
+            break
+        out += chunk
+    proc.wait()
+    os.close(master)
+    text = out.decode(errors="replace")
+    assert proc.returncode == 0 and "2/2" in text and "━" in text
+    assert "sync-harmonic" in text  # the summary's method column is not truncated
+    piped = encspeed(*args[3:])
+    assert "━━━━━━━━━━━━━━━━━━━━" not in piped.stderr and "2/2" not in piped.stderr
