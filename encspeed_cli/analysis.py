@@ -118,10 +118,7 @@ class Run:
     edges_used: int = 0
 
     def __call__(self, edges: np.ndarray, upto: int, fine=None) -> None:
-        if fine is None:
-            kept, kept_fine = self.decimator(edges), None
-        else:
-            kept, kept_fine = self.decimator(edges, fine)
+        kept, kept_fine = self.decimator(edges, fine)
         self.edges_used += int(kept.size)
         self.bank.feed(kept, upto, kept_fine)
 
@@ -186,7 +183,7 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
 
     fs = capture.fs
     mode = settings.quadrature or settings.edge
-    per_pulse = EDGES_PER_PULSE[mode] if mode in EDGES_PER_PULSE else 1
+    per_pulse = EDGES_PER_PULSE.get(mode, 1)  # an unknown edge mode is refused by scan
     angle = 1.0 / (settings.pul * per_pulse)
     direction = None
     if settings.quadrature:

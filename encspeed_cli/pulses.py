@@ -49,8 +49,11 @@ class Levels:
     sigma: float
 
 
-def measure_levels(raw, bins: int = HISTOGRAM_BINS, chunk: int | None = None) -> Levels:
+def measure_levels(raw, bins: int = HISTOGRAM_BINS, chunk: int | None = None,
+                   name: str = "trace") -> Levels:
     """Low and high state levels and the noise around them, in one pass for integer data.
+
+    Float samples are checked finite in the same pass (``name`` is for the error).
 
     Returns
     -------
@@ -72,6 +75,9 @@ def measure_levels(raw, bins: int = HISTOGRAM_BINS, chunk: int | None = None) ->
                             minlength=1 << (8 * np.dtype(raw.dtype).itemsize))
             codes = c if codes is None else codes + c
         else:
+            if not np.isfinite(x).all():
+                raise InputError(f"channel {name!r} has NaN or infinite samples: clean or cut "
+                                 f"the capture first")
             lo, hi = min(lo, float(x.min())), max(hi, float(x.max()))
     if integer:
         present = np.flatnonzero(codes)
@@ -207,6 +213,8 @@ class Pulses:
         Diagnostics (:mod:`encspeed_cli.quality`), when the scan had them computed.
     quadrature : dict or None
         The quadrature report, for a decoded A/B pair.
+    index : Index or None
+        The index channel's steps per revolution (:class:`~encspeed_cli.quadrature.Index`).
     """
 
     channel: str
@@ -222,8 +230,8 @@ class Pulses:
     edges: np.ndarray | None = None
     head: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     quality: dict = field(default_factory=dict)
-
     quadrature: dict | None = None
+    index: object = None
 
     @property
     def edges_per_pulse(self) -> int:
@@ -289,12 +297,7 @@ def _comparator(channel: Channel, threshold, hysteresis, min_pulse_samples: int,
     raw, gain, offset = channel.raw, channel.gain, channel.offset
     if gain < 0:  # compare in volts; int16 data with a negative gain are rare
         raw, gain, offset = channel.volts(), 1.0, 0.0
-    if np.dtype(raw.dtype).kind == "f":
-        for _, x in chunks(raw, chunk):
-            if not np.isfinite(x).all():
-                raise InputError(f"channel {channel.name!r} has NaN or infinite samples: clean "
-                                 f"or cut the capture first")
-    levels = measure_levels(raw, chunk=chunk)
+    levels = measure_levels(raw, chunk=chunk, name=channel.name)
     low, high = levels.low * gain + offset, levels.high * gain + offset
     swing = high - low
     if not swing > 0 and not allow_constant:
@@ -517,17 +520,15 @@ class Decimator:
         self.k, self.seen = k, 0
 
     def __call__(self, edges: np.ndarray, fine=None):
-        """The kept edges (and, given ``fine``, ``(edges, fine)`` both kept alike)."""
+        """``(kept edges, kept fine times or None)``."""
         skip = (-self.seen) % self.k
         self.seen += edges.size
-        if fine is None:
-            return edges[skip::self.k]
-        return edges[skip::self.k], fine[skip::self.k]
+        return edges[skip::self.k], None if fine is None else fine[skip::self.k]
 
 
 def decimate(edges: np.ndarray, k: int) -> np.ndarray:
     """Keep edges 0, k, 2k, ... of a whole capture."""
-    return Decimator(k)(edges)
+    return Decimator(k)(edges)[0]
 
 
 def pulse_likeness(channel: Channel) -> tuple[float, int]:

@@ -35,7 +35,8 @@ def estimate_json(*args):
                                   "capture_6V5.csv"])
 def test_every_format_gives_the_schema(name):
     doc = estimate_json(os.path.join(SAMPLE, name), "--pul", 160, "--dt", "1ms")
-    assert list(doc)[: len(JSON_KEYS)] == JSON_KEYS or set(JSON_KEYS) <= set(doc)
+    spec_order = [key for key in doc if key in JSON_KEYS]
+    assert spec_order == JSON_KEYS  # every SPEC field, in SPEC's order (extras between)
     assert doc["schema"] == "encspeed.estimate/1"
     assert [r["method"] for r in doc["estimates"]] == [
         "fixed-time", "fixed-space", "period", "sync-upper", "sync-lower", "sync-harmonic",

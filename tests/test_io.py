@@ -4,12 +4,13 @@ import numpy as np
 import pytest
 
 import captures
+from encspeed_cli.capture import Channel
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import FORMATS, extensions, read_capture, write_capture
 from encspeed_cli.pulses import choose_channel, detect
 
 X = captures.trace()
-EXPECTED = detect(__import__("encspeed_cli.capture", fromlist=["Channel"]).Channel("x", X)).edges
+EXPECTED = detect(Channel("x", X)).edges
 
 
 def edges_of(capture):
