@@ -16,9 +16,13 @@ which no estimate left its bound.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from encspeed_cli.bounds import paper_bound, sampled_bound
+from encspeed_cli.errors import InputError
+from encspeed_cli.units import samples_per
 
 #: Simulated time per acceleration, s: at least MIN_S, about CYCLES estimator cycles.
 MIN_S, MAX_S, CYCLES = 1.0, 8.0, 2000
@@ -37,7 +41,8 @@ def triangle_errors(pul: int, dt: float, k: int, lo: float, hi: float, accel: fl
     """
     from encspeed_cli.analysis import Settings, scan_capture
     from encspeed_cli.capture import Capture, Channel
-    from encspeed_cli.simulate import Model, simulate, speed_profile
+    from encspeed_cli.profiles import shaft_angle, speed_profile
+    from encspeed_cli.simulate import Model, simulate
 
     cycle = dt + k / (pul * lo)
     duration = float(np.clip(CYCLES * cycle, MIN_S, MAX_S))
@@ -45,12 +50,11 @@ def triangle_errors(pul: int, dt: float, k: int, lo: float, hi: float, accel: fl
     model = Model(pul=pul, fs_hz=fs, duration_s=duration, profile=profile).ideal()
     arrays, scalars, _ = simulate(model)
     cap = Capture("triangle", [Channel("data", arrays["data"])], fs=scalars["fs"])
-    settings = Settings(pul=pul, dt=dt, k=k, methods=["sync-harmonic"], reference="mt")
+    settings = Settings(pul=pul, dt=dt, k=k, methods=["sync-harmonic"], reference="mt",
+                        zero_speed="strict")  # the estimator itself, as the paper has it
     _, _, (run,) = scan_capture(cap, settings, [(dt, k)], keep=True)
     est = run.bank.estimates()["sync-harmonic"]
-    grid = np.linspace(0.0, duration, 400_001)
-    w = speed_profile(profile, grid, duration)
-    angle = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(grid))])
+    grid, angle = shaft_angle(profile, duration, 400_000)
     t1 = est.time[1:] / fs
     t0 = est.time[:-1] / fs  # a cycle starts where the one before ended
     mean = (np.interp(t1, grid, angle) - np.interp(t0, grid, angle)) / (t1 - t0)
@@ -70,18 +74,70 @@ def triangle_errors(pul: int, dt: float, k: int, lo: float, hi: float, accel: fl
             "worst_now_ratio": float(r_now.max()), "out_now": float(np.mean(r_now > tol))}
 
 
-def study(pul: int, dt: float, k: int, lo: float, hi: float, accels, fs: float = 100_000.0):
-    """:func:`triangle_errors` for each acceleration, and the answers.
+@dataclass(frozen=True)
+class AccelStudy:
+    """The answer of ``bounds --accel``.
 
-    Returns
-    -------
+    Attributes
+    ----------
+    pul, k : int
+    dt : float
+        s.
+    lo, hi : float
+        The speed range swept, rev/s.
+    fs : float
+        Sample rate of the simulated captures, Hz.
     rows : list of dict
+        One :func:`triangle_errors` result per acceleration, in increasing order.
     answers : dict
         ``measured`` and ``now``: the largest acceleration tried (rev/s^2) at and below which
         every estimate stayed within its bound against the cycle's mean speed, and against
         the speed when known; None when even the smallest left it.
     """
-    rows = [triangle_errors(pul, dt, k, lo, hi, a, fs) for a in sorted(accels)]
+
+    pul: int
+    dt: float
+    k: int
+    lo: float
+    hi: float
+    fs: float
+    rows: list
+    answers: dict
+
+    @property
+    def title(self) -> str:
+        """A one-line description, for figures."""
+        return (f"sync-harmonic, pul {self.pul}, k {self.k}, dt {self.dt * 1e3:g} ms, "
+                f"{self.lo:g}..{self.hi:g} rev/s, fs {self.fs:g} Hz")
+
+
+def study(pul: int, dt: float, speeds, accels, k: int = 1,
+          fs: float = 100_000.0) -> AccelStudy:
+    """:func:`triangle_errors` for each acceleration, and the answers.
+
+    Parameters
+    ----------
+    pul : int
+    dt : float
+        s, a whole number of samples at ``fs``.
+    speeds : sequence of float
+        rev/s: the sweep runs over their range.
+    accels : sequence of float
+        rev/s^2; those not positive are left out.
+    k : int
+    fs : float
+        Hz.
+
+    Returns
+    -------
+    AccelStudy
+    """
+    speeds = [float(w) for w in speeds]
+    if not speeds or min(speeds) <= 0:
+        raise InputError("speeds must be positive rev/s")
+    samples_per(dt, 1 / fs, "dt")
+    lo, hi = min(speeds), max(speeds)
+    rows = [triangle_errors(pul, dt, k, lo, hi, a, fs) for a in sorted(a for a in accels if a > 0)]
     answers = {}
     for key, field in (("measured", "worst_ratio"), ("now", "worst_now_ratio")):
         answers[key] = None
@@ -89,4 +145,4 @@ def study(pul: int, dt: float, k: int, lo: float, hi: float, accels, fs: float =
             if row[field] > 1 + 1e-9:
                 break
             answers[key] = row["accel"]
-    return rows, answers
+    return AccelStudy(pul, dt, k, lo, hi, fs, rows, answers)

@@ -1,8 +1,9 @@
 """From a capture to the numbers of the report: reference speed, estimates, error tables.
 
 :func:`scan_capture` makes one pass over a capture and feeds its edges to the reference run
-and to a :class:`Run` per (dt, k); :func:`estimate_capture` is the main job
-(``encspeed estimate``), a sweep asks for many (dt, k) at once.
+and to an :class:`Estimation` per (dt, k); :func:`estimate_capture` is the main job
+(``encspeed estimate``), a sweep asks for many (dt, k) at once, and :func:`describe` is what
+``encspeed info`` reports.
 """
 
 from __future__ import annotations
@@ -11,91 +12,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from encspeed_cli import bounds, estimators
+from encspeed_cli import bounds
 from encspeed_cli.capture import Capture
 from encspeed_cli.errors import InputError
+from encspeed_cli.estimators import Bank
 from encspeed_cli.estimators.base import Accumulator
-from encspeed_cli.pulses import Decimator, Pulses, choose_channel, scan, scan_quadrature
+from encspeed_cli.pulses import EDGES_PER_PULSE, Decimator, Pulses, choose_channel, scan
 from encspeed_cli.quality import Quality
+from encspeed_cli.settings import Settings
 from encspeed_cli.units import samples_per
 
 SCHEMA = "encspeed.estimate/1"
 
 
-@dataclass
-class Settings:
-    """Everything ``encspeed estimate`` needs besides the capture.
-
-    Attributes
-    ----------
-    pul : int
-        Encoder pulses (slots) per revolution.
-    dt : float
-        Sampling time of the estimators, s.
-    k : int
-        Keep every k-th edge.
-    methods : list of str
-    channel : str or int or None
-    threshold, hysteresis : float or None
-        Comparator mid point and width, V (None: from the state levels).
-    edge : str
-    min_pulse : float
-        Glitch length, s (0: off).
-    reference_dt : float
-        dt of the long reference run, s.
-    reference : None, "mt" or float
-        None: sync-harmonic at ``reference_dt``; ``"mt"``: mt over the whole capture; a number:
-        that speed in rev/s.
-    subsample : bool
-        Interpolate edge times between samples for period and mt (the count-based estimators
-        and the reference run keep the sample of each edge).
-    repair_missing : bool
-        Put suspected missed pulses back (:mod:`encspeed_cli.quality`) before estimating.
-    zero_speed : {"honest", "strict"}
-        honest: while no pulse arrives an estimate decays as the elapsed time allows
-        (:mod:`~encspeed_cli.estimators.decay`); strict: the paper's estimators as they are.
-        The reference run is always strict.
-    min_speed : float or None
-        rev/s below which a decaying estimate is 0 (stopped).
-    quadrature : {"x1", "x2", "x4"} or None
-        Decode channels A and B (``channel_a``, ``channel_b``, found by name when not given)
-        and an optional index ``channel_z``; the speeds are signed by direction.
-    """
-
-    pul: int
-    dt: float
-    k: int = 1
-    methods: list = field(default_factory=lambda: list(estimators.METHODS))
-    channel: str | int | None = None
-    threshold: float | None = None
-    hysteresis: float | None = None
-    edge: str = "rising"
-    min_pulse: float = 0.0
-    reference_dt: float = 2.0
-    reference: object = None
-    subsample: bool = False
-    repair_missing: bool = False
-    zero_speed: str = "honest"
-    min_speed: float | None = None
-    quadrature: str | None = None
-    channel_a: str | int | None = None
-    channel_b: str | int | None = None
-    channel_z: str | int | None = None
-
-    def __post_init__(self):
-        if not (isinstance(self.pul, (int, np.integer)) and self.pul > 0):
-            raise InputError(f"pul must be a positive integer, got {self.pul!r}")
-        if not (isinstance(self.k, (int, np.integer)) and self.k > 0):
-            raise InputError(f"k must be a positive integer, got {self.k!r}")
-        if not self.dt > 0:
-            raise InputError(f"dt must be positive, got {self.dt!r}")
-        if self.zero_speed not in ("honest", "strict"):
-            raise InputError(f"zero speed mode {self.zero_speed!r}: use honest or strict")
-
-
-@dataclass
+@dataclass(frozen=True)
 class Reference:
-    """The "true" speed of a capture (SPEC section 4)."""
+    """The "true" speed of a capture (docs/method.md §4): how it was found, its dt (s) and
+    its value (rev/s)."""
 
     method: str
     dt_s: float | None
@@ -106,14 +39,29 @@ class Reference:
 
 
 @dataclass
-class Run:
-    """The estimators at one (dt, k), fed by a scan."""
+class Estimation:
+    """The estimators at one (dt, k), fed edge chunks by a scan (a sink of it).
+
+    Attributes
+    ----------
+    dt : float
+        s.
+    k : int
+    D : int
+        dt in samples.
+    omega_lim : float
+        rev/s.
+    bank : Bank
+    decimator : Decimator
+    edges_used : int
+        Edges kept after decimation so far.
+    """
 
     dt: float
     k: int
     D: int
     omega_lim: float
-    bank: estimators.Bank
+    bank: Bank
     decimator: Decimator
     edges_used: int = 0
 
@@ -123,17 +71,19 @@ class Run:
         self.bank.feed(kept, upto, kept_fine)
 
 
-def make_run(fs: float, pul: int, edges_per_pulse: int, dt: float, k: int, methods,
-             keep: bool, signer=None, honest: bool = False, min_speed=None) -> Run:
-    """A Run with ``D = dt * fs`` (checked whole) and ``omega_lim = k / (pul e dt)``."""
+def make_estimation(fs: float, settings: Settings, dt: float, k: int, keep: bool,
+                    signer=None) -> Estimation:
+    """An Estimation with ``D = dt * fs`` (checked whole) and ``omega_lim = k / (pul e dt)``."""
     D = samples_per(dt, 1.0 / fs, "dt")
-    omega_lim = k / (pul * edges_per_pulse * dt)
-    bank = estimators.Bank(methods, D, omega_lim, keep, signer, honest, min_speed)
-    return Run(dt, k, D, omega_lim, bank, Decimator(k))
+    omega_lim = bounds.omega_lim(settings.pul, k, dt, EDGES_PER_PULSE[settings.mode])
+    bank = Bank(settings.methods, D, omega_lim, keep, signer, settings.zero_speed == "honest",
+                settings.min_speed)
+    return Estimation(dt, k, D, omega_lim, bank, Decimator(k))
 
 
 def quadrature_channels(capture: Capture, settings: Settings):
     """Channels A, B and (optional) Z: as given, else by name, else the two most pulse-like."""
+    from encspeed_cli.pulses import pulse_likeness
     from encspeed_cli.quadrature import find_channels
 
     names = [c.name for c in capture.channels]
@@ -144,8 +94,6 @@ def quadrature_channels(capture: Capture, settings: Settings):
         if len(names) < 2:
             raise InputError(f"{capture.path}: quadrature needs two channels, A and B; the "
                              f"capture has {len(names)}")
-        from encspeed_cli.pulses import pulse_likeness
-
         ranked = sorted(range(len(names)), key=lambda i: pulse_likeness(capture.channels[i]),
                         reverse=True)
         a, b = names[ranked[0]], names[ranked[1]]
@@ -160,8 +108,33 @@ def mt_whole(count: int, first: int, last: int, fs: float, angle: float) -> floa
     return (count - 1) * angle * fs / float(last - first)
 
 
+def _scan_pulses(capture: Capture, settings: Settings, sinks, direction) -> Pulses:
+    """The one pass over the samples: single channel or quadrature, feeding ``sinks``."""
+    if settings.quadrature:
+        from encspeed_cli.quadrature import scan_quadrature
+
+        a, b, z = quadrature_channels(capture, settings)
+        name = a.name
+        pulses = scan_quadrature(a, b, z, settings.quadrature, settings.threshold,
+                                 settings.hysteresis, sinks, direction, pul=settings.pul)
+    else:
+        channel = choose_channel(capture, settings.channel)
+        name = channel.name
+        min_samples = int(round(settings.min_pulse * capture.fs)) if settings.min_pulse else 0
+        quality = Quality(slots=settings.pul * EDGES_PER_PULSE[settings.edge],
+                          repair=settings.repair_missing)
+        pulses = scan(channel, settings.threshold, settings.hysteresis, settings.edge,
+                      min_samples, sinks, subsample=settings.subsample, quality=quality)
+    if pulses.count < 2:
+        raise InputError(
+            f"{capture.path}: channel {name!r} has {pulses.count} "
+            f"{settings.edge} edge(s) between {pulses.low:.3g} V and {pulses.high:.3g} V: "
+            f"check channel= and threshold=")
+    return pulses
+
+
 def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False):
-    """One pass over a capture: its edges, its reference run and a Run per (dt, k).
+    """One pass over a capture: its edges, its reference run and an Estimation per (dt, k).
 
     Parameters
     ----------
@@ -177,63 +150,36 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
     pulses : Pulses
         With ``pulses.quality``, the diagnostics block.
     reference : Reference
-    runs : list of Run
+    estimations : list of Estimation
     """
-    from encspeed_cli.pulses import EDGES_PER_PULSE
-
     fs = capture.fs
-    mode = settings.quadrature or settings.edge
-    per_pulse = EDGES_PER_PULSE.get(mode, 1)  # an unknown edge mode is refused by scan
-    angle = 1.0 / (settings.pul * per_pulse)
+    angle = 1.0 / (settings.pul * EDGES_PER_PULSE[settings.mode])
     direction = None
     if settings.quadrature:
         from encspeed_cli.quadrature import Direction
 
-        if settings.min_pulse:
-            raise InputError("--min-pulse is not available with --quadrature")
         direction = Direction()
     signer = direction.sign if direction is not None else None
-    honest = settings.zero_speed == "honest"
-    runs = [make_run(fs, settings.pul, per_pulse, dt, k, settings.methods, keep, signer, honest,
-                     settings.min_speed) for dt, k in pairs]
+    estimations = [make_estimation(fs, settings, dt, k, keep, signer) for dt, k in pairs]
+    ref_bank = None
+    if settings.reference is None:
+        D_ref = samples_per(settings.reference_dt, 1.0 / fs, "reference_dt")
+        ref_bank = Bank(["sync-harmonic"], D_ref, angle * fs / D_ref, keep=False, signer=signer)
+    sinks = list(estimations) + ([lambda e, upto, fine: ref_bank.feed(e, upto)]
+                                 if ref_bank else [])
+    pulses = _scan_pulses(capture, settings, sinks, direction)
+    return pulses, _reference(settings, ref_bank, pulses, fs, angle), estimations
+
+
+def _reference(settings: Settings, ref_bank, pulses: Pulses, fs: float, angle: float):
     given = settings.reference
-    if isinstance(given, (int, float)) and not isinstance(given, bool) and not given > 0:
-        raise InputError(f"--reference must be a positive speed in rev/s, got {given!r}")
-    ref_run = None
-    if given is None:
-        D_ref = samples_per(settings.reference_dt, 1.0 / fs, "--reference-dt")
-        ref_run = estimators.Bank(["sync-harmonic"], D_ref, angle * fs / D_ref, keep=False,
-                                  signer=signer)
-    sinks = list(runs) + ([lambda e, upto, fine: ref_run.feed(e, upto)] if ref_run else [])
-    if settings.quadrature:
-        a, b, z = quadrature_channels(capture, settings)
-        pulses = scan_quadrature(a, b, z, settings.quadrature, settings.threshold,
-                                 settings.hysteresis, sinks, direction)
-        if z is not None:
-            pulses.quadrature["index"] = pulses.index.report(settings.pul)
-        channel = a
-    else:
-        channel = choose_channel(capture, settings.channel)
-        min_samples = int(round(settings.min_pulse * fs)) if settings.min_pulse else 0
-        quality = Quality(slots=settings.pul * per_pulse, repair=settings.repair_missing)
-        pulses = scan(channel, settings.threshold, settings.hysteresis, settings.edge,
-                      min_samples, sinks, subsample=settings.subsample, quality=quality)
-        pulses.quality = {"glitches_rejected": pulses.glitches, **quality.report()}
-    if pulses.count < 2:
-        raise InputError(
-            f"{capture.path}: channel {channel.name!r} has {pulses.count} {settings.edge} "
-            f"edge(s) between {pulses.low:.3g} V and {pulses.high:.3g} V: check --channel and "
-            f"--threshold")
     if isinstance(given, (int, float)) and not isinstance(given, bool):
-        reference = Reference("given", None, float(given))
-    elif ref_run is not None and ref_run.stats["sync-harmonic"].count \
-            and ref_run.stats["sync-harmonic"].mean != 0:
-        reference = Reference("sync-harmonic", settings.reference_dt,
-                              ref_run.stats["sync-harmonic"].mean)
-    else:
-        reference = Reference("mt-whole", None,
-                              mt_whole(pulses.count, pulses.first, pulses.last, fs, angle))
-    return pulses, reference, runs
+        return Reference("given", None, float(given))
+    stats = ref_bank.stats["sync-harmonic"] if ref_bank is not None else None
+    if stats is not None and stats.count and stats.mean != 0:
+        return Reference("sync-harmonic", settings.reference_dt, stats.mean)
+    return Reference("mt-whole", None, mt_whole(pulses.count, pulses.first, pulses.last, fs,
+                                                angle))
 
 
 def summarize(method: str, stats: Accumulator, reference: float, omega_lim: float,
@@ -255,10 +201,10 @@ def summarize(method: str, stats: Accumulator, reference: float, omega_lim: floa
     return row
 
 
-def run_rows(run: Run, reference: Reference) -> list[dict]:
-    """One summary row per method of a Run."""
-    return [summarize(m, run.bank.stats[m], reference.speed_rev_s, run.omega_lim, run.D)
-            for m in run.bank.methods]
+def summary_rows(estimation: Estimation, reference: Reference) -> list[dict]:
+    """One summary row per method of an Estimation."""
+    return [summarize(m, estimation.bank.stats[m], reference.speed_rev_s, estimation.omega_lim,
+                      estimation.D) for m in estimation.bank.methods]
 
 
 @dataclass
@@ -291,7 +237,7 @@ class EstimateResult:
         return self.estimates[method].time / self.capture.fs
 
     def as_json(self) -> dict:
-        """The ``encspeed.estimate/1`` object."""
+        """The ``encspeed.estimate/1`` object (docs/schemas.md)."""
         c, s, p = self.capture, self.settings, self.pulses
         return {
             "schema": SCHEMA,
@@ -312,46 +258,90 @@ class EstimateResult:
         }
 
 
-def estimate_capture(capture: Capture, settings: Settings, keep: bool = True) -> EstimateResult:
-    """The main job: condition, reference run, every asked estimator, error statistics.
+def open_capture(source, fs: float | None = None, ts: float | None = None) -> Capture:
+    """A Capture as given, or read from a path (``fs`` Hz / ``ts`` s override the file's)."""
+    if isinstance(source, Capture):
+        return source.with_rate(fs=fs, ts=ts) if (fs or ts) else source
+    from encspeed_cli.io import read_capture
 
-    ``keep=False`` keeps only the statistics (no per-estimate arrays), for long captures.
-    """
-    samples_per(settings.dt, capture.ts, "dt")  # refuse a bad dt before any work
-    pulses, reference, (run,) = scan_capture(capture, settings, [(settings.dt, settings.k)],
-                                             keep)
-    return EstimateResult(capture, settings, pulses, reference, run.D, run.omega_lim,
-                          run.edges_used, run.bank.estimates() if keep else {},
-                          run_rows(run, reference), run.bank.decayed())
+    return read_capture(str(source), fs=fs, ts=ts)
 
 
-def describe(capture: Capture, channel=None, threshold=None, hysteresis=None, edge="rising",
-             min_pulse: float = 0.0, pul: int | None = None, subsample: bool = False) -> dict:
-    """What ``encspeed info`` reports: channels, rate, levels, edges and a rough speed.
+def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | None = None,
+                     ts: float | None = None) -> EstimateResult:
+    """The main job: read, condition, reference run, every asked estimator, error statistics.
+
+    Parameters
+    ----------
+    source : str or Capture
+        A capture file (any registered format) or a Capture already read.
+    settings : Settings
+    keep : bool
+        Keep every estimate (series, plots); False keeps only the statistics.
+    fs, ts : float, optional
+        Sample rate (Hz) or period (s), overriding the file's.
 
     Returns
     -------
-    dict
-        ``json`` (the report), ``channel`` (the chosen Channel) and ``pulses``.
+    EstimateResult
     """
-    settings = Settings(pul=pul or 1, dt=1.0, channel=channel, threshold=threshold,
-                        hysteresis=hysteresis, edge=edge, min_pulse=min_pulse, reference="mt")
+    capture = open_capture(source, fs, ts)
+    samples_per(settings.dt, capture.ts, "dt")  # refuse a bad dt before any work
+    pulses, reference, (est,) = scan_capture(capture, settings, [(settings.dt, settings.k)],
+                                             keep)
+    return EstimateResult(capture, settings, pulses, reference, est.D, est.omega_lim,
+                          est.edges_used, est.bank.estimates() if keep else {},
+                          summary_rows(est, reference), est.bank.decayed())
+
+
+@dataclass(frozen=True)
+class Description:
+    """What ``encspeed info`` reports: ``json`` (the ``encspeed.info/1`` object), the capture,
+    the chosen channel and its pulses (for the trace figure)."""
+
+    json: dict
+    capture: Capture
+    channel: object
+    pulses: Pulses
+
+
+def describe(source, pul: int | None = None, fs: float | None = None, ts: float | None = None,
+             **conditioning) -> Description:
+    """Channels, rate, levels, edges and a rough speed of a capture.
+
+    Parameters
+    ----------
+    source : str or Capture
+    pul : int, optional
+        Pulses per revolution, for the speed in rev/s and the pitch error.
+    fs, ts : float, optional
+        Sample rate (Hz) or period (s), overriding the file's.
+    **conditioning
+        :class:`Settings` fields: ``channel``, ``threshold``, ``hysteresis``, ``edge``,
+        ``min_pulse``, ...
+
+    Returns
+    -------
+    Description
+    """
+    capture = open_capture(source, fs, ts)
+    settings = Settings(pul=pul or 1, dt=1.0, reference="mt", **conditioning)
     pulses, _, _ = scan_capture(capture, settings, [])
-    chosen = choose_channel(capture, channel)
-    duration = capture.n / capture.fs
+    chosen = choose_channel(capture, settings.channel)
     rate = (pulses.count - 1) * capture.fs / float(pulses.last - pulses.first)
     doc = {
         "schema": "encspeed.info/1", "capture": capture.path, "fs_hz": capture.fs,
-        "fs_source": capture.fs_source, "duration_s": duration, "samples": capture.n,
+        "fs_source": capture.fs_source, "duration_s": capture.n / capture.fs,
+        "samples": capture.n,
         "channels": [{"name": c.name, "dtype": str(c.raw.dtype), "gain": c.gain,
                       "offset": c.offset, "samples": int(c.raw.size)} for c in capture.channels],
         "channel": pulses.channel,
         "conditioning": {"low_v": pulses.low, "high_v": pulses.high,
                          "threshold_v": pulses.threshold, "hysteresis_v": pulses.hysteresis,
-                         "edge": pulses.edge, "min_pulse_s": min_pulse or None,
+                         "edge": pulses.edge, "min_pulse_s": settings.min_pulse or None,
                          "glitches_rejected": pulses.glitches},
         "edges": pulses.count, "edge_rate_hz": rate, "pul": pul,
         "quality": {k: v for k, v in pulses.quality.items() if pul or k != "pitch_error"},
         "speed_rev_s": rate / (pul * pulses.edges_per_pulse) if pul else None,
     }
-    return {"json": doc, "channel": chosen, "pulses": pulses}
+    return Description(doc, capture, chosen, pulses)

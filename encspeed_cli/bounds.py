@@ -1,27 +1,23 @@
-"""Error bounds of every estimator (SPEC section 3): the paper's and the sampled one.
+"""Error bounds of every estimator (docs/method.md §3): the paper's and the sampled one,
+over a speed range, and the design answer of ``bounds --target``.
 
 Speeds are in rev/s. ``r = w / omega_lim`` is the speed in limit speeds, and
-``P = D / r`` the pulse period in samples.
+``P = D / r`` the pulse period in samples. Each method's own bound formulas live beside its
+estimator and are found through the method table (:data:`encspeed_cli.estimators.TABLE`);
+this module holds what all methods share.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-_EPS = 1e-9
-
-
-def _floor(x: float) -> int:
-    """floor, with values within 1e-9 (relative) of an integer taken as that integer."""
-    r = round(x)
-    return int(r) if abs(x - r) <= _EPS * max(1.0, abs(x)) else math.floor(x)
-
-
-def _ceil(x: float) -> int:
-    r = round(x)
-    return int(r) if abs(x - r) <= _EPS * max(1.0, abs(x)) else math.ceil(x)
+from encspeed_cli.errors import InputError
+from encspeed_cli.estimators import method as method_row
+from encspeed_cli.estimators.base import floor_
+from encspeed_cli.units import samples_per
 
 
 def paper_bound(method: str, speed: float, omega_lim: float) -> float | None:
@@ -46,62 +42,12 @@ def paper_bound(method: str, speed: float, omega_lim: float) -> float | None:
     >>> round(paper_bound("sync-harmonic", 2.0, 1 / 320) * 100, 3)
     0.078
     """
+    row = method_row(method)
     if not speed > 0:
         return None
     r = speed / omega_lim
-    high = r >= 1 or _floor(r) >= 1
-    n = _floor(r) if high else _floor(1.0 / r)
-    if method == "fixed-time":
-        return 1.0 / n if high else None
-    if method == "fixed-space":
-        return None if high else 1.0 / n
-    if method == "sync-upper":
-        return 1.0 / n
-    if method == "sync-lower":
-        return 1.0 / (n + 1)
-    if method == "sync-harmonic":
-        return 1.0 / (2 * n + 1)
-    return None
-
-
-def _lengths(x: float) -> set[int]:
-    """Sampled lengths of a true interval of ``x`` samples: floor and ceil (one if integer)."""
-    return {_floor(x), _ceil(x)}
-
-
-def _window_counts(r: float) -> set[int]:
-    """Pulses a fixed window of r pulse periods can hold: floor(r) and ceil(r)."""
-    return {_floor(r), _ceil(r)}
-
-
-def _sync_counts(delta: float, P: float, D: int) -> tuple[int, int]:
-    """(Nep, Ndt) of a synchronised cycle whose first pulse is seen ``delta`` samples late."""
-    nep = math.floor((D + delta) / P) + 1
-    i_next = math.floor((delta + D - 1) / P) + 1
-    return nep, math.ceil(i_next * P - delta) // D
-
-
-def _sync_values(P: float, D: int):
-    """Every (Nep, Ndt) a cycle can give, over every phase of the pulses against the samples."""
-    cands = {0.0}
-    for offset in (0, 1):  # where Nep's and the next sync pulse's floors step
-        for q in range(math.floor((D - offset) / P), math.ceil((D + 1 - offset) / P) + 1):
-            cands.add(q * P - D + offset)
-    for i in range(max(1, math.floor((D - 1) / P)), math.ceil(D / P) + 2):
-        cands.add((i * P) % 1.0)  # where the next sync pulse's sample steps
-    points = sorted(c for c in cands if 0.0 <= c < 1.0) + [1.0]
-    return {_sync_counts(0.5 * (a + b), P, D) for a, b in zip(points[:-1], points[1:]) if b > a}
-
-
-def sync_value(method: str, nep: int, ndt: int) -> float:
-    """A synchronized estimate in limit speeds from its counts."""
-    upper = nep / ndt
-    lower = (nep - 1) / ndt if nep >= 2 else 1.0 / (ndt + 1)
-    if method == "sync-upper":
-        return upper
-    if method == "sync-lower":
-        return lower
-    return 2 * upper * lower / (upper + lower)
+    high = r >= 1 or floor_(r) >= 1
+    return row.paper_bound(high, floor_(r) if high else floor_(1.0 / r))
 
 
 def sampled_bound(method: str, speed: float, omega_lim: float, D: int) -> float | None:
@@ -132,26 +78,14 @@ def sampled_bound(method: str, speed: float, omega_lim: float, D: int) -> float 
     (relative) of a whole number of samples is taken as whole: speeds reach this function as
     rounded floats, and such a period would gain a sample once in 1e9 pulses.
     """
+    row = method_row(method)
     if not speed > 0:
         return None
     r = speed / omega_lim
     P = D / r  # samples per pulse
     if P < 1:
         return None
-    errors: list[float] = []
-    if method == "fixed-time" or (method == "s-method" and _floor(r) >= 1):
-        errors = [abs(c / r - 1) for c in _window_counts(r)]
-    elif method in ("fixed-space", "s-method"):
-        for L in _lengths(P):
-            ticks = {L // D} if L % D == 0 else {L // D, L // D + 1}
-            errors += [abs(P / (D * t) - 1) for t in ticks if t > 0]
-    elif method == "period":
-        errors = [abs(P / L - 1) for L in _lengths(P)]
-    elif method == "mt":
-        counts = _window_counts(r) - {0} if _floor(r) >= 1 else {1}
-        errors = [abs(c * P / L - 1) for c in counts for L in _lengths(c * P) if L > 0]
-    elif method.startswith("sync-"):
-        errors = [abs(sync_value(method, nep, ndt) / r - 1) for nep, ndt in _sync_values(P, D)]
+    errors = row.sampled_errors(r, P, D)
     return max(errors) if errors else None
 
 
@@ -194,30 +128,170 @@ def worst_over(method: str, lo: float, hi: float, omega_lim: float, D: int) -> t
     return worst(paper), worst(sampled)
 
 
-def design(pul: int, lo: float, hi: float, target: float, fs: float, ks=None) -> list[dict]:
-    """The smallest dt, for each k, that keeps sync-harmonic under ``target`` on [lo, hi].
+def omega_lim(pul: int, k: int, dt: float, edges_per_pulse: int = 1) -> float:
+    """The limit speed ``k / (pul e dt)``, rev/s: one kept edge per dt.
+
+    Parameters
+    ----------
+    pul : int
+        Pulses (slots) per revolution.
+    k : int
+        Every k-th edge kept.
+    dt : float
+        Estimator sampling time, s.
+    edges_per_pulse : int
+        Edges counted per slot ``e``: 1 for rising or falling, 2 for both, 1/2/4 for
+        quadrature x1/x2/x4.
+    """
+    return k / (pul * edges_per_pulse * dt)
+
+
+@dataclass(frozen=True)
+class BoundsTable:
+    """What ``encspeed bounds`` reports: every method's bounds over a list of speeds.
+
+    Attributes
+    ----------
+    pul, k : int
+    dt : float
+        s.
+    fs : float
+        Sample rate of the sampled bound, Hz.
+    D : int
+        dt in samples.
+    omega_lim : float
+        rev/s.
+    methods : list of str
+    speeds : list of float
+        rev/s.
+    table : dict
+        method -> {"paper": array, "sampled": array} (NaN where none), over ``speeds``.
+    edges : list of float
+        The segment edges inside the speed range, rev/s.
+    """
+
+    pul: int
+    k: int
+    dt: float
+    fs: float
+    D: int
+    omega_lim: float
+    methods: list
+    speeds: list
+    table: dict
+    edges: list
+
+    def curves(self, points: int = 1200) -> tuple[np.ndarray, dict]:
+        """The same bounds on ``points`` speeds spread evenly over the range (for figures)."""
+        grid = np.linspace(min(self.speeds), max(self.speeds), points)
+        return grid, bound_table(self.methods, grid, self.omega_lim, self.D)
+
+    @property
+    def title(self) -> str:
+        """A one-line description, for figures."""
+        return (f"pul {self.pul}, k {self.k}, dt {self.dt * 1e3:g} ms, "
+                f"omega_lim {self.omega_lim:.4g} rev/s, fs {self.fs:g} Hz")
+
+
+def bounds_over(pul: int, dt: float, speeds, k: int = 1, methods="all",
+                fs: float = 100_000.0, edges_per_pulse: int = 1) -> BoundsTable:
+    """Every asked method's paper and sampled bound at each speed.
 
     Parameters
     ----------
     pul : int
         Pulses per revolution.
-    lo, hi : float
-        Speed range, rev/s.
+    dt : float
+        Estimator sampling time, s (a whole number of samples at ``fs``).
+    speeds : sequence of float
+        rev/s, positive.
+    k : int
+    methods : str or sequence of str
+        ``"all"``, a comma list or names.
+    fs : float
+        Sample rate, Hz.
+    edges_per_pulse : int
+        See :func:`omega_lim`.
+
+    Returns
+    -------
+    BoundsTable
+    """
+    from encspeed_cli.estimators import parse_methods
+
+    speeds = _positive_speeds(speeds)
+    D = samples_per(dt, 1.0 / fs, "dt")
+    limit = omega_lim(pul, k, dt, edges_per_pulse)
+    names = parse_methods(methods)
+    return BoundsTable(pul, k, dt, fs, D, limit, names, speeds,
+                       bound_table(names, speeds, limit, D),
+                       segment_edges(min(speeds), max(speeds), limit))
+
+
+def _positive_speeds(speeds) -> list[float]:
+    speeds = [float(w) for w in speeds]
+    if not speeds or not all(w > 0 for w in speeds):
+        raise InputError("speeds must be positive rev/s")
+    return speeds
+
+
+@dataclass(frozen=True)
+class Design:
+    """The answer of ``bounds --target``: per k the smallest dt keeping sync-harmonic under
+    ``target`` over ``lo..hi`` rev/s (``candidates``), the smallest dt of all and the
+    shortest delay (None when no k reaches the target)."""
+
+    pul: int
+    lo: float
+    hi: float
+    target: float
+    fs: float
+    candidates: list
+
+    @property
+    def smallest_dt(self) -> dict | None:
+        return min(self.candidates, key=lambda r: (r["dt_s"], r["delay_s"])) \
+            if self.candidates else None
+
+    @property
+    def shortest_delay(self) -> dict | None:
+        return min(self.candidates, key=lambda r: r["delay_s"]) if self.candidates else None
+
+
+def parse_target(text: str) -> float:
+    """A target error: ``1%`` or ``0.01`` as the fraction 0.01."""
+    try:
+        return float(text.rstrip("%")) / (100 if text.endswith("%") else 1)
+    except ValueError:
+        raise InputError(f"target {text!r} is not an error: write it like 1% or 0.01") from None
+
+
+def design(pul: int, speeds, target: float, fs: float, ks=None) -> Design:
+    """The smallest dt, for each k, that keeps sync-harmonic under ``target`` on the range of
+    ``speeds``.
+
+    Parameters
+    ----------
+    pul : int
+        Pulses per revolution.
+    speeds : sequence of float
+        Speeds, rev/s: their range ``lo..hi`` counts.
     target : float
         Largest relative error allowed (0.01 for 1 %), by both the paper's and the sampled
         bound.
     fs : float
         Sample rate, Hz (dt is a whole number of samples).
     ks : iterable of int, optional
-        Decimations to try (default: the divisors of ``pul``).
+        The decimations to try (default: every divisor of ``pul``).
 
     Returns
     -------
-    list of dict
-        Per k: ``k``, ``dt_s``, ``D``, ``regime`` (``high``: every speed above omega_lim,
-        ``low``: every speed below), the worst ``paper`` and ``sampled`` bounds and
-        ``delay_s``, the longest time from a window's start to its estimate (``dt`` plus one
-        pulse period at ``lo`` at high speed; one pulse period at ``lo`` at low speed).
+    Design
+        Its ``candidates`` per k: ``k``, ``dt_s``, ``D``, ``regime`` (``high``: every speed
+        above omega_lim, ``low``: every speed below), the worst ``paper`` and ``sampled``
+        bounds and ``delay_s``, the longest time from a window's start to its estimate
+        (``dt`` plus one pulse period at ``lo`` at high speed; one pulse period at ``lo`` at
+        low speed).
 
     Notes
     -----
@@ -225,36 +299,44 @@ def design(pul: int, lo: float, hi: float, target: float, fs: float, ks=None) ->
     so either ``lo / omega_lim >= M`` (high) or ``omega_lim / hi >= M`` (low); the sampled
     bound then decides among the dt next to those limits.
     """
-    if not (0 < lo < hi) or not 0 < target < 1:
-        from encspeed_cli.errors import InputError
-
-        raise InputError("--speeds needs 0 < lo < hi and --target a fraction below 100 %")
+    speeds = _positive_speeds(speeds)
+    lo, hi = min(speeds), max(speeds)
+    if not lo < hi:
+        raise InputError(f"speeds needs 0 < lo < hi, got {lo:g}..{hi:g} rev/s")
+    if not 0 < target < 1:
+        raise InputError(f"target must be a fraction below 100 %, got {target:g}")
     M = math.ceil((1 / target - 1) / 2)
-    ts = 1.0 / fs
-    ks = list(ks) if ks else [k for k in range(1, pul + 1) if pul % k == 0]
-    out = []
-    for k in ks:
-        angle = k / pul
-        period_lo = angle / lo  # s per pulse at the slowest speed
-        found = None
-        D_low = math.floor(angle / (M * hi) / ts)
-        tries = sorted({d for d in (1, 2, 4, 8, 16, 32, 64, 128, 256) if d <= D_low}
-                       | set(range(max(1, D_low - 3), D_low + 1)))
-        for D in tries:  # ascending: the first that holds is the smallest dt
-            paper, sampled = worst_over("sync-harmonic", lo, hi, angle / (D * ts), D)
-            if max(paper, sampled) <= target:
-                found = (D, "low", paper, sampled, period_lo)
-                break
-        if found is None:
-            D = math.ceil(M * angle / lo / ts - 1e-9)
-            for _ in range(200):
-                paper, sampled = worst_over("sync-harmonic", lo, hi, angle / (D * ts), D)
-                if max(paper, sampled) <= target:
-                    found = (D, "high", paper, sampled, D * ts + period_lo)
-                    break
-                D = max(D + 1, int(D * 1.01))
-        if found:
-            D, regime, paper, sampled, delay = found
-            out.append({"k": k, "dt_s": D * ts, "D": D, "regime": regime, "paper": float(paper),
-                        "sampled": float(sampled), "delay_s": float(delay)})
-    return out
+    ks = list(ks) if ks else [d for d in range(1, pul + 1) if pul % d == 0]
+    found = [_smallest_dt(k_, pul, lo, hi, target, M, 1.0 / fs) for k_ in ks]
+    return Design(pul, lo, hi, target, fs, [f for f in found if f is not None])
+
+
+def _smallest_dt(k: int, pul: int, lo: float, hi: float, target: float, M: int,
+                 ts: float) -> dict | None:
+    """The smallest dt for one k: among the low-speed dt first, else the high-speed ones."""
+    angle = k / pul
+    period_lo = angle / lo  # s per pulse at the slowest speed
+
+    def holds(D):
+        paper, sampled = worst_over("sync-harmonic", lo, hi, angle / (D * ts), D)
+        return (paper, sampled) if max(paper, sampled) <= target else None
+
+    D_low = math.floor(angle / (M * hi) / ts)
+    tries = sorted({d for d in (1, 2, 4, 8, 16, 32, 64, 128, 256) if d <= D_low}
+                   | set(range(max(1, D_low - 3), D_low + 1)))
+    for D in tries:  # ascending: the first that holds is the smallest dt
+        worst = holds(D)
+        if worst:
+            return _candidate(k, D, ts, "low", worst, period_lo)
+    D = math.ceil(M * angle / lo / ts - 1e-9)
+    for _ in range(200):
+        worst = holds(D)
+        if worst:
+            return _candidate(k, D, ts, "high", worst, D * ts + period_lo)
+        D = max(D + 1, int(D * 1.01))
+    return None
+
+
+def _candidate(k, D, ts, regime, worst, delay) -> dict:
+    return {"k": k, "dt_s": D * ts, "D": D, "regime": regime, "paper": float(worst[0]),
+            "sampled": float(worst[1]), "delay_s": float(delay)}

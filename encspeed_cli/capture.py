@@ -1,4 +1,9 @@
-"""The record every reader returns: a :class:`Capture` of one or more :class:`Channel`."""
+"""The record every reader returns: a :class:`Capture` of one or more :class:`Channel`.
+
+A channel's samples are a numpy array or a lazy trace (a :class:`Column`, read on demand);
+:func:`chunks` walks either in order, :data:`CHUNK` samples at a time, and a :class:`Blocks`
+is a trace made block by block (the simulator's) for writers that can stream it.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +12,95 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from encspeed_cli.errors import InputError
+
+#: Samples per chunk (4 Mi: 8 MB of int16, 32 MB of float64).
+CHUNK = 1 << 22
+
+
+def chunks(raw, size: int | None = None):
+    """(offset, samples) of ``raw`` (an array or a lazy :class:`Column`) in order, ``size``
+    (default :data:`CHUNK`) samples at a time."""
+    size = size or CHUNK
+    if hasattr(raw, "chunks"):
+        yield from raw.chunks(size)
+        return
+    for a in range(0, len(raw), size):
+        yield a, np.asarray(raw[a:a + size])
+
+
+class Column:
+    """A 1-D trace read on demand: slicing reads only the samples asked for.
+
+    Subclasses (one per lazy format) give ``n``, ``dtype`` and ``_read(a, b)``.
+    """
+
+    n: int
+    dtype: np.dtype
+    ndim = 1
+
+    @property
+    def shape(self):
+        return (self.n,)
+
+    @property
+    def size(self) -> int:
+        return self.n
+
+    def __len__(self) -> int:
+        return self.n
+
+    def _read(self, a: int, b: int) -> np.ndarray:
+        raise NotImplementedError
+
+    def __getitem__(self, key):
+        if isinstance(key, slice) and key.step in (None, 1):
+            a, b, _ = key.indices(self.n)
+            return np.asarray(self._read(a, max(a, b)))
+        return np.asarray(self)[key]
+
+    def __array__(self, dtype=None, copy=None):
+        out = np.asarray(self._read(0, self.n))
+        return out if dtype is None else out.astype(dtype)
+
+    def astype(self, dtype):
+        return np.asarray(self).astype(dtype)
+
+    def chunks(self, size: int):
+        """(offset, samples) in order, ``size`` samples at a time."""
+        for a in range(0, self.n, size):
+            yield a, np.asarray(self._read(a, min(self.n, a + size)))
+
+
+class Blocks:
+    """A trace made block by block (the simulator's), for writers that can stream it.
+
+    Parameters
+    ----------
+    n : int
+        Samples.
+    dtype : numpy dtype
+    make : callable
+        ``make()`` returns an iterator of ``(offset, samples)`` in order.
+    """
+
+    def __init__(self, n: int, dtype, make):
+        self.n, self.dtype, self.make = n, np.dtype(dtype), make
+        self.ndim, self.shape = 1, (n,)
+
+    def array(self) -> np.ndarray:
+        """The whole trace in memory."""
+        out = np.empty(self.n, self.dtype)
+        for offset, x in self.make():
+            out[offset:offset + x.size] = x
+        return out
+
+    def fill(self, dataset, transposed: bool = False) -> None:
+        """Write every block into a dataset of shape (n,) or, transposed, (1, n)."""
+        for offset, x in self.make():
+            if transposed:
+                dataset[0, offset:offset + x.size] = x
+            else:
+                dataset[offset:offset + x.size] = x
 
 
 @dataclass
@@ -19,7 +113,7 @@ class Channel:
         Channel name (variable, dataset, column or probe name).
     raw : numpy.ndarray or LazyColumn
         The samples as stored (float64, float32, int16, ...), 1-D; a long HDF5 or MATLAB
-        v7.3 trace is a :class:`~encspeed_cli.io.common.LazyColumn`, read chunk by chunk.
+        v7.3 trace, a TDMS channel or a sigrok probe is a :class:`Column`, read chunk by chunk.
     gain, offset : float
         volts = raw * gain + offset.
     """
@@ -72,7 +166,7 @@ class Capture:
         return 1.0 / self.fs
 
     def with_rate(self, fs: float | None = None, ts: float | None = None) -> "Capture":
-        """Apply ``--fs``/``--ts`` if given, and insist that a sample rate is known.
+        """Apply ``fs``/``ts`` (Hz, s) if given, and insist that a sample rate is known.
 
         Raises
         ------
@@ -86,9 +180,9 @@ class Capture:
         if self.fs is None:
             raise InputError(
                 f"{self.path}: no sample rate in the file (no fs, ts or time vector): "
-                f"give it with --fs HZ or --ts DURATION")
+                f"give it with fs=HZ or ts=DURATION")
         if not (np.isfinite(self.fs) and self.fs > 0):
-            raise InputError(f"{self.path}: sample rate {self.fs!r} Hz is not positive: give --fs HZ")
+            raise InputError(f"{self.path}: sample rate {self.fs!r} Hz is not positive: give fs=HZ")
         return self
 
     def channel(self, key: str | int) -> Channel:
@@ -103,4 +197,4 @@ class Capture:
         if index is not None and -len(names) <= index < len(names):
             return self.channels[index]
         raise InputError(f"{self.path}: no channel {key!r}; the channels are "
-                         f"{', '.join(names)} (give --channel NAME or INDEX)")
+                         f"{', '.join(names)} (give channel=NAME or INDEX)")

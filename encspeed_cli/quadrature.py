@@ -8,7 +8,8 @@ position crosses a multiple of 2 or 4, so reversals stay consistent at every res
 
 The events feed the estimators like edges. Every estimate then takes the direction of its run
 (the events between two reversals), and an estimate whose measurement spans a reversal is not a
-speed and is left out (:class:`Direction`).
+speed and is left out (:class:`Direction`). :func:`scan_quadrature` runs the channels through their comparators and
+the decoder in one pass (docs/method.md §1).
 """
 
 from __future__ import annotations
@@ -16,6 +17,12 @@ from __future__ import annotations
 import re
 
 import numpy as np
+
+from encspeed_cli.capture import Channel, chunks
+from encspeed_cli.comparator import channel_comparator
+from encspeed_cli.errors import InputError
+from encspeed_cli.estimators.base import Estimates
+from encspeed_cli.pulses import EdgeTally, Pulses
 
 MODES = {"x1": 4, "x2": 2, "x4": 1}  # x4 steps per event
 
@@ -33,10 +40,8 @@ class Decoder:
     def __init__(self, a0: bool, b0: bool, mode: str = "x4"):
         self.a, self.b = int(a0), int(b0)
         self.step = MODES[mode]
-        self.mode = mode
         self.pos = 0  # x4 position
         self.invalid = 0
-        self.steps = 0
 
     def feed(self, a_idx, a_up, b_idx, b_up):
         """Events of this chunk: ``(samples, directions)`` (int64, +1/-1), and the x4
@@ -65,7 +70,6 @@ class Decoder:
         position = self.pos + np.cumsum(direction, dtype=np.int64)
         before = position - direction
         self.pos = int(position[-1]) if position.size else self.pos
-        self.steps += int(np.count_nonzero(direction))
         if self.step == 1:
             keep = direction != 0
         else:
@@ -111,8 +115,6 @@ class Direction:
         run_known = np.searchsorted(turns, est.time, side="right")
         keep = run_start == run_known
         sign = dirs[run_known[keep]]
-        from encspeed_cli.estimators.base import Estimates
-
         return Estimates(est.method, est.time[keep], est.speed[keep] * np.where(sign < 0, -1, 1),
                          {k: v[keep] for k, v in est.counts.items()}, est.start[keep])
 
@@ -152,3 +154,72 @@ def find_channels(names: list[str]) -> tuple[str | None, str | None, str | None]
     """A, B and Z channel names guessed from their names (``A``, ``XA``, ``enc_a``, ...)."""
     pick = lambda rx: next((n for n in names if rx.search(n)), None)  # noqa: E731
     return pick(_A), pick(_B), pick(_Z)
+
+
+def scan_quadrature(a: Channel, b: Channel, z: Channel | None = None, mode: str = "x4",
+                    threshold: float | None = None, hysteresis: float | None = None,
+                    sinks=(), direction: Direction | None = None, keep: bool = False,
+                    chunk: int | None = None, pul: int | None = None) -> Pulses:
+    """Decode quadrature channels A and B (and index Z) and feed the events to ``sinks``.
+
+    Each channel has its own levels and comparator; the :class:`Decoder` turns their
+    switches into x1, x2 or x4 events with a direction. ``direction`` records the runs
+    before the sinks see the events, so estimates can be signed as they come.
+
+    Parameters
+    ----------
+    a, b, z : Channel
+        A, B and the optional index.
+    mode : {"x1", "x2", "x4"}
+    threshold, hysteresis : float, optional
+        As for :func:`~encspeed_cli.pulses.scan`, V (A and B; Z uses its own levels).
+    sinks : iterable of callables
+        ``sink(events, upto, None)``.
+    direction : Direction, optional
+    keep : bool
+        Keep every event in the result's ``edges``.
+    chunk : int, optional
+    pul : int, optional
+        Pulses per revolution: with Z, the steps per revolution are checked against 4 pul.
+
+    Returns
+    -------
+    Pulses
+        Of channel A's conditioning, ``edge`` the mode, ``count`` the events, and
+        ``quadrature`` the report: events forward and backward, reversals, invalid
+        transitions and, with Z and ``pul``, the steps counted per revolution.
+    """
+    if mode not in MODES:
+        raise InputError(f"unknown quadrature mode {mode!r}: use x1, x2 or x4")
+    if len(a.raw) != len(b.raw):
+        raise InputError("channels A and B have different lengths")
+    direction = direction if direction is not None else Direction()
+    conds = [channel_comparator(ch, threshold, hysteresis, 0, chunk, allow_constant=True)
+             for ch in (a, b)]
+    if z is not None:
+        conds.append(channel_comparator(z, None, None, 0, chunk, allow_constant=True))
+    ca, cb = conds[0].comparator, conds[1].comparator
+    decoder, index = Decoder(ca.state > 0, cb.state > 0, mode), Index()
+    tally, counts = EdgeTally(keep), {"forward": 0, "backward": 0}
+    for pieces in zip(*[chunks(c.raw, chunk) for c in conds]):
+        (offset, xa), (_, xb) = pieces[0], pieces[1]
+        before = decoder.pos
+        events, dirs, step_at, positions = decoder.feed(*ca.feed(xa, offset)[:2],
+                                                        *cb.feed(xb, offset)[:2])
+        if z is not None:
+            iz, uz, _ = conds[2].comparator.feed(pieces[2][1], offset)
+            index.add(iz[uz], step_at, positions, before)
+        direction.add(events, dirs)
+        counts["forward"] += int(np.count_nonzero(dirs > 0))
+        counts["backward"] += int(np.count_nonzero(dirs < 0))
+        tally.found(events)
+        tally.passed(events)
+        for sink in sinks:
+            sink(events, offset + xa.size, None)
+    report = {"mode": mode, "channels": [a.name, b.name] + ([z.name] if z else []),
+              "events_forward": counts["forward"], "events_backward": counts["backward"],
+              "reversals": direction.reversals, "invalid_transitions": decoder.invalid,
+              "position_x4": decoder.pos}
+    if z is not None and pul is not None:
+        report["index"] = index.report(pul)
+    return tally.pulses(f"{a.name}+{b.name}", conds[0], mode, quadrature=report)

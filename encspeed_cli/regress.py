@@ -44,11 +44,10 @@ def _digest(est) -> str:
     return h.hexdigest()
 
 
-def run_case(folder: str, case: dict, defaults: dict) -> dict:
+def case_result(folder: str, case: dict, defaults: dict) -> dict:
     """Run one case; returns its flat result (method fields prefixed ``method.``)."""
-    from encspeed_cli.analysis import Settings, estimate_capture
-    from encspeed_cli.estimators import parse_methods
-    from encspeed_cli.io import read_capture
+    from encspeed_cli.analysis import estimate_capture
+    from encspeed_cli.settings import Settings
     from encspeed_cli.units import parse_duration
 
     c = {**defaults, **case}
@@ -56,9 +55,9 @@ def run_case(folder: str, case: dict, defaults: dict) -> dict:
         if key not in c:
             raise InputError(f"regress case {case.get('name', case)!r} has no {key}")
     settings = Settings(pul=int(c["pul"]), dt=parse_duration(str(c["dt"]), "dt"),
-                        k=int(c.get("k", 1)), methods=parse_methods(str(c.get("methods", "all"))),
+                        k=int(c.get("k", 1)), methods=str(c.get("methods", "all")),
                         edge=c.get("edge", "rising"))
-    result = estimate_capture(read_capture(os.path.join(folder, c["capture"])), settings)
+    result = estimate_capture(os.path.join(folder, c["capture"]), settings)
     out = {"edges": result.pulses.count, "edges_used": result.edges_used,
            "reference_rev_s": result.reference.speed_rev_s}
     for row in result.rows:
@@ -110,13 +109,13 @@ def regress(folder: str, update: bool = False) -> tuple[list, dict]:
     results, drift = {}, []
     for case in cases:
         name = case.get("name") or f"{case.get('capture')}@{case.get('dt')}/k{case.get('k', 1)}"
-        results[name] = run_case(folder, case, defaults)
+        results[name] = case_result(folder, case, defaults)
         for field, a, b in compare(expected.get(name, {}), results[name], rel_tol):
             drift.append((name, field, a, b))
     for name in sorted(set(expected) - set(results)):
         drift.append((name, "(case)", "present", "removed"))
     if update:
-        from encspeed_cli.report import write_text
+        from encspeed_cli.files import write_text
 
         write_text(expected_path, json.dumps({"schema": SCHEMA, "rel_tol": rel_tol,
                                               "cases": results}, indent=1, sort_keys=True) + "\n")

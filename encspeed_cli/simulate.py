@@ -25,38 +25,16 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from encspeed_cli.capture import Blocks
 from encspeed_cli.errors import InputError
+from encspeed_cli.files import write_text
+from encspeed_cli.profiles import ANGLE_POINTS, motor_speed, shaft_angle, speed_profile
 
-#: DC-motor curve w(V) = c0 + c1 V + c2 V^2 rev/s, through 2.0 rev/s at 3 V, 5.03 at 5 V
-#: (the SPEC's example capture) and 25.0 at 24 V: a friction dead band below 1.75 V and the
-#: sag of a real motor at high voltage.
-MOTOR_CURVE = (-2.876390977443608, 1.6917418546365914, -0.022092731829573934)
 ADC_BITS = 12
 ADC_RANGE_V = 10.0
+#: Volts per ADC code.
+ADC_SCALE = 2 * ADC_RANGE_V / 2 ** ADC_BITS
 TRUTH_RATE_HZ = 1000.0
-
-
-def motor_speed(voltage: float) -> float:
-    """Steady-state speed of the reference motor at a supply voltage.
-
-    Parameters
-    ----------
-    voltage : float
-        Supply, V.
-
-    Returns
-    -------
-    float
-        rev/s; 0 inside the friction dead band.
-
-    Examples
-    --------
-    >>> round(motor_speed(5.0), 2), round(motor_speed(24.0), 2)
-    (5.03, 25.0)
-    """
-    c0, c1, c2 = MOTOR_CURVE
-    v = min(float(voltage), -c1 / (2 * c2))  # flat beyond the parabola's top (38 V)
-    return max(0.0, c0 + c1 * v + c2 * v * v)
 
 
 @dataclass
@@ -91,42 +69,6 @@ class Model:
                      seed=self.seed, quadrature=self.quadrature)
 
 
-def speed_profile(profile: str, t: np.ndarray, duration: float,
-                  signed: bool = False) -> np.ndarray:
-    """Evaluate a profile ``kind:args`` at times ``t`` (s), rev/s.
-
-    ``constant:W``, ``ramp:W0:W1`` (linear over the capture), ``step:W0:W1[:T]`` (at T,
-    default mid-capture), ``sine:MEAN:AMP:HZ``, ``triangle:W0:W1:HZ`` (W0 to W1 and back
-    HZ times a second: a constant acceleration of 2 (W1 - W0) HZ, changing sign). Negative
-    speeds (reversals) only with ``signed`` (the quadrature simulator).
-    """
-    kind, *args = profile.split(":")
-    try:
-        a = [float(x) for x in args]
-    except ValueError:
-        raise InputError(f"profile {profile!r}: arguments must be numbers") from None
-    shapes = {"constant": 1, "ramp": 2, "step": (2, 3), "sine": 3, "triangle": 3}
-    want = shapes.get(kind)
-    if want is None or len(a) not in (want if isinstance(want, tuple) else (want,)):
-        raise InputError(f"profile {profile!r}: use constant:W, ramp:W0:W1, step:W0:W1[:T], "
-                         f"sine:MEAN:AMP:HZ or triangle:W0:W1:HZ (rev/s, s, Hz)")
-    if kind == "constant":
-        w = np.full(t.shape, a[0])
-    elif kind == "ramp":
-        w = a[0] + (a[1] - a[0]) * t / duration
-    elif kind == "step":
-        w = np.where(t < (a[2] if len(a) == 3 else duration / 2), a[0], a[1])
-    elif kind == "sine":
-        w = a[0] + a[1] * np.sin(2 * np.pi * a[2] * t)
-    else:
-        phase = (a[2] * t) % 1.0
-        w = a[0] + (a[1] - a[0]) * (1 - np.abs(2 * phase - 1))
-    if not signed and np.any(w < 0):
-        raise InputError(f"profile {profile!r} goes below 0 rev/s; a single channel cannot "
-                         f"show a reversal (use --quadrature)")
-    return w
-
-
 def _transitions(model: Model, theta_at, rng, pitch):
     """Exact times of the encoder's switches and the level after each (True = high)."""
     pul = model.pul
@@ -148,6 +90,87 @@ def _transitions(model: Model, theta_at, rng, pitch):
 
 #: Samples generated at a time.
 BLOCK = 1 << 21
+def _samples(model: Model) -> int:
+    return int(round(model.duration_s * model.fs_hz))
+
+
+def _spikes(rng, n: int, model: Model):
+    """Rare one-sample spikes: (sample of each, volts of each), in the order drawn."""
+    count = rng.poisson(model.spikes_per_s * model.duration_s) if model.spikes_per_s else 0
+    at = rng.integers(0, n, count)
+    return at, rng.choice([-1.0, 1.0], count) * rng.uniform(0.3, 1.0, count) * model.spike_v
+
+
+def _adc(v: np.ndarray) -> np.ndarray:
+    """The 12-bit ADC over +-10 V: volts to int16 codes of ``ADC_SCALE`` V."""
+    return np.clip(np.round(v / ADC_SCALE), -(2 ** (ADC_BITS - 1)),
+                   2 ** (ADC_BITS - 1) - 1).astype(np.int16)
+
+
+def _scalars(model: Model) -> dict:
+    """``fs``, ``scale`` (V per code, with the ADC) and ``voltage`` (when known)."""
+    scalars = {"fs": model.fs_hz}
+    if model.adc:
+        scalars["scale"] = ADC_SCALE
+    if model.voltage_v is not None:
+        scalars["voltage"] = model.voltage_v
+    return scalars
+
+
+class _Disc:
+    """The shaft and the disc of one capture: angle, pitch errors and the switch times."""
+
+    def __init__(self, model: Model):
+        rng = np.random.default_rng([model.seed, 0])
+        n = _samples(model)
+        self.grid, angle = shaft_angle(model.profile, model.duration_s, min(4 * n, ANGLE_POINTS))
+        self.ideal = rng.random() + angle
+        self.theta = self.ideal + model.ripple / (2 * np.pi) * np.sin(2 * np.pi * self.ideal)
+        self.pitch = rng.normal(0.0, model.pitch_error, size=(model.pul, 2)) \
+            if model.pitch_error else np.zeros((model.pul, 2))
+        theta_at = lambda t: float(np.interp(t, self.grid, self.theta))  # noqa: E731
+        angles, level, dropped = _transitions(model, theta_at, rng, self.pitch)
+        first, last = self.theta[0], self.theta[-1]
+        self.missed = int(np.count_nonzero((dropped > first) & (dropped < last)))
+        inside = (angles > first) & (angles < last)
+        self.level = level[inside]
+        self.t_switch = np.interp(angles[inside], self.theta, self.grid)  # theta increases
+        self.start_high = ((first * model.pul) % 1.0) < model.duty
+
+    def truth(self, model: Model) -> dict:
+        """The true speed at 1 kHz and the disc's facts (see :func:`simulate_blocks`)."""
+        t = np.arange(0.0, model.duration_s, 1.0 / TRUTH_RATE_HZ)
+        speed = speed_profile(model.profile, t, model.duration_s)
+        ideal_at = np.interp(t, self.grid, self.ideal)
+        return {"t": t, "speed_rev_s": speed * (1 + model.ripple * np.cos(2 * np.pi * ideal_at)),
+                "mean_speed_rev_s": np.array([(self.theta[-1] - self.theta[0]) /
+                                              model.duration_s]),
+                "rise_pitch_error": self.pitch[:, 0], "missed_pulses": np.array([self.missed])}
+
+
+def _block_maker(model: Model, disc: _Disc):
+    """``block(offset, count)``: the samples of the front end, from the disc's switches."""
+    spike_at, spike_v = _spikes(np.random.default_rng([model.seed, 2]), _samples(model), model)
+    spike_at = np.sort(spike_at)
+    ts, lo, hi = 1.0 / model.fs_hz, model.low_v, model.high_v
+
+    def block(offset: int, count: int) -> np.ndarray:
+        t = (offset + np.arange(count)) * ts
+        last = np.searchsorted(disc.t_switch, t, side="right") - 1
+        high = np.where(last >= 0, disc.level[np.maximum(last, 0)], disc.start_high)
+        v = np.where(high, hi, lo).astype(np.float64)
+        if model.rise_time_s > 0:
+            tau = model.rise_time_s / math.log(9.0)
+            since = np.where(last >= 0, t - disc.t_switch[np.maximum(last, 0)], np.inf)
+            v -= np.where(high, hi - lo, lo - hi) * np.exp(-since / tau)
+        if model.noise_v:  # one stream per block, keyed by the seed and the block's index
+            v += np.random.default_rng([model.seed, 1, offset // BLOCK]).normal(
+                0.0, model.noise_v, count)
+        a, b = np.searchsorted(spike_at, [offset, offset + count])
+        np.add.at(v, spike_at[a:b] - offset, spike_v[a:b])
+        return _adc(v) if model.adc else v
+
+    return block
 
 
 def simulate_blocks(model: Model):
@@ -171,70 +194,14 @@ def simulate_blocks(model: Model):
     ``[seed, stream, block]``: the samples are the same whether the capture is made at once
     or written block by block.
     """
-    from encspeed_cli.io.common import Blocks
-
     if model.pul < 1 or not model.fs_hz > 0 or not model.duration_s > 0:
         raise InputError("pul, fs and duration must be positive")
-    disc_rng = np.random.default_rng([model.seed, 0])
-    spike_rng = np.random.default_rng([model.seed, 2])
-    n = int(round(model.duration_s * model.fs_hz))
-    ts = 1.0 / model.fs_hz
-    # the angle on a grid of at most 1e6 points (4 per sample), trapezoid-integrated
-    grid = np.linspace(0.0, model.duration_s, min(4 * n, 1_000_000) + 1)
-    w = speed_profile(model.profile, grid, model.duration_s)
-    theta0 = disc_rng.random()
-    ideal = theta0 + np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(grid))])
-    theta = ideal + model.ripple / (2 * np.pi) * np.sin(2 * np.pi * ideal)
-    pitch = disc_rng.normal(0.0, model.pitch_error, size=(model.pul, 2)) if model.pitch_error \
-        else np.zeros((model.pul, 2))
-    angles, level, dropped = _transitions(model, lambda t: float(np.interp(t, grid, theta)),
-                                          disc_rng, pitch)
-    missed = int(np.count_nonzero((dropped > theta[0]) & (dropped < theta[-1])))
-    inside = (angles > theta[0]) & (angles < theta[-1])
-    angles, level = angles[inside], level[inside]
-    t_switch = np.interp(angles, theta, grid)  # theta increases: invert it
-    start_high = ((theta[0] * model.pul) % 1.0) < model.duty
-    spikes = spike_rng.poisson(model.spikes_per_s * model.duration_s) if model.spikes_per_s else 0
-    spike_at = np.sort(spike_rng.integers(0, n, spikes))
-    spike_v = spike_rng.choice([-1.0, 1.0], spikes) * spike_rng.uniform(0.3, 1.0, spikes) * \
-        model.spike_v
-    scale = 2 * ADC_RANGE_V / 2 ** ADC_BITS
-    lo, hi = model.low_v, model.high_v
-
-    def block(offset: int, count: int) -> np.ndarray:
-        t = (offset + np.arange(count)) * ts
-        last = np.searchsorted(t_switch, t, side="right") - 1
-        high = np.where(last >= 0, level[np.maximum(last, 0)], start_high)
-        v = np.where(high, hi, lo).astype(np.float64)
-        if model.rise_time_s > 0:
-            tau = model.rise_time_s / math.log(9.0)
-            since = np.where(last >= 0, t - t_switch[np.maximum(last, 0)], np.inf)
-            v -= np.where(high, hi - lo, lo - hi) * np.exp(-since / tau)
-        if model.noise_v:  # one stream per block, keyed by the seed and the block's index
-            v += np.random.default_rng([model.seed, 1, offset // BLOCK]).normal(
-                0.0, model.noise_v, count)
-        a, b = np.searchsorted(spike_at, [offset, offset + count])
-        np.add.at(v, spike_at[a:b] - offset, spike_v[a:b])
-        if not model.adc:
-            return v
-        codes = np.clip(np.round(v / scale), -(2 ** (ADC_BITS - 1)), 2 ** (ADC_BITS - 1) - 1)
-        return codes.astype(np.int16)
-
-    dtype = np.int16 if model.adc else np.float64
-    blocks = Blocks(n, dtype, lambda: ((o, block(o, min(BLOCK, n - o)))
-                                       for o in range(0, n, BLOCK)))
-    scalars = {"fs": model.fs_hz}
-    if model.adc:
-        scalars["scale"] = scale
-    if model.voltage_v is not None:
-        scalars["voltage"] = model.voltage_v
-    t_truth = np.arange(0.0, model.duration_s, 1.0 / TRUTH_RATE_HZ)
-    speed = speed_profile(model.profile, t_truth, model.duration_s)
-    ideal_at = np.interp(t_truth, grid, ideal)
-    truth = {"t": t_truth, "speed_rev_s": speed * (1 + model.ripple * np.cos(2 * np.pi * ideal_at)),
-             "mean_speed_rev_s": np.array([(theta[-1] - theta[0]) / model.duration_s]),
-             "rise_pitch_error": pitch[:, 0], "missed_pulses": np.array([missed])}
-    return blocks, scalars, truth
+    n = _samples(model)
+    disc = _Disc(model)
+    block = _block_maker(model, disc)
+    blocks = Blocks(n, np.int16 if model.adc else np.float64,
+                    lambda: ((o, block(o, min(BLOCK, n - o))) for o in range(0, n, BLOCK)))
+    return blocks, _scalars(model), disc.truth(model)
 
 
 def simulate_quadrature(model: Model) -> tuple[dict, dict, dict]:
@@ -247,12 +214,11 @@ def simulate_quadrature(model: Model) -> tuple[dict, dict, dict]:
     (signed) and ``position_rev`` at 1 kHz.
     """
     rng = np.random.default_rng([model.seed, 3])
-    n = int(round(model.duration_s * model.fs_hz))
+    n = _samples(model)
     t = np.arange(n) / model.fs_hz
-    grid = np.linspace(0.0, model.duration_s, min(4 * n, 1_000_000) + 1)
-    w = speed_profile(model.profile, grid, model.duration_s, signed=True)
-    theta = rng.random() + np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) *
-                                                             np.diff(grid))])
+    grid, angle = shaft_angle(model.profile, model.duration_s, min(4 * n, ANGLE_POINTS),
+                              signed=True)
+    theta = rng.random() + angle
     pitch = rng.normal(0.0, model.pitch_error, model.pul) if model.pitch_error else \
         np.zeros(model.pul)
     th = np.interp(t, grid, theta)
@@ -261,32 +227,25 @@ def simulate_quadrature(model: Model) -> tuple[dict, dict, dict]:
     q = np.floor(4 * (x - warp)).astype(np.int64) % 4
     levels = {"A": (q == 1) | (q == 2), "B": (q == 2) | (q == 3),
               "Z": (np.mod(th, 1.0) * model.pul) < 0.25}
-    scalars = {"fs": model.fs_hz}
     arrays = {}
     for i, (name, high) in enumerate(levels.items()):
         v = np.where(high, model.high_v, model.low_v).astype(np.float64)
-        arrays[name] = _front_end(v, model, np.random.default_rng([model.seed, 4, i]), scalars)
+        arrays[name] = _front_end(v, model, np.random.default_rng([model.seed, 4, i]))
     t_truth = np.arange(0.0, model.duration_s, 1.0 / TRUTH_RATE_HZ)
     truth = {"t": t_truth, "speed_rev_s": speed_profile(model.profile, t_truth,
                                                         model.duration_s, signed=True),
              "position_rev": np.interp(t_truth, grid, theta) - theta[0]}
-    return arrays, scalars, truth
+    return arrays, {"fs": model.fs_hz, **({"scale": ADC_SCALE} if model.adc else {})}, truth
 
 
-def _front_end(v: np.ndarray, model: Model, rng, scalars: dict) -> np.ndarray:
-    """Noise, rare spikes and the ADC of the simulated DAQ, on a volts trace."""
+def _front_end(v: np.ndarray, model: Model, rng) -> np.ndarray:
+    """Noise, rare spikes and the ADC of the simulated DAQ, on a whole volts trace."""
     if model.noise_v:
         v = v + rng.normal(0.0, model.noise_v, v.size)
     if model.spikes_per_s:
-        count = rng.poisson(model.spikes_per_s * model.duration_s)
-        v[rng.integers(0, v.size, count)] += rng.choice([-1.0, 1.0], count) * \
-            rng.uniform(0.3, 1.0, count) * model.spike_v
-    if not model.adc:
-        return v
-    scale = 2 * ADC_RANGE_V / 2 ** ADC_BITS
-    scalars["scale"] = scale
-    return np.clip(np.round(v / scale), -(2 ** (ADC_BITS - 1)),
-                   2 ** (ADC_BITS - 1) - 1).astype(np.int16)
+        at, volts = _spikes(rng, v.size, model)
+        v[at] += volts
+    return _adc(v) if model.adc else v
 
 
 def simulate(model: Model) -> tuple[dict, dict, dict]:
@@ -327,11 +286,7 @@ def write(path: str, model: Model, mat_version: str = "5") -> dict:
                "speed_rev_s_max": float(truth["speed_rev_s"].max()),
                **({"missed_pulses": int(truth["missed_pulses"][0])} if "missed_pulses" in truth
                   else {})}
-    from encspeed_cli.io.common import atomic_output
-
-    with atomic_output(truth_path(path), mode="w") as f:
-        json.dump(sidecar, f, indent=2)
-        f.write("\n")
+    write_text(truth_path(path), json.dumps(sidecar, indent=2) + "\n")
     return sidecar
 
 
@@ -343,3 +298,59 @@ def truth_path(path: str) -> str:
 def sweep_name(voltage: float, ext: str = ".mat") -> str:
     """``capture_5.5V.mat`` for 5.5 V."""
     return f"capture_{voltage:g}V{ext}"
+
+
+def plan(output: str, speed: float | None = None, voltage: float | None = None,
+         voltages: str | None = None, profile: str | None = None, ext: str = ".mat",
+         ideal: bool = False, force: bool = False, **model) -> list[tuple[str, Model]]:
+    """The captures one ``encspeed simulate`` makes: ``(path, Model)`` pairs, checked.
+
+    Parameters
+    ----------
+    output : str
+        The capture file, or with ``voltages`` the folder (made if missing).
+    speed, voltage, voltages, profile
+        Exactly one: a constant speed (rev/s), a supply voltage (V, through the motor
+        curve), a range of voltages (``3:24:0.5`` or ``5,12``: one capture each, seeds
+        ``seed``, ``seed + 1``, ...) or a profile string (:func:`speed_profile`).
+    ext : str
+        Extension of the files of a ``voltages`` folder.
+    ideal : bool
+        Turn every imperfection off.
+    force : bool
+        Replace existing files; otherwise they are refused before anything is made.
+    **model
+        Any other :class:`Model` field.
+
+    Returns
+    -------
+    list of (str, Model)
+    """
+    from encspeed_cli.files import check_writable
+    from encspeed_cli.io import format_for
+    from encspeed_cli.units import parse_range
+
+    if sum(x is not None for x in (speed, voltage, voltages, profile)) != 1:
+        raise InputError("give exactly one of speed=, voltage=, voltages= or profile=")
+    jobs = []
+    if voltages is not None:
+        if os.path.exists(output) and not os.path.isdir(output):
+            raise InputError(f"{output} is a file: voltages= writes a folder")
+        seed = model.pop("seed", 0)
+        for i, v in enumerate(parse_range(voltages, "voltages")):
+            jobs.append((os.path.join(output, sweep_name(v, ext)),
+                         Model(**model, seed=seed + i, voltage_v=v,
+                               profile=f"constant:{motor_speed(v)!r}")))
+    else:
+        if voltage is not None:
+            profile = f"constant:{motor_speed(voltage)!r}"
+        elif speed is not None:
+            profile = f"constant:{speed!r}"
+        jobs.append((output, Model(**model, voltage_v=voltage, profile=profile)))
+    for path, _ in jobs:
+        format_for(path)
+    if voltages is None or os.path.isdir(output):  # a new folder holds nothing to replace
+        check_writable([p for p, _ in jobs] + [truth_path(p) for p, _ in jobs], force)
+    if voltages is not None:
+        os.makedirs(output, exist_ok=True)
+    return [(path, m.ideal() if ideal else m) for path, m in jobs]

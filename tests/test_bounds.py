@@ -1,13 +1,17 @@
-"""The error bounds of SPEC section 3: worked figures, and properties on constant-speed data."""
+"""The error bounds (docs/method.md §3): worked figures, properties on constant-speed data, and
+the bounds command (table, figure, design)."""
 
+import json
 import math
 
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings, strategies as st
 
+import oneshot
 from encspeed_cli import estimators
-from encspeed_cli.bounds import paper_bound, sampled_bound
+from encspeed_cli.bounds import design, paper_bound, sampled_bound, segment_edges
+from cli_run import encspeed
 from encspeed_cli.estimators import sync
 
 
@@ -96,7 +100,7 @@ def test_exact_edges_lower_true_upper_and_minimax(D, P, phase):
     sync-lower <= w <= sync-upper and sync-harmonic's error <= 1/(2n+1)."""
     r = D / P  # speed in limit speeds
     n = 40 * P + 5 * D
-    est = sync.estimates(constant_train(P, phase % P, n), n, D, 1.0)
+    est = oneshot.sync_estimates(constant_train(P, phase % P, n), n, D, 1.0)
     assume(len(est["sync-upper"]) > 0)
     assert np.all(est["sync-lower"].speed <= r * (1 + 1e-12))
     assert np.all(est["sync-upper"].speed >= r * (1 - 1e-12))
@@ -116,7 +120,7 @@ def test_sampled_edges_within_sampled_bound(r, phase, D):
         assume(x == round(x) or abs(x - round(x)) > 1e-9 * x)
     n = int(P * 30 + 6 * D)
     edges = constant_train(P, phase, n)
-    got = estimators.run(estimators.METHODS, edges, n, D, 1.0)
+    got = estimators.estimate_edges(estimators.METHODS, edges, n, D, 1.0)
     for name, est in got.items():
         bound = sampled_bound(name, r, 1.0, D)
         if len(est) == 0:
@@ -136,7 +140,7 @@ def test_sampled_bound_is_reached_for_some_phase(r):
         n = int(P * 3 + 3 * D)
         edges = np.ceil(phase + 5 + np.arange(40) * P).astype(np.int64)
         edges = edges[edges < n]
-        got = estimators.run(worst, edges, n, D, 1.0)
+        got = estimators.estimate_edges(worst, edges, n, D, 1.0)
         for name in worst:
             if len(got[name]):
                 worst[name] = max(worst[name], float(np.abs(got[name].speed / r - 1).max()))
@@ -162,3 +166,43 @@ def test_sync_settles_where_fixed_time_alternates():
     harmonic = set(np.round(est["sync-harmonic"].speed, 12).tolist())
     assert harmonic == {round(4 / 3 * 6.25, 12)}
     assert abs(4 / 3 * 6.25 / 7.5 - 1) <= 1 / 9 + 1e-12 and math.isclose(1 / 9, 1 / (2 * 4 + 1))
+
+
+class TestBoundsCommand:
+    def test_table_json(self):
+        r = encspeed("bounds", "--pul", 160, "--dt", "1ms", "-k", 40, "--speeds", "5:30:5",
+                     "--format", "json", "--method", "sync-harmonic,fixed-time")
+        assert r.returncode == 0, r.stderr
+        doc = json.loads(r.stdout)
+        assert doc["omega_lim_rev_s"] == pytest.approx(250)
+        assert [row["speed_rev_s"] for row in doc["rows"]] == [5, 10, 15, 20, 25, 30]
+        assert doc["rows"][1]["sync-harmonic.paper"] == pytest.approx(1 / 51)
+        assert doc["rows"][0]["fixed-time.paper"] is None
+        assert 250 / 10 in doc["segment_edges_rev_s"]
+
+    def test_plot(self, tmp_path):
+        png = tmp_path / "b.png"
+        r = encspeed("bounds", "--pul", 160, "--dt", "1ms", "--speeds", "1:30:1", "--plot", png)
+        assert r.returncode == 0 and png.stat().st_size > 20_000
+
+    def test_target_design(self):
+        rows = design(160, [2.0, 25.0], 0.01, 1e5, ks=[1, 40]).candidates
+        by_k = {r["k"]: r for r in rows}
+        # k = 1 needs 50 pulses per dt at 2 rev/s: dt >= 50 / (160 * 2) = 156.25 ms
+        assert by_k[1]["dt_s"] == pytest.approx(0.15625) and by_k[1]["regime"] == "high"
+        for r in rows:
+            assert max(r["paper"], r["sampled"]) <= 0.01
+            D = r["D"]
+            omega_lim = r["k"] / (160 * r["dt_s"])
+            for w in np.linspace(2, 25, 300):
+                assert sampled_bound("sync-harmonic", w, omega_lim, D) <= 0.01 + 1e-12
+        # one sample less would break it for k = 1
+        worse = 15624
+        omega_lim = 1 / (160 * worse * 1e-5)
+        assert max(paper_bound("sync-harmonic", w, omega_lim) for w in [2.0]) > 0.01
+        r = encspeed("bounds", "--pul", 160, "--target", "1%", "--speeds", "2:25", "-k", 40)
+        assert r.returncode == 0 and "smallest dt" in r.stdout
+
+    def test_segment_edges(self):
+        assert segment_edges(1, 30, 6.25)[:3] == [1.0416666666666667, 1.25, 1.5625]
+        assert 25.0 in segment_edges(1, 30, 6.25)

@@ -10,19 +10,13 @@ import numpy as np
 import pytest
 
 import captures
+from cli_run import ROOT, SAMPLE, encspeed
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SAMPLE = os.path.join(ROOT, "sample_data")
 FIVE = os.path.join(SAMPLE, "capture_5V.mat")
 JSON_KEYS = ["schema", "capture", "channel", "fs_hz", "duration_s", "edges", "edges_used",
              "pul", "k", "dt_s", "omega_lim_rev_s", "reference", "estimates"]
 ROW_KEYS = ["method", "count", "mean_rev_s", "min_rev_s", "max_rev_s", "max_abs_rel_error",
             "mean_rel_error", "bound_rel_error", "bound_sampled_rel_error"]
-
-
-def encspeed(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "encspeed_cli", *map(str, args)],
-                          capture_output=True, text=True, cwd=cwd)
 
 
 def estimate_json(*args):

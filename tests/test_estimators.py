@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import stepwise
+import oneshot
 from encspeed_cli import estimators
 from encspeed_cli.estimators import counting, sync
 
@@ -39,7 +40,7 @@ class TestAgainstStepwise:
             n = int(rng.integers(20, 2500))
             D = int(rng.integers(1, 50))
             edges = random_edges(rng, n, D, ties=trial % 2 == 0)
-            got = estimators.run(estimators.METHODS, edges, n, D, 2.5)
+            got = estimators.estimate_edges(estimators.METHODS, edges, n, D, 2.5)
             slow = stepwise.sync_speeds(edges.tolist(), n, D, 2.5)
             for col, name in enumerate(("sync-upper", "sync-lower", "sync-harmonic"), start=1):
                 assert_same(got[name], [(r[0], r[col]) for r in slow])
@@ -54,7 +55,7 @@ class TestAgainstStepwise:
            n=st.integers(10, 3000))
     def test_constant_speed_trains(self, period, phase, D, n):
         edges = sampled_train(period, phase, n)
-        got = sync.estimates(edges, n, D, 1.0)
+        got = oneshot.sync_estimates(edges, n, D, 1.0)
         slow = stepwise.sync_machine(edges.tolist(), n, D)
         assert got["sync-upper"].time.tolist() == [r[0] for r in slow]
         assert got["sync-upper"].counts["nep"].tolist() == [r[1] for r in slow]
@@ -76,7 +77,7 @@ class TestSyncPaperFigures:
             (450, "sync", 1, 0, 2),   # (e) third pulse: Ndt := Cdt = 1, Cdt := 0, Cep := 1
         ]
         assert [(nep, ndt) for _, nep, ndt in cycles] == [(2, 1)] * len(cycles)
-        fast = sync.cycles(edges, D)
+        fast = oneshot.sync_cycles(edges, D)
         assert fast[1].tolist() == [2] * len(cycles) and fast[2].tolist() == [1] * len(cycles)
         # the cycle repeats every 400 samples: sync pulses at 50, 450, 850, ...
         assert fast[0].tolist() == [450, 850, 1250]
@@ -98,7 +99,7 @@ class TestSyncPaperFigures:
         ]
         assert events[6] == (550, "sync", 1, 0, 1, 4)  # (f) Ndt := 4 once settled
         assert [(nep, ndt) for _, nep, ndt in cycles] == [(1, 4)] * len(cycles)
-        est = sync.estimates(edges, n, D, 1.0)
+        est = oneshot.sync_estimates(edges, n, D, 1.0)
         assert np.allclose(est["sync-upper"].speed, 0.25)
         assert np.allclose(est["sync-lower"].speed, 0.2)
 
@@ -108,7 +109,7 @@ class TestSyncTies:
         # period exactly D: every pulse is on the tick sample of the previous window
         D = 100
         edges = np.arange(7, 1000, D)
-        known, nep, ndt = sync.cycles(edges, D)
+        known, nep, ndt = oneshot.sync_cycles(edges, D)
         assert nep.tolist() == [2] * len(nep)  # [s, s + D] closed: holds s and s + D
         assert ndt.tolist() == [1] * len(ndt)
         assert known.tolist() == edges[1:].tolist()  # s + D is also the next sync pulse
@@ -117,7 +118,7 @@ class TestSyncTies:
         # w = 4 omega_lim exactly: Nep = 5, Ndt = 1; harmonic error is exactly 1/(2n+1) = 1/9
         D, n, omega_lim = 100, 5000, 1.0
         edges = np.arange(13, n, 25)
-        est = sync.estimates(edges, n, D, omega_lim)
+        est = oneshot.sync_estimates(edges, n, D, omega_lim)
         assert set(est["sync-upper"].counts["nep"].tolist()) == {5}
         err = est["sync-harmonic"].speed / 4.0 - 1
         np.testing.assert_allclose(err, 1 / 9, rtol=1e-12)
@@ -127,66 +128,66 @@ class TestSyncTies:
     def test_first_pulse_starts_first_complete_cycle(self):
         D = 10
         edges = np.array([3, 8, 14, 19, 25])
-        known, nep, ndt = sync.cycles(edges, D)
+        known, nep, ndt = oneshot.sync_cycles(edges, D)
         # cycles start at 3 (window [3, 13]: 3, 8), then 14 (window [14, 24]: 14, 19), then 25
         assert known.tolist() == [14, 25] and nep.tolist() == [2, 2] and ndt.tolist() == [1, 1]
 
     def test_last_estimate_needs_its_sync_pulse(self):
         # no pulse at or after the last window's tick: that cycle gives no estimate
         D = 10
-        known, _, _ = sync.cycles(np.array([3, 8, 14]), D)
+        known, _, _ = oneshot.sync_cycles(np.array([3, 8, 14]), D)
         assert known.tolist() == [14]
 
 
 class TestFixedTime:
     def test_empty(self):
-        est = counting.fixed_time(np.zeros(0, np.int64), 100, 10, 1.0)
+        est = oneshot.fixed_time(np.zeros(0, np.int64), 100, 10, 1.0)
         assert est.speed.tolist() == [0.0] * 8  # windows 1..8, known at 20..90
 
     def test_warm_up_and_last_window(self):
         # n = 100, D = 10: window [0, 10) is warm-up; window [90, 100) would be known at 100
-        est = counting.fixed_time(np.array([5, 12, 15, 95]), 100, 10, 1.0)
+        est = oneshot.fixed_time(np.array([5, 12, 15, 95]), 100, 10, 1.0)
         assert est.time.tolist() == list(range(20, 100, 10))
         assert est.speed.tolist() == [2, 0, 0, 0, 0, 0, 0, 0]
 
     def test_pulse_on_window_start(self):
-        est = counting.fixed_time(np.array([20]), 100, 10, 1.0)
+        est = oneshot.fixed_time(np.array([20]), 100, 10, 1.0)
         assert est.speed.tolist()[:2] == [0, 1]  # sample 20 is in [20, 30)
 
     def test_alternates_at_constant_speed(self):
         # w = 1.2 omega_lim: counts 1 and 2 (the paper's Fig. 2)
         edges = sampled_train(100 / 1.2, 0.3, 20000)
-        est = counting.fixed_time(edges, 20000, 100, 1.0)
+        est = oneshot.fixed_time(edges, 20000, 100, 1.0)
         assert set(est.speed.tolist()) == {1.0, 2.0}
 
 
 class TestFixedSpace:
     def test_blind_above_omega_lim(self):
-        est = counting.fixed_space(np.array([5, 7, 9, 12]), 100, 10, 1.0)
+        est = oneshot.fixed_space(np.array([5, 7, 9, 12]), 100, 10, 1.0)
         assert est.time.tolist() == [12] and est.speed.tolist() == [1.0]
 
     def test_edge_on_tick(self):
         # ticks in (10, 20] = {20}; (20, 45] = {30, 40}
-        est = counting.fixed_space(np.array([10, 20, 45]), 100, 10, 1.0)
+        est = oneshot.fixed_space(np.array([10, 20, 45]), 100, 10, 1.0)
         assert est.counts["ndt"].tolist() == [1, 2]
 
 
 class TestPeriodAndMT:
     def test_period(self):
-        est = counting.period(np.array([10, 35, 60]), 100, 10, 0.4)
+        est = oneshot.period(np.array([10, 35, 60]), 100, 10, 0.4)
         # angle = omega_lim * dt; in samples: 0.4 * 10 / 25
         np.testing.assert_allclose(est.speed, [0.16, 0.16])
 
     def test_mt_first_tick_only_sets(self):
         # ticks at 10, 20, 30, 40: last edges before them: 5 (idx 0), 18 (idx 2), 25 (idx 3),
         # 25 again (no estimate). Speed = edges * omega_lim * D / samples.
-        est = counting.mt(np.array([5, 15, 18, 25]), 50, 10, 1.0)
+        est = oneshot.mt(np.array([5, 15, 18, 25]), 50, 10, 1.0)
         assert est.time.tolist() == [20, 30]
         np.testing.assert_allclose(est.speed, [2 * 10 / 13, 1 * 10 / 7])
 
     def test_s_method_updates_only_on_change(self):
         # P at ticks 10..90: edges at 5, 35 -> P: 1,1,1,2,2,...; change ticks 1 and 4
-        est = counting.s_method(np.array([5, 35]), 100, 10, 1.0)
+        est = oneshot.s_method(np.array([5, 35]), 100, 10, 1.0)
         assert est.time.tolist() == [40] and est.speed.tolist() == [1 / 3]
 
 

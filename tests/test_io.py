@@ -63,7 +63,7 @@ def test_mat_v73_is_column_major(tmp_path):
 def test_rate_precedence_and_missing(tmp_path):
     path = str(tmp_path / "c.csv")
     np.savetxt(path, X[:1000], fmt="%.4f")
-    with pytest.raises(InputError, match="--fs"):
+    with pytest.raises(InputError, match="fs=HZ"):
         read_capture(path)
     assert read_capture(path, fs=123.0).fs_source == "--fs"
     assert read_capture(path, ts=1e-3).fs == pytest.approx(1000.0)

@@ -127,7 +127,7 @@ def test_wav(tmp_path, dtype):
 def test_npy_and_npz(tmp_path):
     npy, npz = str(tmp_path / "c.npy"), str(tmp_path / "c.npz")
     np.save(npy, X)
-    with pytest.raises(InputError, match="--fs"):
+    with pytest.raises(InputError, match="fs=HZ"):
         read_capture(npy)
     assert edges(read_capture(npy, fs=1e4)).tolist() == edges(read_capture(_mat(tmp_path))).tolist()
     np.savez(npz, enc=X.astype(np.float32), fs=1e4, voltage=9.0)

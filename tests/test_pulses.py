@@ -5,8 +5,9 @@ import pytest
 
 from encspeed_cli.capture import Capture, Channel
 from encspeed_cli.errors import InputError
-from encspeed_cli.pulses import (choose_channel, decimate, detect, merge_glitches, state_levels,
-                                 transitions)
+from encspeed_cli.comparator import transitions
+from encspeed_cli.pulses import choose_channel, detect
+from oneshot import decimate, merge_glitches, state_levels
 
 
 def square(n=2000, period=100, duty=0.5, low=0.0, high=5.0, shift=10):

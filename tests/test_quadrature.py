@@ -13,7 +13,7 @@ from encspeed_cli import estimators, simulate as sim
 from encspeed_cli.analysis import Settings, estimate_capture
 from encspeed_cli.capture import Capture, Channel
 from encspeed_cli.io import read_capture
-from encspeed_cli.pulses import scan_quadrature
+from encspeed_cli.quadrature import scan_quadrature
 from encspeed_cli.quadrature import Decoder, Direction, find_channels
 
 MOUSE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "sigrok",
@@ -72,7 +72,7 @@ def test_reversal_by_one_edge_is_not_a_speed():
     for m in ("period", "fixed-space", "sync-harmonic", "sync-upper", "s-method", "mt"):
         assert len(res.estimates[m]) == 0, m
     assert np.all(res.estimates["fixed-time"].speed == 0)  # only the windows with no event
-    unsigned = estimators.run(["period"], res.pulses.head, cap.n, 10, 1.0)["period"]
+    unsigned = estimators.estimate_edges(["period"], res.pulses.head, cap.n, 10, 1.0)["period"]
     assert len(unsigned) > 0 and unsigned.speed.min() > 0
 
 

@@ -72,12 +72,10 @@ def test_pitch_error_matches_the_disc():
 
 @pytest.mark.parametrize("chunk", [97, 1000, 1 << 22])
 def test_quality_does_not_depend_on_chunks(monkeypatch, chunk):
-    from encspeed_cli import pulses
-
     cap, _ = capture(missed=0.01, duration_s=1.0)
     settings = Settings(pul=160, dt=1e-3, repair_missing=True, reference="mt")
     ref = estimate_capture(cap, settings)
-    monkeypatch.setattr(pulses, "CHUNK", chunk)
+    monkeypatch.setattr("encspeed_cli.capture.CHUNK", chunk)
     got = estimate_capture(cap, settings)
     assert got.as_json()["quality"] == ref.as_json()["quality"]
     assert got.rows == ref.rows

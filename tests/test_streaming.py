@@ -29,7 +29,7 @@ def test_estimators_fed_in_random_pieces(seed):
     jitter = rng.normal(0, period / 20, m.size)
     edges = np.unique(np.ceil(rng.uniform(0, period) + m * period + jitter).astype(np.int64))
     edges = edges[(edges > 0) & (edges < n)]
-    whole = estimators.run(estimators.METHODS, edges, n, D, 1.7)
+    whole = estimators.estimate_edges(estimators.METHODS, edges, n, D, 1.7)
     cuts = np.unique(np.concatenate([rng.integers(1, n, 25), edges[::7], edges[3::11] + 1,
                                      np.arange(D, n, D)[::5], [n]]))
     bank = estimators.Bank(estimators.METHODS, D, 1.7)
@@ -76,7 +76,7 @@ def test_lazy_files_equal_in_memory(tmp_path, monkeypatch, ext, chunk):
                         reference_dt=0.5)
     eager = estimate_capture(read_capture(path), settings)
     monkeypatch.setattr(common, "EAGER_LIMIT", 0)
-    monkeypatch.setattr(pulses, "CHUNK", chunk)
+    monkeypatch.setattr("encspeed_cli.capture.CHUNK", chunk)
     cap = read_capture(path)
     assert type(cap.channels[0].raw).__name__ == "LazyColumn"
     lazy = estimate_capture(cap, settings)
@@ -125,7 +125,7 @@ def test_large_csv_spilled_equals_in_memory(tmp_path, monkeypatch):
     eager = estimate_capture(read_capture(path), settings)
     monkeypatch.setattr(csvfile, "EAGER_BYTES", 0)
     monkeypatch.setattr(csvfile, "BLOCK_BYTES", 4096)  # blocks of ~300 rows
-    monkeypatch.setattr(pulses, "CHUNK", 777)
+    monkeypatch.setattr("encspeed_cli.capture.CHUNK", 777)
     cap = read_capture(path)
     assert type(cap.channels[0].raw).__name__ == "FileColumn"
     assert cap.fs == 10_000.0 and cap.metadata["voltage"] == 7

@@ -8,7 +8,8 @@ import pytest
 from encspeed_cli import pulses, simulate
 from encspeed_cli.analysis import Settings, estimate_capture
 from encspeed_cli.capture import Capture, Channel
-from encspeed_cli.pulses import crossings, detect_fine
+from encspeed_cli.comparator import crossings
+from oneshot import detect_fine
 
 SIGROK = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "sigrok")
 

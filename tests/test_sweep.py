@@ -1,4 +1,4 @@
-"""encspeed sweep, bounds and info, through real subprocesses and the library."""
+"""encspeed sweep, through real subprocesses and the library."""
 
 import csv
 import json
@@ -13,15 +13,9 @@ import numpy as np
 import pytest
 
 from encspeed_cli import sweep as sw
-from encspeed_cli.bounds import design, paper_bound, sampled_bound, segment_edges
+from encspeed_cli.report.rows import SWEEP_FIELDS, read_rows
+from cli_run import ROOT, SAMPLE, encspeed
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SAMPLE = os.path.join(ROOT, "sample_data")
-
-
-def encspeed(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "encspeed_cli", *map(str, args)],
-                          capture_output=True, text=True, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +45,7 @@ def test_sweep_rows_failure_and_skips(folder, tmp_path):
     assert "skipped" in r.stderr and "notes.txt" in r.stderr
     rows = list(csv.DictReader(open(out)))
     assert len(rows) == 4 * 2 * 2 * 2
-    for field in sw.ROW_FIELDS[:15]:
+    for field in SWEEP_FIELDS[:15]:
         assert field in rows[0]
     assert sorted({float(r["voltage_v"]) for r in rows}) == [4, 9, 15, 22]
     truth = json.load(open(folder / "capture_9V.truth.json"))["mean_speed_rev_s"]
@@ -67,7 +61,7 @@ def test_sweep_outputs_and_plot(folder, tmp_path, ext):
     r = encspeed("sweep", *files, "--pul", 160, "--dt", "1ms,2ms", "--method", "all",
                  "-o", out, "--plot", png, "--jobs", 1)
     assert r.returncode == 0, r.stderr
-    rows = sw.read_rows(str(out))
+    rows = read_rows(str(out))
     assert len(rows) == 2 * 2 * 8
     assert png.read_bytes()[:4] == b"\x89PNG" and png.stat().st_size > 30_000
 
@@ -96,12 +90,12 @@ def test_resume_after_sigkill_matches_uninterrupted(tmp_path):
                             stderr=subprocess.DEVNULL)
     deadline = time.time() + 60
     while time.time() < deadline:
-        if out.exists() and len(sw.read_rows(str(out))) >= 2 * 48:
+        if out.exists() and len(read_rows(str(out))) >= 2 * 48:
             break
         time.sleep(0.02)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    partial = sw.read_rows(str(out))
+    partial = read_rows(str(out))
     assert 0 < len(partial) < 8 * 48 and len(partial) % 48 == 0  # whole captures only
     r = encspeed("sweep", *args, "-o", out, "--resume")
     assert r.returncode == 0, r.stderr
@@ -123,58 +117,6 @@ def test_bad_sweep_options(folder):
     assert r.returncode == 2
     r = encspeed("sweep", folder / "notes.txt", "--pul", 160, "--dt", "1ms")
     assert r.returncode == 2 and "no captures" in r.stderr
-
-
-class TestBoundsCommand:
-    def test_table_json(self):
-        r = encspeed("bounds", "--pul", 160, "--dt", "1ms", "-k", 40, "--speeds", "5:30:5",
-                     "--format", "json", "--method", "sync-harmonic,fixed-time")
-        assert r.returncode == 0, r.stderr
-        doc = json.loads(r.stdout)
-        assert doc["omega_lim_rev_s"] == pytest.approx(250)
-        assert [row["speed_rev_s"] for row in doc["rows"]] == [5, 10, 15, 20, 25, 30]
-        assert doc["rows"][1]["sync-harmonic.paper"] == pytest.approx(1 / 51)
-        assert doc["rows"][0]["fixed-time.paper"] is None
-        assert 250 / 10 in doc["segment_edges_rev_s"]
-
-    def test_plot(self, tmp_path):
-        png = tmp_path / "b.png"
-        r = encspeed("bounds", "--pul", 160, "--dt", "1ms", "--speeds", "1:30:1", "--plot", png)
-        assert r.returncode == 0 and png.stat().st_size > 20_000
-
-    def test_target_design(self):
-        rows = design(160, 2.0, 25.0, 0.01, 1e5, ks=[1, 40])
-        by_k = {r["k"]: r for r in rows}
-        # k = 1 needs 50 pulses per dt at 2 rev/s: dt >= 50 / (160 * 2) = 156.25 ms
-        assert by_k[1]["dt_s"] == pytest.approx(0.15625) and by_k[1]["regime"] == "high"
-        for r in rows:
-            assert max(r["paper"], r["sampled"]) <= 0.01
-            D = r["D"]
-            omega_lim = r["k"] / (160 * r["dt_s"])
-            for w in np.linspace(2, 25, 300):
-                assert sampled_bound("sync-harmonic", w, omega_lim, D) <= 0.01 + 1e-12
-        # one sample less would break it for k = 1
-        worse = 15624
-        omega_lim = 1 / (160 * worse * 1e-5)
-        assert max(paper_bound("sync-harmonic", w, omega_lim) for w in [2.0]) > 0.01
-        r = encspeed("bounds", "--pul", 160, "--target", "1%", "--speeds", "2:25", "-k", 40)
-        assert r.returncode == 0 and "smallest dt" in r.stdout
-
-    def test_segment_edges(self):
-        assert segment_edges(1, 30, 6.25)[:3] == [1.0416666666666667, 1.25, 1.5625]
-        assert 25.0 in segment_edges(1, 30, 6.25)
-
-
-def test_info_table_json_plot(tmp_path):
-    png = tmp_path / "t.png"
-    r = encspeed("info", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", 160, "--plot", png)
-    assert r.returncode == 0, r.stderr
-    assert "int16" in r.stdout and "fs = 100000 Hz in the file" in r.stdout
-    assert png.stat().st_size > 20_000
-    doc = json.loads(encspeed("info", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", 160,
-                              "--format", "json").stdout)
-    assert doc["edges"] == 8047 and doc["speed_rev_s"] == pytest.approx(5.03, rel=2e-3)
-    assert doc["conditioning"]["low_v"] == pytest.approx(0, abs=0.05)
 
 
 def test_progress_bar_on_a_terminal_quiet_otherwise(folder):

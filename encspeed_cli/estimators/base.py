@@ -9,6 +9,7 @@ depend on how the edges were cut into chunks.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,7 +27,7 @@ class Estimates:
     Attributes
     ----------
     method : str
-        SPEC section 2 name.
+        The method's name (docs/method.md §2).
     time : numpy.ndarray of int64
         Sample at which each estimate became known (always < n).
     speed : numpy.ndarray of float64
@@ -102,3 +103,29 @@ class Accumulator:
         if self._block:
             self._flush()
         return self.total / self.count
+
+
+#: Values within this (relative) of an integer are taken as that integer by the bounds.
+EPS = 1e-9
+
+
+def floor_(x: float) -> int:
+    """floor, with values within :data:`EPS` (relative) of an integer taken as that integer."""
+    r = round(x)
+    return int(r) if abs(x - r) <= EPS * max(1.0, abs(x)) else math.floor(x)
+
+
+def ceil_(x: float) -> int:
+    """ceil, with values within :data:`EPS` (relative) of an integer taken as that integer."""
+    r = round(x)
+    return int(r) if abs(x - r) <= EPS * max(1.0, abs(x)) else math.ceil(x)
+
+
+def sampled_lengths(x: float) -> set[int]:
+    """Sampled lengths of a true interval of ``x`` samples: floor and ceil (one if integer)."""
+    return {floor_(x), ceil_(x)}
+
+
+def window_counts(r: float) -> set[int]:
+    """Pulses a fixed window of ``r`` pulse periods can hold: floor(r) and ceil(r)."""
+    return {floor_(r), ceil_(r)}

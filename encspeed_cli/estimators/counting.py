@@ -3,13 +3,20 @@
 Each is a streaming state machine (see :mod:`encspeed_cli.estimators.base`) built with
 ``D = dt / ts`` (samples) and ``omega_lim = k / (pul * dt)`` (rev/s). Ticks are at samples
 D, 2D, 3D, ...; an estimate known at sample n or later does not exist.
+
+Beside each family stand its methods' bounds (docs/method.md §3), in the two forms the
+method table (:data:`encspeed_cli.estimators.METHODS`) names: the paper's, as a function of
+the segment (``high``: above omega_lim, ``n`` the segment number), and the sampled one, as the
+list of relative errors the method can make at ``r = w / omega_lim`` limit speeds, ``P``
+samples per pulse and ``D`` samples per dt, over every phase of the pulses against the samples.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from encspeed_cli.estimators.base import EMPTY, Estimates
+from encspeed_cli.estimators.base import (EMPTY, Estimates, floor_, sampled_lengths,
+                                          window_counts)
 
 
 class FixedTime:
@@ -21,7 +28,6 @@ class FixedTime:
     without a pulse is an estimate of 0. Paper bound: ``1/n`` above omega_lim.
     """
 
-    methods = ("fixed-time",)
 
     def __init__(self, D: int, omega_lim: float):
         self.D, self.omega_lim = D, omega_lim
@@ -59,7 +65,6 @@ class Intervals:
     measured between those.
     """
 
-    methods = ("fixed-space", "period")
 
     def __init__(self, D: int, omega_lim: float):
         self.D, self.omega_lim = D, omega_lim
@@ -95,7 +100,6 @@ class ChangeTicks:
     edge times (``fine``) mt's span is measured between those.
     """
 
-    methods = ("s-method", "mt")
 
     def __init__(self, D: int, omega_lim: float):
         self.D, self.omega_lim = D, omega_lim
@@ -135,18 +139,46 @@ class ChangeTicks:
                                  start=mt_start)]}
 
 
-def _once(cls, method):
-    def run(edges: np.ndarray, n: int, D: int, omega_lim: float, fine=None) -> Estimates:
-        return Estimates.join(method, cls(D, omega_lim).feed(np.asarray(edges, np.int64), n,
-                                                             fine)[method])
-
-    run.__name__ = method.replace("-", "_")
-    run.__doc__ = f"{method} over a whole capture (see :class:`{cls.__name__}`)."
-    return run
+def fixed_time_paper(high: bool, n: int) -> float | None:
+    """``1/n`` above omega_lim; none below."""
+    return 1.0 / n if high else None
 
 
-fixed_time = _once(FixedTime, "fixed-time")
-fixed_space = _once(Intervals, "fixed-space")
-period = _once(Intervals, "period")
-s_method = _once(ChangeTicks, "s-method")
-mt = _once(ChangeTicks, "mt")
+def fixed_space_paper(high: bool, n: int) -> float | None:
+    """``1/N`` below omega_lim; none above (no estimate there)."""
+    return None if high else 1.0 / n
+
+
+def no_paper_bound(high: bool, n: int) -> None:
+    """The paper gives no bound for this method."""
+    return None
+
+
+def fixed_time_errors(r: float, P: float, D: int) -> list[float]:
+    """A window holds floor(r) or ceil(r) pulses."""
+    return [abs(c / r - 1) for c in window_counts(r)]
+
+
+def fixed_space_errors(r: float, P: float, D: int) -> list[float]:
+    """An interval of floor(P) or ceil(P) samples holds its ticks, one more or not."""
+    errors = []
+    for L in sampled_lengths(P):
+        ticks = {L // D} if L % D == 0 else {L // D, L // D + 1}
+        errors += [abs(P / (D * t) - 1) for t in ticks if t > 0]
+    return errors
+
+
+def period_errors(r: float, P: float, D: int) -> list[float]:
+    """An interval is seen floor(P) or ceil(P) samples long."""
+    return [abs(P / L - 1) for L in sampled_lengths(P)]
+
+
+def s_method_errors(r: float, P: float, D: int) -> list[float]:
+    """As fixed-time above omega_lim, as fixed-space below."""
+    return fixed_time_errors(r, P, D) if floor_(r) >= 1 else fixed_space_errors(r, P, D)
+
+
+def mt_errors(r: float, P: float, D: int) -> list[float]:
+    """c whole pulse periods (c pulses a window can hold) seen as floor or ceil samples."""
+    counts = window_counts(r) - {0} if floor_(r) >= 1 else {1}
+    return [abs(c * P / L - 1) for c in counts for L in sampled_lengths(c * P) if L > 0]

@@ -4,10 +4,13 @@ A clock restarts at every synchronising pulse and at every tick it makes. Window
 ``[s_j, s_j + D]`` (closed at both ends); the next synchronising pulse ``s_{j+1}`` is the
 first pulse at or after ``s_j + D``. ``Nep`` counts the pulses in the window and ``Ndt`` the
 ticks in ``(s_j, s_{j+1}]``, i.e. ``floor((s_{j+1} - s_j) / D)``. One estimate per cycle,
-known at ``s_{j+1}``; the cycle before the first pulse is warm-up.
+known at ``s_{j+1}``; the cycle before the first pulse is warm-up (docs/method.md §2).
+Its bounds (docs/method.md §3) stand at the end of this module.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -63,7 +66,6 @@ class Sync:
     the first edge at or after its window's end has been fed.
     """
 
-    methods = METHODS
 
     def __init__(self, D: int, omega_lim: float):
         self.D, self.omega_lim = D, omega_lim
@@ -82,14 +84,49 @@ class Sync:
                 for m, v in zip(METHODS, values(nep, ndt, self.omega_lim))}
 
 
-def cycles(edges: np.ndarray, D: int):
-    """The complete cycles of a whole capture: ``(known, nep, ndt)`` arrays."""
-    est = Sync(D, 1.0).feed(np.asarray(edges), 0)["sync-upper"]
-    est = Estimates.join("sync-upper", est)
-    return est.time, est.counts.get("nep", EMPTY), est.counts.get("ndt", EMPTY)
+def sync_upper_paper(high: bool, n: int) -> float:
+    """``1/n`` (``n`` or ``N``, the segment)."""
+    return 1.0 / n
 
 
-def estimates(edges: np.ndarray, n: int, D: int, omega_lim: float) -> dict[str, Estimates]:
-    """All three synchronized outputs over a whole capture."""
-    out = Sync(D, omega_lim).feed(np.asarray(edges), n)
-    return {m: Estimates.join(m, parts) for m, parts in out.items()}
+def sync_lower_paper(high: bool, n: int) -> float:
+    """``1/(n+1)``."""
+    return 1.0 / (n + 1)
+
+
+def sync_harmonic_paper(high: bool, n: int) -> float:
+    """``1/(2n+1)``: the minimax."""
+    return 1.0 / (2 * n + 1)
+
+
+def _cycle_counts(delta: float, P: float, D: int) -> tuple[int, int]:
+    """(Nep, Ndt) of a synchronised cycle whose first pulse is seen ``delta`` samples late."""
+    nep = math.floor((D + delta) / P) + 1
+    i_next = math.floor((delta + D - 1) / P) + 1
+    return nep, math.ceil(i_next * P - delta) // D
+
+
+def cycle_counts(P: float, D: int) -> set[tuple[int, int]]:
+    """Every (Nep, Ndt) a cycle can give, over every phase of the pulses against the samples
+    (the counts are piecewise constant in the phase; one point inside each piece)."""
+    cands = {0.0}
+    for offset in (0, 1):  # where Nep's and the next sync pulse's floors step
+        for q in range(math.floor((D - offset) / P), math.ceil((D + 1 - offset) / P) + 1):
+            cands.add(q * P - D + offset)
+    for i in range(max(1, math.floor((D - 1) / P)), math.ceil(D / P) + 2):
+        cands.add((i * P) % 1.0)  # where the next sync pulse's sample steps
+    points = sorted(c for c in cands if 0.0 <= c < 1.0) + [1.0]
+    return {_cycle_counts(0.5 * (a + b), P, D) for a, b in zip(points[:-1], points[1:]) if b > a}
+
+
+def _errors(which: int):
+    def errors(r: float, P: float, D: int) -> list[float]:
+        return [abs(float(values(nep, ndt, 1.0)[which]) / r - 1) for nep, ndt in
+                cycle_counts(P, D)]
+
+    errors.__name__ = f"{METHODS[which].replace('-', '_')}_errors"
+    errors.__doc__ = f"{METHODS[which]} over every (Nep, Ndt) of :func:`cycle_counts`."
+    return errors
+
+
+sync_upper_errors, sync_lower_errors, sync_harmonic_errors = (_errors(i) for i in range(3))

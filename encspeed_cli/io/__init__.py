@@ -1,8 +1,12 @@
 """The registry of capture formats and the one entry point, :func:`read_capture`.
 
-Every format is one row of :data:`FORMATS`: its extensions, a reader that returns a
-:class:`~encspeed_cli.capture.Capture` and, for the simulator, a writer. The command line's
-list of formats comes from here.
+Every format is one row of :data:`FORMATS`: its name and title, its extensions, and by
+function name in its module a cheap signature check (``is_<fmt>(head)`` on the first bytes of
+the file, as ObsPy's ``_is_format``), a reader that returns a
+:class:`~encspeed_cli.capture.Capture` and, for the simulator, a writer. The extension decides
+the format; the signature turns a file whose contents do not match its extension into a
+clear refusal. The command line's lists of formats, its help and the reader tests all come
+from this table: a new format is one module and one row.
 """
 
 from __future__ import annotations
@@ -14,15 +18,43 @@ from typing import Callable
 from encspeed_cli.errors import InputError
 
 
+#: Bytes of a file's head that the signature checks see.
+HEAD_BYTES = 4096
+
+
 @dataclass(frozen=True)
 class Format:
-    """One capture format: name, file extensions, reader and writer (by module path)."""
+    """One capture format.
+
+    Attributes
+    ----------
+    name : str
+        Short name (``mat``, ``csv``, ...).
+    title : str
+        What users call it, for help and messages.
+    extensions : tuple of str
+        Lower-case, with the dot.
+    module : str
+        The module holding the functions below (imported on first use).
+    check : str
+        ``check(head: bytes) -> bool``: whether the first :data:`HEAD_BYTES` look like it.
+    reader : str
+        ``reader(path) -> Capture``.
+    writer : str or None
+        ``writer(path, arrays, scalars, truth, **kw)``, for the simulator; None: read only.
+    magic : bool
+        Whether ``check`` looks for a magic number (binary formats); a text format's check is
+        too weak to tell a file's format by, so it never names one in a refusal.
+    """
 
     name: str
+    title: str
     extensions: tuple[str, ...]
     module: str
+    check: str
     reader: str
     writer: str | None
+    magic: bool = True
 
     def _get(self, attr: str) -> Callable:
         import importlib
@@ -32,20 +64,31 @@ class Format:
     def read(self, path: str):
         return self._get(self.reader)(path)
 
+    def matches(self, head: bytes) -> bool:
+        """Whether a file's first bytes look like this format."""
+        return bool(self._get(self.check)(head))
+
     def write(self, path: str, arrays: dict, scalars: dict, truth: dict | None = None, **kw):
         if self.writer is None:
-            raise InputError(f"{path}: encspeed reads {self.name} files but does not write them")
+            raise InputError(f"{path}: encspeed reads {self.title} files but does not write them")
         return self._get(self.writer)(path, arrays, scalars, truth, **kw)
 
 
+_IO = "encspeed_cli.io."
+#: The formats, in the order help texts list them.
 FORMATS = (
-    Format("mat", (".mat",), "encspeed_cli.io.matfile", "read_mat", "write_mat"),
-    Format("csv", (".csv",), "encspeed_cli.io.csvfile", "read_csv", "write_csv"),
-    Format("hdf5", (".h5", ".hdf5"), "encspeed_cli.io.hdf5file", "read_hdf5", "write_hdf5"),
-    Format("tdms", (".tdms",), "encspeed_cli.io.tdms", "read_tdms", "write_tdms"),
-    Format("sigrok", (".sr",), "encspeed_cli.io.sigrok", "read_sr", None),
-    Format("wav", (".wav",), "encspeed_cli.io.arrays", "read_wav", "write_wav"),
-    Format("numpy", (".npy", ".npz"), "encspeed_cli.io.arrays", "read_npy", "write_npy"),
+    Format("mat", "MATLAB MAT-file, v5 or v7.3", (".mat",), _IO + "matfile", "is_mat",
+           "read_mat", "write_mat"),
+    Format("csv", "CSV text", (".csv",), _IO + "csvfile", "is_csv", "read_csv", "write_csv",
+           magic=False),
+    Format("hdf5", "HDF5", (".h5", ".hdf5"), _IO + "hdf5file", "is_hdf5", "read_hdf5",
+           "write_hdf5"),
+    Format("tdms", "LabVIEW TDMS", (".tdms",), _IO + "tdms", "is_tdms", "read_tdms",
+           "write_tdms"),
+    Format("sigrok", "sigrok session", (".sr",), _IO + "sigrok", "is_sr", "read_sr", None),
+    Format("wav", "WAV audio", (".wav",), _IO + "arrays", "is_wav", "read_wav", "write_wav"),
+    Format("numpy", "NumPy array or archive", (".npy", ".npz"), _IO + "arrays",
+           "is_npy", "read_npy", "write_npy"),
 )
 
 
@@ -62,6 +105,31 @@ def format_for(path: str) -> Format:
             return fmt
     raise InputError(f"{path}: unknown capture extension {ext or '(none)'!r}; encspeed reads "
                      f"{', '.join(extensions())}")
+
+
+def names(writable: bool = False) -> str:
+    """The formats as a phrase for help texts: ``.mat (MATLAB ...), .csv (CSV text), ...``;
+    only those the simulator can write with ``writable``."""
+    return ", ".join(f"{'/'.join(f.extensions)} ({f.title})" for f in FORMATS
+                     if f.writer or not writable)
+
+
+def check_contents(path: str, fmt: Format) -> None:
+    """Refuse a file whose first bytes match another format's signature but not its own.
+
+    A file that matches no signature at all is left to its reader (an old or unusual
+    variant may still read), so this only ever turns a confusing reader error into a clear
+    one.
+    """
+    with open(path, "rb") as f:
+        head = f.read(HEAD_BYTES)
+    if fmt.matches(head):
+        return
+    like = [f for f in FORMATS if f is not fmt and f.magic and f.matches(head)]
+    if like:
+        raise InputError(f"{path}: the contents are not {fmt.title} but look like "
+                         f"{' or '.join(f.title for f in like)}; the extension decides the "
+                         f"format: rename it to {like[0].extensions[0]}")
 
 
 def is_capture(path: str) -> bool:
@@ -98,6 +166,7 @@ def read_capture(path: str, fs: float | None = None, ts: float | None = None):
         raise InputError(f"{path}: is a folder, not a capture file")
     if os.path.getsize(path) == 0:
         raise InputError(f"{path}: the file is empty")
+    check_contents(path, fmt)
     capture = fmt.read(path)
     return capture.with_rate(fs=fs, ts=ts)
 

@@ -5,7 +5,18 @@ from __future__ import annotations
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.io.common import atomic_output, build_capture
+from encspeed_cli.files import atomic_output
+from encspeed_cli.io.common import ZIP_SIGNATURE, build_capture
+
+
+def is_npy(head: bytes) -> bool:
+    """The ``.npy`` magic, or a zip archive (``.npz``)."""
+    return head[:6] == b"\x93NUMPY" or head[:4] == ZIP_SIGNATURE
+
+
+def is_wav(head: bytes) -> bool:
+    """A RIFF (or RF64) container of WAVE data."""
+    return head[:4] in (b"RIFF", b"RF64") and head[8:12] == b"WAVE"
 
 
 def read_npy(path: str):
@@ -32,8 +43,8 @@ def read_npy(path: str):
 
 
 def write_npy(path: str, arrays: dict, scalars: dict, truth: dict | None = None) -> None:
-    """``.npz`` with the traces, the scalars and ``truth_*`` arrays; ``.npy`` holds the one
-    trace alone (no rate)."""
+    """``.npz`` with the traces and the scalars (the truth is left to the ``.truth.json``
+    sidecar); ``.npy`` holds the one trace alone (no rate)."""
     with atomic_output(path, mode="wb") as f:
         if path.lower().endswith(".npy"):
             np.save(f, next(iter(arrays.values())))

@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import os
-import tempfile
-from contextlib import contextmanager
 
 import numpy as np
 
-from encspeed_cli.capture import Capture, Channel
+from encspeed_cli.capture import Capture, Channel, Column, chunks
 from encspeed_cli.errors import InputError
 
-#: Names of a scalar sample rate in Hz, and of a scalar sample period in s (SPEC section 5).
+#: Names of a scalar sample rate in Hz, and of a scalar sample period in s (docs/method.md).
 RATE_NAMES = ("fs", "Fs", "sample_rate", "sampling_rate", "samplerate")
 PERIOD_NAMES = ("ts", "Ts", "sample_period")
 #: Names of a time vector.
@@ -20,6 +18,16 @@ TIME_NAMES = ("t", "time", "Time")
 META_NAMES = set(RATE_NAMES) | set(PERIOD_NAMES) | {"scale", "offset", "voltage"}
 #: A group (HDF5) or struct (MATLAB) of this name holds the simulator's truth, not channels.
 TRUTH_GROUP = "truth"
+#: The HDF5 signature, found at byte 0 or at a power of two from 512 on (after a user block,
+#: as in a MATLAB v7.3 file).
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+#: A zip archive's first bytes (sigrok .sr, NumPy .npz).
+ZIP_SIGNATURE = b"PK\x03\x04"
+
+
+def has_hdf5_signature(head: bytes) -> bool:
+    """Whether the HDF5 signature stands where HDF5 puts it within ``head``."""
+    return any(head[at:at + 8] == HDF5_SIGNATURE for at in (0, 512, 1024, 2048))
 
 
 #: Datasets with more samples than this are read lazily, chunk by chunk.
@@ -46,50 +54,6 @@ class LazyArray:
     def column(self, j: int | None) -> "LazyColumn":
         """Trace j of an N x C matrix, or the trace of a vector (``j`` None)."""
         return LazyColumn(self, j)
-
-
-class Column:
-    """A 1-D trace read on demand: slicing reads only the samples asked for.
-
-    Subclasses give ``n``, ``dtype`` and ``_read(a, b)``.
-    """
-
-    n: int
-    dtype: np.dtype
-
-    @property
-    def shape(self):
-        return (self.n,)
-
-    ndim = 1
-
-    @property
-    def size(self) -> int:
-        return self.n
-
-    def __len__(self) -> int:
-        return self.n
-
-    def _read(self, a: int, b: int) -> np.ndarray:
-        raise NotImplementedError
-
-    def __getitem__(self, key):
-        if isinstance(key, slice) and key.step in (None, 1):
-            a, b, _ = key.indices(self.n)
-            return np.asarray(self._read(a, max(a, b)))
-        return np.asarray(self)[key]
-
-    def __array__(self, dtype=None, copy=None):
-        out = np.asarray(self._read(0, self.n))
-        return out if dtype is None else out.astype(dtype)
-
-    def astype(self, dtype):
-        return np.asarray(self).astype(dtype)
-
-    def chunks(self, size: int):
-        """(offset, samples) in order, ``size`` samples at a time."""
-        for a in range(0, self.n, size):
-            yield a, np.asarray(self._read(a, min(self.n, a + size)))
 
 
 class LazyColumn(Column):
@@ -133,31 +97,6 @@ class FileColumn(Column):
         self.file.flush()
         raw = os.pread(self.file.fileno(), (b - a) * 8, a * 8)
         return np.frombuffer(raw, dtype=np.float64)
-
-
-class Blocks:
-    """A trace made block by block (the simulator's), for writers that can stream it.
-
-    ``make()`` returns an iterator of ``(offset, samples)``.
-    """
-
-    def __init__(self, n: int, dtype, make):
-        self.n, self.dtype, self.make = n, np.dtype(dtype), make
-        self.ndim, self.shape = 1, (n,)
-
-    def array(self) -> np.ndarray:
-        out = np.empty(self.n, self.dtype)
-        for offset, x in self.make():
-            out[offset:offset + x.size] = x
-        return out
-
-    def fill(self, dataset, transposed: bool = False) -> None:
-        """Write every block into a dataset of shape (n,) or, transposed, (1, n)."""
-        for offset, x in self.make():
-            if transposed:
-                dataset[0, offset:offset + x.size] = x
-            else:
-                dataset[offset:offset + x.size] = x
 
 
 class _ColumnAsArray:
@@ -206,11 +145,9 @@ def rate_from_time(path: str, name: str, t) -> float:
     first, last = float(np.asarray(t[0:1])[0]), float(np.asarray(t[n - 1:n])[0])
     span = last - first
     if not span > 0:
-        raise InputError(f"{path}: time vector {name!r} does not increase: give --fs HZ")
+        raise InputError(f"{path}: time vector {name!r} does not increase: give fs=HZ")
     ts = span / (n - 1)
     lo, hi, prev = np.inf, -np.inf, None
-    from encspeed_cli.pulses import chunks
-
     for _, x in chunks(t):
         x = x.astype(np.float64)
         step = np.diff(x if prev is None else np.concatenate([prev, x]))
@@ -219,7 +156,7 @@ def rate_from_time(path: str, name: str, t) -> float:
         prev = x[-1:]
     if max(abs(hi - ts), abs(lo - ts)) > 0.01 * ts:
         raise InputError(f"{path}: time vector {name!r} is not uniform (steps from "
-                         f"{lo:g} to {hi:g} s): resample it or give --fs HZ")
+                         f"{lo:g} to {hi:g} s): resample it or give fs=HZ")
     return snap_rate(1.0 / ts)
 
 
@@ -297,29 +234,3 @@ def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = N
         raise InputError(f"{path}: the trace is empty")
     metadata = {k: v for k, v in scalars.items() if k not in RATE_NAMES + PERIOD_NAMES}
     return Capture(path=path, channels=channels, fs=fs, fs_source=source, metadata=metadata)
-
-
-@contextmanager
-def atomic_output(path: str, mode: str = "wb"):
-    """Open a temporary file beside ``path``; rename it onto ``path`` only on success.
-
-    Yields the temporary file's path when ``mode`` is None (for libraries that open files
-    themselves), else an open file object.
-    """
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=folder)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    try:
-        if mode is None:
-            os.close(fd)
-            yield tmp
-        else:
-            with os.fdopen(fd, mode) as handle:
-                yield handle
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise

@@ -12,7 +12,8 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import common
-from encspeed_cli.io.common import FileColumn, atomic_output, build_capture
+from encspeed_cli.files import atomic_output
+from encspeed_cli.io.common import FileColumn, build_capture
 
 #: CSV files larger than this are parsed in blocks of about this many bytes and their
 #: columns spilled to temporary files, so memory stays bounded.
@@ -21,6 +22,11 @@ BLOCK_BYTES = 16 << 20
 
 _DELIMITERS = (",", ";", "\t", "|")
 _COMMENT_KV = re.compile(r"^#\s*([A-Za-z_][A-Za-z0-9_]*)\s*[:=]\s*([-+0-9.eE]+)\s*$")
+
+
+def is_csv(head: bytes) -> bool:
+    """Text: no NUL byte in the first bytes (binary formats have them early)."""
+    return b"\x00" not in head
 
 
 def _is_number(text: str) -> bool:

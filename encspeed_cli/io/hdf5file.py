@@ -6,7 +6,15 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import common
-from encspeed_cli.io.common import TRUTH_GROUP, Blocks, LazyArray, atomic_output, build_capture
+from encspeed_cli.capture import Blocks
+from encspeed_cli.files import atomic_output
+from encspeed_cli.io.common import TRUTH_GROUP, LazyArray, build_capture
+from encspeed_cli.io.common import has_hdf5_signature
+
+
+def is_hdf5(head: bytes) -> bool:
+    """The HDF5 signature (see :data:`~encspeed_cli.io.common.HDF5_SIGNATURE`)."""
+    return has_hdf5_signature(head)
 
 
 def _attrs(obj) -> dict:

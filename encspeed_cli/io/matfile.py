@@ -8,9 +8,16 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import common
-from encspeed_cli.io.common import TRUTH_GROUP, Blocks, LazyArray, atomic_output, build_capture
+from encspeed_cli.capture import Blocks
+from encspeed_cli.files import atomic_output
+from encspeed_cli.io.common import TRUTH_GROUP, LazyArray, build_capture, has_hdf5_signature
 
 _V73_SKIP = ("#refs#", "#subsystem#")
+
+
+def is_mat(head: bytes) -> bool:
+    """A MAT-file's text header (``MATLAB 5.0 MAT-file``, ``MATLAB 7.3 ...``) or HDF5 inside."""
+    return head[:6] == b"MATLAB" or has_hdf5_signature(head)
 
 
 def is_v73(path: str) -> bool:

@@ -14,10 +14,16 @@ import zipfile
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.io.common import Column, build_capture
+from encspeed_cli.capture import Column
+from encspeed_cli.io.common import ZIP_SIGNATURE, build_capture
 
 _RATE = re.compile(r"^\s*([0-9.]+)\s*([kMG]?)(?:Hz)?\s*$", re.IGNORECASE)
 _SCALE = {"": 1.0, "k": 1e3, "m": 1e6, "g": 1e9}
+
+
+def is_sr(head: bytes) -> bool:
+    """A zip archive (a session file is one)."""
+    return head[:4] == ZIP_SIGNATURE
 
 
 def parse_samplerate(text: str) -> float:

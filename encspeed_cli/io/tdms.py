@@ -6,7 +6,14 @@ from __future__ import annotations
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.io.common import Column, atomic_output, build_capture
+from encspeed_cli.capture import Column
+from encspeed_cli.files import atomic_output
+from encspeed_cli.io.common import build_capture
+
+
+def is_tdms(head: bytes) -> bool:
+    """A TDMS segment's lead-in tag ``TDSm``."""
+    return head[:4] == b"TDSm"
 
 
 class TdmsColumn(Column):

@@ -1,20 +1,12 @@
-"""Figures (matplotlib, imported only when a figure is asked for). PNG, SVG or PDF."""
+"""Figures (matplotlib, imported only when a figure is asked for): PNG, SVG or PDF."""
 
 from __future__ import annotations
 
 import os
 
-from encspeed_cli.errors import InputError
-from encspeed_cli.io.common import atomic_output
+from encspeed_cli.files import atomic_output
+from encspeed_cli.report import FIGURE_FORMATS, check_figure_path
 from encspeed_cli.units import to_unit
-
-FIGURE_EXTENSIONS = (".png", ".svg", ".pdf")
-
-
-def check_figure_path(path: str) -> None:
-    """Refuse a figure path whose extension matplotlib will not be asked to write."""
-    if os.path.splitext(path)[1].lower() not in FIGURE_EXTENSIONS:
-        raise InputError(f"{path}: figures are {', '.join(FIGURE_EXTENSIONS)}")
 
 
 def _pyplot():
@@ -30,7 +22,7 @@ def save(fig, path: str) -> None:
     """Save a figure atomically in the format of its extension."""
     check_figure_path(path)
     with atomic_output(path, mode=None) as tmp:
-        fig.savefig(tmp, format=os.path.splitext(path)[1][1:].lower(), dpi=120,
+        fig.savefig(tmp, format=FIGURE_FORMATS[os.path.splitext(path)[1].lower()], dpi=120,
                     bbox_inches="tight")
     _pyplot().close(fig)
 
@@ -91,10 +83,6 @@ def sweep_figure(rows: list, path: str) -> None:
     voltage. Log scales where the values span decades.
     """
     import numpy as np
-    from matplotlib.lines import Line2D
-    from matplotlib.ticker import NullFormatter, ScalarFormatter
-
-    from encspeed_cli.bounds import paper_bound
 
     plt = _pyplot()
     methods = list(dict.fromkeys(r["method"] for r in rows))
@@ -110,70 +98,93 @@ def sweep_figure(rows: list, path: str) -> None:
     colors = plt.get_cmap("viridis")(np.linspace(0, 0.9, max(1, len(dts))))
     speeds_all = [r["reference_rev_s"] for r in rows]
     lo, hi = min(speeds_all) * 0.9, max(speeds_all) * 1.1
-    grid = np.geomspace(lo, hi, 600)
     for kk, k in enumerate(ks):
         for mm, method in enumerate(methods):
             ax = axes[kk * per_k + mm // cols][mm % cols]
-            ax.set_visible(True)
-            values = []
-            for i, dt in enumerate(dts):
-                pts = [r for r in rows if r["method"] == method and r["k"] == k
-                       and r["dt_s"] == dt and r["max_abs_rel_error"] is not None]
-                if not pts:
-                    continue
-                paper = [paper_bound(method, w, pts[0]["omega_lim_rev_s"]) for w in grid]
-                if any(p is not None for p in paper):
-                    ax.plot(grid, [np.nan if p is None else p for p in paper], ":",
-                            color=colors[i], lw=1.3)
-                w = [r["reference_rev_s"] for r in pts]
-                err = [max(r["max_abs_rel_error"], 1e-7) for r in pts]
-                sampled = [r["bound_sampled_rel_error"] for r in pts]
-                ax.plot(w, err, "o", color=colors[i], ms=4.5, mfc="none", mew=1.2)
-                ax.plot([x for x, b in zip(w, sampled) if b], [b for b in sampled if b], "_",
-                        color=colors[i], ms=9, mew=1.5)
-                values += err + [b for b in sampled if b]
-            positive = [v for v in values if v > 0]
-            if positive and max(positive) / min(positive) > 20:
-                ax.set_yscale("log")
-            if hi / lo > 5:
-                ax.set_xscale("log")
-                ax.xaxis.set_major_formatter(ScalarFormatter())
-                ax.xaxis.set_minor_formatter(NullFormatter())
-                ax.set_xticks([t for t in (1, 2, 3, 5, 10, 20, 30, 50, 100, 200) if lo <= t <= hi])
+            _error_panel(ax, [r for r in rows if r["method"] == method and r["k"] == k],
+                         dts, colors, lo, hi)
             ax.set_title(f"{method}, k = {k}", fontsize=10)
-            ax.set_xlabel("reference speed (rev/s)", fontsize=8)
-            ax.set_ylabel("max |relative error|", fontsize=8)
-            ax.grid(True, which="both", alpha=0.25)
     if has_voltage:
-        ax = axes[-1][0]
-        ax.set_visible(True)
-        seen = {r["capture"]: (r["voltage_v"], r["reference_rev_s"]) for r in rows
-                if r["voltage_v"] is not None}
-        v, w = zip(*sorted(seen.values()))
-        ax.plot(v, w, "o-", color="black", ms=4)
-        ax.set_xlabel("supply voltage (V)", fontsize=8)
-        ax.set_ylabel("reference speed (rev/s)", fontsize=8)
-        ax.set_title("speed against voltage", fontsize=10)
-        ax.grid(True, alpha=0.3)
-    handles = [Line2D([], [], color=colors[i], marker="o", mfc="none", ls=":",
-                      label=f"dt {dt * 1e3:g} ms") for i, dt in enumerate(dts)]
-    handles += [Line2D([], [], color="grey", ls=":", label="paper's bound"),
-                Line2D([], [], color="grey", marker="o", mfc="none", ls="none",
-                       label="measured max |error|"),
-                Line2D([], [], color="grey", marker="_", ms=9, mew=1.5, ls="none",
-                       label="sampled bound at that speed")]
-    fig.legend(handles=handles, loc="lower right", fontsize=8, ncol=2,
+        _voltage_panel(axes[-1][0], rows)
+    fig.legend(handles=_sweep_legend(dts, colors), loc="lower right", fontsize=8, ncol=2,
                bbox_to_anchor=(0.98, 0.02))
     fig.suptitle("relative error against speed", fontsize=12)
     fig.tight_layout()
     save(fig, path)
 
 
-def bounds_figure(table: dict, speeds, omega_lim: float, path: str, title: str) -> None:
+def _error_panel(ax, rows: list, dts, colors, lo: float, hi: float) -> None:
+    """One (method, k) panel of :func:`sweep_figure`."""
+    import numpy as np
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+    from encspeed_cli.bounds import paper_bound
+
+    ax.set_visible(True)
+    grid = np.geomspace(lo, hi, 600)
+    values = []
+    for i, dt in enumerate(dts):
+        pts = [r for r in rows if r["dt_s"] == dt and r["max_abs_rel_error"] is not None]
+        if not pts:
+            continue
+        paper = [paper_bound(pts[0]["method"], w, pts[0]["omega_lim_rev_s"]) for w in grid]
+        if any(p is not None for p in paper):
+            ax.plot(grid, [np.nan if p is None else p for p in paper], ":", color=colors[i],
+                    lw=1.3)
+        w = [r["reference_rev_s"] for r in pts]
+        err = [max(r["max_abs_rel_error"], 1e-7) for r in pts]
+        sampled = [r["bound_sampled_rel_error"] for r in pts]
+        ax.plot(w, err, "o", color=colors[i], ms=4.5, mfc="none", mew=1.2)
+        ax.plot([x for x, b in zip(w, sampled) if b], [b for b in sampled if b], "_",
+                color=colors[i], ms=9, mew=1.5)
+        values += err + [b for b in sampled if b]
+    positive = [v for v in values if v > 0]
+    if positive and max(positive) / min(positive) > 20:
+        ax.set_yscale("log")
+    if hi / lo > 5:
+        ax.set_xscale("log")
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xticks([t for t in (1, 2, 3, 5, 10, 20, 30, 50, 100, 200) if lo <= t <= hi])
+    ax.set_xlabel("reference speed (rev/s)", fontsize=8)
+    ax.set_ylabel("max |relative error|", fontsize=8)
+    ax.grid(True, which="both", alpha=0.25)
+
+
+def _voltage_panel(ax, rows: list) -> None:
+    ax.set_visible(True)
+    seen = {r["capture"]: (r["voltage_v"], r["reference_rev_s"]) for r in rows
+            if r["voltage_v"] is not None}
+    v, w = zip(*sorted(seen.values()))
+    ax.plot(v, w, "o-", color="black", ms=4)
+    ax.set_xlabel("supply voltage (V)", fontsize=8)
+    ax.set_ylabel("reference speed (rev/s)", fontsize=8)
+    ax.set_title("speed against voltage", fontsize=10)
+    ax.grid(True, alpha=0.3)
+
+
+def _sweep_legend(dts, colors) -> list:
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=colors[i], marker="o", mfc="none", ls=":",
+                      label=f"dt {dt * 1e3:g} ms") for i, dt in enumerate(dts)]
+    return handles + [Line2D([], [], color="grey", ls=":", label="paper's bound"),
+                      Line2D([], [], color="grey", marker="o", mfc="none", ls="none",
+                             label="measured max |error|"),
+                      Line2D([], [], color="grey", marker="_", ms=9, mew=1.5, ls="none",
+                             label="sampled bound at that speed")]
+
+
+def bounds_figure(bt, path: str) -> None:
     """Every method's paper (dotted) and sampled (solid) bound against speed, with the
-    segment edges n omega_lim and omega_lim / N marked (the paper's Fig. 3 and 7)."""
+    segment edges n omega_lim and omega_lim / N marked (the paper's Fig. 3 and 7), for a
+    :class:`~encspeed_cli.bounds.BoundsTable`."""
     import numpy as np
 
+    from encspeed_cli.bounds import segment_edges
+
+    speeds, table = bt.curves()
+    omega_lim, title = bt.omega_lim, bt.title
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(9, 5.5))
     colors = plt.get_cmap("tab10")
@@ -183,8 +194,6 @@ def bounds_figure(table: dict, speeds, omega_lim: float, path: str, title: str) 
         if np.isfinite(b["sampled"]).any():
             ax.plot(speeds, b["sampled"], ls="-", lw=0.9, color=colors(i),
                     label=f"{method} (sampled)")
-    from encspeed_cli.bounds import segment_edges
-
     lo, hi = min(speeds), max(speeds)
     for edge in segment_edges(lo, hi, omega_lim):
         ax.axvline(edge, color="grey", lw=0.6, alpha=0.5)
@@ -195,7 +204,6 @@ def bounds_figure(table: dict, speeds, omega_lim: float, path: str, title: str) 
     ax.grid(True, which="both", alpha=0.25)
     ax.legend(fontsize=7, ncol=2)
     save(fig, path)
-
 
 
 def trace_figure(capture, channel, pulses, path: str, span: float | None = None) -> None:
@@ -229,9 +237,11 @@ def trace_figure(capture, channel, pulses, path: str, span: float | None = None)
     save(fig, path)
 
 
-def accel_figure(rows: list, path: str, title: str) -> None:
+def accel_figure(study, path: str) -> None:
     """Worst error over bound against acceleration, for the cycle's mean speed and for the
-    speed when the estimate is known; the bound is the line at 1."""
+    speed when the estimate is known; the bound is the line at 1 (an
+    :class:`~encspeed_cli.accel.AccelStudy`)."""
+    rows, title = study.rows, study.title
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.8))
     a = [r["accel"] for r in rows]

@@ -1,0 +1,267 @@
+"""The ``encspeed`` command line: each command parses options, calls the library, formats.
+
+The shared options, parameter types and the error boundary are in
+:mod:`~encspeed_cli.cli.options`. Heavy modules are imported inside the commands so that
+``encspeed --help`` stays quick.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from encspeed_cli import __version__
+from encspeed_cli.cli.options import (DURATION, METHOD, POSITIVE, PUL, UNITS, Cli, _duration_item,
+                                      _list, _number_or, _positive_int, capture_options,
+                                      echo_text, options, output_options, say_written)
+from encspeed_cli.errors import InputError
+from encspeed_cli.estimators import METHODS
+from encspeed_cli.io import names as format_names
+
+
+@click.group(cls=Cli, context_settings={"help_option_names": ["-h", "--help"]},
+             help=f"""Speed estimation from sampled incremental-encoder captures.
+
+    Reads a capture ({format_names()}), finds its pulses and runs the {", ".join(METHODS)}
+    estimators, with their errors against a long-dt reference run and the theoretical
+    bounds.""")
+@click.version_option(__version__, prog_name="encspeed")
+def cli():
+    pass
+
+
+@cli.command()
+@click.argument("capture", type=click.Path(dir_okay=True))
+@PUL
+@click.option("--dt", type=DURATION, required=True, help="Estimator sampling time, e.g. 1ms.")
+@click.option("-k", "k", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Keep every k-th edge.")
+@METHOD
+@capture_options
+@options(
+    click.option("--quadrature", type=click.Choice(["x1", "x2", "x4"]), default=None,
+                 help="Decode quadrature channels A and B; speeds signed by direction."),
+    click.option("--channel-a", help="Quadrature channel A (default: found by name)."),
+    click.option("--channel-b", help="Quadrature channel B (default: found by name)."),
+    click.option("--channel-z", help="Index channel Z: steps counted per revolution."),
+    click.option("--zero-speed", type=click.Choice(["honest", "strict"]), default="honest",
+                 show_default=True, help="honest: an estimate decays while no pulse comes; "
+                                         "strict: the paper's estimators as they are."),
+    click.option("--min-speed", type=click.FloatRange(min=0), default=None,
+                 help="rev/s below which a decaying estimate is reported as 0 (stopped)."),
+    click.option("--reference-dt", type=DURATION, default=2.0, show_default="2s",
+                 help="dt of the sync-harmonic reference run."),
+    click.option("--reference", default=None, callback=_number_or("mt"),
+                 help="mt (whole-capture M/T) or a speed in rev/s instead of the reference run."),
+    click.option("--units", type=UNITS, default="rev/s", show_default=True,
+                 help="Speed units of the table (JSON and CSV are always rev/s)."),
+    click.option("--series", type=click.Path(), help="Write every estimate (.csv or .h5)."))
+@output_options(output="Write the report here (.json .csv .txt).",
+                plot="Draw estimates against time (.png .svg .pdf).")
+def estimate(capture, conditioning, rate, units, fmt, output, force, series, plot, **settings):
+    """Estimate the speed in CAPTURE with every asked method, and their errors."""
+    from encspeed_cli import analysis, report
+    from encspeed_cli.report import outputs
+
+    settings = analysis.Settings(**settings, **conditioning)
+    fmt = outputs.report_format(fmt, output)
+    report.check_outputs(report=output, series=series, figure=plot, force=force)
+    result = analysis.estimate_capture(capture, settings, keep=bool(series or plot), **rate)
+    say_written(outputs.estimate_outputs(result, fmt, units, output, series, plot, echo_text))
+
+
+@cli.command()
+@click.option("-o", "--output", type=click.Path(), required=True,
+              help=f"Capture file ({format_names(writable=True)}), or a folder with --voltages.")
+@options(
+    click.option("--speed", type=click.FloatRange(min=0), help="Constant speed, rev/s."),
+    click.option("--voltage", type=float, help="Supply voltage, V (through the motor curve)."),
+    click.option("--voltages", help="A sweep folder, one capture per voltage: 3:24:0.5 or 5,12."),
+    click.option("--profile", help="ramp:W0:W1, step:W0:W1[:T], sine:MEAN:AMP:HZ, "
+                                   "triangle:W0:W1:HZ or constant:W."),
+    click.option("--duration", "duration_s", type=DURATION, default=10.0, show_default="10s",
+                 help="Length of the capture."),
+    click.option("--fs", "fs_hz", type=POSITIVE, default=100_000.0, show_default=True,
+                 help="Sample rate, Hz."),
+    click.option("--pul", type=click.IntRange(min=1), default=160, show_default=True,
+                 help="Pulses (slots) per revolution."),
+    click.option("--seed", type=int, default=0, show_default=True,
+                 help="Random seed (noise, spikes, disc)."),
+    click.option("--ideal", is_flag=True, help="Turn every imperfection off."),
+    click.option("--pitch-error", type=click.FloatRange(min=0), default=0.005, show_default=True,
+                 help="Slot-edge position error, fraction of a pitch (s.d.)."),
+    click.option("--duty", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+                 default=0.48, show_default=True, help="High fraction of a slot pitch."),
+    click.option("--ripple", type=click.FloatRange(min=0), default=0.01, show_default=True,
+                 help="Once-per-revolution relative speed ripple (eccentricity)."),
+    click.option("--missed", type=click.FloatRange(0, 1), default=0.0, show_default=True,
+                 help="Probability that a slot pass is missed."),
+    click.option("--rise-time", "rise_time_s", type=DURATION, default=2e-6, show_default="2us",
+                 help="10-90 % rise time of the front end."),
+    click.option("--noise", "noise_v", type=click.FloatRange(min=0), default=0.02,
+                 show_default=True, help="Gaussian noise, V rms."),
+    click.option("--spikes", "spikes_per_s", type=click.FloatRange(min=0), default=0.5,
+                 show_default=True, help="One-sample spikes per second."),
+    click.option("--spike-amplitude", "spike_v", type=click.FloatRange(min=0), default=2.0,
+                 show_default=True, help="Largest spike, V."),
+    click.option("--mat-version", type=click.Choice(["5", "7.3"]), default="5",
+                 show_default=True, help="MAT-file version of a .mat capture."),
+    click.option("--ext", type=click.Choice([".mat", ".csv", ".h5", ".hdf5"]), default=".mat",
+                 show_default=True, help="Format of the files of a --voltages folder."),
+    click.option("--quadrature", is_flag=True,
+                 help="Channels A, B and Z of a quadrature encoder (the shaft may reverse)."),
+    click.option("--force", is_flag=True, help="Replace existing files."))
+def simulate(output, mat_version, **model):
+    """Simulate a DAQ capture of an encoder on a DC motor, with its true speed."""
+    from encspeed_cli import simulate as sim
+
+    for path, m in sim.plan(output, **model):
+        truth = sim.write(path, m, mat_version)
+        click.echo(f"wrote {path}  ({truth['mean_speed_rev_s']:.4f} rev/s true mean)", err=True)
+
+
+@cli.command()
+@click.argument("folder", default="sample_data", type=click.Path())
+@click.option("--update", is_flag=True, help="Rewrite expected.json and say what changed.")
+def regress(folder, update):
+    """Run FOLDER/regress.toml and compare with FOLDER/expected.json (exit 1 on drift)."""
+    from encspeed_cli import regress as reg
+    from encspeed_cli.report.console import print_rich
+    from encspeed_cli.report.tables import drift_table
+
+    drift, results = reg.regress(folder, update=update)
+    if drift:
+        print_rich(drift_table(drift, update))
+    if update:
+        click.echo(f"updated {folder}/expected.json: {len(results)} cases, {len(drift)} fields "
+                   f"changed")
+    elif drift:
+        click.echo(f"regress: {len(drift)} fields drifted in {len(results)} cases", err=True)
+        sys.exit(1)
+    else:
+        click.echo(f"regress: {len(results)} cases, no drift")
+
+
+@cli.command()
+@click.argument("inputs", nargs=-1, required=True, type=click.Path())
+@PUL
+@click.option("--dt", "dts", required=True, callback=_list(_duration_item, "--dt"),
+              help="Comma-separated dt values, e.g. 1ms,2ms,5ms.")
+@click.option("-k", "ks", default="1", show_default=True, callback=_list(_positive_int, "-k"),
+              help="Comma-separated k values, e.g. 1,40.")
+@METHOD
+@capture_options
+@click.option("--reference-dt", type=DURATION, default=2.0, show_default="2s",
+              help="dt of the sync-harmonic reference run.")
+@click.option("--jobs", type=click.IntRange(min=1), default=None,
+              help="Worker processes (default: the cores).")
+@click.option("--resume", is_flag=True, help="Keep the rows in -o and skip finished captures.")
+@output_options(formats=None, output="Rows file: .csv, .json or .h5.",
+                plot="The error-versus-speed figure (.png .svg .pdf).",
+                force="Replace an existing -o or --plot.")
+def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, jobs, output, resume,
+          force, plot):
+    """One row per capture x dt x k x method over folders or files of captures."""
+    import os
+
+    from encspeed_cli import report, sweep as sw
+    from encspeed_cli.report import outputs
+
+    report.check_outputs(rows=output, figure=plot, force=force, replace=(output,) * resume)
+    settings = sw.Settings(pul=pul, dt=dts[0], methods=methods, reference_dt=reference_dt,
+                           **conditioning)
+    plan = sw.Plan(settings, dts, ks, rate["fs"] or (1 / rate["ts"] if rate["ts"] else None))
+    collection = sw.collect(inputs)
+    say_skipped(collection.skipped)
+    with report.console.progress_bar(len(collection.captures), "sweep") as advance:
+        result = sw.sweep(collection, plan, output, jobs or os.cpu_count() or 1, resume,
+                          progress=lambda path, ok: advance())
+    for path, message in result.failed:
+        click.echo(f"failed {path}: {message}", err=True)
+    plots = outputs.sweep_outputs(result, plot)
+    if output:
+        click.echo(f"wrote {output} ({len(result.rows)} rows" + (
+            f", {result.resumed} captures resumed" if result.resumed else "") + ")", err=True)
+    say_written(plots)
+    if result.failed:
+        click.echo(f"sweep: {len(result.failed)} of {len(collection.captures)} captures failed",
+                   err=True)
+        sys.exit(1)
+
+
+def say_skipped(skipped) -> None:
+    """The files of a sweep's folders that are not captures, on stderr."""
+    import os
+
+    if skipped:
+        names = [os.path.basename(p) for p in skipped]
+        shown = ", ".join(names[:8]) + (f" and {len(names) - 8} more" if len(names) > 8 else "")
+        click.echo(f"skipped {len(names)} file(s) that are not captures: {shown}", err=True)
+
+
+@cli.command()
+@PUL
+@click.option("--dt", type=DURATION, help="Estimator sampling time (not with --target).")
+@click.option("-k", "k", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Keep every k-th edge.")
+@click.option("--speeds", default="1:30:0.5", show_default=True,
+              help="Speeds, rev/s: start:stop:step or a,b,c.")
+@METHOD
+@click.option("--fs", type=POSITIVE, default=100_000.0, show_default=True,
+              help="Sample rate of the sampled bound, Hz.")
+@click.option("--target", help="Design: the smallest dt (and k) keeping sync-harmonic under "
+                               "this error over --speeds, e.g. 1%.")
+@click.option("--accel", is_flag=True, help="How fast may the speed change before "
+                                            "sync-harmonic leaves its bound (simulated ramps)?")
+@click.option("--accels", default="1,2,5,10,20,50,100,200,500,1000,2000,5000,10000",
+              show_default=True, help="Accelerations tried by --accel, rev/s^2.")
+@output_options(default="table", output="Write the table (.csv .json .txt).",
+                plot="Bounds against speed (.png .svg .pdf).", force="Replace existing files.")
+def bounds(pul, dt, k, speeds, methods, fs, target, accel, accels, fmt, output, plot, force):
+    """Every method's theoretical max relative error against speed, a dt design (--target),
+    or the acceleration the synchronized estimator tolerates (--accel)."""
+    from encspeed_cli import bounds as bd, report
+    from encspeed_cli.report import outputs
+    from encspeed_cli.units import parse_range
+
+    values = parse_range(speeds, "speeds")
+    report.check_outputs(report=output, figure=plot, force=force)
+    if (accel or target is None) and dt is None:
+        raise InputError("accel=True needs dt=" if accel else "give dt= (or target= to choose one)")
+    if accel:
+        from encspeed_cli import accel as ac
+
+        study = ac.study(pul, dt, values, parse_range(accels, "accels"), k, fs)
+    elif target is not None:
+        study = bd.design(pul, values, bd.parse_target(target), fs, None if k == 1 else [k])
+    else:
+        study = bd.bounds_over(pul, dt, values, k, methods, fs)
+    say_written(outputs.study_outputs(study, fmt, output, plot, echo_text))
+
+
+@cli.command()
+@click.argument("capture", type=click.Path())
+@capture_options
+@click.option("--pul", type=click.IntRange(min=1), help="Pulses per revolution (for rev/s).")
+@click.option("--span", type=DURATION, default=None,
+              help="Time drawn by --plot (default: ~6 pulses).")
+@output_options(formats=("table", "json"), default="table",
+                plot="The first milliseconds of the trace (.png .svg .pdf).")
+def info(capture, conditioning, rate, pul, span, fmt, plot, force):
+    """What a capture holds: channels, sample rate, levels, edges, a rough speed."""
+    from encspeed_cli import analysis, report
+    from encspeed_cli.report import outputs
+
+    report.check_outputs(figure=plot, force=force)
+    description = analysis.describe(capture, pul=pul, **rate, **conditioning)
+    say_written(outputs.info_outputs(description, fmt, plot, span, echo_text))
+
+
+def main():
+    """Console-script entry point."""
+    cli(prog_name="encspeed")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,205 @@
+"""What the commands share: the error boundary, parameter types and option decorators.
+
+Library errors (:class:`~encspeed_cli.errors.InputError`) become one ``error: ...`` line on
+stderr and exit status 2 at one place, :class:`Cli.invoke`, which also puts the command
+line's words for the library's: a message naming ``fs=HZ`` reads ``--fs HZ`` here.
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+
+import click
+
+from encspeed_cli.errors import InputError
+from encspeed_cli.estimators import METHODS
+
+#: Library messages may begin with one of these argument names; the CLI says its flag.
+_LEADING = ("speeds", "target", "reference_dt", "reference", "min_pulse", "accels",
+            "voltages")
+_INLINE = re.compile(r"\b([a-z][a-z0-9_]*)=(True\b|[A-Z][A-Z_/]*\b|(?=[\s,;:.)]|$))")
+
+
+def flag_words(message: str, flags: dict) -> str:
+    """A library message in the command line's words: ``name=VALUE`` becomes ``--name
+    VALUE`` (``name=True`` just ``--name``), and a leading argument name its flag, for the
+    names in ``flags`` (Python name -> flag)."""
+    def inline(m):
+        flag = flags.get(m.group(1))
+        if flag is None:
+            return m.group(0)
+        return flag if m.group(2) in ("", "True") else f"{flag} {m.group(2)}"
+
+    message = _INLINE.sub(inline, message)
+    first = message.split(" ", 1)[0]
+    if first in _LEADING and first in flags:
+        message = flags[first] + message[len(first):]
+    return message
+
+
+class InputFailure(click.ClickException):
+    """Bad input, shown as ``error: <message>`` with exit status 2."""
+
+    exit_code = 2
+
+    def show(self, file=None):
+        click.echo(f"error: {self.message}", err=True)
+
+
+class Cli(click.Group):
+    """The group that turns library errors into :class:`InputFailure`."""
+
+    def flags(self) -> dict:
+        """Every option's Python name and its long flag, over all commands."""
+        return {p.name: long[0] for cmd in self.commands.values() for p in cmd.params
+                if (long := [o for o in p.opts if o.startswith("--")])}
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except InputError as exc:
+            raise InputFailure(flag_words(str(exc), self.flags())) from None
+        except OSError as exc:
+            where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+            raise InputFailure(f"{where}{exc.strerror or exc}") from None
+
+
+class Duration(click.ParamType):
+    """A duration such as 1ms, 10us, 2s or 0.001 (s)."""
+
+    name = "DURATION"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            return value
+        from encspeed_cli.units import parse_duration
+
+        try:
+            return parse_duration(value, f"--{param.name.replace('_', '-')}" if param else "")
+        except InputError as exc:
+            self.fail(str(exc), param, ctx)
+
+
+DURATION = Duration()
+UNITS = click.Choice(["rev/s", "rpm", "rad/s"])
+POSITIVE = click.FloatRange(min=0, min_open=True)
+
+
+def _number_or(word: str):
+    """A parameter converter: ``word`` or a float."""
+
+    def convert(ctx, param, value):
+        if value is None or value == word:
+            return value
+        try:
+            return float(value)
+        except ValueError:
+            raise click.BadParameter(f"{value!r} is neither {word} nor a number") from None
+
+    return convert
+
+
+def _list(item, what):
+    """A parameter converter: a comma-separated list, each through ``item``."""
+
+    def convert(ctx, param, value):
+        from encspeed_cli.units import parse_list
+
+        try:
+            return tuple(parse_list(value, item, what)) if value is not None else None
+        except InputError as exc:
+            raise click.BadParameter(str(exc)) from None
+        except ValueError:
+            raise click.BadParameter(f"{value!r}: give a comma-separated list") from None
+
+    return convert
+
+
+def _positive_int(text):
+    value = int(text)
+    if value < 1:
+        raise InputError(f"k must be a positive integer, got {text}")
+    return value
+
+
+def _duration_item(text):
+    from encspeed_cli.units import parse_duration
+
+    return parse_duration(text, "--dt")
+
+
+def options(*decorators):
+    """Several click options as one decorator, in the order written."""
+
+    def apply(f):
+        for option in reversed(decorators):
+            f = option(f)
+        return f
+
+    return apply
+
+
+#: The conditioning options every command that reads a capture shares: Settings fields.
+CONDITIONING = ("channel", "threshold", "hysteresis", "edge", "min_pulse", "subsample",
+                "repair_missing")
+
+
+def capture_options(f):
+    """Options shared by every command that reads a capture. The command receives them as
+    ``conditioning`` (a dict of Settings fields) and ``rate`` (``fs``, ``ts``)."""
+    @options(
+        click.option("--channel", help="Channel name or index (default: the most pulse-like)."),
+        click.option("--fs", type=POSITIVE, help="Sample rate, Hz (overrides the file)."),
+        click.option("--ts", type=DURATION, help="Sample period, e.g. 10us (overrides the file)."),
+        click.option("--threshold", default=None, callback=_number_or("auto"),
+                     help="Comparator threshold, V, or auto (state levels)."),
+        click.option("--hysteresis", type=click.FloatRange(min=0),
+                     help="Hysteresis width, V (default 10 % of the swing, more if noisy)."),
+        click.option("--edge", type=click.Choice(["rising", "falling", "both"]), default="rising",
+                     show_default=True, help="Edges to count."),
+        click.option("--min-pulse", type=DURATION, default=None,
+                     help="Merge high or low runs shorter than this (glitches)."),
+        click.option("--subsample", is_flag=True,
+                     help="Interpolate edge times between samples (period and mt)."),
+        click.option("--repair-missing", is_flag=True,
+                     help="Put suspected missed pulses back before estimating."))
+    @functools.wraps(f)
+    def command(**kw):
+        conditioning = {name: kw.pop(name) for name in CONDITIONING}
+        return f(conditioning=conditioning, rate={"fs": kw.pop("fs"), "ts": kw.pop("ts")}, **kw)
+
+    return command
+
+
+def output_options(formats=("table", "csv", "json"), default=None, output=None, plot=None,
+                   force="Replace existing output files."):
+    """``--format``, ``-o/--output``, ``--plot`` and ``--force``, as a command has them."""
+    chosen = []
+    if formats:
+        chosen.append(click.option("--format", "fmt", type=click.Choice(formats),
+                                   default=default, help="Output format" + (
+                                       "." if default else " (default: from -o's extension, "
+                                                           "else table).")))
+    if output:
+        chosen.append(click.option("-o", "--output", type=click.Path(), help=output))
+    if plot:
+        chosen.append(click.option("--plot", type=click.Path(), help=plot))
+    chosen.append(click.option("--force", is_flag=True, help=force))
+    return options(*chosen)
+
+
+def say_written(paths) -> None:
+    """``wrote PATH`` on stderr for every file written."""
+    for path in paths:
+        click.echo(f"wrote {path}", err=True)
+
+
+def echo_text(text: str) -> None:
+    click.echo(text, nl=False)
+
+
+PUL = click.option("--pul", type=click.IntRange(min=1), required=True,
+                   help="Pulses per revolution.")
+METHOD = click.option("--method", "methods", default="all", show_default=True,
+                      help=f"Comma-separated method names, or all: {', '.join(METHODS)}.")

@@ -1,0 +1,103 @@
+"""Speed profiles w(t) of a simulated shaft, its angle, and the reference motor's curve.
+
+Profiles are strings ``kind:args`` (rev/s, s, Hz): ``constant:W``, ``ramp:W0:W1``,
+``step:W0:W1[:T]``, ``sine:MEAN:AMP:HZ`` and ``triangle:W0:W1:HZ``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from encspeed_cli.errors import InputError
+
+#: DC-motor curve w(V) = c0 + c1 V + c2 V^2 rev/s, through 2.0 rev/s at 3 V, 5.03 at 5 V
+#: (the paper's 5 V bench capture) and 25.0 at 24 V: a friction dead band below 1.75 V and the
+#: sag of a real motor at high voltage.
+MOTOR_CURVE = (-2.876390977443608, 1.6917418546365914, -0.022092731829573934)
+def motor_speed(voltage: float) -> float:
+    """Steady-state speed of the reference motor at a supply voltage.
+
+    Parameters
+    ----------
+    voltage : float
+        Supply, V.
+
+    Returns
+    -------
+    float
+        rev/s; 0 inside the friction dead band.
+
+    Examples
+    --------
+    >>> round(motor_speed(5.0), 2), round(motor_speed(24.0), 2)
+    (5.03, 25.0)
+    """
+    c0, c1, c2 = MOTOR_CURVE
+    v = min(float(voltage), -c1 / (2 * c2))  # flat beyond the parabola's top (38 V)
+    return max(0.0, c0 + c1 * v + c2 * v * v)
+
+
+def speed_profile(profile: str, t: np.ndarray, duration: float,
+                  signed: bool = False) -> np.ndarray:
+    """Evaluate a profile ``kind:args`` at times ``t`` (s), rev/s.
+
+    ``constant:W``, ``ramp:W0:W1`` (linear over the capture), ``step:W0:W1[:T]`` (at T,
+    default mid-capture), ``sine:MEAN:AMP:HZ``, ``triangle:W0:W1:HZ`` (W0 to W1 and back
+    HZ times a second: a constant acceleration of 2 (W1 - W0) HZ, changing sign). Negative
+    speeds (reversals) only with ``signed`` (the quadrature simulator).
+    """
+    kind, *args = profile.split(":")
+    try:
+        a = [float(x) for x in args]
+    except ValueError:
+        raise InputError(f"profile {profile!r}: arguments must be numbers") from None
+    shapes = {"constant": 1, "ramp": 2, "step": (2, 3), "sine": 3, "triangle": 3}
+    want = shapes.get(kind)
+    if want is None or len(a) not in (want if isinstance(want, tuple) else (want,)):
+        raise InputError(f"profile {profile!r}: use constant:W, ramp:W0:W1, step:W0:W1[:T], "
+                         f"sine:MEAN:AMP:HZ or triangle:W0:W1:HZ (rev/s, s, Hz)")
+    if kind == "constant":
+        w = np.full(t.shape, a[0])
+    elif kind == "ramp":
+        w = a[0] + (a[1] - a[0]) * t / duration
+    elif kind == "step":
+        w = np.where(t < (a[2] if len(a) == 3 else duration / 2), a[0], a[1])
+    elif kind == "sine":
+        w = a[0] + a[1] * np.sin(2 * np.pi * a[2] * t)
+    else:
+        phase = (a[2] * t) % 1.0
+        w = a[0] + (a[1] - a[0]) * (1 - np.abs(2 * phase - 1))
+    if not signed and np.any(w < 0):
+        raise InputError(f"profile {profile!r} goes below 0 rev/s; a single channel cannot "
+                         f"show a reversal (use quadrature=True)")
+    return w
+
+
+#: Points of the grid the shaft angle is integrated on, at most.
+ANGLE_POINTS = 1_000_000
+
+
+def shaft_angle(profile: str, duration: float, points: int, signed: bool = False):
+    """The shaft angle of a speed profile, trapezoid-integrated from 0 on an even grid.
+
+    Parameters
+    ----------
+    profile : str
+        See :func:`speed_profile`.
+    duration : float
+        s.
+    points : int
+        Grid intervals (the grid has ``points + 1`` times).
+    signed : bool
+        Allow negative speeds.
+
+    Returns
+    -------
+    grid : numpy.ndarray
+        Times, s.
+    angle : numpy.ndarray
+        Revolutions turned since time 0 at each grid time.
+    """
+    grid = np.linspace(0.0, duration, points + 1)
+    w = speed_profile(profile, grid, duration, signed=signed)
+    return grid, np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(grid))])

@@ -1,0 +1,126 @@
+"""Each command's report as text: a rich table, CSV or JSON (docs/schemas.md)."""
+
+from __future__ import annotations
+
+import json
+
+from encspeed_cli.report.console import fmt_value as _fmt
+from encspeed_cli.report.console import render_text
+from encspeed_cli.report.rows import rows_csv
+from encspeed_cli.report.tables import estimate_table, new_table, stack
+
+
+def _json(doc: dict, indent: int = 1) -> str:
+    return json.dumps(doc, indent=indent) + "\n"
+
+
+def estimate_csv(result) -> str:
+    """One CSV row per method with the capture's figures repeated on each row."""
+    doc = result.as_json()
+    head = {"capture": doc["capture"], "channel": doc["channel"], "fs_hz": doc["fs_hz"],
+            "duration_s": doc["duration_s"], "edges": doc["edges"],
+            "edges_used": doc["edges_used"], "pul": doc["pul"], "k": doc["k"],
+            "dt_s": doc["dt_s"], "omega_lim_rev_s": doc["omega_lim_rev_s"],
+            "reference_method": doc["reference"]["method"],
+            "reference_rev_s": doc["reference"]["speed_rev_s"]}
+    return rows_csv([{**head, **row} for row in doc["estimates"]])
+
+
+def estimate_text(result, fmt: str, units: str = "rev/s") -> str:
+    """The estimate report in ``fmt`` (``table``, ``csv`` or ``json``) as text."""
+    if fmt == "json":
+        return _json(result.as_json(), indent=2)
+    if fmt == "csv":
+        return estimate_csv(result)
+    return render_text(estimate_table(result, units))
+
+
+def bounds_rows(bt) -> list[dict]:
+    """A BoundsTable as rows: ``speed_rev_s`` and ``<method>.paper``/``.sampled`` (None where
+    the method has no bound)."""
+    rows = []
+    for i, w in enumerate(bt.speeds):
+        row = {"speed_rev_s": w}
+        for method, b in bt.table.items():
+            for kind in ("paper", "sampled"):
+                v = float(b[kind][i])
+                row[f"{method}.{kind}"] = None if v != v else v
+        rows.append(row)
+    return rows
+
+
+def bounds_text(bt, fmt: str) -> str:
+    """The bounds table of a :class:`~encspeed_cli.bounds.BoundsTable` in ``fmt``."""
+    rows = bounds_rows(bt)
+    if fmt == "json":
+        return _json({"schema": "encspeed.bounds/1", "pul": bt.pul, "k": bt.k, "dt_s": bt.dt,
+                      "omega_lim_rev_s": bt.omega_lim, "segment_edges_rev_s": bt.edges,
+                      "rows": rows})
+    if fmt == "csv":
+        return rows_csv(rows)
+    t = new_table(["rev/s"] + [f"{m} %\npaper / sampled" for m in bt.table])
+    for row in rows:
+        t.add_row(f"{row['speed_rev_s']:g}", *[
+            f"{_fmt(row[f'{m}.paper'], '.4g', 100)} / {_fmt(row[f'{m}.sampled'], '.4g', 100)}"
+            for m in bt.table])
+    edges = bt.edges
+    shown = ", ".join(f"{e:.4g}" for e in edges[:12]) + (" ..." if len(edges) > 12 else "")
+    head = (f"pul {bt.pul}, k {bt.k}, dt {bt.dt:g} s: omega_lim {bt.omega_lim:.6g} rev/s\n"
+            f"segment edges in range (rev/s): {shown or 'none'}")
+    return render_text(stack(head, "", t), width=60 + 26 * len(bt.table))
+
+
+def design_text(d, fmt: str) -> str:
+    """The answer of ``bounds --target`` (a :class:`~encspeed_cli.bounds.Design`) in ``fmt``:
+    per k the smallest dt, and the recommendation."""
+    best, quickest = d.smallest_dt, d.shortest_delay
+    if fmt == "json":
+        return _json({"schema": "encspeed.design/1", "pul": d.pul, "speeds_rev_s": [d.lo, d.hi],
+                      "target": d.target, "fs_hz": d.fs, "candidates": d.candidates,
+                      "smallest_dt": best, "shortest_delay": quickest})
+    if fmt == "csv":
+        return rows_csv(d.candidates)
+    t = new_table(["k", "dt", "samples", "regime", "worst paper %", "worst sampled %",
+                   "delay ms"])
+    for r in d.candidates:
+        t.add_row(str(r["k"]), f"{r['dt_s'] * 1e3:.6g} ms", str(r["D"]), r["regime"],
+                  f"{r['paper'] * 100:.4f}", f"{r['sampled'] * 100:.4f}",
+                  f"{r['delay_s'] * 1e3:.4g}")
+    if best is None:
+        answer = (f"no dt keeps sync-harmonic under {d.target:.4g} on {d.lo:g}..{d.hi:g} rev/s "
+                  f"at {d.fs:g} Hz with these k")
+    else:
+        answer = (f"smallest dt: {best['dt_s'] * 1e3:.6g} ms with k {best['k']} "
+                  f"({best['regime']} speed everywhere, worst "
+                  f"{max(best['paper'], best['sampled']) * 100:.3f} %, "
+                  f"delay up to {best['delay_s'] * 1e3:.4g} ms); shortest delay: k "
+                  f"{quickest['k']}, dt {quickest['dt_s'] * 1e3:.6g} ms, "
+                  f"{quickest['delay_s'] * 1e3:.4g} ms")
+    head = (f"sync-harmonic under {d.target * 100:g} % for {d.lo:g}..{d.hi:g} rev/s, pul "
+            f"{d.pul}, fs {d.fs:g} Hz (both the paper's and the sampled bound)")
+    return render_text(stack(head, "", t, "", answer), width=140)
+
+
+def accel_text(study, fmt: str) -> str:
+    """The answer of ``bounds --accel`` (an :class:`~encspeed_cli.accel.AccelStudy`) in
+    ``fmt``."""
+    s = study
+    if fmt == "json":
+        return _json({"schema": "encspeed.accel/1", "pul": s.pul, "dt_s": s.dt, "k": s.k,
+                      "speeds_rev_s": [s.lo, s.hi], "rows": s.rows,
+                      "max_accel_rev_s2": s.answers})
+    if fmt == "csv":
+        return rows_csv(s.rows)
+    t = new_table(["rev/s²", "estimates", "worst err / bound\n(cycle mean)", "beyond bound %",
+                   "worst err / bound\n(speed when known)", "beyond bound %"])
+    for r in s.rows:
+        t.add_row(f"{r['accel']:g}", str(r["estimates"]), f"{r['worst_ratio']:.3f}",
+                  f"{r['out'] * 100:.2f}", f"{r['worst_now_ratio']:.3f}",
+                  f"{r['out_now'] * 100:.2f}")
+    say = lambda a: "none of those tried" if a is None else f"up to {a:g} rev/s²"  # noqa: E731
+    answer = (f"sync-harmonic stays within its bound as a measure of its cycle's mean speed "
+              f"{say(s.answers['measured'])}, and as an estimate of the speed when it is known "
+              f"{say(s.answers['now'])}")
+    head = (f"pul {s.pul}, k {s.k}, dt {s.dt * 1e3:g} ms, speed swept {s.lo:g}..{s.hi:g} rev/s "
+            f"and back at each acceleration (simulated, no imperfections)")
+    return render_text(stack(head, "", t, "", answer), width=120)

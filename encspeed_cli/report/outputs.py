@@ -1,0 +1,111 @@
+"""What each command writes or prints, in one call: the report, series and figures."""
+
+from __future__ import annotations
+
+from encspeed_cli.files import write_text
+from encspeed_cli.report import REPORT_FORMATS, kind_for
+from encspeed_cli.report.console import print_rich
+
+
+def report_format(fmt: str | None, output: str | None) -> str:
+    """The report's format: as asked, else from the output's extension, else a table."""
+    return fmt or (kind_for(output, REPORT_FORMATS) if output else "table")
+
+
+def emit_text(text: str, output: str | None, echo) -> list[str]:
+    """Write ``text`` to ``output``, or give it to ``echo`` (stdout); the paths written."""
+    if output:
+        write_text(output, text)
+        return [output]
+    echo(text)
+    return []
+
+
+def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plot=None,
+                     echo=None) -> list[str]:
+    """Everything ``encspeed estimate`` writes for one result.
+
+    Parameters
+    ----------
+    result : EstimateResult
+    fmt : {"table", "csv", "json"}
+    units : {"rev/s", "rpm", "rad/s"}
+        Of the table and the figure.
+    output, series, plot : str, optional
+        Paths of the report, every estimate and the figure.
+    echo : callable
+        Prints a report given as text when there is no ``output``.
+
+    Returns
+    -------
+    list of str
+        The files written, in order.
+    """
+    from encspeed_cli.report.documents import estimate_text
+    from encspeed_cli.report.tables import estimate_table
+
+    written = []
+    if output or fmt != "table":
+        written += emit_text(estimate_text(result, fmt, units), output, echo)
+    else:
+        print_rich(estimate_table(result, units))
+    if series:
+        from encspeed_cli.report.rows import write_series
+
+        write_series(series, result.estimates, result.capture.fs)
+        written.append(series)
+    if plot:
+        from encspeed_cli.report.figures import estimate_figure
+
+        estimate_figure(result, plot, units)
+        written.append(plot)
+    return written
+
+
+def study_outputs(study, fmt: str, output=None, plot=None, echo=None) -> list[str]:
+    """What ``encspeed bounds`` writes for a BoundsTable, a Design or an AccelStudy: its text
+    in ``fmt`` (to ``output`` or ``echo``) and, where it has one, its figure. The paths
+    written."""
+    from encspeed_cli.report import documents, figures
+
+    texts = {"BoundsTable": (documents.bounds_text, figures.bounds_figure),
+             "Design": (documents.design_text, None),
+             "AccelStudy": (documents.accel_text, figures.accel_figure)}
+    text, figure = texts[type(study).__name__]
+    written = []
+    if plot and figure is not None:
+        figure(study, plot)
+        written.append(plot)
+    return written + emit_text(text(study, fmt), output, echo)
+
+
+def info_outputs(description, fmt: str, plot=None, span=None, echo=None) -> list[str]:
+    """What ``encspeed info`` prints and draws for a Description; the paths written."""
+    import json
+
+    from encspeed_cli.report.tables import info_table
+
+    if fmt == "json":
+        echo(json.dumps(description.json, indent=2) + "\n")
+    else:
+        print_rich(info_table(description.json))
+    if not plot:
+        return []
+    from encspeed_cli.report.figures import trace_figure
+
+    trace_figure(description.capture, description.channel, description.pulses, plot, span)
+    return [plot]
+
+
+def sweep_outputs(result, plot=None) -> list[str]:
+    """The summary of a sweep on stdout and its figure; the paths written."""
+    from encspeed_cli.report.tables import sweep_summary
+
+    if result.rows:
+        print_rich(sweep_summary(result.rows))
+    if plot and result.rows:
+        from encspeed_cli.report.figures import sweep_figure
+
+        sweep_figure(result.rows, plot)
+        return [plot]
+    return []

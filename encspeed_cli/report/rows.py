@@ -1,0 +1,162 @@
+"""Rows, series and tables, written to CSV, JSON or HDF5 and read back (docs/schemas.md).
+
+One writer per kind of output: :func:`rows_csv` for any rows as CSV text, :func:`write_rows`
+and :func:`read_rows` for a sweep's rows in every format, :func:`write_series` for every
+estimate of every method, and :func:`_write_h5_groups` as the one HDF5 table writer both use.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import numpy as np
+
+from encspeed_cli.errors import InputError
+from encspeed_cli.files import atomic_output, kind_for
+from encspeed_cli.report import ROWS_FORMATS, SERIES_FORMATS
+
+SWEEP_SCHEMA = "encspeed.sweep/1"
+SERIES_SCHEMA = "encspeed.series/1"
+#: The columns of a sweep row, in order.
+SWEEP_FIELDS = ("capture", "voltage_v", "dt_s", "k", "method", "reference_rev_s",
+                "reference_method", "count", "mean_rev_s", "min_rev_s", "max_rev_s",
+                "max_abs_rel_error", "mean_rel_error", "bound_rel_error",
+                "bound_sampled_rel_error", "omega_lim_rev_s", "fs_hz", "channel", "edges",
+                "edges_used")
+_INTS = ("k", "count", "edges", "edges_used")
+_STRS = ("capture", "method", "reference_method", "channel")
+
+
+def rows_csv(rows: list[dict], fields=None) -> str:
+    """Rows of dicts as CSV text; None becomes an empty cell."""
+    fields = list(fields or (rows[0].keys() if rows else []))
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=fields, lineterminator="\n",
+                            extrasaction="ignore")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in fields})
+    return buffer.getvalue()
+
+
+def _write_h5_groups(path: str, schema: str, groups: dict) -> None:
+    """The one HDF5 table writer: ``groups`` maps a group name to its columns (name ->
+    array, or list of str for variable-length strings). Written atomically."""
+    import h5py
+
+    with atomic_output(path, mode=None) as tmp:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["schema"] = schema
+            for group, columns in groups.items():
+                g = f.create_group(group)
+                for name, values in columns.items():
+                    if isinstance(values, list):
+                        values = np.array(values, dtype=h5py.string_dtype())
+                    g.create_dataset(name, data=values)
+
+
+def write_rows(path: str, rows: list, failed=(), skipped=()) -> None:
+    """A sweep's rows (and, in JSON, its failures and skipped files) in the format of the
+    extension, atomically.
+
+    Parameters
+    ----------
+    path : str
+        ``.csv``, ``.json``, ``.h5`` or ``.hdf5``.
+    rows : list of dict
+        Rows with :data:`SWEEP_FIELDS`.
+    failed : iterable of (capture, message)
+    skipped : iterable of str
+    """
+    fmt = kind_for(path, ROWS_FORMATS)
+    if fmt == "csv":
+        with atomic_output(path, mode="w") as f:
+            f.write(rows_csv(rows, SWEEP_FIELDS))
+    elif fmt == "json":
+        doc = {"schema": SWEEP_SCHEMA, "rows": rows,
+               "failed": [{"capture": c, "error": e} for c, e in failed],
+               "skipped": list(skipped)}
+        with atomic_output(path, mode="w") as f:
+            json.dump(doc, f, indent=1)
+            f.write("\n")
+    else:
+        columns = {}
+        for name in SWEEP_FIELDS:
+            values = [r.get(name) for r in rows]
+            columns[name] = [str(v) for v in values] if name in _STRS else np.array(
+                [np.nan if v is None else v for v in values], dtype=np.float64)
+        _write_h5_groups(path, SWEEP_SCHEMA, {"rows": columns})
+
+
+def read_rows(path: str) -> list[dict]:
+    """The rows of a sweep output (for ``resume`` and for plotting a finished sweep)."""
+    fmt = kind_for(path, ROWS_FORMATS)
+    try:
+        if fmt == "json":
+            with open(path) as f:
+                return json.load(f)["rows"]
+        if fmt == "csv":
+            with open(path, newline="") as f:
+                return [_typed(row) for row in csv.DictReader(f)]
+        return _read_h5_rows(path)
+    except (OSError, KeyError, ValueError) as exc:
+        raise InputError(f"{path}: not a readable sweep output ({exc}); remove it or use "
+                         f"force=True") from None
+
+
+def _read_h5_rows(path: str) -> list[dict]:
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        g = f["rows"]
+        columns = {name: g[name][()] for name in g}
+    n = len(next(iter(columns.values()))) if columns else 0
+    rows = []
+    for i in range(n):
+        row = {}
+        for name, col in columns.items():
+            v = col[i]
+            v = v.decode() if isinstance(v, bytes) else v
+            row[name] = None if isinstance(v, (float, np.floating)) and np.isnan(v) else (
+                v.item() if isinstance(v, np.generic) else v)
+        rows.append(_typed(row))
+    return rows
+
+
+def _typed(row: dict) -> dict:
+    out = {}
+    for key, value in row.items():
+        if key in _STRS:
+            out[key] = value
+        elif value in ("", None):
+            out[key] = None
+        else:
+            out[key] = int(float(value)) if key in _INTS else float(value)
+    return out
+
+
+def write_series(path: str, estimates: dict, fs: float) -> None:
+    """Every estimate of every method: CSV long form (``method,time_s,speed_rev_s``) or HDF5
+    (one group per method with ``time_s`` and ``speed_rev_s``), by extension.
+
+    Parameters
+    ----------
+    path : str
+    estimates : dict of str -> Estimates
+    fs : float
+        Sample rate, Hz (estimate times are samples).
+    """
+    fmt = kind_for(path, SERIES_FORMATS)
+    if fmt == "hdf5":
+        _write_h5_groups(path, SERIES_SCHEMA, {
+            name: {"time_s": est.time / fs, "speed_rev_s": est.speed}
+            for name, est in estimates.items()})
+        return
+    with atomic_output(path, mode="w") as f:
+        f.write("method,time_s,speed_rev_s\n")
+        for name, est in estimates.items():
+            if len(est):
+                np.savetxt(f, np.column_stack([est.time / fs, est.speed]),
+                           fmt=f"{name},%.10g,%.17g")

@@ -1,0 +1,144 @@
+"""The rich tables and one-line summaries of each command (nothing here computes)."""
+
+from __future__ import annotations
+
+from encspeed_cli.report.console import fmt_value as _fmt
+from encspeed_cli.units import to_unit
+
+
+def new_table(columns, title: str | None = None, justify: str = "right", **kw):
+    """A plain rich table (no outer edge, bold header) with ``columns``: names, or
+    ``(name, justify)`` pairs."""
+    from rich.table import Table
+
+    table = Table(title=title, show_edge=False, header_style="bold", **kw)
+    for column in columns:
+        name, how = (column, justify) if isinstance(column, str) else column
+        table.add_column(name, justify=how)
+    return table
+
+
+def stack(*parts):
+    """Lines of text and renderables, one under the other."""
+    from rich.console import Group
+    from rich.text import Text
+
+    return Group(*[Text(p) if isinstance(p, str) else p for p in parts])
+
+
+def estimate_table(result, units: str = "rev/s"):
+    """A rich renderable (header and per-method table) for an EstimateResult."""
+    from rich.table import Table
+
+    doc = result.as_json()
+    p, ref = result.pulses, doc["reference"]
+    lines = [
+        f"capture  {doc['capture']}  channel {doc['channel']}  "
+        f"{doc['fs_hz']:g} Hz ({doc['fs_source']})  {doc['duration_s']:g} s",
+        f"levels   {p.low:.3f} V / {p.high:.3f} V  threshold {p.threshold:.3f} V  "
+        f"hysteresis {p.hysteresis:.3f} V  {p.edge} edges {doc['edges']}"
+        + (f"  glitches rejected {p.glitches}" if doc["conditioning"]["min_pulse_s"] else ""),
+        f"run      pul {doc['pul']}  k {doc['k']}  dt {doc['dt_s']:g} s  "
+        f"edges used {doc['edges_used']}  omega_lim {to_unit(doc['omega_lim_rev_s'], units):.6g} "
+        f"{units}",
+        f"reference {to_unit(ref['speed_rev_s'], units):.6g} {units} ({ref['method']}"
+        + (f", dt {ref['dt_s']:g} s)" if ref["dt_s"] else ")"),
+        quality_line(doc["quality"]) if doc["quality"] else quadrature_line(doc["quadrature"]),
+    ]
+    table = Table(show_edge=False, pad_edge=False, header_style="bold")
+    table.add_column("method", justify="left", no_wrap=True, min_width=13)
+    for name, justify in (("estimates", "right"), (f"mean {units}", "right"),
+                          (f"min {units}", "right"), (f"max {units}", "right"),
+                          ("max |err| %", "right"), ("mean err %", "right"),
+                          ("paper bound %", "right"), ("sampled bound %", "right")):
+        table.add_column(name, justify=justify)
+    for row in doc["estimates"]:
+        speeds = [None if row[k] is None else to_unit(row[k], units)
+                  for k in ("mean_rev_s", "min_rev_s", "max_rev_s")]
+        table.add_row(row["method"], str(row["count"]), *[_fmt(s, ".6g") for s in speeds],
+                      _fmt(row["max_abs_rel_error"], ".4f", 100),
+                      _fmt(row["mean_rel_error"], "+.4f", 100),
+                      _fmt(row["bound_rel_error"], ".4f", 100),
+                      _fmt(row["bound_sampled_rel_error"], ".4f", 100))
+    return stack(*lines, "", table)
+
+
+def quadrature_line(q: dict) -> str:
+    """One line of a quadrature decode: events each way, reversals, invalid transitions."""
+    line = (f"quadrature {q['mode']} on {' '.join(q['channels'])}: {q['events_forward']} forward, "
+            f"{q['events_backward']} backward, {q['reversals']} reversals, "
+            f"{q['invalid_transitions']} invalid transitions")
+    index = q.get("index")
+    if index:
+        line += (f"; index: {index['revolutions']} revolutions, {index['bad_revolutions']} not "
+                 f"{index['expected_steps']} steps")
+    return line
+
+
+def quality_line(q: dict) -> str:
+    """One line of diagnostics: duty, missed and extra pulses, pitch error."""
+    parts = [f"duty {q['duty_cycle'] * 100:.1f} %" if q.get("duty_cycle") else "duty —",
+             f"missed {q['missed_pulses']}"
+             + (f" (put back {q['repaired_pulses']})" if q.get("repaired_pulses") is not None
+                else ""),
+             f"extra {q['extra_pulses']}"]
+    pitch = q.get("pitch_error")
+    if pitch:
+        parts.append(f"pitch error rms {pitch['rms'] * 100:.2f} % max {pitch['max_abs'] * 100:.2f} % "
+                     f"over {pitch['revolutions']} rev")
+    return "quality  " + ", ".join(parts)
+
+
+def info_table(doc: dict):
+    """A rich renderable for ``encspeed info``."""
+    ch = new_table(["channel", "dtype", "gain V", "offset V", "samples"], title="channels",
+                   justify="left")
+    for c in doc["channels"]:
+        ch.add_row(c["name"] + (" *" if c["name"] == doc["channel"] else ""), c["dtype"],
+                   f"{c['gain']:g}", f"{c['offset']:g}", str(c["samples"]))
+    c = doc["conditioning"]
+    lines = [
+        f"capture   {doc['capture']}",
+        f"rate      {doc['fs_hz']:g} Hz ({doc['fs_source']}), {doc['duration_s']:g} s",
+        f"channel   {doc['channel']} (* above)",
+        f"levels    {c['low_v']:.4g} V / {c['high_v']:.4g} V, threshold {c['threshold_v']:.4g} V, "
+        f"hysteresis {c['hysteresis_v']:.4g} V",
+        f"edges     {doc['edges']} {c['edge']}, glitches rejected {c['glitches_rejected']}",
+        f"pulses    {doc['edge_rate_hz']:.6g} per s"
+        + (f", about {doc['speed_rev_s']:.6g} rev/s at pul {doc['pul']}" if doc.get("pul") else
+           " (give --pul for rev/s)"),
+        quality_line(doc["quality"]).replace("quality  ", "quality   "),
+    ]
+    return stack(ch, "", *lines)
+
+
+def sweep_summary(rows: list):
+    """Per dt x k x method: captures, worst max |err|, and how many exceed the sampled bound."""
+    from rich.table import Table
+
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault((r["dt_s"], r["k"], r["method"]), []).append(r)
+    table = Table(title="sweep summary", show_edge=False, header_style="bold")
+    for name in ("dt ms", "k", "method", "captures", "worst max |err| %", "median max |err| %",
+                 "over sampled bound"):
+        table.add_column(name, justify="left" if name == "method" else "right",
+                         no_wrap=name == "method", min_width=13 if name == "method" else None)
+    for (dt, k, method), group in groups.items():
+        errs = sorted(r["max_abs_rel_error"] for r in group if r["max_abs_rel_error"] is not None)
+        over = sum(1 for r in group if r["max_abs_rel_error"] is not None
+                   and r["bound_sampled_rel_error"] is not None
+                   and r["max_abs_rel_error"] > r["bound_sampled_rel_error"] * (1 + 1e-9))
+        table.add_row(f"{dt * 1e3:g}", str(k), method, str(len(group)),
+                      _fmt(errs[-1] if errs else None, ".4f", 100),
+                      _fmt(errs[len(errs) // 2] if errs else None, ".4f", 100), str(over))
+    return table
+
+
+def drift_table(drift: list, update: bool):
+    """The fields a regression found changed: case, field, expected, got."""
+    table = new_table(["case", "field", "expected", "got"], title="changed" if update else "drift",
+                      justify="left")
+    for row in drift:
+        table.add_row(*[str(x) for x in row])
+    return table

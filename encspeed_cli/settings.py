@@ -1,0 +1,116 @@
+"""The settings of an estimate: one frozen record, checked once when it is made."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+from encspeed_cli.errors import InputError
+from encspeed_cli.estimators import METHODS, parse_methods
+from encspeed_cli.pulses import EDGE_MODES
+
+ZERO_SPEED_MODES = ("honest", "strict")
+QUADRATURE_MODES = ("x1", "x2", "x4")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Everything an estimate needs besides the capture (units in the descriptions).
+
+    Attributes
+    ----------
+    pul : int
+        Encoder pulses (slots) per revolution.
+    dt : float
+        Sampling time of the estimators, s.
+    k : int
+        Keep every k-th edge.
+    methods : tuple of str
+        Given as ``"all"``, a comma list or a sequence of names; stored as a tuple of names
+        in the order given (docs/method.md §2).
+    channel : str or int or None
+        The trace, by name or index; None: the only one, else the most pulse-like.
+    threshold, hysteresis : float or None
+        Comparator mid point and width, V (None: from the state levels).
+    edge : {"rising", "falling", "both"}
+    min_pulse : float
+        Glitch length, s (0: off).
+    reference_dt : float
+        dt of the long reference run, s (docs/method.md §4).
+    reference : None, "mt" or float
+        None: sync-harmonic at ``reference_dt``; ``"mt"``: mt over the whole capture; a number:
+        that speed in rev/s.
+    subsample : bool
+        Interpolate edge times between samples for period and mt (the count-based estimators
+        and the reference run keep the sample of each edge).
+    repair_missing : bool
+        Put suspected missed pulses back (:mod:`encspeed_cli.quality`) before estimating.
+    zero_speed : {"honest", "strict"}
+        honest: while no pulse arrives an estimate decays as the elapsed time allows
+        (docs/method.md §5); strict: the paper's estimators as they are. The reference run is
+        always strict.
+    min_speed : float or None
+        rev/s below which a decaying estimate is 0 (stopped).
+    quadrature : {"x1", "x2", "x4"} or None
+        Decode channels A and B (``channel_a``, ``channel_b``, found by name when not given)
+        and an optional index ``channel_z``; the speeds are signed by direction.
+    """
+
+    pul: int
+    dt: float
+    k: int = 1
+    methods: tuple = field(default=METHODS)
+    channel: str | int | None = None
+    threshold: float | None = None
+    hysteresis: float | None = None
+    edge: str = "rising"
+    min_pulse: float = 0.0
+    reference_dt: float = 2.0
+    reference: object = None
+    subsample: bool = False
+    repair_missing: bool = False
+    zero_speed: str = "honest"
+    min_speed: float | None = None
+    quadrature: str | None = None
+    channel_a: str | int | None = None
+    channel_b: str | int | None = None
+    channel_z: str | int | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "methods", tuple(parse_methods(self.methods)))
+        if self.threshold == "auto":
+            object.__setattr__(self, "threshold", None)
+        object.__setattr__(self, "min_pulse", float(self.min_pulse or 0.0))
+        _whole("pul", self.pul)
+        _whole("k", self.k)
+        if not self.dt > 0:
+            raise InputError(f"dt must be positive, got {self.dt!r}")
+        if self.zero_speed not in ZERO_SPEED_MODES:
+            raise InputError(f"zero speed mode {self.zero_speed!r}: use honest or strict")
+        if self.edge not in EDGE_MODES:
+            raise InputError(f"unknown edge mode {self.edge!r}: use rising, falling or both")
+        if self.quadrature is not None and self.quadrature not in QUADRATURE_MODES:
+            raise InputError(f"unknown quadrature mode {self.quadrature!r}: use x1, x2 or x4")
+        if self.quadrature and self.min_pulse:
+            raise InputError("min_pulse= is not available with quadrature=")
+        given = self.reference
+        if given is not None and given != "mt" and not (
+                isinstance(given, (int, float)) and not isinstance(given, bool) and given > 0):
+            raise InputError(f"reference= must be mt or a positive speed in rev/s, "
+                             f"got {given!r}")
+
+    @property
+    def mode(self) -> str:
+        """The edge mode or, with quadrature, the quadrature mode."""
+        return self.quadrature or self.edge
+
+    def replace(self, **changes) -> "Settings":
+        """A copy with some fields changed (checked again)."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        return Settings(**{**values, **changes})
+
+
+def _whole(name: str, value) -> None:
+    import numpy as np
+
+    if not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value > 0):
+        raise InputError(f"{name} must be a positive integer, got {value!r}")
