@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.installed-stamp
 
-.PHONY: run test bench sample-data clean
+.PHONY: run test bench docs sample-data clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,6 +23,20 @@ test: $(STAMP)
 ## make sample-data: remake sample_data/ with the commands its README lists
 sample-data: $(STAMP)
 	grep '^encspeed simulate' sample_data/README.md | while read -r line; do $(BIN)/$$line || exit 1; done
+
+## make docs: rerun every example of README.md and docs/*.md into them, and redraw docs/*.png
+docs: $(STAMP)
+	$(BIN)/python tests/test_docs.py --update
+	$(BIN)/encspeed estimate sample_data/capture_24V.mat --pul 160 --dt 1ms -k 40 \
+	    --method fixed-time,sync-upper,sync-lower,sync-harmonic,mt \
+	    --plot docs/estimate_24V_k40.png --force > /dev/null
+	$(BIN)/encspeed sweep sample_data --pul 160 --dt 1ms,2ms,5ms,10ms,20ms,50ms,100ms -k 1,40 \
+	    --method fixed-time,sync-harmonic,mt,s-method \
+	    --plot docs/sweep_fig11.png --force > /dev/null
+	$(BIN)/encspeed bounds --accel --pul 160 --dt 1ms --speeds 2:25 \
+	    --plot docs/accel_dt1ms.png --force > /dev/null
+	$(BIN)/encspeed info sample_data/capture_7V.h5 --pul 160 --plot docs/info_7V.png --force \
+	    > /dev/null
 
 ## make bench: speed and memory measurements (long; not part of the tests)
 bench: $(STAMP)

@@ -191,13 +191,8 @@ def scan_quadrature(a: Channel, b: Channel, z: Channel | None = None, mode: str 
     """
     if mode not in MODES:
         raise InputError(f"unknown quadrature mode {mode!r}: use x1, x2 or x4")
-    if len(a.raw) != len(b.raw):
-        raise InputError("channels A and B have different lengths")
     direction = direction if direction is not None else Direction()
-    conds = [channel_comparator(ch, threshold, hysteresis, 0, chunk, allow_constant=True)
-             for ch in (a, b)]
-    if z is not None:
-        conds.append(channel_comparator(z, None, None, 0, chunk, allow_constant=True))
+    conds = _conditioners(a, b, z, threshold, hysteresis, chunk)
     ca, cb = conds[0].comparator, conds[1].comparator
     decoder, index = Decoder(ca.state > 0, cb.state > 0, mode), Index()
     tally, counts = EdgeTally(keep), {"forward": 0, "backward": 0}
@@ -216,10 +211,30 @@ def scan_quadrature(a: Channel, b: Channel, z: Channel | None = None, mode: str 
         tally.passed(events)
         for sink in sinks:
             sink(events, offset + xa.size, None)
-    report = {"mode": mode, "channels": [a.name, b.name] + ([z.name] if z else []),
+    report = _report(mode, [a, b, z], counts, direction, decoder,
+                     index.report(pul) if z is not None and pul is not None else None)
+    return tally.pulses(f"{a.name}+{b.name}", conds[0], mode, quadrature=report)
+
+
+def _conditioners(a, b, z, threshold, hysteresis, chunk) -> list:
+    """Levels and a comparator for A and B (as asked) and Z (its own levels); a constant
+    channel is a shaft at rest, not an error."""
+    if len(a.raw) != len(b.raw):
+        raise InputError("channels A and B have different lengths")
+    conds = [channel_comparator(ch, threshold, hysteresis, 0, chunk, allow_constant=True)
+             for ch in (a, b)]
+    if z is not None:
+        conds.append(channel_comparator(z, None, None, 0, chunk, allow_constant=True))
+    return conds
+
+
+def _report(mode, channels, counts, direction, decoder, index) -> dict:
+    """The ``quadrature`` block: events each way, reversals, invalid transitions, position and
+    (with an index) the steps per revolution."""
+    report = {"mode": mode, "channels": [c.name for c in channels if c is not None],
               "events_forward": counts["forward"], "events_backward": counts["backward"],
               "reversals": direction.reversals, "invalid_transitions": decoder.invalid,
               "position_x4": decoder.pos}
-    if z is not None and pul is not None:
-        report["index"] = index.report(pul)
-    return tally.pulses(f"{a.name}+{b.name}", conds[0], mode, quadrature=report)
+    if index is not None:
+        report["index"] = index
+    return report

@@ -68,13 +68,14 @@ def collect(paths) -> Collection:
 @dataclass(frozen=True)
 class Plan:
     """What every capture of a sweep is run with: one Settings (conditioning, methods,
-    reference; its own dt and k unused), the dt (s) and k lists, and ``fs`` (Hz, overriding
-    the files')."""
+    reference; its own dt and k unused), the dt (s) and k lists, and ``fs`` (Hz) or ``ts``
+    (s) overriding the files' sample rate."""
 
     settings: Settings
     dts: tuple
     ks: tuple
     fs: float | None = None
+    ts: float | None = None
 
     @property
     def methods(self) -> tuple:
@@ -85,7 +86,7 @@ def sweep_capture(path: str, plan: Plan) -> list[dict]:
     """The rows of one capture (raises InputError for a bad capture)."""
     from encspeed_cli import analysis
 
-    capture = analysis.open_capture(path, fs=plan.fs)
+    capture = analysis.open_capture(path, fs=plan.fs, ts=plan.ts)
     pairs = [(dt, k) for dt in plan.dts for k in plan.ks]
     pulses, reference, estimations = analysis.scan_capture(capture, plan.settings, pairs)
     voltage = voltage_from_name(path)

@@ -1,4 +1,5 @@
-"""Plain sample-by-sample versions of the estimators, written straight from SPEC section 2.
+"""Plain sample-by-sample versions of the estimators, written straight from the
+definitions of docs/method.md §2.
 
 Slow on purpose: one Python step per sample, no numpy. The fast estimators must agree with
 these exactly. ``sync_machine`` also records its state after every event, for the paper's

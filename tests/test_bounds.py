@@ -52,7 +52,7 @@ class TestWorkedFigures:
 
 class TestSampledBound:
     def test_spec_example_5_03_rev_s(self):
-        # SPEC's illustrative JSON: 5.03 rev/s at dt = 1 ms, 10 us: 0.1716
+        # the bundled 5 V capture: 5.03 rev/s at dt = 1 ms, 10 us: 0.1716
         assert sampled_bound("sync-harmonic", 5.03, 6.25, 100) == pytest.approx(0.17164, abs=1e-5)
 
     @staticmethod

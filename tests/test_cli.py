@@ -30,7 +30,7 @@ def estimate_json(*args):
 def test_every_format_gives_the_schema(name):
     doc = estimate_json(os.path.join(SAMPLE, name), "--pul", 160, "--dt", "1ms")
     spec_order = [key for key in doc if key in JSON_KEYS]
-    assert spec_order == JSON_KEYS  # every SPEC field, in SPEC's order (extras between)
+    assert spec_order == JSON_KEYS  # every documented field, in order (extras between)
     assert doc["schema"] == "encspeed.estimate/1"
     assert [r["method"] for r in doc["estimates"]] == [
         "fixed-time", "fixed-space", "period", "sync-upper", "sync-lower", "sync-harmonic",

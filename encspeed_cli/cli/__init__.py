@@ -171,22 +171,14 @@ def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, jobs,
     report.check_outputs(rows=output, figure=plot, force=force, replace=(output,) * resume)
     settings = sw.Settings(pul=pul, dt=dts[0], methods=methods, reference_dt=reference_dt,
                            **conditioning)
-    plan = sw.Plan(settings, dts, ks, rate["fs"] or (1 / rate["ts"] if rate["ts"] else None))
     collection = sw.collect(inputs)
     say_skipped(collection.skipped)
     with report.console.progress_bar(len(collection.captures), "sweep") as advance:
-        result = sw.sweep(collection, plan, output, jobs or os.cpu_count() or 1, resume,
-                          progress=lambda path, ok: advance())
-    for path, message in result.failed:
-        click.echo(f"failed {path}: {message}", err=True)
-    plots = outputs.sweep_outputs(result, plot)
-    if output:
-        click.echo(f"wrote {output} ({len(result.rows)} rows" + (
-            f", {result.resumed} captures resumed" if result.resumed else "") + ")", err=True)
-    say_written(plots)
+        result = sw.sweep(collection, sw.Plan(settings, dts, ks, **rate), output,
+                          jobs or os.cpu_count() or 1, resume, lambda path, ok: advance())
+    for line in outputs.sweep_outputs(result, len(collection.captures), output, plot):
+        click.echo(line, err=True)
     if result.failed:
-        click.echo(f"sweep: {len(result.failed)} of {len(collection.captures)} captures failed",
-                   err=True)
         sys.exit(1)
 
 

@@ -166,6 +166,22 @@ def snap_rate(fs: float) -> float:
     return float(r) if r > 0 and abs(fs - r) <= 1e-6 * fs else fs
 
 
+def _channels(name: str, arr, lazy: bool, own: dict, scalars: dict) -> list[Channel]:
+    """The channels of one array: a vector is one, an N x C matrix C (``name[j]``), with the
+    array's own ``scale``/``offset`` or else the file's."""
+    gain = _scalar(own.get("scale", scalars.get("scale", 1.0)))
+    offset = _scalar(own.get("offset", scalars.get("offset", 0.0)))
+    gain = 1.0 if gain is None else gain
+    offset = 0.0 if offset is None else offset
+    if arr.ndim == 1 or (arr.ndim == 2 and 1 in arr.shape):
+        return [Channel(name, arr.column(None) if lazy else arr.reshape(-1), gain, offset)]
+    if arr.ndim == 2:
+        return [Channel(f"{name}[{j}]", arr.column(j) if lazy else
+                        np.ascontiguousarray(arr[:, j]), gain, offset)
+                for j in range(arr.shape[1])]
+    return []
+
+
 def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = None) -> Capture:
     """Assemble a Capture from what a reader found.
 
@@ -196,29 +212,17 @@ def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = N
         lazy = isinstance(arr, (LazyArray, _ColumnAsArray))
         arr = arr if lazy else np.asarray(arr)
         base = name.rsplit("/", 1)[-1]
-        if arr.dtype.kind not in "biuf" or arr.size < 2:
+        if arr.dtype.kind not in "biuf" or arr.size < 2 or base in META_NAMES:
             continue
         if base in TIME_NAMES:
             time_arrays[name] = arr.column(None) if lazy else arr
-            continue
-        if base in META_NAMES:
             continue
         own = attrs.get(name, {})
         if fs is None:
             fs_own, source_own = rate_from_scalars(own)
             if fs_own is not None:
                 fs, source = fs_own, source_own.replace("in the file", f"on {name}")
-        gain = _scalar(own.get("scale", scalars.get("scale", 1.0)))
-        offset = _scalar(own.get("offset", scalars.get("offset", 0.0)))
-        gain = 1.0 if gain is None else gain
-        offset = 0.0 if offset is None else offset
-        if arr.ndim == 1 or (arr.ndim == 2 and 1 in arr.shape):
-            channels.append(Channel(name, arr.column(None) if lazy else arr.reshape(-1), gain,
-                                    offset))
-        elif arr.ndim == 2:
-            for j in range(arr.shape[1]):
-                channels.append(Channel(f"{name}[{j}]", arr.column(j) if lazy else
-                                        np.ascontiguousarray(arr[:, j]), gain, offset))
+        channels += _channels(name, arr, lazy, own, scalars)
     if fs is None and time_arrays:
         name, t = next(iter(time_arrays.items()))
         fs = rate_from_time(path, name, t)

@@ -97,15 +97,22 @@ def info_outputs(description, fmt: str, plot=None, span=None, echo=None) -> list
     return [plot]
 
 
-def sweep_outputs(result, plot=None) -> list[str]:
-    """The summary of a sweep on stdout and its figure; the paths written."""
+def sweep_outputs(result, captures: int, output=None, plot=None) -> list[str]:
+    """The summary of a finished sweep on stdout and its figure; returns the lines for
+    stderr: each failure, the files written and, if any failed, how many."""
     from encspeed_cli.report.tables import sweep_summary
 
+    lines = [f"failed {path}: {message}" for path, message in result.failed]
     if result.rows:
         print_rich(sweep_summary(result.rows))
+    if output:
+        lines.append(f"wrote {output} ({len(result.rows)} rows" + (
+            f", {result.resumed} captures resumed" if result.resumed else "") + ")")
     if plot and result.rows:
         from encspeed_cli.report.figures import sweep_figure
 
         sweep_figure(result.rows, plot)
-        return [plot]
-    return []
+        lines.append(f"wrote {plot}")
+    if result.failed:
+        lines.append(f"sweep: {len(result.failed)} of {captures} captures failed")
+    return lines

@@ -1,0 +1,181 @@
+"""The shape of the house: the import flow, one writer, small modules and functions.
+
+Data flow one way: readers -> Capture -> pulses -> estimators -> analysis -> report, with the
+command line on top. These tests read the package's source (its AST), so a change that
+imports against the flow, opens an output file outside the one atomic writer, or grows a
+module or a command past its size fails here.
+"""
+
+import ast
+import os
+
+import pytest
+
+from cli_run import ROOT
+
+PACKAGE = os.path.join(ROOT, "encspeed_cli")
+
+#: The layer of each module (by the first two name parts); imports go to the same or a
+#: lower layer. The package's own __init__ (lazy names for notebooks) stands outside.
+LAYERS = {
+    "errors": 0, "units": 0, "files": 0,
+    "capture": 1,
+    "io": 2,
+    "levels": 3, "comparator": 3, "estimators": 3,
+    "pulses": 4, "quality": 4,
+    "quadrature": 5,
+    "bounds": 6, "profiles": 6, "settings": 6,
+    "analysis": 7, "simulate": 7, "accel": 7,
+    "report": 8,
+    "sweep": 9, "regress": 9,
+    "cli": 10, "__main__": 10,
+}
+#: Calls that write a file: they must stand inside ``with atomic_output(...)``.
+WRITERS = {"savefig", "savemat", "savez", "savez_compressed", "save", "savetxt", "TdmsWriter",
+           "write_segment"}
+
+
+def modules():
+    """(dotted name, path, AST) of every module of the package."""
+    out = []
+    for folder, _, files in os.walk(PACKAGE):
+        for name in sorted(files):
+            if name.endswith(".py"):
+                path = os.path.join(folder, name)
+                rel = os.path.relpath(path, ROOT)[:-3].replace(os.sep, ".")
+                rel = rel[: -len(".__init__")] if rel.endswith(".__init__") else rel
+                out.append((rel, path, ast.parse(open(path).read())))
+    return out
+
+
+def imports(tree, name):
+    """The encspeed_cli modules a module imports (anywhere in it, function level too)."""
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names if a.name.startswith("encspeed_cli")}
+        elif isinstance(node, ast.ImportFrom) and node.module and \
+                node.module.startswith("encspeed_cli"):
+            found.add(node.module)
+            found |= {f"{node.module}.{a.name}" for a in node.names}
+    known = {m for m, _, _ in modules()}
+    return {m for m in found if m in known and m != name}
+
+
+def layer(module):
+    parts = module.split(".")
+    return LAYERS[parts[1]] if len(parts) > 1 else None
+
+
+GRAPH = {m: imports(tree, m) for m, _, tree in modules()}
+
+
+def test_every_module_has_a_layer():
+    assert [m for m in GRAPH if m != "encspeed_cli" and layer(m) is None] == []
+
+
+def test_imports_follow_the_flow():
+    against = [(m, t) for m, targets in GRAPH.items() if m != "encspeed_cli"
+               for t in targets if t != "encspeed_cli" and layer(t) > layer(m)]
+    assert against == []
+
+
+def test_readers_do_not_import_conditioning_or_estimators():
+    readers = [m for m in GRAPH if m.startswith("encspeed_cli.io")]
+    assert readers and all(not any(t.split(".")[1] in ("levels", "comparator", "pulses",
+                                                          "estimators", "analysis", "report")
+                                   for t in GRAPH[m]) for m in readers)
+
+
+def test_no_import_cycles():
+    state = {}
+
+    def visit(m, path):
+        if state.get(m) == "done":
+            return
+        assert state.get(m) != "open", " -> ".join(path + [m])
+        state[m] = "open"
+        for t in GRAPH[m]:
+            if t != "encspeed_cli" and not m.startswith(t + "."):
+                visit(t, path + [m])
+        state[m] = "done"
+
+    for m in GRAPH:
+        visit(m, [])
+
+
+def _inside_atomic_output(parents, node):
+    while node in parents:
+        node = parents[node]
+        if isinstance(node, ast.With) and any(
+                isinstance(item.context_expr, ast.Call) and
+                getattr(item.context_expr.func, "id", getattr(item.context_expr.func, "attr", ""))
+                == "atomic_output" for item in node.items):
+            return True
+    return False
+
+
+def _writes(call):
+    func = call.func
+    name = getattr(func, "attr", getattr(func, "id", ""))
+    method = isinstance(func, ast.Attribute)
+    if method and (name in WRITERS or (name == "write" and
+                                       getattr(func.value, "attr", "") == "wavfile")):
+        return True
+    mode = call.args[1] if len(call.args) > 1 else next(
+        (k.value for k in call.keywords if k.arg == "mode"), None)
+    mode = mode.value if isinstance(mode, ast.Constant) else ""
+    return name in ("open", "File") and isinstance(mode, str) and any(c in mode for c in "wax+")
+
+
+def test_every_output_is_opened_through_atomic_output():
+    outside = []
+    for m, path, tree in modules():
+        if m == "encspeed_cli.files":
+            continue
+        parents = {child: node for node in ast.walk(tree) for child in ast.iter_child_nodes(node)}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Call) and _writes(node) and \
+                    not _inside_atomic_output(parents, node):
+                outside.append(f"{m}:{node.lineno}")
+    assert outside == []
+
+
+def test_modules_and_functions_are_small():
+    big_modules = [(m, n) for m, path, _ in modules()
+                   if (n := len(open(path).read().splitlines())) >= 400]
+    big_functions = [(m, node.name, node.end_lineno - node.lineno + 1)
+                     for m, _, tree in modules() for node in ast.walk(tree)
+                     if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+                     and node.end_lineno - node.lineno + 1 >= 60]
+    assert big_modules == [] and big_functions == []
+
+
+def test_cli_commands_are_thin():
+    """Each command is its options over a body of about ten lines (docstring aside)."""
+    from encspeed_cli.cli import cli
+
+    tree = dict((m, t) for m, _, t in modules())["encspeed_cli.cli"]
+    bodies = {node.name: node for node in tree.body if isinstance(node, ast.FunctionDef)}
+    long = []
+    for name in cli.commands:
+        node = bodies[name]
+        body = node.body[1:] if isinstance(node.body[0], ast.Expr) else node.body
+        lines = body[-1].end_lineno - body[0].lineno + 1
+        if lines > 20:
+            long.append((name, lines))
+    assert long == []
+
+
+@pytest.mark.parametrize("word", ["../shared", "SPEC.md", "SPEC section"])
+def test_the_project_stands_alone(word):
+    """No tracked file points outside the repository (CI's own folder aside)."""
+    import subprocess
+
+    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    if files.returncode != 0:
+        pytest.skip("not a git checkout")
+    hits = [f for f in files.stdout.split() if not f.startswith(".ci/")
+            and os.path.isfile(os.path.join(ROOT, f)) and f != "tests/test_house.py"
+            and word.encode() in open(os.path.join(ROOT, f), "rb").read()]
+    assert hits == []
