@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import captures
-from cli_run import ROOT, SAMPLE, encspeed
+from cli_run import ROOT, SAMPLE, encspeed, invoke
 
 FIVE = os.path.join(SAMPLE, "capture_5V.mat")
 JSON_KEYS = ["schema", "capture", "channel", "fs_hz", "duration_s", "edges", "edges_used",
@@ -236,3 +236,68 @@ def test_help_lists_commands():
         assert cmd in r.stdout
     r = encspeed("estimate", "--help")
     assert "--pul" in r.stdout and "--reference-dt" in r.stdout
+
+
+class TestInProcess:
+    """The command line in this process (click's CliRunner): exact messages where the
+    message is the contract, above all the library's argument names turned into flags."""
+
+    def error(self, *args):
+        r = invoke(*args)
+        assert r.exit_code == 2 and r.stdout == "", (r.stdout, r.stderr)
+        assert r.stderr.count("\n") == 1
+        return r.stderr.rstrip("\n")
+
+    def test_missing_rate_names_the_flags(self, tmp_path):
+        path = tmp_path / "c.csv"
+        np.savetxt(path, captures.trace()[:1000], fmt="%.4f")
+        assert self.error("estimate", path, "--pul", 1, "--dt", "1ms") == (
+            f"error: {path}: no sample rate in the file (no fs, ts or time vector): give it "
+            f"with --fs HZ or --ts DURATION")
+
+    @pytest.mark.parametrize("args,message", [
+        (["bounds", "--pul", 160], "error: give --dt (or --target to choose one)"),
+        (["bounds", "--accel", "--pul", 160], "error: --accel needs --dt"),
+        (["bounds", "--pul", 160, "--target", "abc"],
+         "error: --target 'abc' is not an error: write it like 1% or 0.01"),
+        (["bounds", "--pul", 160, "--dt", "1ms", "--speeds", "0,5"],
+         "error: --speeds must be positive rev/s"),
+        (["bounds", "--pul", 160, "--target", "1%", "--speeds", "5,5"],
+         "error: --speeds needs 0 < lo < hi, got 5..5 rev/s"),
+        (["estimate", FIVE, "--pul", 160, "--dt", "1ms", "--reference-dt", "1.5us"],
+         "error: --reference-dt = 1.5e-06 s is 0.15 samples at ts = 1e-05 s, not a whole number: "
+         "choose a multiple of the sample period"),
+        (["estimate", FIVE, "--pul", 160, "--dt", "1ms", "--quadrature", "x4", "--min-pulse",
+          "1ms"], "error: --min-pulse is not available with --quadrature"),
+        (["estimate", FIVE, "--pul", 160, "--dt", "1ms", "--channel", "nope"],
+         f"error: {FIVE}: no channel 'nope'; the channels are data (give --channel NAME or "
+         f"INDEX)"),
+        (["simulate", "-o", "x.mat"],
+         "error: give exactly one of --speed, --voltage, --voltages or --profile"),
+    ])
+    def test_library_errors_speak_flags(self, args, message):
+        assert self.error(*args) == message
+
+    def test_existing_output_needs_force(self, tmp_path):
+        out = tmp_path / "r.json"
+        out.write_text("keep me")
+        assert self.error("estimate", FIVE, "--pul", 160, "--dt", "1ms", "-o", out) == (
+            f"error: {out} exists: add --force to replace it, or choose another name")
+        assert out.read_text() == "keep me"
+
+    def test_csv_report_exact_head(self):
+        r = invoke("estimate", FIVE, "--pul", 160, "--dt", "1ms", "--method", "sync-harmonic",
+                   "--format", "csv")
+        assert r.exit_code == 0
+        head, row = r.stdout.splitlines()
+        assert head == ("capture,channel,fs_hz,duration_s,edges,edges_used,pul,k,dt_s,"
+                        "omega_lim_rev_s,reference_method,reference_rev_s,method,count,"
+                        "mean_rev_s,min_rev_s,max_rev_s,max_abs_rel_error,mean_rel_error,"
+                        "bound_rel_error,bound_sampled_rel_error")
+        assert row.startswith(f"{FIVE},data,100000.0,10.0,8047,8047,160,1,0.001,6.25,"
+                              f"sync-harmonic,")
+        assert ",sync-harmonic,8046,4.16666666666666" in row
+
+    def test_the_same_as_a_subprocess(self):
+        args = ["bounds", "--pul", 160, "--dt", "1ms", "--speeds", "2,5", "--format", "json"]
+        assert invoke(*args).stdout == encspeed(*args).stdout

@@ -1,20 +1,136 @@
-"""Every reader: same capture, every format and layout, same edges; sample-rate sources."""
+"""Every reader. One compliance suite that every registered format joins (a capture made by
+the simulator, written in each writable format, reads back with the same rate, length, edges
+and estimates; and the same empty, garbage, foreign and truncated files are refused cleanly
+for every format), then the layouts, sample-rate sources and real recordings of each format
+(tests/data/sigrok: public-domain sigrok-dumps recordings)."""
+
+import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 import captures
+from encspeed_cli import simulate as sim
+from encspeed_cli.analysis import Settings, estimate_capture
 from encspeed_cli.capture import Channel
 from encspeed_cli.errors import InputError
-from encspeed_cli.io import FORMATS, extensions, read_capture, write_capture
+from encspeed_cli.io import FORMATS, HEAD_BYTES, extensions, format_for, read_capture, \
+    write_capture
 from encspeed_cli.pulses import choose_channel, detect
 
+SIGROK = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "sigrok")
 X = captures.trace()
 EXPECTED = detect(Channel("x", X)).edges
+
+#: (format, extension) of every extension the simulator writes, and of every one it reads.
+WRITTEN = [(f.name, ext) for f in FORMATS if f.writer for ext in f.extensions]
+READ = [(f.name, ext) for f in FORMATS for ext in f.extensions]
+#: Where a format keeps its scalars (the NumPy .npy and WAV layouts keep none but the rate).
+NO_SCALARS = {".npy", ".wav"}
+MODEL = sim.Model(profile="constant:7.3", duration_s=0.3, voltage_v=6.0)
+#: Known gaps, kept as strict expected failures until the hostile-input issue closes them.
+TRUNCATED_ACCEPTED = {".tdms": "npTDMS reads a cut last segment with a warning",
+                      ".wav": "scipy reads a cut data chunk with a warning",
+                      ".csv": "a CSV cut inside its last number still parses"}
+
+
+def edges(cap, channel=None):
+    return detect(choose_channel(cap, channel)).edges
 
 
 def edges_of(capture):
     return detect(choose_channel(capture)).edges
+
+
+@pytest.fixture(scope="module")
+def simulated():
+    """The capture in memory, its edges and its estimates (the reference of the suite)."""
+    arrays, scalars, _ = sim.simulate(MODEL)
+    channel = Channel("data", arrays["data"], gain=scalars["scale"])
+    cap = sim_capture(channel, scalars["fs"])
+    return detect(channel).edges, estimate_capture(cap, SETTINGS).rows
+
+
+SETTINGS = Settings(pul=160, dt=1e-3, reference_dt=0.1)
+
+
+def sim_capture(channel, fs):
+    from encspeed_cli.capture import Capture
+
+    return Capture("memory", [channel], fs=fs)
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    """The simulated capture written once in every writable format: extension -> path."""
+    folder = tmp_path_factory.mktemp("formats")
+    out = {}
+    for _, ext in WRITTEN:
+        out[ext] = str(folder / f"c{ext}")
+        sim.write(out[ext], MODEL)
+    return out
+
+
+class TestEveryFormat:
+    """The compliance suite: a format joins it by being registered in ``io.FORMATS``."""
+
+    @pytest.mark.parametrize("name,ext", WRITTEN)
+    def test_round_trip_of_a_simulated_capture(self, written, simulated, name, ext):
+        cap = read_capture(written[ext], fs=MODEL.fs_hz if ext == ".npy" else None)
+        want_edges, want_rows = simulated
+        assert cap.fs == MODEL.fs_hz and cap.n == round(MODEL.duration_s * MODEL.fs_hz)
+        assert len(cap.channels) == 1
+        if ext not in NO_SCALARS:
+            assert cap.metadata["voltage"] == 6.0
+        assert edges_of(cap).tolist() == want_edges.tolist()
+        rows = estimate_capture(cap, SETTINGS).rows
+        assert [r["count"] for r in rows] == [r["count"] for r in want_rows]
+        for got, want in zip(rows, want_rows):  # volts in text or scaled: the same speeds
+            assert got["mean_rev_s"] == pytest.approx(want["mean_rev_s"], rel=1e-12)
+
+    @pytest.mark.parametrize("name,ext", WRITTEN)
+    def test_signature_matches_what_is_written(self, written, name, ext):
+        head = open(written[ext], "rb").read(HEAD_BYTES)
+        assert format_for(written[ext]).name == name and format_for(written[ext]).matches(head)
+
+    @pytest.mark.parametrize("name,ext", READ)
+    @pytest.mark.parametrize("content", ["empty", "garbage", "text", "foreign"])
+    def test_bad_files_are_refused_cleanly(self, tmp_path, written, name, ext, content):
+        path = tmp_path / f"bad{ext}"
+        other = written[".tdms" if ext != ".tdms" else ".h5"]
+        data = {"empty": b"", "garbage": np.random.default_rng(1).bytes(3000),
+                "text": b"hello, world\n" * 50, "foreign": open(other, "rb").read()}[content]
+        path.write_bytes(data)
+        if content == "text" and ext == ".csv":
+            with pytest.raises(InputError, match="not all numeric"):
+                read_capture(str(path))
+            return
+        with pytest.raises(InputError) as info:
+            read_capture(str(path), fs=1000.0)
+        if content == "foreign":  # the signature names what it really is
+            assert "look like" in str(info.value)
+
+    @pytest.mark.parametrize("name,ext", WRITTEN + [("sigrok", ".sr")])
+    def test_truncated_files_are_refused(self, tmp_path, written, name, ext, request):
+        if ext in TRUNCATED_ACCEPTED:
+            request.applymarker(pytest.mark.xfail(strict=True, reason=TRUNCATED_ACCEPTED[ext]))
+        source = written.get(ext) or os.path.join(SIGROK, "smoothieware", "smoothieware_snippet.sr")
+        blob = open(source, "rb").read()
+        path = tmp_path / f"cut{ext}"
+        path.write_bytes(blob[: len(blob) // 2])
+        with pytest.raises(InputError):
+            read_capture(str(path), fs=MODEL.fs_hz if ext == ".npy" else None)
+
+    def test_registry_is_the_one_list(self):
+        assert extensions() == [ext for f in FORMATS for ext in f.extensions]
+        assert len(set(extensions())) == len(extensions())
+        assert [f.name for f in FORMATS if not f.writer] == ["sigrok"]
+        from encspeed_cli.cli import cli
+
+        assert all(ext in cli.help for ext in extensions())  # the help lists every format
 
 
 @pytest.mark.parametrize("kind", sorted(captures.FOREIGN))
@@ -94,21 +210,6 @@ def test_bad_mat(tmp_path, content, match):
         read_capture(str(path))
 
 
-def test_truncated_files(tmp_path):
-    for ext in (".mat", ".h5"):
-        good = str(tmp_path / f"g{ext}")
-        write_capture(good, {"data": X}, {"fs": 1000.0})
-        blob = open(good, "rb").read()
-        bad = tmp_path / f"t{ext}"
-        bad.write_bytes(blob[: len(blob) // 2])
-        with pytest.raises(InputError, match="readable"):
-            read_capture(str(bad))
-    csv = tmp_path / "t.csv"
-    csv.write_text("time,x\n0,1\n0.001,2\n0.002")
-    with pytest.raises(InputError, match="truncated"):
-        read_capture(str(csv))
-
-
 def test_no_numeric_trace(tmp_path):
     import scipy.io
 
@@ -125,7 +226,117 @@ def test_unknown_extension_and_missing_file(tmp_path):
         read_capture(str(tmp_path / "x.mat"))
 
 
-def test_registry_lists_every_extension():
-    assert extensions() == [".mat", ".csv", ".h5", ".hdf5", ".tdms", ".sr", ".wav", ".npy",
-                            ".npz"]
-    assert [f.name for f in FORMATS if not f.writer] == ["sigrok"]
+class TestSigrok:
+    def test_1mhz_clock(self):
+        """A 1 MHz function-generator clock at 12 MS/s: periods of 11, 12 or 13 samples and a
+        mean frequency within crystal tolerance (the README measured about -150 ppm)."""
+        cap = read_capture(os.path.join(SIGROK, "1mhz_clock", "1mhz_clock_1channels.sr"))
+        assert cap.fs == 12e6 and "12 MHz" in cap.fs_source and cap.n == 12_000_000
+        res = estimate_capture(cap, Settings(pul=1, dt=1e-3, methods=["period", "mt"],
+                                             reference="mt"))
+        period = res.estimates["period"]
+        assert set(np.unique(np.round(12e6 / period.speed)).astype(int)) <= {11, 12, 13}
+        ppm = (res.reference.speed_rev_s / 1e6 - 1) * 1e6
+        assert -300 < ppm < 0, ppm
+        mt = res.estimates["mt"].speed
+        assert np.all(np.abs(mt / 1e6 - 1) < 1e-3)  # 1000 periods per dt, timed to a sample
+
+    def test_four_probes_by_name(self):
+        cap = read_capture(os.path.join(SIGROK, "1mhz_clock", "1mhz_clock_4channels.sr"))
+        assert [c.name for c in cap.channels] == ["1", "2", "3", "4"]
+        assert choose_channel(cap).name == "1"
+        assert edges(cap, "1").size == pytest.approx(999_847, abs=5)
+
+    def test_smoothieware_step_rate_plateaus(self):
+        """X and Y STEP lines of a CNC running test.gcode at 80 steps/mm: with pul = 80 the
+        speed is mm/s. Commanded rates: G1 X200 Y200 F9000 moves each axis at
+        150 / sqrt(2) mm/s (8485 steps/s); G1 X190 Y0 F24000 moves Y at 400 * 200 / 200.25 and X
+        at 400 * 10 / 200.25 mm/s. The measured plateaus sit just below (about 0.4 %)."""
+        path = os.path.join(SIGROK, "smoothieware", "smoothieware.sr")
+        cap = read_capture(path)
+        assert [c.name for c in cap.channels] == [str(i) for i in range(8)]
+        diagonal = 150 / math.sqrt(2)
+        fast = 400 / math.hypot(10, 200)
+        for probe, rates in (("5", [diagonal, 10 * fast]), ("3", [diagonal, 200 * fast])):
+            res = estimate_capture(cap, Settings(pul=80, dt=0.01, methods=["mt"], channel=probe,
+                                                 reference="mt"))
+            v = res.estimates["mt"].speed
+            for rate in rates:
+                plateau = v[np.abs(v / rate - 1) < 0.03]
+                assert plateau.size >= 25, (probe, rate)
+                assert -0.01 < np.median(plateau) / rate - 1 < 0, (probe, rate, np.median(plateau))
+
+    def test_no_samplerate_asks_for_fs(self):
+        path = os.path.join(SIGROK, "smoothieware", "smoothieware_snippet_no_samplerate.sr")
+        r = subprocess.run([sys.executable, "-m", "encspeed_cli", "estimate", path, "--pul", "80",
+                            "--dt", "1ms"], capture_output=True, text=True)
+        assert r.returncode == 2 and "--fs" in r.stderr and r.stderr.count("\n") == 1
+        cap = read_capture(path, fs=12e6)
+        assert edges(cap, "5").size == edges(read_capture(path.replace("_no_samplerate", "")),
+                                             "5").size
+
+    def test_not_a_zip(self, tmp_path):
+        bad = tmp_path / "x.sr"
+        bad.write_bytes(b"PK not really")
+        with pytest.raises(InputError, match="sigrok"):
+            read_capture(str(bad))
+
+
+def test_tdms_round_trip_and_rate(tmp_path):
+    path = str(tmp_path / "c.tdms")
+    scale = 20 / 4096
+    codes = np.round(X / scale).astype(np.int16)
+    write_capture(path, {"ai0": codes, "ai1": np.zeros(X.size)}, {"fs": 10_000.0, "scale": scale,
+                                                                  "voltage": 7.0})
+    cap = read_capture(path)
+    assert [c.name for c in cap.channels] == ["encspeed/ai0", "encspeed/ai1"]
+    assert cap.fs == pytest.approx(10_000.0) and "wf_increment" in cap.fs_source
+    assert cap.metadata["voltage"] == 7.0
+    np.testing.assert_allclose(np.asarray(cap.channels[0].raw), codes * scale)
+    assert edges(cap, "encspeed/ai0").tolist() == edges(read_capture(_mat(tmp_path))).tolist()
+
+
+def test_tdms_written_by_nptdms_directly(tmp_path):
+    from nptdms import ChannelObject, TdmsWriter
+
+    path = str(tmp_path / "ni.tdms")
+    with TdmsWriter(path) as w:
+        w.write_segment([ChannelObject("Group", "Dev1/ai0", X,
+                                       properties={"wf_increment": 1e-4})])
+    cap = read_capture(path)
+    assert cap.fs == pytest.approx(1e4)
+    assert edges(cap).tolist() == edges(read_capture(_mat(tmp_path))).tolist()
+
+
+def _mat(tmp_path):
+    path = str(tmp_path / "same.mat")
+    write_capture(path, {"x": X}, {"fs": 1e4})
+    return path
+
+
+@pytest.mark.parametrize("dtype", ["int16", "float32"])
+def test_wav(tmp_path, dtype):
+    import scipy.io.wavfile
+
+    path = str(tmp_path / "c.wav")
+    data = (X / 10 * 32767).astype(np.int16) if dtype == "int16" else (X / 10).astype(np.float32)
+    scipy.io.wavfile.write(path, 44100, np.column_stack([data, data[::-1]]))
+    cap = read_capture(path)
+    assert cap.fs == 44100 and [c.name for c in cap.channels] == ["ch0", "ch1"]
+    assert cap.fs_source == "the WAV header"
+    assert edges(cap, "ch0").tolist() == edges(read_capture(_mat(tmp_path))).tolist()
+
+
+def test_npy_and_npz(tmp_path):
+    npy, npz = str(tmp_path / "c.npy"), str(tmp_path / "c.npz")
+    np.save(npy, X)
+    with pytest.raises(InputError, match="fs=HZ"):
+        read_capture(npy)
+    assert edges(read_capture(npy, fs=1e4)).tolist() == edges(read_capture(_mat(tmp_path))).tolist()
+    np.savez(npz, enc=X.astype(np.float32), fs=1e4, voltage=9.0)
+    cap = read_capture(npz)
+    assert cap.fs == 1e4 and cap.metadata["voltage"] == 9.0
+    objects = str(tmp_path / "o.npy")
+    np.save(objects, np.array([{"a": 1}], dtype=object), allow_pickle=True)
+    with pytest.raises(InputError, match="NumPy"):
+        read_capture(objects, fs=1.0)
