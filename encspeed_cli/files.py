@@ -75,7 +75,7 @@ def kind_for(path: str, kinds: dict, what: str = "output") -> str:
 def check_writable(paths, force: bool) -> None:
     """Refuse, before any work, outputs that exist (without ``force``) or cannot be made.
 
-    ``force`` is named ``force=True`` here; the command line calls it ``--force``.
+    The message names ``force=True``; the command line says ``--force``.
     """
     for path in paths:
         if not path:
@@ -83,7 +83,7 @@ def check_writable(paths, force: bool) -> None:
         if os.path.isdir(path):
             raise InputError(f"{path}: is a folder; give a file name")
         if os.path.exists(path) and not force:
-            raise InputError(f"{path} exists: add --force to replace it, or choose another name")
+            raise InputError(f"{path} exists: add force=True to replace it, or choose another name")
         folder = os.path.dirname(os.path.abspath(path))
         if not os.path.isdir(folder):
             raise InputError(f"{path}: folder {folder} does not exist")

@@ -71,6 +71,8 @@ def written(tmp_path_factory):
     for _, ext in WRITTEN:
         out[ext] = str(folder / f"c{ext}")
         sim.write(out[ext], MODEL)
+    out["v7.3"] = str(folder / "v73.mat")
+    sim.write(out["v7.3"], MODEL, mat_version="7.3")
     return out
 
 
@@ -123,6 +125,37 @@ class TestEveryFormat:
         path.write_bytes(blob[: len(blob) // 2])
         with pytest.raises(InputError):
             read_capture(str(path), fs=MODEL.fs_hz if ext == ".npy" else None)
+
+    @pytest.mark.parametrize("key", [ext for _, ext in WRITTEN] + ["v7.3", ".sr"])
+    def test_damaged_files_give_input_errors(self, tmp_path, written, key):
+        """Seeded damage (bytes flipped, cut, overwritten near the header): a reader raises
+        InputError or reads; a library exception escaping a reader is a defect. The readers
+        catch a narrow tuple of what their libraries raise (io.common.CORRUPT and a few
+        more each); this is what keeps that tuple honest."""
+        import warnings
+
+        source = written.get(key) or os.path.join(SIGROK, "smoothieware", "smoothieware_snippet.sr")
+        ext = ".mat" if key == "v7.3" else key
+        blob = bytearray(open(source, "rb").read())
+        rng = np.random.default_rng(sum(map(ord, key)))
+        for i in range(45):
+            b = bytearray(blob)
+            if i % 3 == 0:
+                for j in rng.integers(0, len(b), rng.integers(1, 20)):
+                    b[j] = rng.integers(0, 256)
+            elif i % 3 == 1:
+                b = b[: rng.integers(1, len(b))]
+            else:
+                j = int(rng.integers(0, min(len(b), 2048)))
+                b[j:j + 8] = rng.bytes(8)
+            path = tmp_path / f"d{i}{ext}"
+            path.write_bytes(bytes(b))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                try:
+                    read_capture(str(path), fs=MODEL.fs_hz if ext == ".npy" else None)
+                except InputError:
+                    pass
 
     def test_registry_is_the_one_list(self):
         assert extensions() == [ext for f in FORMATS for ext in f.extensions]

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import tokenize
+
 import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.files import atomic_output
-from encspeed_cli.io.common import ZIP_SIGNATURE, build_capture
+from encspeed_cli.io.common import CORRUPT, ZIP_SIGNATURE, build_capture
 
 
 def is_npy(head: bytes) -> bool:
@@ -21,24 +23,24 @@ def is_wav(head: bytes) -> bool:
 
 def read_npy(path: str):
     """A ``.npy`` array (a vector or the columns of an N x C matrix; the rate comes from
-    ``--fs``), or a ``.npz`` archive whose arrays and scalars are read like a MAT-file's."""
+    ``fs``), or a ``.npz`` archive whose arrays and scalars are read like a MAT-file's."""
     try:
         content = np.load(path, allow_pickle=False)
+        if isinstance(content, np.ndarray):
+            return build_capture(path, {"data": content}, {})
+        with content:
+            arrays, scalars = {}, {}
+            for name in content.files:  # each member is decompressed and checked here
+                value = content[name]
+                if value.dtype.kind in "biuf" and value.size == 1:
+                    scalars[name] = float(value.reshape(-1)[0])
+                else:
+                    arrays[name] = value
     except ValueError as exc:
         raise InputError(f"{path}: not a plain numeric NumPy file ({exc})") from None
-    except Exception as exc:
+    except (*CORRUPT, SyntaxError, tokenize.TokenError) as exc:  # a damaged .npy header
         raise InputError(f"{path}: not a readable NumPy file ({exc}); check that it was "
                          f"written completely") from None
-    if isinstance(content, np.ndarray):
-        return build_capture(path, {"data": content}, {})
-    with content:
-        arrays, scalars = {}, {}
-        for name in content.files:
-            value = content[name]
-            if value.dtype.kind in "biuf" and value.size == 1:
-                scalars[name] = float(value.reshape(-1)[0])
-            else:
-                arrays[name] = value
     return build_capture(path, arrays, scalars)
 
 
@@ -59,7 +61,8 @@ def read_wav(path: str):
 
     try:
         rate, data = scipy.io.wavfile.read(path, mmap=False)
-    except Exception as exc:
+    except (*CORRUPT, ZeroDivisionError, UnboundLocalError) as exc:  # scipy, on a damaged
+        # header: a zero block size, or no data chunk at all
         raise InputError(f"{path}: not a readable WAV file ({exc})") from None
     gain = 1.0 / (np.iinfo(data.dtype).max + 1) if data.dtype.kind in "iu" else 1.0
     offset = -1.0 if data.dtype == np.uint8 else 0.0

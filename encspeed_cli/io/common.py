@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+import struct
+import zipfile
+import zlib
 
 import numpy as np
 
@@ -18,6 +21,12 @@ TIME_NAMES = ("t", "time", "Time")
 META_NAMES = set(RATE_NAMES) | set(PERIOD_NAMES) | {"scale", "offset", "voltage"}
 #: A group (HDF5) or struct (MATLAB) of this name holds the simulator's truth, not channels.
 TRUTH_GROUP = "truth"
+#: What a reader's library raises on a damaged, truncated or foreign file (and on one that
+#: claims more memory than there is): caught and turned into one InputError by each reader.
+#: Anything else is a defect of encspeed and shows as one.
+CORRUPT = (OSError, EOFError, ValueError, TypeError, IndexError, KeyError, OverflowError,
+           NotImplementedError, MemoryError, struct.error, zlib.error, zipfile.BadZipFile)
+
 #: The HDF5 signature, found at byte 0 or at a power of two from 512 on (after a user block,
 #: as in a MATLAB v7.3 file).
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from encspeed_cli.errors import InputError
-from encspeed_cli.io import common
 from encspeed_cli.capture import Blocks
+from encspeed_cli.errors import InputError
 from encspeed_cli.files import atomic_output
-from encspeed_cli.io.common import TRUTH_GROUP, LazyArray, build_capture
-from encspeed_cli.io.common import has_hdf5_signature
+from encspeed_cli.io import common
+from encspeed_cli.io.common import (CORRUPT, TRUTH_GROUP, LazyArray, build_capture,
+                                    has_hdf5_signature)
 
 
 def is_hdf5(head: bytes) -> bool:
@@ -59,7 +59,7 @@ def read_hdf5(path: str):
                     attrs[name] = _attrs(obj)
 
             f.visititems(visit)
-    except Exception as exc:
+    except (*CORRUPT, RuntimeError) as exc:  # h5py: RuntimeError for broken structures
         raise InputError(f"{path}: not a readable HDF5 file ({exc}); check that it was "
                          f"written completely") from None
     capture = build_capture(path, arrays, scalars, attrs)

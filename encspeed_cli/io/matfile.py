@@ -10,7 +10,8 @@ from encspeed_cli.errors import InputError
 from encspeed_cli.io import common
 from encspeed_cli.capture import Blocks
 from encspeed_cli.files import atomic_output
-from encspeed_cli.io.common import TRUTH_GROUP, LazyArray, build_capture, has_hdf5_signature
+from encspeed_cli.io.common import (CORRUPT, TRUTH_GROUP, LazyArray, build_capture,
+                                    has_hdf5_signature)
 
 _V73_SKIP = ("#refs#", "#subsystem#")
 
@@ -39,10 +40,11 @@ def read_mat(path: str):
     if is_v73(path):
         return _read_v73(path)
     import scipy.io
+    from scipy.io.matlab import MatReadError
 
     try:
         content = scipy.io.loadmat(path, squeeze_me=False, mat_dtype=False)
-    except Exception as exc:  # scipy raises many types for damaged files
+    except (*CORRUPT, MatReadError) as exc:  # scipy raises many types for damaged files
         raise InputError(f"{path}: not a readable MAT-file ({type(exc).__name__}: "
                          f"{str(exc).splitlines()[0] if str(exc) else 'damaged'}); "
                          f"check that it was written completely") from None
@@ -75,7 +77,7 @@ def _read_v73(path: str):
         f = h5py.File(path, "r")
         with _closing_unless_lazy(f) as lazy:
             for name, obj in f.items():
-                if name in _V73_SKIP:
+                if name in _V73_SKIP or obj is None:  # None: a dangling link
                     continue
                 if isinstance(obj, h5py.Group):
                     if name == TRUTH_GROUP:
@@ -95,7 +97,7 @@ def _read_v73(path: str):
                     arrays[name] = np.asarray(obj[()]).T
     except InputError:
         raise
-    except Exception as exc:
+    except (*CORRUPT, RuntimeError) as exc:  # h5py: RuntimeError for broken structures
         raise InputError(f"{path}: not a readable MAT-file v7.3 ({exc}); check that it was "
                          f"written completely") from None
     capture = build_capture(path, arrays, scalars)

@@ -15,7 +15,7 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.capture import Column
-from encspeed_cli.io.common import ZIP_SIGNATURE, build_capture
+from encspeed_cli.io.common import CORRUPT, ZIP_SIGNATURE, build_capture
 
 _RATE = re.compile(r"^\s*([0-9.]+)\s*([kMG]?)(?:Hz)?\s*$", re.IGNORECASE)
 _SCALE = {"": 1.0, "k": 1e3, "m": 1e6, "g": 1e9}
@@ -30,7 +30,7 @@ def parse_samplerate(text: str) -> float:
     """``12 MHz``, ``1 MHz``, ``24 kHz`` or ``48000`` as Hz."""
     m = _RATE.match(text)
     if not m:
-        raise InputError(f"sigrok samplerate {text!r} is not a rate: give --fs HZ")
+        raise InputError(f"sigrok samplerate {text!r} is not a rate: give fs=HZ")
     return float(m.group(1)) * _SCALE[m.group(2).lower()]
 
 
@@ -61,7 +61,12 @@ class _Chunks:
 
     def words(self, i: int) -> np.ndarray:
         if self._cached[0] != i:
-            self._cached = (i, np.frombuffer(self.zip.read(self.names[i]), dtype=self.dtype))
+            try:
+                raw = self.zip.read(self.names[i])
+            except CORRUPT as exc:  # read while scanning: a damaged member shows only now
+                raise InputError(f"{self.zip.filename}: logic chunk {self.names[i]!r} is "
+                                 f"damaged ({exc})") from None
+            self._cached = (i, np.frombuffer(raw, dtype=self.dtype))
         return self._cached[1]
 
     def read(self, a: int, b: int) -> np.ndarray:
@@ -92,7 +97,7 @@ def read_sr(path: str):
     try:
         z = zipfile.ZipFile(path)
         meta = _metadata(z.read("metadata").decode("utf-8", "replace"))
-    except (zipfile.BadZipFile, KeyError, OSError) as exc:
+    except CORRUPT as exc:
         raise InputError(f"{path}: not a readable sigrok .sr file ({exc})") from None
     base = meta.get("capturefile", "logic-1")
     names = sorted((n for n in z.namelist() if n == base or n.startswith(base + "-")),

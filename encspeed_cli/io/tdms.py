@@ -8,7 +8,7 @@ import numpy as np
 from encspeed_cli.errors import InputError
 from encspeed_cli.capture import Column
 from encspeed_cli.files import atomic_output
-from encspeed_cli.io.common import build_capture
+from encspeed_cli.io.common import CORRUPT, build_capture
 
 
 def is_tdms(head: bytes) -> bool:
@@ -49,7 +49,7 @@ def read_tdms(path: str):
                     attrs[name] = {"ts": float(props["wf_increment"])}
     except InputError:
         raise
-    except Exception as exc:
+    except CORRUPT as exc:
         raise InputError(f"{path}: not a readable TDMS file ({exc}); check that it was written "
                          f"completely") from None
     capture = build_capture(path, arrays, scalars, attrs)
