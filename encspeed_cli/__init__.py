@@ -19,7 +19,7 @@ _LAZY = {
     "detect": ("encspeed_cli.pulses", "detect"),
     "Settings": ("encspeed_cli.analysis", "Settings"),
     "estimate_capture": ("encspeed_cli.analysis", "estimate_capture"),
-    "estimate_edges": ("encspeed_cli.estimators", "estimate_edges"),
+    "estimate_edges": ("encspeed_cli.estimators.bank", "estimate_edges"),
     "METHODS": ("encspeed_cli.estimators", "METHODS"),
     "paper_bound": ("encspeed_cli.bounds", "paper_bound"),
     "sampled_bound": ("encspeed_cli.bounds", "sampled_bound"),

@@ -15,7 +15,7 @@ import numpy as np
 from encspeed_cli import bounds
 from encspeed_cli.capture import Capture
 from encspeed_cli.errors import InputError
-from encspeed_cli.estimators import Bank
+from encspeed_cli.estimators.bank import Bank
 from encspeed_cli.estimators.base import Accumulator
 from encspeed_cli.pulses import EDGES_PER_PULSE, Decimator, Pulses, choose_channel, scan
 from encspeed_cli.quality import Quality

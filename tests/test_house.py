@@ -179,3 +179,13 @@ def test_the_project_stands_alone(word):
             and os.path.isfile(os.path.join(ROOT, f)) and f != "tests/test_house.py"
             and word.encode() in open(os.path.join(ROOT, f), "rb").read()]
     assert hits == []
+
+
+def test_help_imports_no_numpy():
+    """``encspeed --help`` reads the method and format tables without importing numpy."""
+    import subprocess
+    import sys
+
+    code = "import sys, encspeed_cli.cli; print('numpy' in sys.modules)"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert r.stdout.strip() == "False", r.stderr

@@ -18,6 +18,7 @@ from encspeed_cli.cli.options import (DURATION, METHOD, POSITIVE, PUL, UNITS, Cl
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators import METHODS
 from encspeed_cli.io import names as format_names
+from encspeed_cli.io import writable_extensions
 
 
 @click.group(cls=Cli, context_settings={"help_option_names": ["-h", "--help"]},
@@ -107,7 +108,7 @@ def estimate(capture, conditioning, rate, units, fmt, output, force, series, plo
                  show_default=True, help="Largest spike, V."),
     click.option("--mat-version", type=click.Choice(["5", "7.3"]), default="5",
                  show_default=True, help="MAT-file version of a .mat capture."),
-    click.option("--ext", type=click.Choice([".mat", ".csv", ".h5", ".hdf5"]), default=".mat",
+    click.option("--ext", type=click.Choice(writable_extensions()), default=".mat",
                  show_default=True, help="Format of the files of a --voltages folder."),
     click.option("--quadrature", is_flag=True,
                  help="Channels A, B and Z of a quadrature encoder (the shaft may reverse)."),

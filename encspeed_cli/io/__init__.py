@@ -97,6 +97,11 @@ def extensions() -> list[str]:
     return [ext for fmt in FORMATS for ext in fmt.extensions]
 
 
+def writable_extensions() -> list[str]:
+    """Every extension the simulator can write."""
+    return [ext for fmt in FORMATS if fmt.writer for ext in fmt.extensions]
+
+
 def format_for(path: str) -> Format:
     """The format of ``path`` by its extension (case-insensitive)."""
     ext = os.path.splitext(path)[1].lower()
