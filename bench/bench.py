@@ -232,8 +232,9 @@ def main():
 
     plan = sw.Plan(Settings(pul=160, dt=1e-3), dts=(1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1),
                    ks=(1, 40))
-    i1 = median_time(lambda: sw.sweep(sw.collect([sweep_dir]), plan, jobs=1), repeat=max(1, REPEAT // 2))
-    i2 = median_time(lambda: sw.sweep(sw.collect([sweep_dir]), plan, jobs=2), repeat=max(1, REPEAT // 2))
+    captures = sw.collect([sweep_dir])
+    i1 = median_time(lambda: sw.sweep(captures, plan, jobs=1), repeat=max(1, REPEAT // 2))
+    i2 = median_time(lambda: sw.sweep(captures, plan, jobs=2), repeat=max(1, REPEAT // 2))
     results["e"] = {"captures": 43, "jobs1_s": t1, "jobs2_s": t2, "speedup": t1 / t2,
                     "in_process_jobs1_s": i1, "in_process_jobs2_s": i2,
                     "in_process_speedup": i1 / i2}

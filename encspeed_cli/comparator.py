@@ -1,4 +1,5 @@
-"""The hysteresis comparator and sub-sample threshold crossings (docs/method.md §1).
+"""The hysteresis comparator, glitch merge and sub-sample threshold crossings
+(docs/method.md §1.2, §1.4, §1.6).
 
 A :class:`Comparator` is fed chunks of raw samples in order and returns the switches that
 became final, merging glitches; :func:`channel_comparator` sets one up from a channel's state

@@ -1,4 +1,4 @@
-"""State levels of a two-level trace, in its raw units (docs/method.md §1).
+"""State levels of a two-level trace, in its raw units (docs/method.md §1.1).
 
 The low and high levels come from a histogram, as MATLAB's ``statelevels`` (``mode``); the
 noise around them sets the default hysteresis. One pass over the samples for integer data of

@@ -1,4 +1,4 @@
-"""From a channel to edge sample indices (docs/method.md §1), in chunks.
+"""From a channel to edge sample indices (docs/method.md §1.3-1.5), in chunks.
 
 :func:`scan` runs one channel through its state levels (:mod:`~encspeed_cli.levels`), a
 hysteresis comparator (:mod:`~encspeed_cli.comparator`) and edge selection, feeding the edges

@@ -1,4 +1,5 @@
-"""Data-quality diagnostics of an edge stream, computed chunk by chunk during the scan.
+"""Data-quality diagnostics of an edge stream (docs/method.md §6), computed chunk by chunk
+during the scan.
 
 * **duty cycle**: high time over period, from every switch of the comparator;
 * **suspected missed pulses**: an interval at least 1.5 times the median of the 8 before it

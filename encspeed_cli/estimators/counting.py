@@ -20,7 +20,7 @@ from encspeed_cli.estimators.base import (EMPTY, Estimates, floor_, sampled_leng
 
 
 class FixedTime:
-    """M method: ``Nep_j * omega_lim`` over windows ``[jD, (j+1)D)``, known at ``(j+1)D``.
+    """M method (docs/method.md §2.1): ``Nep_j * omega_lim`` over windows ``[jD, (j+1)D)``, known at ``(j+1)D``.
 
     Notes
     -----
@@ -54,7 +54,7 @@ class FixedTime:
 
 
 class Intervals:
-    """Fixed-space and period: one estimate per pair of consecutive edges, known at the later.
+    """Fixed-space and period (docs/method.md §2.2, §2.3): one estimate per pair of consecutive edges, known at the later.
 
     Notes
     -----
@@ -89,7 +89,8 @@ class Intervals:
 
 
 class ChangeTicks:
-    """S method (Tsuji et al. 2009, the paper's eq. 18) and M/T method (Ohmae 1982).
+    """S method (Tsuji et al. 2009, the paper's eq. 18) and M/T method (Ohmae 1982), docs/method.md
+    §2.5, §2.6.
 
     Notes
     -----

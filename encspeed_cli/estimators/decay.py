@@ -1,4 +1,5 @@
-"""Honest zero speed: an estimate that cannot stay frozen while no pulse arrives.
+"""Honest zero speed (docs/method.md §5): an estimate that cannot stay frozen while no pulse
+arrives.
 
 Every estimator but fixed-time reports only when pulses come; when the shaft slows down or
 stops its last value would stand. In honest mode, at every tick (sample iD) at which the next

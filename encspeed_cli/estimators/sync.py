@@ -4,7 +4,7 @@ A clock restarts at every synchronising pulse and at every tick it makes. Window
 ``[s_j, s_j + D]`` (closed at both ends); the next synchronising pulse ``s_{j+1}`` is the
 first pulse at or after ``s_j + D``. ``Nep`` counts the pulses in the window and ``Ndt`` the
 ticks in ``(s_j, s_{j+1}]``, i.e. ``floor((s_{j+1} - s_j) / D)``. One estimate per cycle,
-known at ``s_{j+1}``; the cycle before the first pulse is warm-up (docs/method.md §2).
+known at ``s_{j+1}``; the cycle before the first pulse is warm-up (docs/method.md §2.4).
 Its bounds (docs/method.md §3) stand at the end of this module.
 """
 

@@ -1,4 +1,5 @@
-"""The registry of capture formats and the one entry point, :func:`read_capture`.
+"""The registry of capture formats and the one entry point, :func:`read_capture`
+(docs/method.md §7).
 
 Every format is one row of :data:`FORMATS`: its name and title, its extensions, and by
 function name in its module a cheap signature check (``is_<fmt>(head)`` on the first bytes of

@@ -12,7 +12,7 @@ import numpy as np
 from encspeed_cli.capture import Capture, Channel, Column, chunks
 from encspeed_cli.errors import InputError
 
-#: Names of a scalar sample rate in Hz, and of a scalar sample period in s (docs/method.md).
+#: Names of a scalar sample rate in Hz, and of a scalar sample period in s (docs/method.md §7).
 RATE_NAMES = ("fs", "Fs", "sample_rate", "sampling_rate", "samplerate")
 PERIOD_NAMES = ("ts", "Ts", "sample_period")
 #: Names of a time vector.
