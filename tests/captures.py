@@ -7,6 +7,12 @@ import numpy as np
 FS = 10_000.0
 
 
+def square(n=2000, period=100, duty=0.5, low=0.0, high=5.0, shift=10):
+    """A clean square wave (volts): high where ``(i + shift) % period < duty * period``."""
+    i = np.arange(n)
+    return np.where(((i + shift) % period) < duty * period, high, low).astype(np.float64)
+
+
 def trace(n=20_000, period=37.3, seed=0, noise=0.05):
     """A noisy 0/5 V pulse train (volts, float64) with a known number of rising edges."""
     rng = np.random.default_rng(seed)
