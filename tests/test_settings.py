@@ -1,0 +1,42 @@
+"""settings.py: one frozen record, checked once."""
+
+import dataclasses
+
+import pytest
+
+from encspeed_cli.errors import InputError
+from encspeed_cli.estimators import METHODS
+from encspeed_cli.settings import Settings
+
+
+def test_methods_parsed_once_in_order():
+    assert Settings(pul=160, dt=1e-3).methods == METHODS
+    assert Settings(pul=160, dt=1e-3, methods="mt,period,mt").methods == ("mt", "period")
+    assert Settings(pul=160, dt=1e-3, methods=["sync-harmonic"]).methods == ("sync-harmonic",)
+
+
+def test_frozen_and_replace_checks_again():
+    s = Settings(pul=160, dt=1e-3, threshold="auto", min_pulse=None)
+    assert s.threshold is None and s.min_pulse == 0.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.k = 4
+    assert s.replace(k=4).k == 4 and s.k == 1
+    with pytest.raises(InputError, match="k must be a positive integer"):
+        s.replace(k=0)
+
+
+@pytest.mark.parametrize("changes,match", [
+    ({"pul": 0}, "pul must be a positive integer"),
+    ({"pul": 1.5}, "pul must be a positive integer"),
+    ({"dt": 0}, "dt must be positive"),
+    ({"methods": "mt,nope"}, "unknown method nope"),
+    ({"edge": "up"}, "unknown edge mode"),
+    ({"zero_speed": "lax"}, "zero speed mode"),
+    ({"quadrature": "x3"}, "unknown quadrature mode"),
+    ({"quadrature": "x4", "min_pulse": 1e-3}, "min_pulse= is not available with quadrature="),
+    ({"reference": -1.0}, "reference= must be mt or a positive speed"),
+    ({"reference": "fast"}, "reference= must be mt or a positive speed"),
+])
+def test_refusals_name_the_argument(changes, match):
+    with pytest.raises(InputError, match=match):
+        Settings(**{"pul": 160, "dt": 1e-3, **changes})
