@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from encspeed_cli.bounds import paper_bound, sampled_bound
+from encspeed_cli.bounds import paper_bound, positive_speeds, sampled_bound
 from encspeed_cli.errors import InputError
 from encspeed_cli.units import samples_per
 
@@ -52,8 +52,8 @@ def triangle_errors(pul: int, dt: float, k: int, lo: float, hi: float, accel: fl
     cap = Capture("triangle", [Channel("data", arrays["data"])], fs=scalars["fs"])
     settings = Settings(pul=pul, dt=dt, k=k, methods=["sync-harmonic"], reference="mt",
                         zero_speed="strict")  # the estimator itself, as the paper has it
-    _, _, (run,) = scan_capture(cap, settings, [(dt, k)], keep=True)
-    est = run.bank.estimates()["sync-harmonic"]
+    _, _, (estimation,) = scan_capture(cap, settings, [(dt, k)], keep=True)
+    est = estimation.bank.estimates()["sync-harmonic"]
     grid, angle = shaft_angle(profile, duration, 400_000)
     t1 = est.time[1:] / fs
     t0 = est.time[:-1] / fs  # a cycle starts where the one before ended
@@ -62,8 +62,9 @@ def triangle_errors(pul: int, dt: float, k: int, lo: float, hi: float, accel: fl
     speed = est.speed[1:]
 
     def ratios(true):
-        bound = np.array([max(paper_bound("sync-harmonic", x, run.omega_lim) or 0.0,
-                              sampled_bound("sync-harmonic", x, run.omega_lim, run.D) or 0.0)
+        bound = np.array([max(paper_bound("sync-harmonic", x, estimation.omega_lim) or 0.0,
+                              sampled_bound("sync-harmonic", x, estimation.omega_lim,
+                                            estimation.D) or 0.0)
                           for x in true])
         return np.abs(speed / true - 1) / bound
 
@@ -111,7 +112,7 @@ class AccelStudy:
                 f"{self.lo:g}..{self.hi:g} rev/s, fs {self.fs:g} Hz")
 
 
-def study(pul: int, dt: float, speeds, accels, k: int = 1,
+def study(pul: int, dt: float | None, speeds, accels, k: int | None = 1,
           fs: float = 100_000.0) -> AccelStudy:
     """:func:`triangle_errors` for each acceleration, and the answers.
 
@@ -120,11 +121,12 @@ def study(pul: int, dt: float, speeds, accels, k: int = 1,
     pul : int
     dt : float
         s, a whole number of samples at ``fs``.
-    speeds : sequence of float
+    speeds : str or sequence of float
         rev/s: the sweep runs over their range.
-    accels : sequence of float
-        rev/s^2; those not positive are left out.
-    k : int
+    accels : str or sequence of float
+        rev/s^2 (``a,b,c`` as text); those not positive are left out.
+    k : int, optional
+        Default 1.
     fs : float
         Hz.
 
@@ -132,9 +134,12 @@ def study(pul: int, dt: float, speeds, accels, k: int = 1,
     -------
     AccelStudy
     """
-    speeds = [float(w) for w in speeds]
-    if not speeds or min(speeds) <= 0:
-        raise InputError("speeds must be positive rev/s")
+    from encspeed_cli.units import parse_range
+
+    if dt is None:
+        raise InputError("accel=True needs dt=")
+    speeds, k = positive_speeds(speeds), k or 1
+    accels = parse_range(accels, "accels") if isinstance(accels, str) else accels
     samples_per(dt, 1 / fs, "dt")
     lo, hi = min(speeds), max(speeds)
     rows = [triangle_errors(pul, dt, k, lo, hi, a, fs) for a in sorted(a for a in accels if a > 0)]

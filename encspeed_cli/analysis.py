@@ -81,26 +81,6 @@ def make_estimation(fs: float, settings: Settings, dt: float, k: int, keep: bool
     return Estimation(dt, k, D, omega_lim, bank, Decimator(k))
 
 
-def quadrature_channels(capture: Capture, settings: Settings):
-    """Channels A, B and (optional) Z: as given, else by name, else the two most pulse-like."""
-    from encspeed_cli.pulses import pulse_likeness
-    from encspeed_cli.quadrature import find_channels
-
-    names = [c.name for c in capture.channels]
-    guess_a, guess_b, guess_z = find_channels(names)
-    a = settings.channel_a if settings.channel_a is not None else guess_a
-    b = settings.channel_b if settings.channel_b is not None else guess_b
-    if a is None or b is None:
-        if len(names) < 2:
-            raise InputError(f"{capture.path}: quadrature needs two channels, A and B; the "
-                             f"capture has {len(names)}")
-        ranked = sorted(range(len(names)), key=lambda i: pulse_likeness(capture.channels[i]),
-                        reverse=True)
-        a, b = names[ranked[0]], names[ranked[1]]
-    z = settings.channel_z if settings.channel_z is not None else guess_z
-    return capture.channel(a), capture.channel(b), (capture.channel(z) if z is not None else None)
-
-
 def mt_whole(count: int, first: int, last: int, fs: float, angle: float) -> float:
     """Mean speed from the first to the last edge, rev/s (``angle`` rev between edges)."""
     if count < 2:
@@ -111,10 +91,11 @@ def mt_whole(count: int, first: int, last: int, fs: float, angle: float) -> floa
 def _scan_pulses(capture: Capture, settings: Settings, sinks, direction) -> Pulses:
     """The one pass over the samples: single channel or quadrature, feeding ``sinks``."""
     if settings.quadrature:
-        from encspeed_cli.quadrature import scan_quadrature
+        from encspeed_cli.quadrature import quadrature_channels, scan_quadrature
 
-        a, b, z = quadrature_channels(capture, settings)
-        name = a.name
+        a, b, z = quadrature_channels(capture, settings.channel_a, settings.channel_b,
+                                      settings.channel_z)
+        name = f"{a.name}+{b.name}"
         pulses = scan_quadrature(a, b, z, settings.quadrature, settings.threshold,
                                  settings.hysteresis, sinks, direction, pul=settings.pul)
     else:
@@ -128,7 +109,7 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction) -> Puls
     if pulses.count < 2:
         raise InputError(
             f"{capture.path}: channel {name!r} has {pulses.count} "
-            f"{settings.edge} edge(s) between {pulses.low:.3g} V and {pulses.high:.3g} V: "
+            f"{settings.mode} edge(s) between {pulses.low:.3g} V and {pulses.high:.3g} V: "
             f"check channel= and threshold=")
     return pulses
 
@@ -180,6 +161,15 @@ def _reference(settings: Settings, ref_bank, pulses: Pulses, fs: float, angle: f
         return Reference("sync-harmonic", settings.reference_dt, stats.mean)
     return Reference("mt-whole", None, mt_whole(pulses.count, pulses.first, pulses.last, fs,
                                                 angle))
+
+
+def conditioning_block(pulses: Pulses, settings: Settings) -> dict:
+    """The ``conditioning`` block of the JSON reports: levels, threshold and hysteresis (V),
+    the edge mode, the glitch length (s) and the glitches merged."""
+    p = pulses
+    return {"low_v": p.low, "high_v": p.high, "threshold_v": p.threshold,
+            "hysteresis_v": p.hysteresis, "edge": p.edge,
+            "min_pulse_s": settings.min_pulse or None, "glitches_rejected": p.glitches}
 
 
 def summarize(method: str, stats: Accumulator, reference: float, omega_lim: float,
@@ -245,10 +235,7 @@ class EstimateResult:
             "fs_hz": c.fs, "fs_source": c.fs_source, "duration_s": c.n / c.fs,
             "edges": p.count, "edges_used": self.edges_used,
             "pul": s.pul, "k": s.k, "dt_s": s.dt, "omega_lim_rev_s": self.omega_lim,
-            "conditioning": {"low_v": p.low, "high_v": p.high, "threshold_v": p.threshold,
-                             "hysteresis_v": p.hysteresis, "edge": p.edge,
-                             "min_pulse_s": s.min_pulse or None, "glitches_rejected": p.glitches,
-                             "subsample": s.subsample},
+            "conditioning": {**conditioning_block(p, s), "subsample": s.subsample},
             "reference": self.reference.as_dict(),
             "quality": p.quality or None,
             "quadrature": p.quadrature,
@@ -327,19 +314,15 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
     capture = open_capture(source, fs, ts)
     settings = Settings(pul=pul or 1, dt=1.0, reference="mt", **conditioning)
     pulses, _, _ = scan_capture(capture, settings, [])
-    chosen = choose_channel(capture, settings.channel)
-    rate = (pulses.count - 1) * capture.fs / float(pulses.last - pulses.first)
+    chosen = capture.channel(pulses.channel)
+    rate = mt_whole(pulses.count, pulses.first, pulses.last, capture.fs, 1.0)  # edges per s
     doc = {
         "schema": "encspeed.info/1", "capture": capture.path, "fs_hz": capture.fs,
         "fs_source": capture.fs_source, "duration_s": capture.n / capture.fs,
         "samples": capture.n,
         "channels": [{"name": c.name, "dtype": str(c.raw.dtype), "gain": c.gain,
                       "offset": c.offset, "samples": int(c.raw.size)} for c in capture.channels],
-        "channel": pulses.channel,
-        "conditioning": {"low_v": pulses.low, "high_v": pulses.high,
-                         "threshold_v": pulses.threshold, "hysteresis_v": pulses.hysteresis,
-                         "edge": pulses.edge, "min_pulse_s": settings.min_pulse or None,
-                         "glitches_rejected": pulses.glitches},
+        "channel": pulses.channel, "conditioning": conditioning_block(pulses, settings),
         "edges": pulses.count, "edge_rate_hz": rate, "pul": pul,
         "quality": {k: v for k, v in pulses.quality.items() if pul or k != "pitch_error"},
         "speed_rev_s": rate / (pul * pulses.edges_per_pulse) if pul else None,

@@ -67,8 +67,9 @@ def sampled_bound(method: str, speed: float, omega_lim: float, D: int) -> float 
     Returns
     -------
     float or None
-        None where the method gives no estimate at that speed (fixed-space above one pulse
-        per dt) or the pulses are shorter than a sample.
+        None where the method gives no estimate at that speed at any phase, or the pulses are
+        shorter than a sample. (Above one pulse per dt fixed-space has a bound: an interval
+        that holds a tick gives omega_lim.)
 
     Notes
     -----
@@ -193,7 +194,7 @@ class BoundsTable:
                 f"omega_lim {self.omega_lim:.4g} rev/s, fs {self.fs:g} Hz")
 
 
-def bounds_over(pul: int, dt: float, speeds, k: int = 1, methods="all",
+def bounds_over(pul: int, dt: float | None, speeds, k: int | None = 1, methods="all",
                 fs: float = 100_000.0, edges_per_pulse: int = 1) -> BoundsTable:
     """Every asked method's paper and sampled bound at each speed.
 
@@ -203,9 +204,10 @@ def bounds_over(pul: int, dt: float, speeds, k: int = 1, methods="all",
         Pulses per revolution.
     dt : float
         Estimator sampling time, s (a whole number of samples at ``fs``).
-    speeds : sequence of float
-        rev/s, positive.
-    k : int
+    speeds : str or sequence of float
+        rev/s, positive (``start:stop:step`` or ``a,b,c`` as text).
+    k : int, optional
+        Default 1.
     methods : str or sequence of str
         ``"all"``, a comma list or names.
     fs : float
@@ -219,7 +221,9 @@ def bounds_over(pul: int, dt: float, speeds, k: int = 1, methods="all",
     """
     from encspeed_cli.estimators import parse_methods
 
-    speeds = _positive_speeds(speeds)
+    if dt is None:
+        raise InputError("give dt= (or target= to choose one)")
+    speeds, k = positive_speeds(speeds), k or 1
     D = samples_per(dt, 1.0 / fs, "dt")
     limit = omega_lim(pul, k, dt, edges_per_pulse)
     names = parse_methods(methods)
@@ -228,7 +232,12 @@ def bounds_over(pul: int, dt: float, speeds, k: int = 1, methods="all",
                        segment_edges(min(speeds), max(speeds), limit))
 
 
-def _positive_speeds(speeds) -> list[float]:
+def positive_speeds(speeds) -> list[float]:
+    """Speeds given as ``start:stop:step``, ``a,b,c`` or a sequence, checked positive, rev/s."""
+    if isinstance(speeds, str):
+        from encspeed_cli.units import parse_range
+
+        speeds = parse_range(speeds, "speeds")
     speeds = [float(w) for w in speeds]
     if not speeds or not all(w > 0 for w in speeds):
         raise InputError("speeds must be positive rev/s")
@@ -258,15 +267,17 @@ class Design:
         return min(self.candidates, key=lambda r: r["delay_s"]) if self.candidates else None
 
 
-def parse_target(text: str) -> float:
-    """A target error: ``1%`` or ``0.01`` as the fraction 0.01."""
+def parse_target(text) -> float:
+    """A target error: ``1%`` or ``0.01`` (or the number 0.01) as the fraction 0.01."""
+    if not isinstance(text, str):
+        return float(text)
     try:
         return float(text.rstrip("%")) / (100 if text.endswith("%") else 1)
     except ValueError:
         raise InputError(f"target {text!r} is not an error: write it like 1% or 0.01") from None
 
 
-def design(pul: int, speeds, target: float, fs: float, ks=None) -> Design:
+def design(pul: int, speeds, target, fs: float = 100_000.0, ks=None) -> Design:
     """The smallest dt, for each k, that keeps sync-harmonic under ``target`` on the range of
     ``speeds``.
 
@@ -274,14 +285,14 @@ def design(pul: int, speeds, target: float, fs: float, ks=None) -> Design:
     ----------
     pul : int
         Pulses per revolution.
-    speeds : sequence of float
+    speeds : str or sequence of float
         Speeds, rev/s: their range ``lo..hi`` counts.
-    target : float
-        Largest relative error allowed (0.01 for 1 %), by both the paper's and the sampled
-        bound.
+    target : float or str
+        Largest relative error allowed (0.01, or ``"1%"``), by both the paper's and the
+        sampled bound.
     fs : float
         Sample rate, Hz (dt is a whole number of samples).
-    ks : iterable of int, optional
+    ks : int or iterable of int, optional
         The decimations to try (default: every divisor of ``pul``).
 
     Returns
@@ -299,14 +310,15 @@ def design(pul: int, speeds, target: float, fs: float, ks=None) -> Design:
     so either ``lo / omega_lim >= M`` (high) or ``omega_lim / hi >= M`` (low); the sampled
     bound then decides among the dt next to those limits.
     """
-    speeds = _positive_speeds(speeds)
+    speeds, target = positive_speeds(speeds), parse_target(target)
     lo, hi = min(speeds), max(speeds)
     if not lo < hi:
         raise InputError(f"speeds needs 0 < lo < hi, got {lo:g}..{hi:g} rev/s")
     if not 0 < target < 1:
-        raise InputError(f"target must be a fraction below 100 %, got {target:g}")
+        raise InputError(f"target must be below 100 %, got {target * 100:g} %")
     M = math.ceil((1 / target - 1) / 2)
-    ks = list(ks) if ks else [d for d in range(1, pul + 1) if pul % d == 0]
+    ks = [ks] if isinstance(ks, int) else list(ks) if ks else \
+        [d for d in range(1, pul + 1) if pul % d == 0]
     found = [_smallest_dt(k_, pul, lo, hi, target, M, 1.0 / fs) for k_ in ks]
     return Design(pul, lo, hi, target, fs, [f for f in found if f is not None])
 

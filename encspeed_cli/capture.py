@@ -7,7 +7,7 @@ is a trace made block by block (the simulator's) for writers that can stream it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -61,9 +61,6 @@ class Column:
     def __array__(self, dtype=None, copy=None):
         out = np.asarray(self._read(0, self.n))
         return out if dtype is None else out.astype(dtype)
-
-    def astype(self, dtype):
-        return np.asarray(self).astype(dtype)
 
     def chunks(self, size: int):
         """(offset, samples) in order, ``size`` samples at a time."""
@@ -166,7 +163,8 @@ class Capture:
         return 1.0 / self.fs
 
     def with_rate(self, fs: float | None = None, ts: float | None = None) -> "Capture":
-        """Apply ``fs``/``ts`` (Hz, s) if given, and insist that a sample rate is known.
+        """This capture with ``fs``/``ts`` (Hz, s) applied if given (a copy), insisting that a
+        sample rate is known.
 
         Raises
         ------
@@ -174,9 +172,9 @@ class Capture:
             When neither the user nor the file gives a sample rate.
         """
         if fs is not None:
-            self.fs, self.fs_source = float(fs), "--fs"
-        elif ts is not None:
-            self.fs, self.fs_source = 1.0 / float(ts), "--ts"
+            return replace(self, fs=float(fs), fs_source="--fs").with_rate()
+        if ts is not None:
+            return replace(self, fs=1.0 / float(ts), fs_source="--ts").with_rate()
         if self.fs is None:
             raise InputError(
                 f"{self.path}: no sample rate in the file (no fs, ts or time vector): "

@@ -52,6 +52,13 @@ def write_text(path: str, text: str) -> None:
         f.write(text)
 
 
+def write_json(path: str, doc, indent: int = 1, sort_keys: bool = False) -> None:
+    """Write a JSON document atomically, with a final newline."""
+    import json
+
+    write_text(path, json.dumps(doc, indent=indent, sort_keys=sort_keys) + "\n")
+
+
 def extension(path: str) -> str:
     """The lower-case extension of ``path``, with its dot (``""`` when none)."""
     return os.path.splitext(path)[1].lower()

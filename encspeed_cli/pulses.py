@@ -18,10 +18,8 @@ from encspeed_cli.capture import Capture, Channel, chunks
 from encspeed_cli.comparator import SUBSAMPLE_LOOKBACK, channel_comparator, crossings, transitions
 from encspeed_cli.errors import InputError
 from encspeed_cli.levels import measure_levels
+from encspeed_cli.modes import EDGE_MODES, EDGES_PER_PULSE
 
-EDGE_MODES = ("rising", "falling", "both")
-#: Edges (or quadrature events, for x1, x2, x4) per encoder slot.
-EDGES_PER_PULSE = {"rising": 1, "falling": 1, "both": 2, "x1": 1, "x2": 2, "x4": 4}
 #: Samples from the start that decide which channel is the most pulse-like.
 LIKENESS_SAMPLES = 1 << 20
 #: Edges kept in :attr:`Pulses.head` for figures.

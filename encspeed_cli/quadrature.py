@@ -18,13 +18,12 @@ import re
 
 import numpy as np
 
-from encspeed_cli.capture import Channel, chunks
+from encspeed_cli.capture import Capture, Channel, chunks
 from encspeed_cli.comparator import channel_comparator
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators.base import Estimates
-from encspeed_cli.pulses import EdgeTally, Pulses
-
-MODES = {"x1": 4, "x2": 2, "x4": 1}  # x4 steps per event
+from encspeed_cli.modes import STEPS_PER_EVENT as MODES  # x4 steps per event
+from encspeed_cli.pulses import EdgeTally, Pulses, pulse_likeness
 
 
 class Decoder:
@@ -154,6 +153,34 @@ def find_channels(names: list[str]) -> tuple[str | None, str | None, str | None]
     """A, B and Z channel names guessed from their names (``A``, ``XA``, ``enc_a``, ...)."""
     pick = lambda rx: next((n for n in names if rx.search(n)), None)  # noqa: E731
     return pick(_A), pick(_B), pick(_Z)
+
+
+def quadrature_channels(capture: Capture, a=None, b=None, z=None):
+    """Channels A, B and (optional) Z: as given (name or index), else found by name, else
+    (A and B only) the most pulse-like of the channels not already taken.
+
+    Raises
+    ------
+    InputError
+        Fewer than two channels, or A and B the same channel.
+    """
+    names = [c.name for c in capture.channels]
+    guess_a, guess_b, guess_z = find_channels(names)
+    a = capture.channel(a).name if a is not None else guess_a
+    b = capture.channel(b).name if b is not None else guess_b
+    if a is None or b is None:
+        if len(names) < 2:
+            raise InputError(f"{capture.path}: quadrature needs two channels, A and B; the "
+                             f"capture has {len(names)}")
+        ranked = sorted((n for n in names if n not in (a, b)),
+                        key=lambda n: pulse_likeness(capture.channel(n)), reverse=True)
+        a = a if a is not None else ranked.pop(0)
+        b = b if b is not None else ranked.pop(0)
+    if a == b:
+        raise InputError(f"{capture.path}: channels A and B are both {a!r}: give two "
+                         f"different channels (channel_a=, channel_b=)")
+    z = z if z is not None else guess_z
+    return capture.channel(a), capture.channel(b), (capture.channel(z) if z is not None else None)
 
 
 def scan_quadrature(a: Channel, b: Channel, z: Channel | None = None, mode: str = "x4",

@@ -105,7 +105,7 @@ def regress(folder: str, update: bool = False) -> tuple[list, dict]:
             with open(expected_path) as f:
                 expected = json.load(f).get("cases", {})
         except (OSError, ValueError) as exc:
-            raise InputError(f"{expected_path}: unreadable ({exc}); run regress --update") from None
+            raise InputError(f"{expected_path}: unreadable ({exc}); rewrite it with update=True") from None
     results, drift = {}, []
     for case in cases:
         name = case.get("name") or f"{case.get('capture')}@{case.get('dt')}/k{case.get('k', 1)}"
@@ -115,8 +115,8 @@ def regress(folder: str, update: bool = False) -> tuple[list, dict]:
     for name in sorted(set(expected) - set(results)):
         drift.append((name, "(case)", "present", "removed"))
     if update:
-        from encspeed_cli.files import write_text
+        from encspeed_cli.files import write_json
 
-        write_text(expected_path, json.dumps({"schema": SCHEMA, "rel_tol": rel_tol,
-                                              "cases": results}, indent=1, sort_keys=True) + "\n")
+        write_json(expected_path, {"schema": SCHEMA, "rel_tol": rel_tol, "cases": results},
+                   sort_keys=True)
     return drift, results

@@ -6,10 +6,7 @@ from dataclasses import dataclass, field, fields
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators import METHODS, parse_methods
-from encspeed_cli.pulses import EDGE_MODES
-
-ZERO_SPEED_MODES = ("honest", "strict")
-QUADRATURE_MODES = ("x1", "x2", "x4")
+from encspeed_cli.modes import EDGE_MODES, QUADRATURE_MODES, ZERO_SPEED_MODES
 
 
 @dataclass(frozen=True)

@@ -18,16 +18,15 @@ The model, stage by stage:
 
 from __future__ import annotations
 
-import json
 import math
 import os
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
 from encspeed_cli.capture import Blocks
 from encspeed_cli.errors import InputError
-from encspeed_cli.files import write_text
+from encspeed_cli.files import write_json
 from encspeed_cli.profiles import ANGLE_POINTS, motor_speed, shaft_angle, speed_profile
 
 ADC_BITS = 12
@@ -62,11 +61,8 @@ class Model:
 
     def ideal(self) -> "Model":
         """The same capture with every imperfection off."""
-        return Model(pul=self.pul, fs_hz=self.fs_hz, duration_s=self.duration_s,
-                     profile=self.profile, voltage_v=self.voltage_v, pitch_error=0.0,
-                     duty=0.5, ripple=0.0, missed=0.0, rise_time_s=0.0, noise_v=0.0,
-                     spikes_per_s=0.0, low_v=self.low_v, high_v=self.high_v, adc=False,
-                     seed=self.seed, quadrature=self.quadrature)
+        return replace(self, pitch_error=0.0, duty=0.5, ripple=0.0, missed=0.0,
+                       rise_time_s=0.0, noise_v=0.0, spikes_per_s=0.0, adc=False)
 
 
 def _transitions(model: Model, theta_at, rng, pitch):
@@ -91,7 +87,14 @@ def _transitions(model: Model, theta_at, rng, pitch):
 #: Samples generated at a time.
 BLOCK = 1 << 21
 def _samples(model: Model) -> int:
-    return int(round(model.duration_s * model.fs_hz))
+    """The capture's length, samples (refused below 2)."""
+    if model.pul < 1 or not model.fs_hz > 0 or not model.duration_s > 0:
+        raise InputError("pul, fs and duration must be positive")
+    n = int(round(model.duration_s * model.fs_hz))
+    if n < 2:
+        raise InputError(f"duration {model.duration_s:g} s at fs {model.fs_hz:g} Hz is {n} "
+                         f"sample(s): a capture needs at least 2")
+    return n
 
 
 def _spikes(rng, n: int, model: Model):
@@ -194,8 +197,6 @@ def simulate_blocks(model: Model):
     ``[seed, stream, block]``: the samples are the same whether the capture is made at once
     or written block by block.
     """
-    if model.pul < 1 or not model.fs_hz > 0 or not model.duration_s > 0:
-        raise InputError("pul, fs and duration must be positive")
     n = _samples(model)
     disc = _Disc(model)
     block = _block_maker(model, disc)
@@ -286,7 +287,7 @@ def write(path: str, model: Model, mat_version: str = "5") -> dict:
                "speed_rev_s_max": float(truth["speed_rev_s"].max()),
                **({"missed_pulses": int(truth["missed_pulses"][0])} if "missed_pulses" in truth
                   else {})}
-    write_text(truth_path(path), json.dumps(sidecar, indent=2) + "\n")
+    write_json(truth_path(path), sidecar, indent=2)
     return sidecar
 
 

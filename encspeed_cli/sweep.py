@@ -82,6 +82,29 @@ class Plan:
         return tuple(self.settings.methods)
 
 
+def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float = 2.0,
+         fs: float | None = None, ts: float | None = None, **conditioning) -> Plan:
+    """A sweep's Plan: every dt (s) and k with the same conditioning and methods.
+
+    Parameters
+    ----------
+    pul : int
+    dts : sequence of float
+        s.
+    ks : sequence of int
+    methods : str or sequence of str
+    reference_dt : float
+        s.
+    fs, ts : float, optional
+        Sample rate (Hz) or period (s) overriding the files'.
+    **conditioning
+        :class:`~encspeed_cli.settings.Settings` fields (``channel``, ``edge``, ...).
+    """
+    settings = Settings(pul=pul, dt=dts[0], methods=methods, reference_dt=reference_dt,
+                        **conditioning)  # its dt is checked here, and not used
+    return Plan(settings, tuple(dts), tuple(ks), fs, ts)
+
+
 def sweep_capture(path: str, plan: Plan) -> list[dict]:
     """The rows of one capture (raises InputError for a bad capture)."""
     from encspeed_cli import analysis
@@ -141,8 +164,8 @@ def _resumed(output: str, captures, plan: Plan) -> dict:
     return {c: rows for c, rows in done.items() if len(rows) == want}
 
 
-def sweep(collection: Collection, plan: Plan, output: str | None = None, jobs: int = 1,
-          resume: bool = False, progress=None) -> SweepResult:
+def sweep(collection: Collection, plan: Plan, output: str | None = None,
+          jobs: int | None = 1, resume: bool = False, progress=None) -> SweepResult:
     """Run a sweep over collected captures.
 
     Parameters
@@ -152,8 +175,8 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None, jobs: i
     plan : Plan
     output : str, optional
         Rows file (.csv, .json, .h5), rewritten atomically after every capture.
-    jobs : int
-        Worker processes (1: in this process).
+    jobs : int or None
+        Worker processes (1: in this process; None: one per core).
     resume : bool
         Keep the rows of ``output`` and skip the captures that have all of theirs.
     progress : callable, optional
@@ -168,15 +191,16 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None, jobs: i
     result.rows = [r for c in complete for r in complete[c]]
     result.resumed = len(complete)
     todo = [c for c in captures if c not in complete]
+    jobs = jobs or os.cpu_count() or 1
 
     def finish(path, rows, error):
         if error is None:
             result.rows.extend(rows)
-            if output:
-                result.rows = _ordered(result.rows, captures, plan.methods)
-                write_rows(output, result.rows, result.failed, result.skipped)
+            result.rows = _ordered(result.rows, captures, plan.methods)
         else:
             result.failed.append((path, error))
+        if output and (result.rows or os.path.exists(output)):
+            write_rows(output, result.rows, result.failed, result.skipped)
         if progress:
             progress(path, error is None)
 

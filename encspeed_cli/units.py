@@ -23,7 +23,7 @@ def parse_duration(text: str, what: str = "duration") -> float:
     text : str
         The duration; a bare number is in seconds.
     what : str
-        The option's name, used in the error message.
+        The argument's name, used in the error message ("" for none: the caller names it).
 
     Returns
     -------
@@ -32,10 +32,11 @@ def parse_duration(text: str, what: str = "duration") -> float:
     """
     m = _DURATION.match(str(text))
     if not m:
-        raise InputError(f"{what} {text!r} is not a duration: write it like 1ms, 10us, 2s or 0.001")
+        raise InputError(f"{what} {text!r} is not a duration: write it like 1ms, 10us, 2s or "
+                         f"0.001".lstrip())
     value = float(m.group(1)) * _SCALE[m.group(2)]
     if not value > 0:
-        raise InputError(f"{what} must be positive, got {text!r}")
+        raise InputError(f"{what} must be positive, got {text!r}".lstrip())
     return value
 
 

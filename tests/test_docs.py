@@ -54,6 +54,7 @@ def run(command: str, cwd) -> str:
     assert args[0] == "encspeed"
     r = subprocess.run([sys.executable, "-m", "encspeed_cli", *args[1:]], capture_output=True,
                        text=True, cwd=cwd, env=dict(os.environ, COLUMNS="132"))
+    assert r.returncode == 0, (command, r.stderr)  # an example shows a command that works
     text = r.stdout + r.stderr
     return "\n".join(line.rstrip() for line in text.rstrip("\n").split("\n"))
 
@@ -62,15 +63,72 @@ def normal(text: str) -> str:
     return "\n".join(line.rstrip() for line in text.split("\n"))
 
 
+#: Docs whose examples are JSON documents (checked below) rather than commands.
+JSON_DOCS = {os.path.join("docs", "schemas.md")}
+
+
 @pytest.mark.parametrize("doc", DOCS)
 def test_examples_print_what_the_docs_show(doc, tmp_path):
     text = open(os.path.join(ROOT, doc)).read()
     found = examples(text)
-    if doc == "README.md":
-        assert len(found) >= 8, "the README's examples are found"
+    assert len(found) >= {"README.md": 8}.get(doc, 0 if doc in JSON_DOCS else 1), \
+        "the doc's examples are found"
     cwd = scratch(tmp_path)
     for command, shown, _ in found:
         assert run(command, cwd) == normal(shown), command
+
+
+#: The command whose output each JSON example of docs/schemas.md shows, by its schema.
+SCHEMA_COMMANDS = {
+    "encspeed.estimate/1": "estimate sample_data/capture_5V.mat --pul 160 --dt 1ms --format json",
+    "encspeed.bounds/1": "bounds --pul 160 --dt 1ms --speeds 2,5 --format json",
+}
+
+
+def like(shown, real, where="") -> list:
+    """Where a JSON example differs from real output. The example may leave things out: keys,
+    rows of a list of methods (matched by method), the tail of a list; numbers are shown to 6
+    significant digits; a string ending in an ellipsis is a prefix."""
+    if isinstance(shown, dict):
+        if not isinstance(real, dict):
+            return [where]
+        return [w for k, v in shown.items() if k != "…"
+                for w in (like(v, real[k], f"{where}.{k}") if k in real else [f"{where}.{k}"])]
+    if isinstance(shown, list):
+        if not isinstance(real, list):
+            return [where]
+        if shown and all(isinstance(x, dict) and "method" in x for x in shown):
+            by = {x.get("method"): x for x in real if isinstance(x, dict)}
+            return [w for x in shown for w in like(x, by.get(x["method"], {}),
+                                                    f"{where}[{x['method']}]")]
+        return [w for i, x in enumerate(shown)
+                for w in (like(x, real[i], f"{where}[{i}]") if i < len(real) else [where])]
+    if isinstance(shown, str) and shown.endswith("…"):
+        return [] if isinstance(real, str) and real.startswith(shown[:-1]) else [where]
+    if isinstance(shown, (int, float)) and not isinstance(shown, bool):
+        ok = isinstance(real, (int, float)) and abs(real - shown) <= 5e-6 * max(abs(real), 1e-300)
+        return [] if ok else [f"{where}: {shown} != {real}"]
+    return [] if shown == real else [f"{where}: {shown!r} != {real!r}"]
+
+
+def test_schema_examples_are_real_output():
+    import json
+
+    text = open(os.path.join(ROOT, "docs", "schemas.md")).read()
+    blocks = [json.loads(b) for b in re.findall(r"^```json\n(.*?)^```", text, re.S | re.M)]
+    checked = 0
+    for doc in blocks:
+        command = SCHEMA_COMMANDS.get(doc.get("schema"))
+        if command:
+            r = subprocess.run([sys.executable, "-m", "encspeed_cli", *shlex.split(command)],
+                               capture_output=True, text=True, cwd=ROOT)
+            assert like(doc, json.loads(r.stdout)) == [], command
+            checked += 1
+        elif "cases" in doc:  # expected.json of sample_data
+            real = json.load(open(os.path.join(ROOT, "sample_data", "expected.json")))
+            assert like(doc, real) == []
+            checked += 1
+    assert checked == 3
 
 
 def test_every_command_and_option_has_help():

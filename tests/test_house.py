@@ -18,7 +18,7 @@ PACKAGE = os.path.join(ROOT, "encspeed_cli")
 #: The layer of each module (by the first two name parts); imports go to the same or a
 #: lower layer. The package's own __init__ (lazy names for notebooks) stands outside.
 LAYERS = {
-    "errors": 0, "units": 0, "files": 0,
+    "errors": 0, "units": 0, "files": 0, "modes": 0,
     "capture": 1,
     "io": 2,
     "levels": 3, "comparator": 3, "estimators": 3,
@@ -31,8 +31,7 @@ LAYERS = {
     "cli": 10, "__main__": 10,
 }
 #: Calls that write a file: they must stand inside ``with atomic_output(...)``.
-WRITERS = {"savefig", "savemat", "savez", "savez_compressed", "save", "savetxt", "TdmsWriter",
-           "write_segment"}
+WRITERS = {"savefig", "savemat", "savez", "savez_compressed", "save", "savetxt", "TdmsWriter"}
 
 
 def modules():
@@ -70,6 +69,12 @@ def layer(module):
 GRAPH = {m: imports(tree, m) for m, _, tree in modules()}
 
 
+def test_the_package_is_read():
+    """The checks below see the whole package (so none of them passes on nothing)."""
+    assert len(GRAPH) > 30 and "encspeed_cli.cli" in GRAPH and "encspeed_cli.io.matfile" in GRAPH
+    assert sum(len(t) for t in GRAPH.values()) > 100
+
+
 def test_every_module_has_a_layer():
     assert [m for m in GRAPH if m != "encspeed_cli" and layer(m) is None] == []
 
@@ -105,14 +110,17 @@ def test_no_import_cycles():
 
 
 def _inside_atomic_output(parents, node):
+    """The name bound by the innermost ``with atomic_output(...) as NAME`` around ``node``
+    (the temporary path or file the writer must be given), or None outside one."""
     while node in parents:
         node = parents[node]
-        if isinstance(node, ast.With) and any(
-                isinstance(item.context_expr, ast.Call) and
-                getattr(item.context_expr.func, "id", getattr(item.context_expr.func, "attr", ""))
-                == "atomic_output" for item in node.items):
-            return True
-    return False
+        if isinstance(node, ast.With):
+            for item in node.items:
+                call = item.context_expr
+                if isinstance(call, ast.Call) and getattr(
+                        call.func, "id", getattr(call.func, "attr", "")) == "atomic_output":
+                    return getattr(item.optional_vars, "id", "?")
+    return None
 
 
 def _writes(call):
@@ -135,9 +143,11 @@ def test_every_output_is_opened_through_atomic_output():
             continue
         parents = {child: node for node in ast.walk(tree) for child in ast.iter_child_nodes(node)}
         for node in ast.walk(tree):
-            if isinstance(node, ast.Call) and _writes(node) and \
-                    not _inside_atomic_output(parents, node):
-                outside.append(f"{m}:{node.lineno}")
+            if isinstance(node, ast.Call) and _writes(node):
+                target = _inside_atomic_output(parents, node)
+                given = getattr(node.args[0], "id", None) if node.args else None
+                if target is None or given != target:  # outside, or not given the temporary
+                    outside.append(f"{m}:{node.lineno}")
     assert outside == []
 
 
@@ -182,10 +192,14 @@ def test_the_project_stands_alone(word):
 
 
 def test_help_imports_no_numpy():
-    """``encspeed --help`` reads the method and format tables without importing numpy."""
+    """``encspeed --help`` and every command's help read the method and format tables
+    without importing numpy."""
     import subprocess
     import sys
 
-    code = "import sys, encspeed_cli.cli; print('numpy' in sys.modules)"
+    code = ("import sys\nfrom click.testing import CliRunner\nfrom encspeed_cli.cli import cli\n"
+            "for args in [['--help']] + [[c, '--help'] for c in cli.commands]:\n"
+            "    assert CliRunner().invoke(cli, args).exit_code == 0\n"
+            "print('numpy' in sys.modules)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert r.stdout.strip() == "False", r.stderr

@@ -14,11 +14,14 @@ import click
 from encspeed_cli import __version__
 from encspeed_cli.cli.options import (DURATION, METHOD, POSITIVE, PUL, UNITS, Cli, _duration_item,
                                       _list, _number_or, _positive_int, capture_options,
-                                      echo_text, options, output_options, say_written)
+                                      echo_text, extension_list, options, output_options, say,
+                                      say_written)
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators import METHODS
 from encspeed_cli.io import names as format_names
 from encspeed_cli.io import writable_extensions
+from encspeed_cli.modes import QUADRATURE_MODES, ZERO_SPEED_MODES
+from encspeed_cli.report import FIGURE_FORMATS, REPORT_FORMATS, ROWS_FORMATS, SERIES_FORMATS
 
 
 @click.group(cls=Cli, context_settings={"help_option_names": ["-h", "--help"]},
@@ -41,25 +44,26 @@ def cli():
 @METHOD
 @capture_options
 @options(
-    click.option("--quadrature", type=click.Choice(["x1", "x2", "x4"]), default=None,
+    click.option("--quadrature", type=click.Choice(list(QUADRATURE_MODES)), default=None,
                  help="Decode quadrature channels A and B; speeds signed by direction."),
     click.option("--channel-a", help="Quadrature channel A (default: found by name)."),
     click.option("--channel-b", help="Quadrature channel B (default: found by name)."),
     click.option("--channel-z", help="Index channel Z: steps counted per revolution."),
-    click.option("--zero-speed", type=click.Choice(["honest", "strict"]), default="honest",
+    click.option("--zero-speed", type=click.Choice(ZERO_SPEED_MODES), default="honest",
                  show_default=True, help="honest: an estimate decays while no pulse comes; "
                                          "strict: the paper's estimators as they are."),
     click.option("--min-speed", type=click.FloatRange(min=0), default=None,
                  help="rev/s below which a decaying estimate is reported as 0 (stopped)."),
-    click.option("--reference-dt", type=DURATION, default=2.0, show_default="2s",
+    click.option("--reference-dt", type=DURATION, default="2s", show_default=True,
                  help="dt of the sync-harmonic reference run."),
     click.option("--reference", default=None, callback=_number_or("mt"),
                  help="mt (whole-capture M/T) or a speed in rev/s instead of the reference run."),
     click.option("--units", type=UNITS, default="rev/s", show_default=True,
                  help="Speed units of the table (JSON and CSV are always rev/s)."),
-    click.option("--series", type=click.Path(), help="Write every estimate (.csv or .h5)."))
-@output_options(output="Write the report here (.json .csv .txt).",
-                plot="Draw estimates against time (.png .svg .pdf).")
+    click.option("--series", type=click.Path(),
+                 help=f"Write every estimate ({extension_list(SERIES_FORMATS)})."))
+@output_options(output=f"Write the report here ({extension_list(REPORT_FORMATS)}).",
+                plot=f"Draw estimates against time ({extension_list(FIGURE_FORMATS)}).")
 def estimate(capture, conditioning, rate, units, fmt, output, force, series, plot, **settings):
     """Estimate the speed in CAPTURE with every asked method, and their errors."""
     from encspeed_cli import analysis, report
@@ -81,7 +85,7 @@ def estimate(capture, conditioning, rate, units, fmt, output, force, series, plo
     click.option("--voltages", help="A sweep folder, one capture per voltage: 3:24:0.5 or 5,12."),
     click.option("--profile", help="ramp:W0:W1, step:W0:W1[:T], sine:MEAN:AMP:HZ, "
                                    "triangle:W0:W1:HZ or constant:W."),
-    click.option("--duration", "duration_s", type=DURATION, default=10.0, show_default="10s",
+    click.option("--duration", "duration_s", type=DURATION, default="10s", show_default=True,
                  help="Length of the capture."),
     click.option("--fs", "fs_hz", type=POSITIVE, default=100_000.0, show_default=True,
                  help="Sample rate, Hz."),
@@ -98,7 +102,7 @@ def estimate(capture, conditioning, rate, units, fmt, output, force, series, plo
                  help="Once-per-revolution relative speed ripple (eccentricity)."),
     click.option("--missed", type=click.FloatRange(0, 1), default=0.0, show_default=True,
                  help="Probability that a slot pass is missed."),
-    click.option("--rise-time", "rise_time_s", type=DURATION, default=2e-6, show_default="2us",
+    click.option("--rise-time", "rise_time_s", type=DURATION, default="2us", show_default=True,
                  help="10-90 % rise time of the front end."),
     click.option("--noise", "noise_v", type=click.FloatRange(min=0), default=0.02,
                  show_default=True, help="Gaussian noise, V rms."),
@@ -128,20 +132,10 @@ def simulate(output, mat_version, **model):
 def regress(folder, update):
     """Run FOLDER/regress.toml and compare with FOLDER/expected.json (exit 1 on drift)."""
     from encspeed_cli import regress as reg
-    from encspeed_cli.report.console import print_rich
-    from encspeed_cli.report.tables import drift_table
+    from encspeed_cli.report import outputs
 
     drift, results = reg.regress(folder, update=update)
-    if drift:
-        print_rich(drift_table(drift, update))
-    if update:
-        click.echo(f"updated {folder}/expected.json: {len(results)} cases, {len(drift)} fields "
-                   f"changed")
-    elif drift:
-        click.echo(f"regress: {len(drift)} fields drifted in {len(results)} cases", err=True)
-        sys.exit(1)
-    else:
-        click.echo(f"regress: {len(results)} cases, no drift")
+    sys.exit(outputs.regress_outputs(drift, len(results), folder, update, echo_text, say))
 
 
 @cli.command()
@@ -153,51 +147,35 @@ def regress(folder, update):
               help="Comma-separated k values, e.g. 1,40.")
 @METHOD
 @capture_options
-@click.option("--reference-dt", type=DURATION, default=2.0, show_default="2s",
+@click.option("--reference-dt", type=DURATION, default="2s", show_default=True,
               help="dt of the sync-harmonic reference run.")
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes (default: the cores).")
 @click.option("--resume", is_flag=True, help="Keep the rows in -o and skip finished captures.")
-@output_options(formats=None, output="Rows file: .csv, .json or .h5.",
-                plot="The error-versus-speed figure (.png .svg .pdf).",
+@output_options(formats=None, output=f"Rows file: {extension_list(ROWS_FORMATS)}.",
+                plot=f"The error-versus-speed figure ({extension_list(FIGURE_FORMATS)}).",
                 force="Replace an existing -o or --plot.")
 def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, jobs, output, resume,
           force, plot):
     """One row per capture x dt x k x method over folders or files of captures."""
-    import os
-
     from encspeed_cli import report, sweep as sw
     from encspeed_cli.report import outputs
 
     report.check_outputs(rows=output, figure=plot, force=force, replace=(output,) * resume)
-    settings = sw.Settings(pul=pul, dt=dts[0], methods=methods, reference_dt=reference_dt,
-                           **conditioning)
+    plan = sw.plan(pul, dts, ks, methods, reference_dt, **rate, **conditioning)
     collection = sw.collect(inputs)
-    say_skipped(collection.skipped)
+    say(outputs.skipped_line(collection.skipped))
     with report.console.progress_bar(len(collection.captures), "sweep") as advance:
-        result = sw.sweep(collection, sw.Plan(settings, dts, ks, **rate), output,
-                          jobs or os.cpu_count() or 1, resume, lambda path, ok: advance())
-    for line in outputs.sweep_outputs(result, len(collection.captures), output, plot):
-        click.echo(line, err=True)
-    if result.failed:
-        sys.exit(1)
-
-
-def say_skipped(skipped) -> None:
-    """The files of a sweep's folders that are not captures, on stderr."""
-    import os
-
-    if skipped:
-        names = [os.path.basename(p) for p in skipped]
-        shown = ", ".join(names[:8]) + (f" and {len(names) - 8} more" if len(names) > 8 else "")
-        click.echo(f"skipped {len(names)} file(s) that are not captures: {shown}", err=True)
+        result = sw.sweep(collection, plan, output, jobs, resume, lambda path, ok: advance())
+    say(*outputs.sweep_outputs(result, len(collection.captures), output, plot))
+    sys.exit(1 if result.failed else 0)
 
 
 @cli.command()
 @PUL
 @click.option("--dt", type=DURATION, help="Estimator sampling time (not with --target).")
-@click.option("-k", "k", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Keep every k-th edge.")
+@click.option("-k", "k", type=click.IntRange(min=1), default=None,
+              help="Keep every k-th edge (default 1; with --target, try every divisor of --pul).")
 @click.option("--speeds", default="1:30:0.5", show_default=True,
               help="Speeds, rev/s: start:stop:step or a,b,c.")
 @METHOD
@@ -209,27 +187,25 @@ def say_skipped(skipped) -> None:
                                             "sync-harmonic leaves its bound (simulated ramps)?")
 @click.option("--accels", default="1,2,5,10,20,50,100,200,500,1000,2000,5000,10000",
               show_default=True, help="Accelerations tried by --accel, rev/s^2.")
-@output_options(default="table", output="Write the table (.csv .json .txt).",
-                plot="Bounds against speed (.png .svg .pdf).", force="Replace existing files.")
+@output_options(output=f"Write the table ({extension_list(REPORT_FORMATS)}).",
+                plot=f"Bounds against speed ({extension_list(FIGURE_FORMATS)}).",
+                force="Replace existing files.")
 def bounds(pul, dt, k, speeds, methods, fs, target, accel, accels, fmt, output, plot, force):
     """Every method's theoretical max relative error against speed, a dt design (--target),
     or the acceleration the synchronized estimator tolerates (--accel)."""
     from encspeed_cli import bounds as bd, report
     from encspeed_cli.report import outputs
-    from encspeed_cli.units import parse_range
 
-    values = parse_range(speeds, "speeds")
+    fmt = outputs.report_format(fmt, output)
     report.check_outputs(report=output, figure=plot, force=force)
-    if (accel or target is None) and dt is None:
-        raise InputError("accel=True needs dt=" if accel else "give dt= (or target= to choose one)")
     if accel:
         from encspeed_cli import accel as ac
 
-        study = ac.study(pul, dt, values, parse_range(accels, "accels"), k, fs)
+        study = ac.study(pul, dt, speeds, accels, k, fs)
     elif target is not None:
-        study = bd.design(pul, values, bd.parse_target(target), fs, None if k == 1 else [k])
+        study = bd.design(pul, speeds, target, fs, k)
     else:
-        study = bd.bounds_over(pul, dt, values, k, methods, fs)
+        study = bd.bounds_over(pul, dt, speeds, k, methods, fs)
     say_written(outputs.study_outputs(study, fmt, output, plot, echo_text))
 
 
@@ -240,7 +216,7 @@ def bounds(pul, dt, k, speeds, methods, fs, target, accel, accels, fmt, output, 
 @click.option("--span", type=DURATION, default=None,
               help="Time drawn by --plot (default: ~6 pulses).")
 @output_options(formats=("table", "json"), default="table",
-                plot="The first milliseconds of the trace (.png .svg .pdf).")
+                plot=f"The first milliseconds of the trace ({extension_list(FIGURE_FORMATS)}).")
 def info(capture, conditioning, rate, pul, span, fmt, plot, force):
     """What a capture holds: channels, sample rate, levels, edges, a rough speed."""
     from encspeed_cli import analysis, report

@@ -14,6 +14,8 @@ import click
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators import METHODS
+from encspeed_cli.modes import EDGE_MODES
+from encspeed_cli.units import SPEED_UNITS
 
 #: Library messages may begin with one of these argument names; the CLI says its flag.
 _LEADING = ("speeds", "target", "reference_dt", "reference", "min_pulse", "accels",
@@ -75,14 +77,14 @@ class Duration(click.ParamType):
             return value
         from encspeed_cli.units import parse_duration
 
-        try:
-            return parse_duration(value, f"--{param.name.replace('_', '-')}" if param else "")
+        try:  # click names the option itself
+            return parse_duration(value, "")
         except InputError as exc:
             self.fail(str(exc), param, ctx)
 
 
 DURATION = Duration()
-UNITS = click.Choice(["rev/s", "rpm", "rad/s"])
+UNITS = click.Choice(list(SPEED_UNITS))
 POSITIVE = click.FloatRange(min=0, min_open=True)
 
 
@@ -156,7 +158,7 @@ def capture_options(f):
                      help="Comparator threshold, V, or auto (state levels)."),
         click.option("--hysteresis", type=click.FloatRange(min=0),
                      help="Hysteresis width, V (default 10 % of the swing, more if noisy)."),
-        click.option("--edge", type=click.Choice(["rising", "falling", "both"]), default="rising",
+        click.option("--edge", type=click.Choice(list(EDGE_MODES)), default="rising",
                      show_default=True, help="Edges to count."),
         click.option("--min-pulse", type=DURATION, default=None,
                      help="Merge high or low runs shorter than this (glitches)."),
@@ -189,10 +191,23 @@ def output_options(formats=("table", "csv", "json"), default=None, output=None, 
     return options(*chosen)
 
 
+def say(*lines) -> None:
+    """Lines on stderr (None: nothing), library messages in the command line's words."""
+    ctx = click.get_current_context(silent=True)
+    flags = ctx.find_root().command.flags() if ctx is not None else {}
+    for line in lines:
+        if line is not None:
+            click.echo(flag_words(line, flags), err=True)
+
+
 def say_written(paths) -> None:
     """``wrote PATH`` on stderr for every file written."""
-    for path in paths:
-        click.echo(f"wrote {path}", err=True)
+    say(*(f"wrote {path}" for path in paths))
+
+
+def extension_list(kinds: dict) -> str:
+    """The extensions of an output kind, for help texts: ``.csv .json .h5 .hdf5``."""
+    return " ".join(kinds)
 
 
 def echo_text(text: str) -> None:

@@ -32,10 +32,15 @@ def read_npy(path: str):
             arrays, scalars = {}, {}
             for name in content.files:  # each member is decompressed and checked here
                 value = content[name]
+                if not isinstance(value, np.ndarray):
+                    raise InputError(f"{path}: member {name!r} of the archive is not a NumPy "
+                                     f"array")
                 if value.dtype.kind in "biuf" and value.size == 1:
                     scalars[name] = float(value.reshape(-1)[0])
                 else:
                     arrays[name] = value
+    except InputError:
+        raise
     except ValueError as exc:
         raise InputError(f"{path}: not a plain numeric NumPy file ({exc})") from None
     except (*CORRUPT, SyntaxError, tokenize.TokenError) as exc:  # a damaged .npy header
@@ -64,13 +69,14 @@ def read_wav(path: str):
     except (*CORRUPT, ZeroDivisionError, UnboundLocalError) as exc:  # scipy, on a damaged
         # header: a zero block size, or no data chunk at all
         raise InputError(f"{path}: not a readable WAV file ({exc})") from None
-    gain = 1.0 / (np.iinfo(data.dtype).max + 1) if data.dtype.kind in "iu" else 1.0
+    # full scale 1.0: signed PCM over 2^(bits-1); 8-bit PCM is unsigned, offset by half
+    gain = 1.0 / 128 if data.dtype == np.uint8 else \
+        1.0 / (np.iinfo(data.dtype).max + 1) if data.dtype.kind == "i" else 1.0
     offset = -1.0 if data.dtype == np.uint8 else 0.0
     data = data.reshape(data.shape[0], -1)
     arrays = {f"ch{j}": data[:, j] for j in range(data.shape[1])}
-    capture = build_capture(path, arrays, {"fs": float(rate), "scale": gain, "offset": offset})
-    capture.fs_source = "the WAV header"
-    return capture
+    return build_capture(path, arrays, {"fs": float(rate), "scale": gain, "offset": offset},
+                         source="the WAV header")
 
 
 def write_wav(path: str, arrays: dict, scalars: dict, truth: dict | None = None) -> None:

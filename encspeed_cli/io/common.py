@@ -14,7 +14,7 @@ from encspeed_cli.errors import InputError
 
 #: Names of a scalar sample rate in Hz, and of a scalar sample period in s (docs/method.md §7).
 RATE_NAMES = ("fs", "Fs", "sample_rate", "sampling_rate", "samplerate")
-PERIOD_NAMES = ("ts", "Ts", "sample_period")
+PERIOD_NAMES = ("ts", "Ts", "sample_period", "wf_increment")
 #: Names of a time vector.
 TIME_NAMES = ("t", "time", "Time")
 #: Names that are metadata, never channels.
@@ -191,7 +191,8 @@ def _channels(name: str, arr, lazy: bool, own: dict, scalars: dict) -> list[Chan
     return []
 
 
-def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = None) -> Capture:
+def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = None,
+                  source: str | None = None, extra: dict | None = None) -> Capture:
     """Assemble a Capture from what a reader found.
 
     Parameters
@@ -205,6 +206,10 @@ def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = N
         File-level scalars and attributes (sample rate, scale, offset, voltage, ...).
     attrs : dict of str -> dict, optional
         Per-array attributes (``scale``, ``offset``, sample rate names).
+    source : str, optional
+        How to name where the rate came from, when the file gives one (``the WAV header``).
+    extra : dict, optional
+        More metadata (the simulator's ``truth``).
 
     Returns
     -------
@@ -212,7 +217,7 @@ def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = N
         With ``fs`` set when the file gives it, else None.
     """
     attrs = attrs or {}
-    fs, source = rate_from_scalars(scalars)
+    fs, found = rate_from_scalars(scalars)
     channels: list[Channel] = []
     time_arrays = {}
     for name, arr in arrays.items():
@@ -230,20 +235,25 @@ def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = N
         if fs is None:
             fs_own, source_own = rate_from_scalars(own)
             if fs_own is not None:
-                fs, source = fs_own, source_own.replace("in the file", f"on {name}")
+                fs, found = fs_own, source_own.replace("in the file", f"on {name}")
         channels += _channels(name, arr, lazy, own, scalars)
     if fs is None and time_arrays:
         name, t = next(iter(time_arrays.items()))
         fs = rate_from_time(path, name, t)
-        source = f"time vector {name!r}"
+        found = f"time vector {name!r}"
+    metadata = {k: v for k, v in scalars.items() if k not in RATE_NAMES + PERIOD_NAMES}
+    return Capture(path=path, channels=_same_length(path, channels), fs=fs,
+                   fs_source=source if source and fs is not None else found,
+                   metadata={**metadata, **(extra or {})})
+
+
+def _same_length(path: str, channels: list[Channel]) -> list[Channel]:
+    """The longest channels (a shorter array beside the traces is not one of them)."""
     if not channels:
         raise InputError(f"{path}: no numeric trace found (need a vector or an N x C matrix of "
                          f"samples)")
-    lengths = {len(c.raw) for c in channels}
-    if len(lengths) > 1:
-        longest = max(lengths)
-        channels = [c for c in channels if len(c.raw) == longest]
-    if len(channels[0].raw) < 2:
+    longest = max(len(c.raw) for c in channels)
+    channels = [c for c in channels if len(c.raw) == longest]
+    if longest < 2:
         raise InputError(f"{path}: the trace is empty")
-    metadata = {k: v for k, v in scalars.items() if k not in RATE_NAMES + PERIOD_NAMES}
-    return Capture(path=path, channels=channels, fs=fs, fs_source=source, metadata=metadata)
+    return channels

@@ -62,10 +62,8 @@ def read_hdf5(path: str):
     except (*CORRUPT, RuntimeError) as exc:  # h5py: RuntimeError for broken structures
         raise InputError(f"{path}: not a readable HDF5 file ({exc}); check that it was "
                          f"written completely") from None
-    capture = build_capture(path, arrays, scalars, attrs)
-    if truth:
-        capture.metadata[TRUTH_GROUP] = truth
-    return capture
+    return build_capture(path, arrays, scalars, attrs,
+                         extra={TRUTH_GROUP: truth} if truth else None)
 
 
 class _closing_unless_lazy:

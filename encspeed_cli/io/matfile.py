@@ -10,29 +10,25 @@ from encspeed_cli.errors import InputError
 from encspeed_cli.io import common
 from encspeed_cli.capture import Blocks
 from encspeed_cli.files import atomic_output
-from encspeed_cli.io.common import (CORRUPT, TRUTH_GROUP, LazyArray, build_capture,
-                                    has_hdf5_signature)
+from encspeed_cli.io.common import CORRUPT, TRUTH_GROUP, LazyArray, build_capture
 
 _V73_SKIP = ("#refs#", "#subsystem#")
 
 
 def is_mat(head: bytes) -> bool:
-    """A MAT-file's text header (``MATLAB 5.0 MAT-file``, ``MATLAB 7.3 ...``) or HDF5 inside."""
-    return head[:6] == b"MATLAB" or has_hdf5_signature(head)
+    """A MAT-file's text header (``MATLAB 5.0 MAT-file``, ``MATLAB 7.3 MAT-file``: a v7.3 file
+    is HDF5 behind that header). Plain HDF5 without it is refused as a MAT-file: its
+    attributes and layout are not MATLAB's."""
+    return head[:6] == b"MATLAB"
 
 
 def is_v73(path: str) -> bool:
-    """True for a MAT-file v7.3: its 128-byte header says so (bytes 124-125 hold 0x0200) or
-    it is HDF5 inside. Read from the header, so v5 files need no h5py import."""
+    """True for a MAT-file v7.3: its 128-byte header says so (``MATLAB 7.3``, or bytes 124-125
+    hold 0x0200). Read from the header, so v5 files need no h5py import."""
     with open(path, "rb") as f:
         head = f.read(128)
-    if head[:10] == b"MATLAB 7.3" or head[124:126] in (b"\x00\x02", b"\x02\x00"):
-        return True
-    if head[:6] == b"MATLAB":
-        return False
-    import h5py
-
-    return h5py.is_hdf5(path)
+    return head[:6] == b"MATLAB" and (head[:10] == b"MATLAB 7.3" or
+                                      head[124:126] in (b"\x00\x02", b"\x02\x00"))
 
 
 def read_mat(path: str):
@@ -61,10 +57,8 @@ def read_mat(path: str):
             scalars[name] = float(value.reshape(-1)[0])
         else:
             arrays[name] = value
-    capture = build_capture(path, arrays, scalars)
-    if truth:
-        capture.metadata[TRUTH_GROUP] = truth
-    return capture
+    return build_capture(path, arrays, scalars,
+                         extra={TRUTH_GROUP: truth} if truth else None)
 
 
 def _read_v73(path: str):
@@ -100,10 +94,8 @@ def _read_v73(path: str):
     except (*CORRUPT, RuntimeError) as exc:  # h5py: RuntimeError for broken structures
         raise InputError(f"{path}: not a readable MAT-file v7.3 ({exc}); check that it was "
                          f"written completely") from None
-    capture = build_capture(path, arrays, scalars)
-    if truth:
-        capture.metadata[TRUTH_GROUP] = truth
-    return capture
+    return build_capture(path, arrays, scalars,
+                         extra={TRUTH_GROUP: truth} if truth else None)
 
 
 def write_mat(path: str, arrays: dict, scalars: dict, truth: dict | None = None,

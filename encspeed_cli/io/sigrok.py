@@ -114,7 +114,5 @@ def read_sr(path: str):
     scalars = {}
     if "samplerate" in meta:
         scalars["samplerate"] = parse_samplerate(meta["samplerate"])
-    capture = build_capture(path, arrays, scalars)
-    if capture.fs is not None:
-        capture.fs_source = f"samplerate = {meta['samplerate']} in the metadata"
-    return capture
+    source = f"samplerate = {meta['samplerate']} in the metadata" if scalars else None
+    return build_capture(path, arrays, scalars, source=source)

@@ -46,16 +46,13 @@ def read_tdms(path: str):
                 arrays[name] = TdmsColumn(channel)
                 props = channel.properties
                 if "wf_increment" in props and float(props["wf_increment"]) > 0:
-                    attrs[name] = {"ts": float(props["wf_increment"])}
+                    attrs[name] = {"wf_increment": float(props["wf_increment"])}
     except InputError:
         raise
     except CORRUPT as exc:
         raise InputError(f"{path}: not a readable TDMS file ({exc}); check that it was written "
                          f"completely") from None
-    capture = build_capture(path, arrays, scalars, attrs)
-    if capture.fs_source.startswith("ts ="):
-        capture.fs_source = capture.fs_source.replace("ts =", "wf_increment =", 1)
-    return capture
+    return build_capture(path, arrays, scalars, attrs)
 
 
 def write_tdms(path: str, arrays: dict, scalars: dict, truth: dict | None = None) -> None:

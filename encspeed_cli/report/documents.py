@@ -10,7 +10,8 @@ from encspeed_cli.report.rows import rows_csv
 from encspeed_cli.report.tables import estimate_table, new_table, stack
 
 
-def _json(doc: dict, indent: int = 1) -> str:
+def json_text(doc: dict, indent: int = 1) -> str:
+    """A JSON document as text with a final newline."""
     return json.dumps(doc, indent=indent) + "\n"
 
 
@@ -29,7 +30,7 @@ def estimate_csv(result) -> str:
 def estimate_text(result, fmt: str, units: str = "rev/s") -> str:
     """The estimate report in ``fmt`` (``table``, ``csv`` or ``json``) as text."""
     if fmt == "json":
-        return _json(result.as_json(), indent=2)
+        return json_text(result.as_json(), indent=2)
     if fmt == "csv":
         return estimate_csv(result)
     return render_text(estimate_table(result, units))
@@ -53,7 +54,7 @@ def bounds_text(bt, fmt: str) -> str:
     """The bounds table of a :class:`~encspeed_cli.bounds.BoundsTable` in ``fmt``."""
     rows = bounds_rows(bt)
     if fmt == "json":
-        return _json({"schema": "encspeed.bounds/1", "pul": bt.pul, "k": bt.k, "dt_s": bt.dt,
+        return json_text({"schema": "encspeed.bounds/1", "pul": bt.pul, "k": bt.k, "dt_s": bt.dt,
                       "omega_lim_rev_s": bt.omega_lim, "segment_edges_rev_s": bt.edges,
                       "rows": rows})
     if fmt == "csv":
@@ -75,7 +76,7 @@ def design_text(d, fmt: str) -> str:
     per k the smallest dt, and the recommendation."""
     best, quickest = d.smallest_dt, d.shortest_delay
     if fmt == "json":
-        return _json({"schema": "encspeed.design/1", "pul": d.pul, "speeds_rev_s": [d.lo, d.hi],
+        return json_text({"schema": "encspeed.design/1", "pul": d.pul, "speeds_rev_s": [d.lo, d.hi],
                       "target": d.target, "fs_hz": d.fs, "candidates": d.candidates,
                       "smallest_dt": best, "shortest_delay": quickest})
     if fmt == "csv":
@@ -106,7 +107,7 @@ def accel_text(study, fmt: str) -> str:
     ``fmt``."""
     s = study
     if fmt == "json":
-        return _json({"schema": "encspeed.accel/1", "pul": s.pul, "dt_s": s.dt, "k": s.k,
+        return json_text({"schema": "encspeed.accel/1", "pul": s.pul, "dt_s": s.dt, "k": s.k,
                       "speeds_rev_s": [s.lo, s.hi], "rows": s.rows,
                       "max_accel_rev_s2": s.answers})
     if fmt == "csv":

@@ -81,12 +81,11 @@ def study_outputs(study, fmt: str, output=None, plot=None, echo=None) -> list[st
 
 def info_outputs(description, fmt: str, plot=None, span=None, echo=None) -> list[str]:
     """What ``encspeed info`` prints and draws for a Description; the paths written."""
-    import json
-
+    from encspeed_cli.report.documents import json_text
     from encspeed_cli.report.tables import info_table
 
     if fmt == "json":
-        echo(json.dumps(description.json, indent=2) + "\n")
+        echo(json_text(description.json, indent=2))
     else:
         print_rich(info_table(description.json))
     if not plot:
@@ -102,7 +101,8 @@ def sweep_outputs(result, captures: int, output=None, plot=None) -> list[str]:
     stderr: each failure, the files written and, if any failed, how many."""
     from encspeed_cli.report.tables import sweep_summary
 
-    lines = [f"failed {path}: {message}" for path, message in result.failed]
+    lines = [f"failed {message}" if message.startswith(f"{path}:") else
+             f"failed {path}: {message}" for path, message in result.failed]
     if result.rows:
         print_rich(sweep_summary(result.rows))
     if output:
@@ -116,3 +116,31 @@ def sweep_outputs(result, captures: int, output=None, plot=None) -> list[str]:
     if result.failed:
         lines.append(f"sweep: {len(result.failed)} of {captures} captures failed")
     return lines
+
+
+def skipped_line(skipped) -> str | None:
+    """The files of a sweep's folders that are not captures, as one line (or None)."""
+    import os
+
+    if not skipped:
+        return None
+    names = [os.path.basename(p) for p in skipped]
+    shown = ", ".join(names[:8]) + (f" and {len(names) - 8} more" if len(names) > 8 else "")
+    return f"skipped {len(names)} file(s) that are not captures: {shown}"
+
+
+def regress_outputs(drift: list, cases: int, folder: str, update: bool, echo, say) -> int:
+    """The drift table, the one-line verdict (``echo`` for stdout, ``say`` for stderr) and the
+    exit status: 1 when a number drifted (and expected.json was not rewritten)."""
+    from encspeed_cli.report.tables import drift_table
+
+    if drift:
+        print_rich(drift_table(drift, update))
+    if update:
+        echo(f"updated {folder}/expected.json: {cases} cases, {len(drift)} fields changed\n")
+        return 0
+    if drift:
+        say(f"regress: {len(drift)} fields drifted in {cases} cases")
+        return 1
+    echo(f"regress: {cases} cases, no drift\n")
+    return 0

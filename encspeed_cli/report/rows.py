@@ -14,7 +14,7 @@ import json
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.files import atomic_output, kind_for
+from encspeed_cli.files import atomic_output, kind_for, write_json
 from encspeed_cli.report import ROWS_FORMATS, SERIES_FORMATS
 
 SWEEP_SCHEMA = "encspeed.sweep/1"
@@ -75,12 +75,9 @@ def write_rows(path: str, rows: list, failed=(), skipped=()) -> None:
         with atomic_output(path, mode="w") as f:
             f.write(rows_csv(rows, SWEEP_FIELDS))
     elif fmt == "json":
-        doc = {"schema": SWEEP_SCHEMA, "rows": rows,
-               "failed": [{"capture": c, "error": e} for c, e in failed],
-               "skipped": list(skipped)}
-        with atomic_output(path, mode="w") as f:
-            json.dump(doc, f, indent=1)
-            f.write("\n")
+        write_json(path, {"schema": SWEEP_SCHEMA, "rows": rows,
+                          "failed": [{"capture": c, "error": e} for c, e in failed],
+                          "skipped": list(skipped)})
     else:
         columns = {}
         for name in SWEEP_FIELDS:
