@@ -215,3 +215,26 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
     if output and not result.rows and not os.path.exists(output):
         write_rows(output, result.rows, result.failed, result.skipped)
     return result
+
+
+def summary(rows: list) -> list[dict]:
+    """Per (dt, k, method), in the rows' order: ``captures``, the ``worst`` and the ``median``
+    max |relative error| (None when no capture had an estimate), and ``over_sampled_bound``,
+    the captures whose error exceeds their sampled bound (by more than 1e-9 of it: an error
+    the constant-speed model does not explain)."""
+    import statistics
+
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault((r["dt_s"], r["k"], r["method"]), []).append(r)
+    out = []
+    for (dt, k, method), group in groups.items():
+        errs = [r["max_abs_rel_error"] for r in group if r["max_abs_rel_error"] is not None]
+        over = sum(1 for r in group if r["max_abs_rel_error"] is not None
+                   and r["bound_sampled_rel_error"] is not None
+                   and r["max_abs_rel_error"] > r["bound_sampled_rel_error"] * (1 + 1e-9))
+        out.append({"dt_s": dt, "k": k, "method": method, "captures": len(group),
+                    "worst": max(errs) if errs else None,
+                    "median": statistics.median(errs) if errs else None,
+                    "over_sampled_bound": over})
+    return out

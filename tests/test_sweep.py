@@ -145,3 +145,15 @@ def test_progress_bar_on_a_terminal_quiet_otherwise(folder):
     assert "sync-harmonic" in text  # the summary's method column is not truncated
     piped = encspeed(*args[3:])
     assert "━━━━━━━━━━━━━━━━━━━━" not in piped.stderr and "2/2" not in piped.stderr
+
+
+def test_summary_worst_median_and_over():
+    rows = [{"dt_s": 1e-3, "k": 1, "method": "mt", "max_abs_rel_error": e,
+             "bound_sampled_rel_error": 0.25} for e in (0.1, 0.4, 0.2, 0.3)]
+    rows.append({"dt_s": 1e-3, "k": 1, "method": "period", "max_abs_rel_error": None,
+                 "bound_sampled_rel_error": None})
+    mt, period = sw.summary(rows)
+    assert (mt["captures"], mt["worst"], mt["over_sampled_bound"]) == (4, 0.4, 2)
+    assert mt["median"] == pytest.approx(0.25)  # the mean of the middle two, not the upper one
+    assert period == {"dt_s": 1e-3, "k": 1, "method": "period", "captures": 1, "worst": None,
+                      "median": None, "over_sampled_bound": 0}

@@ -112,26 +112,20 @@ def info_table(doc: dict):
     return stack(ch, "", *lines)
 
 
-def sweep_summary(rows: list):
-    """Per dt x k x method: captures, worst max |err|, and how many exceed the sampled bound."""
+def sweep_summary(summary: list):
+    """The table of :func:`encspeed_cli.sweep.summary`: per dt x k x method the captures, the
+    worst and the median max |err|, and how many exceed their sampled bound."""
     from rich.table import Table
 
-    groups: dict = {}
-    for r in rows:
-        groups.setdefault((r["dt_s"], r["k"], r["method"]), []).append(r)
     table = Table(title="sweep summary", show_edge=False, header_style="bold")
     for name in ("dt ms", "k", "method", "captures", "worst max |err| %", "median max |err| %",
                  "over sampled bound"):
         table.add_column(name, justify="left" if name == "method" else "right",
                          no_wrap=name == "method", min_width=13 if name == "method" else None)
-    for (dt, k, method), group in groups.items():
-        errs = sorted(r["max_abs_rel_error"] for r in group if r["max_abs_rel_error"] is not None)
-        over = sum(1 for r in group if r["max_abs_rel_error"] is not None
-                   and r["bound_sampled_rel_error"] is not None
-                   and r["max_abs_rel_error"] > r["bound_sampled_rel_error"] * (1 + 1e-9))
-        table.add_row(f"{dt * 1e3:g}", str(k), method, str(len(group)),
-                      _fmt(errs[-1] if errs else None, ".4f", 100),
-                      _fmt(errs[len(errs) // 2] if errs else None, ".4f", 100), str(over))
+    for g in summary:
+        table.add_row(f"{g['dt_s'] * 1e3:g}", str(g["k"]), g["method"], str(g["captures"]),
+                      _fmt(g["worst"], ".4f", 100), _fmt(g["median"], ".4f", 100),
+                      str(g["over_sampled_bound"]))
     return table
 
 
