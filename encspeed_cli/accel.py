@@ -140,6 +140,8 @@ def study(pul: int, dt: float | None, speeds, accels, k: int | None = 1,
         raise InputError("accel=True needs dt=")
     speeds, k = positive_speeds(speeds), k or 1
     accels = parse_range(accels, "accels") if isinstance(accels, str) else accels
+    if not any(a > 0 for a in accels):
+        raise InputError("accels= has no positive acceleration (rev/s^2)")
     samples_per(dt, 1 / fs, "dt")
     lo, hi = min(speeds), max(speeds)
     rows = [triangle_errors(pul, dt, k, lo, hi, a, fs) for a in sorted(a for a in accels if a > 0)]

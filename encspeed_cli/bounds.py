@@ -167,8 +167,8 @@ class BoundsTable:
         rev/s.
     table : dict
         method -> {"paper": array, "sampled": array} (NaN where none), over ``speeds``.
-    edges : list of float
-        The segment edges inside the speed range, rev/s.
+    segment_edges : list of float
+        The segment edges (n omega_lim, omega_lim / N) inside the speed range, rev/s.
     """
 
     pul: int
@@ -180,7 +180,7 @@ class BoundsTable:
     methods: list
     speeds: list
     table: dict
-    edges: list
+    segment_edges: list
 
     def curves(self, points: int = 1200) -> tuple[np.ndarray, dict]:
         """The same bounds on ``points`` speeds spread evenly over the range (for figures)."""

@@ -40,7 +40,7 @@ class Pulses:
     hysteresis : float
         Full hysteresis width, V (the comparator switches at threshold +- hysteresis / 2).
     edge : str
-        ``rising``, ``falling`` or ``both``.
+        ``rising``, ``falling`` or ``both``; ``x1``, ``x2`` or ``x4`` for a quadrature pair.
     count : int
         Edges found (before decimation and before any repair).
     first, last : int or None

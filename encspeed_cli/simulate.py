@@ -3,7 +3,7 @@
 The model, stage by stage:
 
 * **speed profile** w(t), rev/s: constant, from a supply voltage through the motor curve
-  :func:`motor_speed`, a ramp, a step or a sine;
+  :func:`~encspeed_cli.profiles.motor_speed`, a ramp, a step, a sine or a triangle;
 * **shaft angle** theta(t) = integral of w, with a once-per-revolution eccentricity ripple
   (angle error ``ripple / (2 pi) * sin(2 pi theta)``, i.e. a relative speed ripple ``ripple``);
 * **encoder disc**: ``pul`` slots, each edge displaced by a fixed random pitch error
@@ -301,7 +301,7 @@ def sweep_name(voltage: float, ext: str = ".mat") -> str:
     return f"capture_{voltage:g}V{ext}"
 
 
-def plan(output: str, speed: float | None = None, voltage: float | None = None,
+def plan_captures(output: str, speed: float | None = None, voltage: float | None = None,
          voltages: str | None = None, profile: str | None = None, ext: str = ".mat",
          ideal: bool = False, force: bool = False, **model) -> list[tuple[str, Model]]:
     """The captures one ``encspeed simulate`` makes: ``(path, Model)`` pairs, checked.

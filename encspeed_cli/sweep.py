@@ -143,6 +143,10 @@ class SweepResult:
     skipped: list = field(default_factory=list)
     resumed: int = 0
 
+    def summary(self) -> list[dict]:
+        """Per (dt, k, method): see :func:`summary`."""
+        return summary(self.rows)
+
 
 def _ordered(rows: list, order, methods) -> list:
     rank = {p: i for i, p in enumerate(order)}

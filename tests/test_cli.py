@@ -11,6 +11,7 @@ import pytest
 
 import captures
 from cli_run import ROOT, SAMPLE, encspeed, invoke
+from encspeed_cli.estimators import METHODS
 
 FIVE = os.path.join(SAMPLE, "capture_5V.mat")
 JSON_KEYS = ["schema", "capture", "channel", "fs_hz", "duration_s", "edges", "edges_used",
@@ -32,9 +33,7 @@ def test_every_format_gives_the_schema(name):
     spec_order = [key for key in doc if key in JSON_KEYS]
     assert spec_order == JSON_KEYS  # every documented field, in order (extras between)
     assert doc["schema"] == "encspeed.estimate/1"
-    assert [r["method"] for r in doc["estimates"]] == [
-        "fixed-time", "fixed-space", "period", "sync-upper", "sync-lower", "sync-harmonic",
-        "s-method", "mt"]
+    assert tuple(r["method"] for r in doc["estimates"]) == METHODS  # the table's order
     for row in doc["estimates"]:
         assert list(row) == ROW_KEYS
     truth = json.load(open(os.path.join(SAMPLE, name.rsplit(".", 1)[0] + ".truth.json")))

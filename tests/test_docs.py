@@ -174,3 +174,19 @@ if __name__ == "__main__":
         update()
     else:
         sys.exit("usage: python tests/test_docs.py --update")
+
+
+def test_docs_name_every_format_and_method():
+    """The README's Inputs table and method.md §7 list every registered extension; the README
+    and method.md §2 name every method of the table (a new row fails here until documented)."""
+    from encspeed_cli.estimators import METHODS
+    from encspeed_cli.io import extensions
+
+    readme = open(os.path.join(ROOT, "README.md")).read()
+    method = open(os.path.join(ROOT, "docs", "method.md")).read()
+    inputs = readme[readme.index("## Inputs"):readme.index("## Sweeps")]
+    section7 = method[method.index("## 7."):method.index("## Sources")]
+    section2 = method[method.index("## 2."):method.index("## 3.")]
+    assert [e for e in extensions() if f"`{e}`" not in inputs] == []
+    assert [e for e in extensions() if e not in section7] == []
+    assert [m for m in METHODS if m not in readme or m not in section2] == []

@@ -35,7 +35,7 @@ def cli():
     pass
 
 
-@cli.command()
+@cli.command(short_help="The speed in a capture by every method, with errors and bounds.")
 @click.argument("capture", type=click.Path(dir_okay=True))
 @PUL
 @click.option("--dt", type=DURATION, required=True, help="Estimator sampling time, e.g. 1ms.")
@@ -76,7 +76,7 @@ def estimate(capture, conditioning, rate, units, fmt, output, force, series, plo
     say_written(outputs.estimate_outputs(result, fmt, units, output, series, plot, echo_text))
 
 
-@cli.command()
+@cli.command(short_help="Simulate a DAQ capture of an encoder, with its true speed.")
 @click.option("-o", "--output", type=click.Path(), required=True,
               help=f"Capture file ({format_names(writable=True)}), or a folder with --voltages.")
 @options(
@@ -121,12 +121,12 @@ def simulate(output, mat_version, **model):
     """Simulate a DAQ capture of an encoder on a DC motor, with its true speed."""
     from encspeed_cli import simulate as sim
 
-    for path, m in sim.plan(output, **model):
+    for path, m in sim.plan_captures(output, **model):
         truth = sim.write(path, m, mat_version)
         click.echo(f"wrote {path}  ({truth['mean_speed_rev_s']:.4f} rev/s true mean)", err=True)
 
 
-@cli.command()
+@cli.command(short_help="Rerun the regression cases; exit 1 when a number drifted.")
 @click.argument("folder", default="sample_data", type=click.Path())
 @click.option("--update", is_flag=True, help="Rewrite expected.json and say what changed.")
 def regress(folder, update):
@@ -138,7 +138,7 @@ def regress(folder, update):
     sys.exit(outputs.regress_outputs(drift, len(results), folder, update, echo_text, say))
 
 
-@cli.command()
+@cli.command(short_help="One row per capture x dt x k x method over folders of captures.")
 @click.argument("inputs", nargs=-1, required=True, type=click.Path())
 @PUL
 @click.option("--dt", "dts", required=True, callback=_list(_duration_item, "--dt"),
@@ -171,7 +171,7 @@ def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, jobs,
     sys.exit(1 if result.failed else 0)
 
 
-@cli.command()
+@cli.command(short_help="Error bounds against speed, a dt design, or the acceleration limit.")
 @PUL
 @click.option("--dt", type=DURATION, help="Estimator sampling time (not with --target).")
 @click.option("-k", "k", type=click.IntRange(min=1), default=None,
@@ -209,7 +209,7 @@ def bounds(pul, dt, k, speeds, methods, fs, target, accel, accels, fmt, output, 
     say_written(outputs.study_outputs(study, fmt, output, plot, echo_text))
 
 
-@cli.command()
+@cli.command(short_help="Channels, sample rate, levels, edges and a rough speed of a capture.")
 @click.argument("capture", type=click.Path())
 @capture_options
 @click.option("--pul", type=click.IntRange(min=1), help="Pulses per revolution (for rev/s).")

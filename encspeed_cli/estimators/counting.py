@@ -5,7 +5,7 @@ Each is a streaming state machine (see :mod:`encspeed_cli.estimators.base`) buil
 D, 2D, 3D, ...; an estimate known at sample n or later does not exist.
 
 Beside each family stand its methods' bounds (docs/method.md §3), in the two forms the
-method table (:data:`encspeed_cli.estimators.METHODS`) names: the paper's, as a function of
+method table (:data:`encspeed_cli.estimators.TABLE`) names: the paper's, as a function of
 the segment (``high``: above omega_lim, ``n`` the segment number), and the sampled one, as the
 list of relative errors the method can make at ``r = w / omega_lim`` limit speeds, ``P``
 samples per pulse and ``D`` samples per dt, over every phase of the pulses against the samples.

@@ -16,7 +16,8 @@ import numpy as np
 
 from encspeed_cli.estimators.base import EMPTY, Estimates
 
-METHODS = ("sync-upper", "sync-lower", "sync-harmonic")
+#: The three outputs of the one state machine.
+OUTPUTS = ("sync-upper", "sync-lower", "sync-harmonic")
 
 
 def orbit(successor: np.ndarray) -> np.ndarray:
@@ -81,7 +82,7 @@ class Sync:
         self.carry = e[idx[-1]:] if idx.size else EMPTY
         counts = {"nep": nep, "ndt": ndt}
         return {m: [Estimates(m, s[1:], v, counts, s[:-1])]
-                for m, v in zip(METHODS, values(nep, ndt, self.omega_lim))}
+                for m, v in zip(OUTPUTS, values(nep, ndt, self.omega_lim))}
 
 
 def sync_upper_paper(high: bool, n: int) -> float:
@@ -124,8 +125,8 @@ def _errors(which: int):
         return [abs(float(values(nep, ndt, 1.0)[which]) / r - 1) for nep, ndt in
                 cycle_counts(P, D)]
 
-    errors.__name__ = f"{METHODS[which].replace('-', '_')}_errors"
-    errors.__doc__ = f"{METHODS[which]} over every (Nep, Ndt) of :func:`cycle_counts`."
+    errors.__name__ = f"{OUTPUTS[which].replace('-', '_')}_errors"
+    errors.__doc__ = f"{OUTPUTS[which]} over every (Nep, Ndt) of :func:`cycle_counts`."
     return errors
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from encspeed_cli.errors import InputError
+from encspeed_cli.files import extension
 
 
 #: Bytes of a file's head that the signature checks see.
@@ -105,7 +106,7 @@ def writable_extensions() -> list[str]:
 
 def format_for(path: str) -> Format:
     """The format of ``path`` by its extension (case-insensitive)."""
-    ext = os.path.splitext(path)[1].lower()
+    ext = extension(path)
     for fmt in FORMATS:
         if ext in fmt.extensions:
             return fmt
@@ -140,7 +141,7 @@ def check_contents(path: str, fmt: Format) -> None:
 
 def is_capture(path: str) -> bool:
     """True when ``path`` has a capture extension."""
-    return os.path.splitext(path)[1].lower() in extensions()
+    return extension(path) in extensions()
 
 
 def read_capture(path: str, fs: float | None = None, ts: float | None = None):
@@ -165,11 +166,11 @@ def read_capture(path: str, fs: float | None = None, ts: float | None = None):
     InputError
         Missing, empty, truncated or unreadable file; no numeric trace; no sample rate.
     """
+    if os.path.isdir(path):
+        raise InputError(f"{path}: is a folder, not a capture file")
     fmt = format_for(path)
     if not os.path.exists(path):
         raise InputError(f"{path}: no such file")
-    if os.path.isdir(path):
-        raise InputError(f"{path}: is a folder, not a capture file")
     if os.path.getsize(path) == 0:
         raise InputError(f"{path}: the file is empty")
     check_contents(path, fmt)

@@ -55,7 +55,7 @@ def bounds_text(bt, fmt: str) -> str:
     rows = bounds_rows(bt)
     if fmt == "json":
         return json_text({"schema": "encspeed.bounds/1", "pul": bt.pul, "k": bt.k, "dt_s": bt.dt,
-                      "omega_lim_rev_s": bt.omega_lim, "segment_edges_rev_s": bt.edges,
+                      "omega_lim_rev_s": bt.omega_lim, "segment_edges_rev_s": bt.segment_edges,
                       "rows": rows})
     if fmt == "csv":
         return rows_csv(rows)
@@ -64,7 +64,7 @@ def bounds_text(bt, fmt: str) -> str:
         t.add_row(f"{row['speed_rev_s']:g}", *[
             f"{_fmt(row[f'{m}.paper'], '.4g', 100)} / {_fmt(row[f'{m}.sampled'], '.4g', 100)}"
             for m in bt.table])
-    edges = bt.edges
+    edges = bt.segment_edges
     shown = ", ".join(f"{e:.4g}" for e in edges[:12]) + (" ..." if len(edges) > 12 else "")
     head = (f"pul {bt.pul}, k {bt.k}, dt {bt.dt:g} s: omega_lim {bt.omega_lim:.6g} rev/s\n"
             f"segment edges in range (rev/s): {shown or 'none'}")

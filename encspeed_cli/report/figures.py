@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from encspeed_cli.files import atomic_output
+from encspeed_cli.files import atomic_output, extension
 from encspeed_cli.report import FIGURE_FORMATS, check_figure_path
 from encspeed_cli.units import to_unit
 
@@ -22,7 +22,7 @@ def save(fig, path: str) -> None:
     """Save a figure atomically in the format of its extension."""
     check_figure_path(path)
     with atomic_output(path, mode=None) as tmp:
-        fig.savefig(tmp, format=FIGURE_FORMATS[os.path.splitext(path)[1].lower()], dpi=120,
+        fig.savefig(tmp, format=FIGURE_FORMATS[extension(path)], dpi=120,
                     bbox_inches="tight")
     _pyplot().close(fig)
 

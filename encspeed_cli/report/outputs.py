@@ -100,12 +100,11 @@ def sweep_outputs(result, captures: int, output=None, plot=None) -> list[str]:
     """The summary of a finished sweep on stdout and its figure; returns the lines for
     stderr: each failure, the files written and, if any failed, how many."""
     from encspeed_cli.report.tables import sweep_summary
-    from encspeed_cli.sweep import summary
 
     lines = [f"failed {message}" if message.startswith(f"{path}:") else
              f"failed {path}: {message}" for path, message in result.failed]
     if result.rows:
-        print_rich(sweep_summary(summary(result.rows)))
+        print_rich(sweep_summary(result.summary()))
     if output:
         lines.append(f"wrote {output} ({len(result.rows)} rows" + (
             f", {result.resumed} captures resumed" if result.resumed else "") + ")")
