@@ -211,6 +211,7 @@ class EstimateResult:
     estimates: dict
     rows: list
     decayed: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)
 
     def table(self) -> dict:
         """The per-method table as columns: ``method`` (str array) and each statistic as a
@@ -242,6 +243,7 @@ class EstimateResult:
             "zero_speed": {"mode": s.zero_speed, "min_speed_rev_s": s.min_speed,
                            "decay_estimates": self.decayed},
             "estimates": self.rows,
+            "warnings": self.warnings,
         }
 
 
@@ -276,9 +278,30 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
     samples_per(settings.dt, capture.ts, "dt")  # refuse a bad dt before any work
     pulses, reference, (est,) = scan_capture(capture, settings, [(settings.dt, settings.k)],
                                              keep)
+    rows = summary_rows(est, reference)
     return EstimateResult(capture, settings, pulses, reference, est.D, est.omega_lim,
-                          est.edges_used, est.bank.estimates() if keep else {},
-                          summary_rows(est, reference), est.bank.decayed())
+                          est.edges_used, est.bank.estimates() if keep else {}, rows,
+                          est.bank.decayed(), degraded(capture, settings, reference, rows))
+
+
+def degraded(capture: Capture, settings: Settings, reference: Reference, rows) -> list[str]:
+    """Where a result is empty or degraded, one sentence each (the report prints them as
+    warnings): dt or the reference's dt longer than the capture, a reference that fell back
+    to mt-whole, methods with fewer than two estimates."""
+    duration = capture.n / capture.fs
+    out = []
+    if settings.dt >= duration:
+        out.append(f"dt ({settings.dt:g} s) is not shorter than the capture ({duration:g} s): "
+                   f"the methods that count on the dt clock have no window")
+    if settings.reference is None and reference.method == "mt-whole":
+        out.append(f"the reference run's dt ({settings.reference_dt:g} s) gave no sync-harmonic "
+                   f"estimate on this {duration:g} s capture: the reference fell back to mt over "
+                   f"the whole capture")
+    few = [f"{r['method']} ({r['count']})" for r in rows if r["count"] < 2]
+    if few:
+        out.append(f"fewer than two estimates: {', '.join(few)}; their errors say little or "
+                   f"nothing")
+    return out
 
 
 @dataclass(frozen=True)

@@ -300,3 +300,25 @@ class TestInProcess:
     def test_the_same_as_a_subprocess(self):
         args = ["bounds", "--pul", 160, "--dt", "1ms", "--speeds", "2,5", "--format", "json"]
         assert invoke(*args).stdout == encspeed(*args).stdout
+
+
+class TestWarnings:
+    """An empty or degraded result says so: in the table, on stderr beside JSON or CSV, and in
+    the JSON's ``warnings``; a normal run has none."""
+
+    def test_dt_and_reference_dt_longer_than_the_capture(self):
+        r = encspeed("estimate", FIVE, "--pul", 160, "--dt", "20s", "--reference-dt", "20s",
+                     "--format", "json")
+        assert r.returncode == 0
+        warnings = json.loads(r.stdout)["warnings"]
+        assert warnings[0].startswith("dt (20 s) is not shorter than the capture (10 s)")
+        assert "fell back to mt over the whole capture" in warnings[1]
+        assert warnings[2].startswith("fewer than two estimates: fixed-time (0), fixed-space (0)")
+        assert "period" not in warnings[2]  # period times pulses, not windows: 8046 of them
+        assert r.stderr.splitlines() == [f"warning: {w}" for w in warnings]
+        table = encspeed("estimate", FIVE, "--pul", 160, "--dt", "20s").stdout
+        assert "warning  dt (20 s) is not shorter" in table and "fell back" not in table
+
+    def test_a_normal_run_has_none(self):
+        r = encspeed("estimate", FIVE, "--pul", 160, "--dt", "1ms", "--format", "json")
+        assert json.loads(r.stdout)["warnings"] == [] and r.stderr == ""

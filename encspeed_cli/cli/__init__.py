@@ -73,7 +73,8 @@ def estimate(capture, conditioning, rate, units, fmt, output, force, series, plo
     fmt = outputs.report_format(fmt, output)
     report.check_outputs(report=output, series=series, figure=plot, force=force)
     result = analysis.estimate_capture(capture, settings, keep=bool(series or plot), **rate)
-    say_written(outputs.estimate_outputs(result, fmt, units, output, series, plot, echo_text))
+    say_written(outputs.estimate_outputs(result, fmt, units, output, series, plot, echo_text,
+                                         say))
 
 
 @cli.command(short_help="Simulate a DAQ capture of an encoder, with its true speed.")

@@ -22,7 +22,7 @@ def emit_text(text: str, output: str | None, echo) -> list[str]:
 
 
 def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plot=None,
-                     echo=None) -> list[str]:
+                     echo=None, say=None) -> list[str]:
     """Everything ``encspeed estimate`` writes for one result.
 
     Parameters
@@ -35,6 +35,8 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
         Paths of the report, every estimate and the figure.
     echo : callable
         Prints a report given as text when there is no ``output``.
+    say : callable
+        Prints lines on stderr: the warnings, when the report is not a table on stdout.
 
     Returns
     -------
@@ -45,6 +47,8 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
     from encspeed_cli.report.tables import estimate_table
 
     written = []
+    if result.warnings and (output or fmt != "table"):  # the table shows them itself
+        say(*(f"warning: {w}" for w in result.warnings))
     if output or fmt != "table":
         written += emit_text(estimate_text(result, fmt, units), output, echo)
     else:

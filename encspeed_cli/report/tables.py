@@ -44,7 +44,7 @@ def estimate_table(result, units: str = "rev/s"):
         f"reference {to_unit(ref['speed_rev_s'], units):.6g} {units} ({ref['method']}"
         + (f", dt {ref['dt_s']:g} s)" if ref["dt_s"] else ")"),
         quality_line(doc["quality"]) if doc["quality"] else quadrature_line(doc["quadrature"]),
-    ]
+    ] + [f"warning  {w}" for w in doc["warnings"]]
     table = Table(show_edge=False, pad_edge=False, header_style="bold")
     table.add_column("method", justify="left", no_wrap=True, min_width=13)
     for name, justify in (("estimates", "right"), (f"mean {units}", "right"),
