@@ -52,7 +52,7 @@ def triangle_errors(pul: int, dt: float, k: int, lo: float, hi: float, accel: fl
     cap = Capture("triangle", [Channel("data", arrays["data"])], fs=scalars["fs"])
     settings = Settings(pul=pul, dt=dt, k=k, methods=["sync-harmonic"], reference="mt",
                         zero_speed="strict")  # the estimator itself, as the paper has it
-    _, _, (estimation,) = scan_capture(cap, settings, [(dt, k)], keep=True)
+    _, _, (estimation,), _ = scan_capture(cap, settings, [(dt, k)], keep=True)
     est = estimation.bank.estimates()["sync-harmonic"]
     grid, angle = shaft_angle(profile, duration, 400_000)
     t1 = est.time[1:] / fs

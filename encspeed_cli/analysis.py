@@ -19,23 +19,11 @@ from encspeed_cli.estimators.bank import Bank
 from encspeed_cli.estimators.base import Accumulator
 from encspeed_cli.pulses import EDGES_PER_PULSE, Decimator, Pulses, choose_channel, scan
 from encspeed_cli.quality import Quality
+from encspeed_cli.reference import MovingErrors, Reference, ReferencePlan, mt_whole
 from encspeed_cli.settings import Settings
 from encspeed_cli.units import samples_per
 
 SCHEMA = "encspeed.estimate/1"
-
-
-@dataclass(frozen=True)
-class Reference:
-    """The "true" speed of a capture (docs/method.md §4): how it was found, its dt (s) and
-    its value (rev/s)."""
-
-    method: str
-    dt_s: float | None
-    speed_rev_s: float
-
-    def as_dict(self) -> dict:
-        return {"method": self.method, "dt_s": self.dt_s, "speed_rev_s": self.speed_rev_s}
 
 
 @dataclass
@@ -72,23 +60,17 @@ class Estimation:
 
 
 def make_estimation(fs: float, settings: Settings, dt: float, k: int, keep: bool,
-                    signer=None) -> Estimation:
-    """An Estimation with ``D = dt * fs`` (checked whole) and ``omega_lim = k / (pul e dt)``."""
+                    signer=None, observe=None) -> Estimation:
+    """An Estimation with ``D = dt * fs`` (checked whole) and ``omega_lim = k / (pul e dt)``;
+    ``observe`` as for :class:`~encspeed_cli.estimators.bank.Bank`."""
     D = samples_per(dt, 1.0 / fs, "dt")
     omega_lim = bounds.omega_lim(settings.pul, k, dt, EDGES_PER_PULSE[settings.mode])
     bank = Bank(settings.methods, D, omega_lim, keep, signer, settings.zero_speed == "honest",
-                settings.min_speed)
+                settings.min_speed, observe)
     return Estimation(dt, k, D, omega_lim, bank, Decimator(k))
 
 
-def mt_whole(count: int, first: int, last: int, fs: float, angle: float) -> float:
-    """Mean speed from the first to the last edge, rev/s (``angle`` rev between edges)."""
-    if count < 2:
-        raise InputError("fewer than two edges: no mean speed")
-    return (count - 1) * angle * fs / float(last - first)
-
-
-def _scan_pulses(capture: Capture, settings: Settings, sinks, direction) -> Pulses:
+def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: bool) -> Pulses:
     """The one pass over the samples: single channel or quadrature, feeding ``sinks``."""
     if settings.quadrature:
         from encspeed_cli.quadrature import quadrature_channels, scan_quadrature
@@ -97,7 +79,8 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction) -> Puls
                                       settings.channel_z)
         name = f"{a.name}+{b.name}"
         pulses = scan_quadrature(a, b, z, settings.quadrature, settings.threshold,
-                                 settings.hysteresis, sinks, direction, pul=settings.pul)
+                                 settings.hysteresis, sinks, direction, keep=keep,
+                                 pul=settings.pul)
     else:
         channel = choose_channel(capture, settings.channel)
         name = channel.name
@@ -105,7 +88,8 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction) -> Puls
         quality = Quality(slots=settings.pul * EDGES_PER_PULSE[settings.edge],
                           repair=settings.repair_missing)
         pulses = scan(channel, settings.threshold, settings.hysteresis, settings.edge,
-                      min_samples, sinks, subsample=settings.subsample, quality=quality)
+                      min_samples, sinks, keep=keep, subsample=settings.subsample,
+                      quality=quality)
     if pulses.count < 2:
         raise InputError(
             f"{capture.path}: channel {name!r} has {pulses.count} "
@@ -132,6 +116,8 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
         With ``pulses.quality``, the diagnostics block.
     reference : Reference
     estimations : list of Estimation
+    steady : dict
+        ``steady``, ``spread_rel``, ``window_s``, ``windows`` (docs/method.md §4).
     """
     fs = capture.fs
     angle = 1.0 / (settings.pul * EDGES_PER_PULSE[settings.mode])
@@ -141,26 +127,19 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
 
         direction = Direction()
     signer = direction.sign if direction is not None else None
-    estimations = [make_estimation(fs, settings, dt, k, keep, signer) for dt, k in pairs]
-    ref_bank = None
-    if settings.reference is None:
-        D_ref = samples_per(settings.reference_dt, 1.0 / fs, "reference_dt")
-        ref_bank = Bank(["sync-harmonic"], D_ref, angle * fs / D_ref, keep=False, signer=signer)
-    sinks = list(estimations) + ([lambda e, upto, fine: ref_bank.feed(e, upto)]
-                                 if ref_bank else [])
-    pulses = _scan_pulses(capture, settings, sinks, direction)
-    return pulses, _reference(settings, ref_bank, pulses, fs, angle), estimations
-
-
-def _reference(settings: Settings, ref_bank, pulses: Pulses, fs: float, angle: float):
-    given = settings.reference
-    if isinstance(given, (int, float)) and not isinstance(given, bool):
-        return Reference("given", None, float(given))
-    stats = ref_bank.stats["sync-harmonic"] if ref_bank is not None else None
-    if stats is not None and stats.count and stats.mean != 0:
-        return Reference("sync-harmonic", settings.reference_dt, stats.mean)
-    return Reference("mt-whole", None, mt_whole(pulses.count, pulses.first, pulses.last, fs,
-                                                angle))
+    plan = ReferencePlan(settings, fs, angle, capture.n, signer)
+    estimations = [make_estimation(fs, settings, dt, k, keep, signer, plan.observer())
+                   for dt, k in pairs]
+    pulses = _scan_pulses(capture, settings, estimations + plan.sinks(), direction,
+                          plan.keep_edges or keep)
+    reference, steady = plan.decide(pulses)
+    if reference.moving and plan.observer() is None:  # found only now: count again
+        observe = lambda method: MovingErrors(reference.series, fs)  # noqa: E731
+        estimations = [make_estimation(fs, settings, dt, k, keep, signer, observe)
+                       for dt, k in pairs]
+        for est in estimations:
+            est(pulses.edges, capture.n, pulses.fine)
+    return pulses, reference, estimations, steady
 
 
 def conditioning_block(pulses: Pulses, settings: Settings) -> dict:
@@ -173,11 +152,14 @@ def conditioning_block(pulses: Pulses, settings: Settings) -> dict:
 
 
 def summarize(method: str, stats: Accumulator, reference: float, omega_lim: float,
-              D: int) -> dict:
-    """The statistics of one method's estimates against the reference (rev/s, fractions).
+              D: int, ts: float, moving=None) -> dict:
+    """The statistics of one method's estimates against the reference (rev/s, fractions, s).
 
-    The largest |relative error| is at the smallest or the largest estimate, so it comes from
-    the running min and max; the mean error from the running mean.
+    Against a constant reference the largest |relative error| is at the smallest or the
+    largest estimate, so it comes from the running min and max, the mean error from the
+    running mean, the rms from the sum of squares. Against a moving one (``moving``, a
+    :class:`~encspeed_cli.reference.MovingErrors`) every estimate was compared with the
+    reference's mean over its own measurement interval, and no single bound applies.
     """
     row = {"method": method, "count": stats.count, "mean_rev_s": None, "min_rev_s": None,
            "max_rev_s": None, "max_abs_rel_error": None, "mean_rel_error": None}
@@ -188,13 +170,22 @@ def summarize(method: str, stats: Accumulator, reference: float, omega_lim: floa
                    mean_rel_error=(stats.mean - reference) / reference)
     row["bound_rel_error"] = bounds.paper_bound(method, abs(reference), omega_lim)
     row["bound_sampled_rel_error"] = bounds.sampled_bound(method, abs(reference), omega_lim, D)
+    row["rms_rel_error"] = None if not stats.count else \
+        stats.rms_about(reference) / abs(reference)
+    row["max_abs_rel_error_when_known"] = row["max_abs_rel_error"]
+    if moving is not None:
+        row.update(moving.row(), bound_rel_error=None, bound_sampled_rel_error=None)
+    span = stats.mean_span()
+    row["mean_delay_s"] = None if span is None else 0.5 * span * ts
     return row
 
 
 def summary_rows(estimation: Estimation, reference: Reference) -> list[dict]:
     """One summary row per method of an Estimation."""
-    return [summarize(m, estimation.bank.stats[m], reference.speed_rev_s, estimation.omega_lim,
-                      estimation.D) for m in estimation.bank.methods]
+    bank = estimation.bank
+    return [summarize(m, bank.stats[m], reference.speed_rev_s, estimation.omega_lim,
+                      estimation.D, estimation.dt / estimation.D,
+                      bank.observers[m][0] if bank.observers else None) for m in bank.methods]
 
 
 @dataclass
@@ -212,6 +203,7 @@ class EstimateResult:
     rows: list
     decayed: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
+    steady: dict = field(default_factory=dict)
 
     def table(self) -> dict:
         """The per-method table as columns: ``method`` (str array) and each statistic as a
@@ -238,6 +230,7 @@ class EstimateResult:
             "pul": s.pul, "k": s.k, "dt_s": s.dt, "omega_lim_rev_s": self.omega_lim,
             "conditioning": {**conditioning_block(p, s), "subsample": s.subsample},
             "reference": self.reference.as_dict(),
+            "steady": self.steady,
             "quality": p.quality or None,
             "quadrature": p.quadrature,
             "zero_speed": {"mode": s.zero_speed, "min_speed_rev_s": s.min_speed,
@@ -276,12 +269,12 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
     """
     capture = open_capture(source, fs, ts)
     samples_per(settings.dt, capture.ts, "dt")  # refuse a bad dt before any work
-    pulses, reference, (est,) = scan_capture(capture, settings, [(settings.dt, settings.k)],
-                                             keep)
+    pulses, reference, (est,), steady = scan_capture(capture, settings,
+                                                     [(settings.dt, settings.k)], keep)
     rows = summary_rows(est, reference)
     return EstimateResult(capture, settings, pulses, reference, est.D, est.omega_lim,
                           est.edges_used, est.bank.estimates() if keep else {}, rows,
-                          est.bank.decayed(), degraded(capture, settings, reference, rows))
+                          est.bank.decayed(), degraded(capture, settings, reference, rows), steady)
 
 
 def degraded(capture: Capture, settings: Settings, reference: Reference, rows) -> list[str]:
@@ -294,7 +287,8 @@ def degraded(capture: Capture, settings: Settings, reference: Reference, rows) -
         out.append(f"dt ({settings.dt:g} s) is not shorter than the capture ({duration:g} s): "
                    f"the methods that count on the dt clock have no window")
     if settings.reference is None and reference.method == "mt-whole":
-        out.append(f"the reference run's dt ({settings.reference_dt:g} s) gave no sync-harmonic "
+        out.append(f"the reference run's dt ({settings.reference_dt or 2.0:g} s) gave no "
+                   f"sync-harmonic "
                    f"estimate on this {duration:g} s capture: the reference fell back to mt over "
                    f"the whole capture")
     few = [f"{r['method']} ({r['count']})" for r in rows if r["count"] < 2]
@@ -336,7 +330,7 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
     """
     capture = open_capture(source, fs, ts)
     settings = Settings(pul=pul or 1, dt=1.0, reference="mt", **conditioning)
-    pulses, _, _ = scan_capture(capture, settings, [])
+    pulses, _, _, _ = scan_capture(capture, settings, [])
     chosen = capture.channel(pulses.channel)
     rate = mt_whole(pulses.count, pulses.first, pulses.last, capture.fs, 1.0)  # edges per s
     doc = {

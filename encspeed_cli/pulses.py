@@ -49,6 +49,8 @@ class Pulses:
         Runs shorter than ``--min-pulse`` merged into their neighbours.
     edges : numpy.ndarray of int64 or None
         Every edge passed on (put-back pulses included), when the scan kept them.
+    fine : numpy.ndarray of float64 or None
+        Their sub-sample times (samples), when kept with ``subsample``.
     head : numpy.ndarray of int64
         The first edges (for figures).
     quality : dict
@@ -68,6 +70,7 @@ class Pulses:
     last: int | None = None
     glitches: int = 0
     edges: np.ndarray | None = None
+    fine: np.ndarray | None = None
     head: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     quality: dict = field(default_factory=dict)
     quadrature: dict | None = None
@@ -87,6 +90,7 @@ class EdgeTally:
         self.count, self.first, self.last = 0, None, None
         self.head = np.zeros(0, np.int64)
         self.kept = [] if keep else None
+        self.kept_fine = [] if keep else None
 
     def found(self, e: np.ndarray) -> None:
         """Edges found, in order (before any repair)."""
@@ -96,19 +100,23 @@ class EdgeTally:
             self.last = int(e[-1])
             self.count += int(e.size)
 
-    def passed(self, e: np.ndarray) -> None:
-        """Edges passed on to the estimators, in order."""
+    def passed(self, e: np.ndarray, fine=None) -> None:
+        """Edges passed on to the estimators, in order (and their sub-sample times)."""
         if e.size and self.head.size < HEAD:
             self.head = np.concatenate([self.head, e[: HEAD - self.head.size]])
         if e.size and self.kept is not None:
             self.kept.append(e)
+            if fine is not None:
+                self.kept_fine.append(fine)
 
     def pulses(self, channel: str, cond, edge: str, **extra) -> Pulses:
         """The finished record, with the levels of ``cond`` (a Conditioner)."""
         edges = None if self.kept is None else (
             np.concatenate(self.kept) if self.kept else np.zeros(0, np.int64))
+        fine = np.concatenate(self.kept_fine) if self.kept_fine else None
         return Pulses(channel, cond.low, cond.high, cond.mid, cond.hysteresis, edge,
-                      self.count, self.first, self.last, edges=edges, head=self.head, **extra)
+                      self.count, self.first, self.last, edges=edges, fine=fine,
+                      head=self.head, **extra)
 
 
 class _Scan:
@@ -152,7 +160,7 @@ class _Scan:
                 e = repaired
             if q.repair and q.last_edge is not None and not self.final:
                 upto = min(upto, q.last_edge + 1)  # a pulse may yet be put back after it
-        self.tally.passed(e)
+        self.tally.passed(e, fine)
         for sink in self.sinks:
             sink(e, upto, fine)
 

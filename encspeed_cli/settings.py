@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, fields
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators import METHODS, parse_methods
 from encspeed_cli.modes import EDGE_MODES, QUADRATURE_MODES, ZERO_SPEED_MODES
+from encspeed_cli.units import SPEED_UNITS
 
 
 @dataclass(frozen=True)
@@ -31,11 +32,16 @@ class Settings:
     edge : {"rising", "falling", "both"}
     min_pulse : float
         Glitch length, s (0: off).
-    reference_dt : float
-        dt of the long reference run, s (docs/method.md §4).
-    reference : None, "mt" or float
-        None: sync-harmonic at ``reference_dt``; ``"mt"``: mt over the whole capture; a number:
-        that speed in rev/s.
+    reference_dt : float or None
+        dt of the long reference run, s (docs/method.md §4); None: 2 s, and the reference is
+        chosen by the capture (below).
+    reference : None, "mt", "track", a file path or float
+        None: sync-harmonic at ``reference_dt`` when the capture is steady or ``reference_dt``
+        is given, else the track; ``"mt"``: mt over the whole capture; ``"track"``: the speed of
+        the capture's own edges against time; a path: a ``.truth.json`` or a CSV of (time,
+        speed); a number: that speed in rev/s.
+    reference_units : {"rev/s", "rpm", "rad/s"} or None
+        The speed unit of a CSV reference, when its header does not say.
     subsample : bool
         Interpolate edge times between samples for period and mt (the count-based estimators
         and the reference run keep the sample of each edge).
@@ -61,8 +67,9 @@ class Settings:
     hysteresis: float | None = None
     edge: str = "rising"
     min_pulse: float = 0.0
-    reference_dt: float = 2.0
+    reference_dt: float | None = None
     reference: object = None
+    reference_units: str | None = None
     subsample: bool = False
     repair_missing: bool = False
     zero_speed: str = "honest"
@@ -90,10 +97,14 @@ class Settings:
         if self.quadrature and self.min_pulse:
             raise InputError("min_pulse= is not available with quadrature=")
         given = self.reference
-        if given is not None and given != "mt" and not (
-                isinstance(given, (int, float)) and not isinstance(given, bool) and given > 0):
-            raise InputError(f"reference= must be mt or a positive speed in rev/s, "
-                             f"got {given!r}")
+        if isinstance(given, bool) or not (given is None or isinstance(given, str) or (
+                isinstance(given, (int, float)) and given > 0)):
+            raise InputError(f"reference= must be mt, track, a file or a positive speed in "
+                             f"rev/s, got {given!r}")
+        if given == "track" and self.quadrature:
+            raise InputError("reference=track is not available with quadrature= yet")
+        if self.reference_units is not None and self.reference_units not in SPEED_UNITS:
+            raise InputError(f"reference_units= must be one of {', '.join(SPEED_UNITS)}")
 
     @property
     def mode(self) -> str:

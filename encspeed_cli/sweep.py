@@ -82,7 +82,7 @@ class Plan:
         return tuple(self.settings.methods)
 
 
-def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float = 2.0,
+def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float | None = None,
          fs: float | None = None, ts: float | None = None, **conditioning) -> Plan:
     """A sweep's Plan: every dt (s) and k with the same conditioning and methods.
 
@@ -93,8 +93,8 @@ def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float = 2.0,
         s.
     ks : sequence of int
     methods : str or sequence of str
-    reference_dt : float
-        s.
+    reference_dt : float or None
+        s (None: 2 s, or the track for a capture whose speed is not steady).
     fs, ts : float, optional
         Sample rate (Hz) or period (s) overriding the files'.
     **conditioning
@@ -111,7 +111,7 @@ def sweep_capture(path: str, plan: Plan) -> list[dict]:
 
     capture = analysis.open_capture(path, fs=plan.fs, ts=plan.ts)
     pairs = [(dt, k) for dt in plan.dts for k in plan.ks]
-    pulses, reference, estimations = analysis.scan_capture(capture, plan.settings, pairs)
+    pulses, reference, estimations, _ = analysis.scan_capture(capture, plan.settings, pairs)
     voltage = voltage_from_name(path)
     if voltage is None and isinstance(capture.metadata.get("voltage"), (int, float)):
         voltage = float(capture.metadata["voltage"])

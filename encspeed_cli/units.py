@@ -40,6 +40,15 @@ def parse_duration(text: str, what: str = "duration") -> float:
     return value
 
 
+def is_number(text: str) -> bool:
+    """Whether ``text`` reads as a float."""
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return False
+
+
 def parse_list(text: str, item, what: str) -> list:
     """Parse a comma-separated list, each item through ``item(str)``."""
     parts = [p for p in str(text).split(",") if p.strip()]

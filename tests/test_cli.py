@@ -17,7 +17,8 @@ FIVE = os.path.join(SAMPLE, "capture_5V.mat")
 JSON_KEYS = ["schema", "capture", "channel", "fs_hz", "duration_s", "edges", "edges_used",
              "pul", "k", "dt_s", "omega_lim_rev_s", "reference", "estimates"]
 ROW_KEYS = ["method", "count", "mean_rev_s", "min_rev_s", "max_rev_s", "max_abs_rel_error",
-            "mean_rel_error", "bound_rel_error", "bound_sampled_rel_error"]
+            "mean_rel_error", "bound_rel_error", "bound_sampled_rel_error", "rms_rel_error",
+            "max_abs_rel_error_when_known", "mean_delay_s"]
 
 
 def estimate_json(*args):
@@ -292,7 +293,8 @@ class TestInProcess:
         assert head == ("capture,channel,fs_hz,duration_s,edges,edges_used,pul,k,dt_s,"
                         "omega_lim_rev_s,reference_method,reference_rev_s,method,count,"
                         "mean_rev_s,min_rev_s,max_rev_s,max_abs_rel_error,mean_rel_error,"
-                        "bound_rel_error,bound_sampled_rel_error")
+                        "bound_rel_error,bound_sampled_rel_error,rms_rel_error,"
+                        "max_abs_rel_error_when_known,mean_delay_s")
         assert row.startswith(f"{FIVE},data,100000.0,10.0,8047,8047,160,1,0.001,6.25,"
                               f"sync-harmonic,")
         assert ",sync-harmonic,8046,4.16666666666666" in row

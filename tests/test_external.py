@@ -44,4 +44,4 @@ def test_period_against_matlab_tachorpm(tmp_path):
     assert rpm[0] == pytest.approx(600, rel=0.05) and rpm[-1] == pytest.approx(3000, rel=0.05)
 
 # The sigrok recordings (1 MHz clock, Smoothieware steppers) are tested in
-# tests/test_more_readers.py, with the .sr reader.
+# tests/test_io.py, with the .sr reader.

@@ -24,7 +24,7 @@ LAYERS = {
     "levels": 3, "comparator": 3, "estimators": 3,
     "pulses": 4, "quality": 4,
     "quadrature": 5,
-    "bounds": 6, "profiles": 6, "settings": 6,
+    "bounds": 6, "profiles": 6, "settings": 6, "reference": 6, "moving": 6,
     "analysis": 7, "simulate": 7, "accel": 7,
     "report": 8,
     "sweep": 9, "regress": 9,

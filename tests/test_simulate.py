@@ -118,7 +118,7 @@ def test_profiles_follow_truth(profile, lo, hi):
     assert truth["speed_rev_s"].min() == pytest.approx(lo, abs=0.05)
     assert truth["speed_rev_s"].max() == pytest.approx(hi, abs=0.05)
     cap = Capture("p", [Channel("data", arrays["data"])], fs=scalars["fs"])
-    _, _, (run,) = scan_capture(cap, Settings(pul=160, dt=0.01, methods=["mt"]), [(0.01, 1)],
+    _, _, (run,), _ = scan_capture(cap, Settings(pul=160, dt=0.01, methods=["mt"]), [(0.01, 1)],
                                 keep=True)
     est = run.bank.estimates()
     # an mt estimate is the mean speed over its 10 ms window: compare it with the truth at

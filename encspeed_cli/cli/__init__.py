@@ -13,7 +13,7 @@ import click
 
 from encspeed_cli import __version__
 from encspeed_cli.cli.options import (DURATION, METHOD, POSITIVE, PUL, UNITS, Cli, _duration_item,
-                                      _list, _number_or, _positive_int, capture_options,
+                                      _list, _positive_int, _reference_value, capture_options,
                                       echo_text, extension_list, options, output_options, say,
                                       say_written)
 from encspeed_cli.errors import InputError
@@ -54,10 +54,15 @@ def cli():
                                          "strict: the paper's estimators as they are."),
     click.option("--min-speed", type=click.FloatRange(min=0), default=None,
                  help="rev/s below which a decaying estimate is reported as 0 (stopped)."),
-    click.option("--reference-dt", type=DURATION, default="2s", show_default=True,
-                 help="dt of the sync-harmonic reference run."),
-    click.option("--reference", default=None, callback=_number_or("mt"),
-                 help="mt (whole-capture M/T) or a speed in rev/s instead of the reference run."),
+    click.option("--reference-dt", type=DURATION, default=None,
+                 help="dt of the sync-harmonic reference run (default 2s; given, it is used "
+                      "even when the speed is not steady)."),
+    click.option("--reference", default=None, callback=_reference_value,
+                 help="mt (whole-capture M/T), track (the capture's own speed against time), "
+                      "a .truth.json or (time, speed) CSV file, or a speed in rev/s. Default: "
+                      "the reference run when the speed is steady, else track."),
+    click.option("--reference-units", type=UNITS, default=None,
+                 help="Speed unit of a CSV --reference whose header does not say."),
     click.option("--units", type=UNITS, default="rev/s", show_default=True,
                  help="Speed units of the table (JSON and CSV are always rev/s)."),
     click.option("--series", type=click.Path(),
@@ -148,8 +153,9 @@ def regress(folder, update):
               help="Comma-separated k values, e.g. 1,40.")
 @METHOD
 @capture_options
-@click.option("--reference-dt", type=DURATION, default="2s", show_default=True,
-              help="dt of the sync-harmonic reference run.")
+@click.option("--reference-dt", type=DURATION, default=None,
+              help="dt of the sync-harmonic reference run (default 2s, or the track for a "
+                   "capture whose speed is not steady).")
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes (default: the cores).")
 @click.option("--resume", is_flag=True, help="Keep the rows in -o and skip finished captures.")

@@ -102,6 +102,16 @@ def _number_or(word: str):
     return convert
 
 
+def _reference_value(ctx, param, value):
+    """``--reference``: mt, track, a number (rev/s) or else a file path."""
+    if value is None or value in ("mt", "track"):
+        return value
+    try:
+        return float(value)
+    except ValueError:
+        return value
+
+
 def _list(item, what):
     """A parameter converter: a comma-separated list, each through ``item``."""
 

@@ -27,10 +27,13 @@ class Bank:
     honest : bool
         Honest zero speed (:mod:`~encspeed_cli.estimators.decay`) for every method whose row
         says it decays; ``min_speed`` (rev/s) is where a decaying estimate becomes 0.
+    observe : callable, optional
+        ``observe(method)`` makes an object whose ``add(estimates)`` sees every chunk of that
+        method's estimates as they are counted (the errors against a moving reference).
     """
 
     def __init__(self, methods, D: int, omega_lim: float, keep: bool = True, signer=None,
-                 honest: bool = False, min_speed: float | None = None):
+                 honest: bool = False, min_speed: float | None = None, observe=None):
         rows = [method(m) for m in methods]
         self.signer = signer
         self.decay = {m.name: Decay(m.name, D, omega_lim, min_speed) for m in rows
@@ -39,6 +42,7 @@ class Bank:
         families = dict.fromkeys(m.family for m in TABLE if m.name in self.methods)
         self.families = [family(D, omega_lim) for family in families]
         self.stats = {m: Accumulator() for m in self.methods}
+        self.observers = {m: [observe(m)] for m in self.methods} if observe else {}
         self.parts: dict[str, list] | None = {m: [] for m in self.methods} if keep else None
 
     def feed(self, edges: np.ndarray, upto: int, fine=None) -> None:
@@ -53,7 +57,9 @@ class Bank:
                 if name in self.decay:
                     parts = self.decay[name](parts, edges, upto)
                 for part in parts:
-                    self.stats[name].add(part.speed)
+                    self.stats[name].add(part.speed, part.time, part.start)
+                    for observer in self.observers.get(name, ()):
+                        observer.add(part)
                     if self.parts is not None:
                         self.parts[name].append(part)
 

@@ -62,32 +62,21 @@ class Estimates:
                          {k: np.concatenate([p.counts[k] for p in parts]) for k in keys}, starts)
 
 
-class Accumulator:
-    """Running count, mean, min and max of a stream of estimates (rev/s).
-
-    The sum is taken over fixed blocks of :data:`SUM_BLOCK` estimates in order, so the mean is
-    the same to the last bit whatever the chunking of the input.
-    """
+class BlockSum:
+    """The sum of a stream of values taken over fixed blocks of :data:`SUM_BLOCK` values in
+    order, so that it is the same to the last bit whatever the chunking of the stream."""
 
     def __init__(self):
-        self.count = 0
         self.total = 0.0
-        self.min = np.inf
-        self.max = -np.inf
         self._block: list[np.ndarray] = []
         self._in_block = 0
 
-    def add(self, speed: np.ndarray) -> None:
-        if speed.size == 0:
-            return
-        self.count += int(speed.size)
-        self.min = min(self.min, float(speed.min()))
-        self.max = max(self.max, float(speed.max()))
-        while speed.size:
+    def add(self, x: np.ndarray) -> None:
+        while x.size:
             take = SUM_BLOCK - self._in_block
-            self._block.append(speed[:take])
-            self._in_block += min(take, speed.size)
-            speed = speed[take:]
+            self._block.append(x[:take])
+            self._in_block += min(take, x.size)
+            x = x[take:]
             if self._in_block == SUM_BLOCK:
                 self._flush()
 
@@ -97,12 +86,60 @@ class Accumulator:
         self._block, self._in_block = [], 0
 
     @property
+    def value(self) -> float:
+        self._flush()
+        return self.total
+
+
+class Accumulator:
+    """Running count, mean, min and max of a stream of estimates (rev/s), and what the error
+    statistics against a constant reference need: the sum of squares about the first
+    estimate (for the rms error, without cancellation) and the total measurement time.
+
+    Every sum is a :class:`BlockSum`, so the statistics are the same to the last bit whatever
+    the chunking of the input.
+    """
+
+    def __init__(self):
+        self.count = 0
+        self.min = np.inf
+        self.max = -np.inf
+        self.pilot = None
+        self._sum, self._shifted, self._squares, self._span = (BlockSum() for _ in range(4))
+
+    def add(self, speed: np.ndarray, time=None, start=None) -> None:
+        """Estimates (rev/s) and, where known, when each became known and the sample before
+        its measurement (samples)."""
+        if speed.size == 0:
+            return
+        self.count += int(speed.size)
+        self.min = min(self.min, float(speed.min()))
+        self.max = max(self.max, float(speed.max()))
+        if self.pilot is None:
+            self.pilot = float(speed[0])
+        self._sum.add(speed)
+        d = speed - self.pilot
+        self._shifted.add(d)
+        self._squares.add(d * d)
+        if time is not None and start is not None:
+            self._span.add((time - start).astype(np.float64))
+
+    @property
     def mean(self) -> float | None:
+        return self._sum.value / self.count if self.count else None
+
+    def rms_about(self, reference: float) -> float | None:
+        """The rms of (estimate - reference), rev/s."""
         if not self.count:
             return None
-        if self._block:
-            self._flush()
-        return self.total / self.count
+        c = reference - self.pilot
+        ms = (self._squares.value - 2 * c * self._shifted.value) / self.count + c * c
+        return float(np.sqrt(max(ms, 0.0)))
+
+    def mean_span(self) -> float | None:
+        """The mean length of a measurement, from the sample before it to the sample at which
+        the estimate became known, samples."""
+        return self._span.value / self.count if self.count else None
 
 
 #: Values within this (relative) of an integer are taken as that integer by the bounds.

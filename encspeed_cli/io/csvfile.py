@@ -14,6 +14,7 @@ from encspeed_cli.errors import InputError
 from encspeed_cli.io import common
 from encspeed_cli.files import atomic_output
 from encspeed_cli.io.common import FileColumn, build_capture
+from encspeed_cli.units import is_number
 
 #: CSV files larger than this are parsed in blocks of about this many bytes and their
 #: columns spilled to temporary files, so memory stays bounded.
@@ -27,14 +28,6 @@ _COMMENT_KV = re.compile(r"^#\s*([A-Za-z_][A-Za-z0-9_]*)\s*[:=]\s*([-+0-9.eE]+)\
 def is_csv(head: bytes) -> bool:
     """Text: no NUL byte in the first bytes (binary formats have them early)."""
     return b"\x00" not in head
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-        return True
-    except ValueError:
-        return False
 
 
 def _split(line: str, delimiter):
@@ -64,7 +57,7 @@ def _layout(path: str, lines: list[str]):
             delimiter = cand
             break
     first = _split(body[0], delimiter)
-    header = None if all(_is_number(p) for p in first) else first
+    header = None if all(is_number(p) for p in first) else first
     return delimiter, header, scalars
 
 

@@ -27,11 +27,34 @@ def stack(*parts):
 
 
 def estimate_table(result, units: str = "rev/s"):
-    """A rich renderable (header and per-method table) for an EstimateResult."""
-    from rich.table import Table
-
+    """A rich renderable (header and per-method table) for an EstimateResult. Against a
+    moving reference the bound columns (no single bound applies) give way to the rms error,
+    the error against the speed when each estimate is known, and the mean delay."""
     doc = result.as_json()
-    p, ref = result.pulses, doc["reference"]
+    moving = result.reference.moving
+    lines = _estimate_header(result, doc, units)
+    table = new_table(["method", "estimates", f"mean {units}", f"min {units}", f"max {units}",
+                       "max |err| %", "mean err %"] + (
+        ["rms err %", "max |err| known %", "delay ms"] if moving else
+        ["paper bound %", "sampled bound %"]), pad_edge=False)
+    table.columns[0].justify, table.columns[0].no_wrap, table.columns[0].min_width = \
+        "left", True, 13
+    for row in doc["estimates"]:
+        speeds = [None if row[k] is None else to_unit(row[k], units)
+                  for k in ("mean_rev_s", "min_rev_s", "max_rev_s")]
+        tail = (_fmt(row["rms_rel_error"], ".4f", 100),
+                _fmt(row["max_abs_rel_error_when_known"], ".4f", 100),
+                _fmt(row["mean_delay_s"], ".4g", 1e3)) if moving else (
+            _fmt(row["bound_rel_error"], ".4f", 100),
+            _fmt(row["bound_sampled_rel_error"], ".4f", 100))
+        table.add_row(row["method"], str(row["count"]), *[_fmt(s, ".6g") for s in speeds],
+                      _fmt(row["max_abs_rel_error"], ".4f", 100),
+                      _fmt(row["mean_rel_error"], "+.4f", 100), *tail)
+    return stack(*lines, "", table)
+
+
+def _estimate_header(result, doc, units) -> list[str]:
+    p, ref, steady = result.pulses, doc["reference"], doc["steady"]
     lines = [
         f"capture  {doc['capture']}  channel {doc['channel']}  "
         f"{doc['fs_hz']:g} Hz ({doc['fs_source']})  {doc['duration_s']:g} s",
@@ -41,26 +64,25 @@ def estimate_table(result, units: str = "rev/s"):
         f"run      pul {doc['pul']}  k {doc['k']}  dt {doc['dt_s']:g} s  "
         f"edges used {doc['edges_used']}  omega_lim {to_unit(doc['omega_lim_rev_s'], units):.6g} "
         f"{units}",
-        f"reference {to_unit(ref['speed_rev_s'], units):.6g} {units} ({ref['method']}"
-        + (f", dt {ref['dt_s']:g} s)" if ref["dt_s"] else ")"),
-        quality_line(doc["quality"]) if doc["quality"] else quadrature_line(doc["quadrature"]),
-    ] + [f"warning  {w}" for w in doc["warnings"]]
-    table = Table(show_edge=False, pad_edge=False, header_style="bold")
-    table.add_column("method", justify="left", no_wrap=True, min_width=13)
-    for name, justify in (("estimates", "right"), (f"mean {units}", "right"),
-                          (f"min {units}", "right"), (f"max {units}", "right"),
-                          ("max |err| %", "right"), ("mean err %", "right"),
-                          ("paper bound %", "right"), ("sampled bound %", "right")):
-        table.add_column(name, justify=justify)
-    for row in doc["estimates"]:
-        speeds = [None if row[k] is None else to_unit(row[k], units)
-                  for k in ("mean_rev_s", "min_rev_s", "max_rev_s")]
-        table.add_row(row["method"], str(row["count"]), *[_fmt(s, ".6g") for s in speeds],
-                      _fmt(row["max_abs_rel_error"], ".4f", 100),
-                      _fmt(row["mean_rel_error"], "+.4f", 100),
-                      _fmt(row["bound_rel_error"], ".4f", 100),
-                      _fmt(row["bound_sampled_rel_error"], ".4f", 100))
-    return stack(*lines, "", table)
+    ]
+    if result.reference.moving:
+        series = result.reference.series
+        lines.append(f"reference {ref['method']} (mean {to_unit(ref['speed_rev_s'], units):.6g} "
+                     f"{units}; {series.source}" + (
+                         f", uncertainty {series.uncertainty_rel * 100:.2g} %)"
+                         if series.uncertainty_rel is not None else ")"))
+    else:
+        lines.append(f"reference {to_unit(ref['speed_rev_s'], units):.6g} {units} "
+                     f"({ref['method']}" + (f", dt {ref['dt_s']:g} s)" if ref["dt_s"] else ")"))
+    if steady and not steady["steady"]:
+        lines.append(f"steady   no: its {steady['window_s']:g} s windows differ by "
+                     f"{steady['spread_rel'] * 100:.3g} %" + (
+                         "; each estimate is measured against the reference's mean over its "
+                         "own interval" if result.reference.moving else
+                         "; errors against one constant reference mean little here"))
+    lines.append(quality_line(doc["quality"]) if doc["quality"] else
+                 quadrature_line(doc["quadrature"]))
+    return lines + [f"warning  {w}" for w in doc["warnings"]]
 
 
 def quadrature_line(q: dict) -> str:

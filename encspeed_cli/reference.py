@@ -1,0 +1,169 @@
+"""The reference of a capture (docs/method.md §4): which one, and why.
+
+:class:`ReferencePlan` decides, from the settings and, after the scan, from the capture:
+a given speed, mt over the whole capture, the paper's sync-harmonic run at a long dt, a file
+or the track of :mod:`~encspeed_cli.moving`. :class:`Steadiness` says whether the speed was
+steady.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from encspeed_cli.errors import InputError
+from encspeed_cli.moving import MovingErrors, SpeedSeries, read_series, track
+
+__all__ = ["MovingErrors", "Reference", "ReferencePlan", "SpeedSeries", "Steadiness",
+           "mt_whole", "read_series", "track"]
+
+
+#: A capture is steady when its window means differ by at most this fraction of their mean.
+STEADY_SPREAD = 0.02
+#: The reference window when no reference_dt is given, s (the paper's 2 s).
+DEFAULT_REFERENCE_DT = 2.0
+
+
+@dataclass(frozen=True)
+class Reference:
+    """The "true" speed of a capture (docs/method.md §4).
+
+    Attributes
+    ----------
+    method : str
+        ``sync-harmonic``, ``mt-whole``, ``given``, ``file`` or ``track``.
+    dt_s : float or None
+        The reference run's dt, s (sync-harmonic).
+    speed_rev_s : float
+        Its value, or for a moving reference its mean over the capture, rev/s.
+    chosen_because : str
+        Why this reference.
+    file : str or None
+        The file a ``file`` reference came from.
+    series : SpeedSeries or None
+        The reference against time, for ``file`` and ``track``.
+    """
+
+    method: str
+    dt_s: float | None
+    speed_rev_s: float
+    chosen_because: str = ""
+    file: str | None = None
+    series: SpeedSeries | None = None
+
+    @property
+    def moving(self) -> bool:
+        return self.series is not None
+
+    def as_dict(self) -> dict:
+        out = {"method": self.method, "dt_s": self.dt_s, "speed_rev_s": self.speed_rev_s,
+               "chosen_because": self.chosen_because}
+        if self.file:
+            out["file"] = self.file
+        if self.series is not None:
+            out["uncertainty_rel"] = self.series.uncertainty_rel
+        return out
+
+
+def mt_whole(count: int, first: int, last: int, fs: float, angle: float) -> float:
+    """Mean speed from the first to the last edge, rev/s (``angle`` rev between edges)."""
+    if count < 2:
+        raise InputError("fewer than two edges: no mean speed")
+    return (count - 1) * angle * fs / float(last - first)
+
+
+class Steadiness:
+    """Edge counts in consecutive windows of ``W`` samples (a scan sink): the reference window,
+    or half the capture when it holds fewer than two of them."""
+
+    def __init__(self, window: int, n: int):
+        self.W = window if n >= 2 * window else max(1, n // 2)
+        self.counts = np.zeros(max(n // self.W, 1), np.int64)
+
+    def __call__(self, edges: np.ndarray, upto: int, fine=None) -> None:
+        j = edges // self.W
+        j = j[j < self.counts.size]
+        if j.size:
+            self.counts += np.bincount(j, minlength=self.counts.size)
+
+    def report(self, fs: float, angle: float, reversals: int = 0) -> dict:
+        """``steady`` and ``spread_rel``: (max - min) / mean of the windows' mean speeds."""
+        means = self.counts * angle * fs / self.W
+        spread = float((means.max() - means.min()) / means.mean()) if means.size >= 2 and \
+            means.mean() > 0 else 0.0
+        return {"steady": bool(spread <= STEADY_SPREAD and not reversals),
+                "spread_rel": spread, "window_s": self.W / fs, "windows": int(means.size)}
+
+
+class ReferencePlan:
+    """How the reference of one scan is found: what it needs during the scan (sinks, kept
+    edges, errors against a known series) and, after it, :meth:`decide`.
+
+    The rule (docs/method.md §4): an explicit ``reference`` (a speed, ``mt``, ``track`` or a
+    file) or an explicit ``reference_dt`` is obeyed; with neither, a steady capture gets the
+    paper's sync-harmonic run at 2 s and one whose speed changes gets the track.
+    """
+
+    def __init__(self, settings, fs: float, angle: float, n: int, signer=None):
+        from encspeed_cli.estimators.bank import Bank
+        from encspeed_cli.units import samples_per
+
+        self.settings, self.fs, self.angle = settings, fs, angle
+        given = settings.reference
+        self.kind = ("auto" if settings.reference_dt is None else "window") if given is None \
+            else "given" if isinstance(given, (int, float)) else given if given in (
+                "mt", "track") else "file"
+        self.series = read_series(given, settings.reference_units) if self.kind == "file" \
+            else None
+        dt_ref = settings.reference_dt or DEFAULT_REFERENCE_DT
+        D_ref = samples_per(dt_ref, 1.0 / fs, "reference_dt")
+        self.bank = Bank(["sync-harmonic"], D_ref, angle * fs / D_ref, keep=False,
+                         signer=signer) if self.kind in ("auto", "window") else None
+        self.steadiness = Steadiness(D_ref, n)
+        self.keep_edges = self.kind in ("auto", "track")
+
+    def sinks(self) -> list:
+        out = [self.steadiness]
+        if self.bank is not None:
+            out.append(lambda e, upto, fine: self.bank.feed(e, upto))
+        return out
+
+    def observer(self):
+        """``observe`` for the Banks, when the reference is known before the scan."""
+        if self.series is None:
+            return None
+        return lambda method: MovingErrors(self.series, self.fs)
+
+    def decide(self, pulses) -> tuple[Reference, dict]:
+        """The reference and the ``steady`` block, once the scan is over."""
+        s, fs, angle = self.settings, self.fs, self.angle
+        reversals = (pulses.quadrature or {}).get("reversals", 0)
+        steady = self.steadiness.report(fs, angle, reversals)
+        if self.kind == "given":
+            return Reference("given", None, float(s.reference), "given"), steady
+        if self.kind == "file":
+            return Reference("file", None, self.series.mean(), "given as a file", s.reference,
+                             self.series), steady
+        if self.kind == "track" or (self.kind == "auto" and not steady["steady"]
+                                    and not s.quadrature):
+            because = "given" if self.kind == "track" else (
+                f"the speed is not steady: its {steady['window_s']:g} s windows differ by "
+                f"{steady['spread_rel'] * 100:.3g} % (more than {STEADY_SPREAD * 100:g} %)")
+            series = track(pulses.edges, fs, angle, 0)
+            return Reference("track", None, series.mean(), because, series=series), steady
+        if self.kind == "mt":
+            return Reference("mt-whole", None, self._mt_whole(pulses), "given"), steady
+        stats = self.bank.stats["sync-harmonic"]
+        because = "reference_dt given" if self.kind == "window" else (
+            "the speed is steady" if steady["steady"] else
+            "the speed is not steady, but a quadrature pair has no signed track yet")
+        if stats.count and stats.mean != 0:
+            return Reference("sync-harmonic", s.reference_dt or DEFAULT_REFERENCE_DT,
+                             stats.mean, because), steady
+        return Reference("mt-whole", None, self._mt_whole(pulses),
+                         "the capture is shorter than one reference window"), steady
+
+    def _mt_whole(self, pulses) -> float:
+        return mt_whole(pulses.count, pulses.first, pulses.last, self.fs, self.angle)
+

@@ -1,0 +1,129 @@
+"""reference.py and moving.py: the track, file references, errors against a moving
+reference, steadiness and the automatic choice (docs/method.md §4)."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from cli_run import ROOT, SAMPLE, encspeed
+from encspeed_cli import simulate as sim
+from encspeed_cli.analysis import estimate_capture
+from encspeed_cli.errors import InputError
+from encspeed_cli.io import read_capture
+from encspeed_cli.moving import SpeedSeries, read_series
+from encspeed_cli.settings import Settings
+
+TACHO = os.path.join(ROOT, "tests", "data", "tachorpm")
+PROFILES = {"ramp": "ramp:4:9", "sine": "sine:6:1.8:1.5"}  # 6 rev/s +- 30 % at 1.5 Hz
+
+
+@pytest.fixture(scope="module", params=sorted(PROFILES))
+def moving(request, tmp_path_factory):
+    """A 2 s simulated capture (pul 160, 10 us, every imperfection on) whose speed moves,
+    its estimate with the automatic reference, and its truth."""
+    path = str(tmp_path_factory.mktemp("moving") / f"{request.param}.mat")
+    sim.write(path, sim.Model(profile=PROFILES[request.param], duration_s=2.0))
+    result = estimate_capture(path, Settings(pul=160, dt=1e-3))
+    return result, read_series(sim.truth_path(path)), path
+
+
+def test_the_track_is_chosen_and_follows_the_truth(moving):
+    result, truth, _ = moving
+    ref = result.reference
+    assert ref.method == "track" and "not steady" in ref.chosen_because
+    assert result.steady["steady"] is False and result.steady["spread_rel"] > 0.1
+    ticks = np.arange(0.1, 1.9, 1e-3)  # every dt tick more than 0.1 s from the ends
+    err = np.abs(ref.series.at(ticks) / truth.at(ticks) - 1)
+    assert err.max() < 1e-3  # within 0.1 % of the simulator's true speed
+    assert ref.series.uncertainty_rel < 1e-3  # and it says so
+
+
+def test_errors_against_the_track_are_errors_against_the_truth(moving):
+    """Every estimate the track scores, scored against the truth instead: the same max, mean,
+    rms and when-known errors to 0.05 percentage points."""
+    result, truth, path = moving
+    kept = estimate_capture(path, Settings(pul=160, dt=1e-3), keep=True)
+    lo, hi = result.reference.series.span
+    fs = result.capture.fs
+    for row in result.rows:
+        est = kept.estimates[row["method"]]
+        t0, t1 = (est.start + 1) / fs, est.time / fs
+        inside = (t0 >= lo) & (t1 <= hi)
+        e = est.speed[inside] / truth.mean_over(t0[inside], t1[inside]) - 1
+        known = est.speed[inside] / truth.at(t1[inside]) - 1
+        want = {"max_abs_rel_error": np.abs(e).max(), "mean_rel_error": e.mean(),
+                "rms_rel_error": np.sqrt(np.mean(e ** 2)),
+                "max_abs_rel_error_when_known": np.abs(known).max()}
+        for key, value in want.items():
+            assert row[key] == pytest.approx(value, abs=5e-4), (row["method"], key)
+        assert row["bound_rel_error"] is None and row["bound_sampled_rel_error"] is None
+
+
+def test_steady_captures_keep_the_papers_reference():
+    for name in ("capture_5V.mat", "capture_24V.mat", "capture_7V.h5"):
+        result = estimate_capture(os.path.join(SAMPLE, name), Settings(pul=160, dt=1e-3))
+        assert result.reference.method == "sync-harmonic" and result.reference.dt_s == 2.0
+        assert result.steady["steady"] and result.steady["spread_rel"] < 0.005
+        assert result.reference.chosen_because == "the speed is steady"
+
+
+def test_explicit_choices_are_obeyed(moving):
+    result, _, path = moving
+    window = estimate_capture(path, Settings(pul=160, dt=1e-3, reference_dt=0.5))
+    assert window.reference.method == "sync-harmonic" and not window.reference.moving
+    assert window.reference.chosen_because == "reference_dt given"
+    assert estimate_capture(path, Settings(pul=160, dt=1e-3, reference="mt")).reference.method \
+        == "mt-whole"
+    given = estimate_capture(path, Settings(pul=160, dt=1e-3, reference=6.5))
+    assert given.reference.speed_rev_s == 6.5 and given.rows[0]["bound_rel_error"] is not None
+
+
+def test_tachorpm_against_matlab_and_against_the_track():
+    """MATLAB tachorpm's own output as the reference: period's rms error about 1-2 % and its
+    max under 8 % (by hand, 0.94 % median, 3.9 % max); the track gives the same rms within
+    half a percentage point."""
+    capture = os.path.join(TACHO, "test_input.csv")
+    rows = {}
+    for ref in (os.path.join(TACHO, "matlab_ref_output.csv"), "track"):
+        doc = json.loads(encspeed("estimate", capture, "--pul", 1, "--dt", "10ms", "--method",
+                                  "period", "--reference", ref, "--format", "json").stdout)
+        rows[ref] = doc["estimates"][0]
+        assert doc["steady"]["steady"] is False
+    matlab, track = rows.values()
+    assert 0.01 < matlab["rms_rel_error"] < 0.02 and matlab["max_abs_rel_error"] < 0.08
+    assert abs(track["rms_rel_error"] - matlab["rms_rel_error"]) < 0.005
+
+
+def test_csv_units_from_the_header_or_the_option(tmp_path):
+    t = np.linspace(0, 1, 11)
+    for header, scale in (("Time,RPM", 60), ("t,speed (rad/s)", 2 * np.pi), ("t,rev/s", 1)):
+        path = tmp_path / "r.csv"
+        np.savetxt(path, np.column_stack([t, 5 * scale + 0 * t]), delimiter=",",
+                   header=header, comments="")
+        assert read_series(str(path)).mean() == pytest.approx(5.0)
+    np.savetxt(path, np.column_stack([t, 300 + 0 * t]), delimiter=",", header="t,w",
+               comments="")
+    with pytest.raises(InputError, match="reference_units="):
+        read_series(str(path))
+    assert read_series(str(path), "rpm").mean() == pytest.approx(5.0)
+
+
+def test_truth_json_of_a_format_without_stored_truth(tmp_path):
+    path = str(tmp_path / "c.csv")
+    sim.write(path, sim.Model(profile="constant:5", duration_s=0.3))
+    with pytest.raises(InputError, match="holds no true speed series"):
+        read_series(sim.truth_path(path))
+    r = encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--reference",
+                 sim.truth_path(path))
+    assert r.returncode == 2 and r.stderr.startswith("error: ") and "--" not in r.stderr[:8]
+
+
+def test_mean_over_an_interval_is_the_integral():
+    s = SpeedSeries(np.array([0.0, 1.0, 2.0]), np.array([0.0, 2.0, 2.0]), "test")
+    assert s.mean_over(0.0, 1.0) == pytest.approx(1.0)
+    assert s.mean_over(0.5, 1.5) == pytest.approx(0.75 + 1.0)  # (1.5 * 0.5 + 2 * 0.5) / 1
+    assert s.mean_over(1.0, 1.0) == pytest.approx(2.0) and s.mean() == pytest.approx(1.5)
+    with pytest.raises(InputError):
+        SpeedSeries(np.array([0.0, 0.0]), np.array([1.0, 1.0]), "bad")
