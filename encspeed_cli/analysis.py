@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from encspeed_cli import bounds
-from encspeed_cli.capture import Capture
+from encspeed_cli.capture import Capture, Window
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators.bank import Bank
 from encspeed_cli.estimators.base import Accumulator
@@ -127,7 +127,7 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
 
         direction = Direction()
     signer = direction.sign if direction is not None else None
-    plan = ReferencePlan(settings, fs, angle, capture.n, signer)
+    plan = ReferencePlan(settings, fs, angle, capture.n, signer, capture.start_s)
     estimations = [make_estimation(fs, settings, dt, k, keep, signer, plan.observer())
                    for dt, k in pairs]
     pulses = _scan_pulses(capture, settings, estimations + plan.sinks(), direction,
@@ -140,6 +140,13 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
         for est in estimations:
             est(pulses.edges, capture.n, pulses.fine)
     return pulses, reference, estimations, steady
+
+
+def window_block(capture: Capture) -> dict | None:
+    """``{"start_s", "stop_s"}`` of a windowed capture (times in the file, s), else None."""
+    if not capture.start_s and not isinstance(capture.channels[0].raw, Window):
+        return None
+    return {"start_s": capture.start_s, "stop_s": capture.start_s + capture.n / capture.fs}
 
 
 def conditioning_block(pulses: Pulses, settings: Settings) -> dict:
@@ -216,8 +223,8 @@ class EstimateResult:
         return columns
 
     def times_s(self, method: str) -> np.ndarray:
-        """When each estimate of ``method`` became known, s."""
-        return self.estimates[method].time / self.capture.fs
+        """When each estimate of ``method`` became known, s (times of the file)."""
+        return self.capture.start_s + self.estimates[method].time / self.capture.fs
 
     def as_json(self) -> dict:
         """The ``encspeed.estimate/1`` object (docs/schemas.md)."""
@@ -226,6 +233,7 @@ class EstimateResult:
             "schema": SCHEMA,
             "capture": c.path, "channel": p.channel,
             "fs_hz": c.fs, "fs_source": c.fs_source, "duration_s": c.n / c.fs,
+            "window": window_block(c),
             "edges": p.count, "edges_used": self.edges_used,
             "pul": s.pul, "k": s.k, "dt_s": s.dt, "omega_lim_rev_s": self.omega_lim,
             "conditioning": {**conditioning_block(p, s), "subsample": s.subsample},
@@ -240,17 +248,22 @@ class EstimateResult:
         }
 
 
-def open_capture(source, fs: float | None = None, ts: float | None = None) -> Capture:
-    """A Capture as given, or read from a path (``fs`` Hz / ``ts`` s override the file's)."""
+def open_capture(source, fs: float | None = None, ts: float | None = None,
+                 start: float | None = None, stop: float | None = None) -> Capture:
+    """A Capture as given, or read from a path (``fs`` Hz / ``ts`` s override the file's),
+    cut to the window ``start .. stop`` (s) when given."""
     if isinstance(source, Capture):
-        return source.with_rate(fs=fs, ts=ts) if (fs or ts) else source
-    from encspeed_cli.io import read_capture
+        capture = source.with_rate(fs=fs, ts=ts) if (fs or ts) else source
+    else:
+        from encspeed_cli.io import read_capture
 
-    return read_capture(str(source), fs=fs, ts=ts)
+        capture = read_capture(str(source), fs=fs, ts=ts)
+    return capture.window(start, stop)
 
 
 def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | None = None,
-                     ts: float | None = None) -> EstimateResult:
+                     ts: float | None = None, start: float | None = None,
+                     stop: float | None = None) -> EstimateResult:
     """The main job: read, condition, reference run, every asked estimator, error statistics.
 
     Parameters
@@ -262,12 +275,15 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
         Keep every estimate (series, plots); False keeps only the statistics.
     fs, ts : float, optional
         Sample rate (Hz) or period (s), overriding the file's.
+    start, stop : float, optional
+        A time window, s from the file's first sample: only those samples are used, and every
+        time reported (series, figures) is still a time of the file.
 
     Returns
     -------
     EstimateResult
     """
-    capture = open_capture(source, fs, ts)
+    capture = open_capture(source, fs, ts, start, stop)
     samples_per(settings.dt, capture.ts, "dt")  # refuse a bad dt before any work
     pulses, reference, (est,), steady = scan_capture(capture, settings,
                                                      [(settings.dt, settings.k)], keep)
@@ -310,6 +326,7 @@ class Description:
 
 
 def describe(source, pul: int | None = None, fs: float | None = None, ts: float | None = None,
+             start: float | None = None, stop: float | None = None,
              **conditioning) -> Description:
     """Channels, rate, levels, edges and a rough speed of a capture.
 
@@ -320,6 +337,8 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
         Pulses per revolution, for the speed in rev/s and the pitch error.
     fs, ts : float, optional
         Sample rate (Hz) or period (s), overriding the file's.
+    start, stop : float, optional
+        A time window, s.
     **conditioning
         :class:`Settings` fields: ``channel``, ``threshold``, ``hysteresis``, ``edge``,
         ``min_pulse``, ...
@@ -328,7 +347,7 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
     -------
     Description
     """
-    capture = open_capture(source, fs, ts)
+    capture = open_capture(source, fs, ts, start, stop)
     settings = Settings(pul=pul or 1, dt=1.0, reference="mt", **conditioning)
     pulses, _, _, _ = scan_capture(capture, settings, [])
     chosen = capture.channel(pulses.channel)
@@ -336,6 +355,7 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
     doc = {
         "schema": "encspeed.info/1", "capture": capture.path, "fs_hz": capture.fs,
         "fs_source": capture.fs_source, "duration_s": capture.n / capture.fs,
+        "window": window_block(capture),
         "samples": capture.n,
         "channels": [{"name": c.name, "dtype": str(c.raw.dtype), "gain": c.gain,
                       "offset": c.offset, "samples": int(c.raw.size)} for c in capture.channels],

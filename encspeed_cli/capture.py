@@ -68,6 +68,17 @@ class Column:
             yield a, np.asarray(self._read(a, min(self.n, a + size)))
 
 
+class Window(Column):
+    """Samples ``a .. b`` of another trace (array or Column), read on demand."""
+
+    def __init__(self, raw, a: int, b: int):
+        self.raw, self.a = raw, a
+        self.n, self.dtype = b - a, np.dtype(raw.dtype)
+
+    def _read(self, a: int, b: int) -> np.ndarray:
+        return np.asarray(self.raw[self.a + a:self.a + b])
+
+
 class Blocks:
     """A trace made block by block (the simulator's), for writers that can stream it.
 
@@ -144,6 +155,8 @@ class Capture:
         Where ``fs`` came from, e.g. ``"variable fs"`` or ``"--fs"``.
     metadata : dict
         Other scalars and attributes found in the file (``voltage``, simulator truth, ...).
+    start_s : float
+        The time of sample 0 in the file, s (not 0 for a :meth:`window`).
     """
 
     path: str
@@ -151,6 +164,7 @@ class Capture:
     fs: float | None = None
     fs_source: str = ""
     metadata: dict = field(default_factory=dict)
+    start_s: float = 0.0
 
     @property
     def n(self) -> int:
@@ -182,6 +196,29 @@ class Capture:
         if not (np.isfinite(self.fs) and self.fs > 0):
             raise InputError(f"{self.path}: sample rate {self.fs!r} Hz is not positive: give fs=HZ")
         return self
+
+    def window(self, start: float | None = None, stop: float | None = None) -> "Capture":
+        """The samples from ``start`` to ``stop`` (s from the file's first sample), read on
+        demand; the whole capture when both are None.
+
+        Raises
+        ------
+        InputError
+            A window outside the capture, reversed or shorter than two samples.
+        """
+        if start is None and stop is None:
+            return self
+        duration = self.n / self.fs
+        start = 0.0 if start is None else float(start)
+        stop = duration if stop is None else float(stop)
+        if not (0 <= start < stop <= duration * (1 + 1e-12)):
+            raise InputError(f"{self.path}: the window start={start:g} s .. stop={stop:g} s is "
+                             f"not inside the capture (0 .. {duration:g} s)")
+        a, b = int(round(start * self.fs)), min(self.n, int(round(stop * self.fs)))
+        if b - a < 2:
+            raise InputError(f"{self.path}: the window holds {b - a} sample(s)")
+        channels = [replace(c, raw=Window(c.raw, a, b)) for c in self.channels]
+        return replace(self, channels=channels, start_s=self.start_s + a / self.fs)
 
     def channel(self, key: str | int) -> Channel:
         """A channel by name or by index (an int or a string of digits)."""

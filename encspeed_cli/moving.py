@@ -63,6 +63,13 @@ class SpeedSeries:
         if self.span is None:
             object.__setattr__(self, "span", (float(self.t[0]), float(self.t[-1])))
 
+    def shifted(self, by: float) -> "SpeedSeries":
+        """The same series with every time moved by ``by`` s."""
+        if not by:
+            return self
+        return SpeedSeries(self.t + by, self.w, self.source, self.uncertainty_rel,
+                           (self.span[0] + by, self.span[1] + by))
+
     def at(self, t) -> np.ndarray:
         """The speed at times ``t`` (s), rev/s (linear between samples)."""
         return np.interp(t, self.t, self.w)

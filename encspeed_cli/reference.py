@@ -105,7 +105,8 @@ class ReferencePlan:
     paper's sync-harmonic run at 2 s and one whose speed changes gets the track.
     """
 
-    def __init__(self, settings, fs: float, angle: float, n: int, signer=None):
+    def __init__(self, settings, fs: float, angle: float, n: int, signer=None,
+                 origin_s: float = 0.0):
         from encspeed_cli.estimators.bank import Bank
         from encspeed_cli.units import samples_per
 
@@ -114,8 +115,8 @@ class ReferencePlan:
         self.kind = ("auto" if settings.reference_dt is None else "window") if given is None \
             else "given" if isinstance(given, (int, float)) else given if given in (
                 "mt", "track") else "file"
-        self.series = read_series(given, settings.reference_units) if self.kind == "file" \
-            else None
+        self.series = read_series(given, settings.reference_units).shifted(-origin_s) \
+            if self.kind == "file" else None  # on the capture's clock (a window starts at 0)
         dt_ref = settings.reference_dt or DEFAULT_REFERENCE_DT
         D_ref = samples_per(dt_ref, 1.0 / fs, "reference_dt")
         self.bank = Bank(["sync-harmonic"], D_ref, angle * fs / D_ref, keep=False,

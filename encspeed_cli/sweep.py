@@ -76,6 +76,8 @@ class Plan:
     ks: tuple
     fs: float | None = None
     ts: float | None = None
+    start: float | None = None
+    stop: float | None = None
 
     @property
     def methods(self) -> tuple:
@@ -83,7 +85,8 @@ class Plan:
 
 
 def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float | None = None,
-         fs: float | None = None, ts: float | None = None, **conditioning) -> Plan:
+         fs: float | None = None, ts: float | None = None, start: float | None = None,
+         stop: float | None = None, **conditioning) -> Plan:
     """A sweep's Plan: every dt (s) and k with the same conditioning and methods.
 
     Parameters
@@ -97,19 +100,21 @@ def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float | None = Non
         s (None: 2 s, or the track for a capture whose speed is not steady).
     fs, ts : float, optional
         Sample rate (Hz) or period (s) overriding the files'.
+    start, stop : float, optional
+        The same time window of every capture, s.
     **conditioning
         :class:`~encspeed_cli.settings.Settings` fields (``channel``, ``edge``, ...).
     """
     settings = Settings(pul=pul, dt=dts[0], methods=methods, reference_dt=reference_dt,
                         **conditioning)  # its dt is checked here, and not used
-    return Plan(settings, tuple(dts), tuple(ks), fs, ts)
+    return Plan(settings, tuple(dts), tuple(ks), fs, ts, start, stop)
 
 
 def sweep_capture(path: str, plan: Plan) -> list[dict]:
     """The rows of one capture (raises InputError for a bad capture)."""
     from encspeed_cli import analysis
 
-    capture = analysis.open_capture(path, fs=plan.fs, ts=plan.ts)
+    capture = analysis.open_capture(path, plan.fs, plan.ts, plan.start, plan.stop)
     pairs = [(dt, k) for dt in plan.dts for k in plan.ks]
     pulses, reference, estimations, _ = analysis.scan_capture(capture, plan.settings, pairs)
     voltage = voltage_from_name(path)

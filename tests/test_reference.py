@@ -127,3 +127,32 @@ def test_mean_over_an_interval_is_the_integral():
     assert s.mean_over(1.0, 1.0) == pytest.approx(2.0) and s.mean() == pytest.approx(1.5)
     with pytest.raises(InputError):
         SpeedSeries(np.array([0.0, 0.0]), np.array([1.0, 1.0]), "bad")
+
+
+def test_a_window_is_the_same_as_cutting_the_samples(tmp_path):
+    """--start/--stop read only those samples (lazily), every number equals that of the cut
+    trace, and the times reported are still times of the file."""
+    from encspeed_cli.capture import Capture, Channel
+
+    path = os.path.join(SAMPLE, "capture_5V.mat")
+    cap = read_capture(path)
+    settings = Settings(pul=160, dt=1e-3, reference=5.0)
+    windowed = estimate_capture(path, settings, start=2.0, stop=6.0)
+    raw = cap.channels[0]
+    cut = Capture(path, [Channel(raw.name, np.asarray(raw.raw)[200_000:600_000], raw.gain,
+                                 raw.offset)], fs=cap.fs)
+    assert windowed.rows == estimate_capture(cut, settings).rows
+    assert windowed.as_json()["window"] == {"start_s": 2.0, "stop_s": 6.0}
+    assert windowed.as_json()["duration_s"] == 4.0
+    assert windowed.times_s("period")[0] > 2.0 and windowed.times_s("period")[-1] < 6.0
+    assert estimate_capture(path, settings).as_json()["window"] is None
+    series = tmp_path / "s.csv"
+    r = encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--method", "period",
+                 "--start", "2", "--stop", "6", "--series", series)
+    assert r.returncode == 0 and "(window 2 .. 6 s)" in r.stdout
+    times = np.genfromtxt(series, delimiter=",", skip_header=1, usecols=1)
+    assert 2.0 < times.min() and times.max() < 6.0
+    for start, stop in ((9, 20), (5, 4), (3, 3.00001)):
+        bad = encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--start", start,
+                       "--stop", stop)
+        assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "window" in bad.stderr

@@ -159,11 +159,16 @@ CONDITIONING = ("channel", "threshold", "hysteresis", "edge", "min_pulse", "subs
 
 def capture_options(f):
     """Options shared by every command that reads a capture. The command receives them as
-    ``conditioning`` (a dict of Settings fields) and ``rate`` (``fs``, ``ts``)."""
+    ``conditioning`` (a dict of Settings fields) and ``rate`` (how to read it: ``fs``,
+    ``ts``, and the window ``start``, ``stop``)."""
     @options(
         click.option("--channel", help="Channel name or index (default: the most pulse-like)."),
         click.option("--fs", type=POSITIVE, help="Sample rate, Hz (overrides the file)."),
         click.option("--ts", type=DURATION, help="Sample period, e.g. 10us (overrides the file)."),
+        click.option("--start", type=click.FloatRange(min=0), default=None,
+                     help="Use the capture from this time on, s from its first sample."),
+        click.option("--stop", type=click.FloatRange(min=0, min_open=True), default=None,
+                     help="Use the capture up to this time, s from its first sample."),
         click.option("--threshold", default=None, callback=_number_or("auto"),
                      help="Comparator threshold, V, or auto (state levels)."),
         click.option("--hysteresis", type=click.FloatRange(min=0),
@@ -179,7 +184,8 @@ def capture_options(f):
     @functools.wraps(f)
     def command(**kw):
         conditioning = {name: kw.pop(name) for name in CONDITIONING}
-        return f(conditioning=conditioning, rate={"fs": kw.pop("fs"), "ts": kw.pop("ts")}, **kw)
+        rate = {name: kw.pop(name) for name in ("fs", "ts", "start", "stop")}
+        return f(conditioning=conditioning, rate=rate, **kw)
 
     return command
 

@@ -47,13 +47,15 @@ def estimate_figure(result, path: str, units: str = "rev/s") -> None:
     ref_u = to_unit(ref.speed_rev_s, units)
     spread = sampled_bound("sync-harmonic", ref.speed_rev_s, result.omega_lim, result.D) or 0.05
     half = max(4 * spread, 0.05) * ref_u
-    start = min((e.time[0] for e in result.estimates.values() if len(e)), default=0) / fs
+    origin = result.capture.start_s  # a window's start: times stay times of the file
+    start = origin + min((e.time[0] for e in result.estimates.values() if len(e)),
+                         default=0) / fs
     span = 40 * result.settings.dt
     clipped, seen = [], []
     for name, est in result.estimates.items():
         if not len(est):
             continue
-        t, v = est.time / fs, to_unit(est.speed, units)
+        t, v = origin + est.time / fs, to_unit(est.speed, units)
         top.step(t, v, where="post", lw=0.9, label=name)
         window = (t >= start) & (t <= start + span)
         zoom.step(t[window], v[window], where="post", lw=1.0, marker=".", ms=3, label=name)
@@ -61,7 +63,7 @@ def estimate_figure(result, path: str, units: str = "rev/s") -> None:
         if v.min() < ref_u - half or v.max() > ref_u + half:
             clipped.append(name)
     for ax in (top, zoom):
-        _draw_reference(ax, ref, units, ref_u)
+        _draw_reference(ax, ref, units, ref_u, origin)
         ax.set_ylabel(f"speed ({units})")
         ax.grid(True, alpha=0.3)
     if ref.moving:  # a changing speed: full scale, and the title says against what
@@ -85,10 +87,11 @@ def estimate_figure(result, path: str, units: str = "rev/s") -> None:
     save(fig, path)
 
 
-def _draw_reference(ax, ref, units: str, ref_u: float) -> None:
+def _draw_reference(ax, ref, units: str, ref_u: float, origin: float = 0.0) -> None:
     """The reference on an axis: a line at its value, or its curve when it moves."""
     if ref.moving:
-        ax.plot(ref.series.t, to_unit(ref.series.w, units), color="black", ls="--", lw=1.2,
+        ax.plot(origin + ref.series.t, to_unit(ref.series.w, units), color="black", ls="--",
+                lw=1.2,
                 label=f"reference ({ref.method}), mean {ref_u:.5g} {units}")
     else:
         ax.axhline(ref_u, color="black", ls="--", lw=1.2,
@@ -253,7 +256,8 @@ def trace_figure(capture, channel, pulses, path: str, span: float | None = None)
             label=f"{pulses.edge} edges ({pulses.count} in all)")
     ax.set_xlabel("time (ms)")
     ax.set_ylabel("volts")
-    ax.set_title(f"{os.path.basename(capture.path)}: first {span * 1e3:.3g} ms", fontsize=10)
+    ax.set_title(f"{os.path.basename(capture.path)}: first {span * 1e3:.3g} ms"
+                 + (f" from {capture.start_s:g} s" if capture.start_s else ""), fontsize=10)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, loc="upper right")
     save(fig, path)

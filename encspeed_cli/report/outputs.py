@@ -56,7 +56,7 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
     if series:
         from encspeed_cli.report.rows import write_series
 
-        write_series(series, result.estimates, result.capture.fs)
+        write_series(series, result.estimates, result.capture.fs, result.capture.start_s)
         written.append(series)
     if plot:
         from encspeed_cli.report.figures import estimate_figure

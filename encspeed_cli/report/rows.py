@@ -134,7 +134,7 @@ def _typed(row: dict) -> dict:
     return out
 
 
-def write_series(path: str, estimates: dict, fs: float) -> None:
+def write_series(path: str, estimates: dict, fs: float, origin_s: float = 0.0) -> None:
     """Every estimate of every method: CSV long form (``method,time_s,speed_rev_s``) or HDF5
     (one group per method with ``time_s`` and ``speed_rev_s``), by extension.
 
@@ -144,16 +144,18 @@ def write_series(path: str, estimates: dict, fs: float) -> None:
     estimates : dict of str -> Estimates
     fs : float
         Sample rate, Hz (estimate times are samples).
+    origin_s : float
+        The time of sample 0 in the file, s (a window's start): added to every time.
     """
     fmt = kind_for(path, SERIES_FORMATS)
     if fmt == "hdf5":
         _write_h5_groups(path, SERIES_SCHEMA, {
-            name: {"time_s": est.time / fs, "speed_rev_s": est.speed}
+            name: {"time_s": origin_s + est.time / fs, "speed_rev_s": est.speed}
             for name, est in estimates.items()})
         return
     with atomic_output(path, mode="w") as f:
         f.write("method,time_s,speed_rev_s\n")
         for name, est in estimates.items():
             if len(est):
-                np.savetxt(f, np.column_stack([est.time / fs, est.speed]),
+                np.savetxt(f, np.column_stack([origin_s + est.time / fs, est.speed]),
                            fmt=f"{name},%.10g,%.17g")

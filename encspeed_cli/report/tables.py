@@ -53,11 +53,16 @@ def estimate_table(result, units: str = "rev/s"):
     return stack(*lines, "", table)
 
 
+def _window(doc: dict) -> str:
+    w = doc.get("window")
+    return f" (window {w['start_s']:g} .. {w['stop_s']:g} s)" if w else ""
+
+
 def _estimate_header(result, doc, units) -> list[str]:
     p, ref, steady = result.pulses, doc["reference"], doc["steady"]
     lines = [
         f"capture  {doc['capture']}  channel {doc['channel']}  "
-        f"{doc['fs_hz']:g} Hz ({doc['fs_source']})  {doc['duration_s']:g} s",
+        f"{doc['fs_hz']:g} Hz ({doc['fs_source']})  {doc['duration_s']:g} s" + _window(doc),
         f"levels   {p.low:.3f} V / {p.high:.3f} V  threshold {p.threshold:.3f} V  "
         f"hysteresis {p.hysteresis:.3f} V  {p.edge} edges {doc['edges']}"
         + (f"  glitches rejected {p.glitches}" if doc["conditioning"]["min_pulse_s"] else ""),
@@ -121,7 +126,8 @@ def info_table(doc: dict):
     c = doc["conditioning"]
     lines = [
         f"capture   {doc['capture']}",
-        f"rate      {doc['fs_hz']:g} Hz ({doc['fs_source']}), {doc['duration_s']:g} s",
+        f"rate      {doc['fs_hz']:g} Hz ({doc['fs_source']}), {doc['duration_s']:g} s"
+        + _window(doc),
         f"channel   {doc['channel']} (* above)",
         f"levels    {c['low_v']:.4g} V / {c['high_v']:.4g} V, threshold {c['threshold_v']:.4g} V, "
         f"hysteresis {c['hysteresis_v']:.4g} V",
