@@ -86,7 +86,7 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: b
         name = channel.name
         min_samples = int(round(settings.min_pulse * capture.fs)) if settings.min_pulse else 0
         quality = Quality(slots=settings.pul * EDGES_PER_PULSE[settings.edge],
-                          repair=settings.repair_missing)
+                          repair=settings.repair_missing, fs=capture.fs)
         pulses = scan(channel, settings.threshold, settings.hysteresis, settings.edge,
                       min_samples, sinks, keep=keep, subsample=settings.subsample,
                       quality=quality)

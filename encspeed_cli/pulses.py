@@ -129,6 +129,7 @@ class _Scan:
         self.tail = np.zeros(0, np.asarray(cond.raw[0:1]).dtype)  # for the look-back
         self.tail_start = 0
         self.final = False
+        self.fine_held = (np.zeros(0, np.int64), np.zeros(0))
 
     def remember(self, offset: int, x: np.ndarray) -> None:
         """Keep the samples the held switch and the sub-sample look-back may need."""
@@ -151,18 +152,34 @@ class _Scan:
         q = self.quality
         if q is not None:
             q.switches(index, rising)
-            repaired = q.edges(e)
-            if repaired.size != e.size:
-                if fine is not None:  # put-back pulses have no crossing: their sample
-                    times = repaired.astype(np.float64)
-                    times[np.searchsorted(repaired, e)] = fine
-                    fine = times
-                e = repaired
-            if q.repair and q.last_edge is not None and not self.final:
-                upto = min(upto, q.last_edge + 1)  # a pulse may yet be put back after it
+            out = q.edges(e)
+            if self.final:
+                out = np.concatenate([out, q.finish()])
+            if q.repair:
+                e, fine = out, self._fine_of(out, e, fine)
+                if q.held is not None and not self.final:
+                    upto = min(upto, q.held)  # the edges held back are passed later
         self.tally.passed(e, fine)
         for sink in self.sinks:
             sink(e, upto, fine)
+
+
+    def _fine_of(self, out, e, fine):
+        """Sub-sample times of the edges a repairing Quality passes on (late, and with
+        put-back pulses, which have no crossing: their sample)."""
+        if fine is None:
+            return None
+        held_e = np.concatenate([self.fine_held[0], e])
+        held_f = np.concatenate([self.fine_held[1], fine])
+        i = np.clip(np.searchsorted(held_e, out), 0, max(held_e.size - 1, 0))
+        times = out.astype(np.float64)
+        original = held_e.size > 0
+        if original:
+            hit = held_e[i] == out
+            times[hit] = held_f[i[hit]]
+        rest = held_e > (out[-1] if out.size else -1)
+        self.fine_held = (held_e[rest], held_f[rest])
+        return times
 
 
 def scan(channel: Channel, threshold: float | None = None, hysteresis: float | None = None,

@@ -2,10 +2,17 @@
 during the scan.
 
 * **duty cycle**: high time over period, from every switch of the comparator;
-* **suspected missed pulses**: an interval at least 1.5 times the median of the 8 before it
-  (near twice its neighbours' for one missed pulse; ``round(ratio) - 1`` pulses missed);
-* **suspected extra pulses**: a run of intervals under 0.6 times that median (an extra pulse
-  splits one interval into one or two short ones);
+* **the local pace**: for every interval, the medians of the 8 intervals before it and of the
+  8 after it; where the two agree (within 25 %) the speed is locally steady and their
+  geometric mean predicts the interval; where they do not, the speed is changing (a ramp, a
+  step generator's jitter) and nothing is diagnosed;
+* **suspected missed pulses**: where the pace is steady, an interval 1.5 to 4.5 times the
+  predicted one and within 0.25 of a whole multiple of it (``round(ratio) - 1`` pulses
+  missed);
+* **stops**: an interval at least 4.5 times the slower of the two paces (the shaft waited),
+  counted with their total time, never as missed pulses;
+* **suspected extra pulses**: where the pace is steady, a run of intervals under 0.6 times the
+  predicted one (an extra pulse splits one interval into one or two short ones);
 * **per-slot pitch error**: with ``pul`` known, each interval divided by the mean of the
   ``pul`` intervals before it (one revolution), averaged per slot over the revolutions, minus
   one: the disc's own irregularity (a once-per-revolution eccentricity shows up here too: it
@@ -21,6 +28,12 @@ from numpy.lib.stride_tricks import sliding_window_view
 NEIGHBOURS = 8
 MISSED_RATIO = 1.5
 EXTRA_RATIO = 0.6
+#: The paces before and after an interval agree when within this ratio of each other.
+AGREE_RATIO = 1.25
+#: How near a whole multiple of the pace a missed pulse's interval is.
+MULTIPLE_TOLERANCE = 0.25
+#: An interval this many times the slower pace is a stop.
+STOP_RATIO = 4.5
 
 
 class Quality:
@@ -31,20 +44,27 @@ class Quality:
     slots : int or None
         Edges per revolution (``pul``, or ``2 pul`` with both edges) for the pitch error.
     repair : bool
-        Insert the suspected missed pulses into the edge stream.
+        Insert the suspected missed pulses into the edge stream. The edges then come out of
+        :meth:`edges` up to ``NEIGHBOURS`` intervals late (each is judged with the intervals
+        after it); :meth:`finish` gives the rest.
+    fs : float, optional
+        Sample rate, Hz, for the stops' total time.
     """
 
-    def __init__(self, slots: int | None = None, repair: bool = False):
-        self.slots, self.repair = slots, repair
+    def __init__(self, slots: int | None = None, repair: bool = False, fs: float | None = None):
+        self.slots, self.repair, self.fs = slots, repair, fs
         self.last_edge = None
-        self.history = np.zeros(0)  # the last NEIGHBOURS intervals
+        self.pending = np.zeros(0, np.int64)  # the last judged edge, then the edges not judged
+        self.history = np.zeros(0)  # the last NEIGHBOURS judged intervals
         self.missed = self.extra = self.repaired = 0
+        self.stops, self.stopped = 0, 0  # count, samples
         self.revolution = np.zeros(0)  # the last `slots` intervals, repaired
         self.count = 0  # repaired intervals seen
         if slots:
             self.slot_sum = np.zeros(slots)
             self.slot_n = np.zeros(slots, dtype=np.int64)
         self.short_before = False
+        self.last_judged = None
         self.high = self.period = 0
         self.carry_idx, self.carry_up = np.zeros(0, np.int64), np.zeros(0, bool)
 
@@ -60,42 +80,73 @@ class Quality:
         self.carry_idx, self.carry_up = idx[keep], up[keep]
 
     def edges(self, e: np.ndarray) -> np.ndarray:
-        """Diagnose a chunk of selected edges; returns them, repaired if asked."""
-        if e.size == 0:
-            return e
-        full = e if self.last_edge is None else np.concatenate([[self.last_edge], e])
-        self.last_edge = int(full[-1])
+        """Diagnose a chunk of selected edges. Returns the edges to pass on: as given, or with
+        repair the judged ones with the missed pulses put back (the last ``NEIGHBOURS`` wait
+        for the intervals after them)."""
+        if e.size:
+            self.last_edge = int(e[-1])
+        self.pending = np.concatenate([self.pending, e]) if self.pending.size else e.copy()
+        judged = self._judge(self.pending.size - 1 - NEIGHBOURS)
+        return judged if self.repair else e
+
+    def finish(self) -> np.ndarray:
+        """Judge the edges still waiting (with the intervals after them there are) and return
+        what :meth:`edges` held back (nothing without repair)."""
+        judged = self._judge(self.pending.size - 1, final=True)
+        return judged if self.repair else np.zeros(0, np.int64)
+
+    @property
+    def held(self) -> int | None:
+        """With repair, the first sample at which an edge may still be passed on: just after
+        the last edge passed (a pulse may yet be put back after it), or the first edge while
+        none is judged; else None."""
+        if not self.repair or not self.pending.size:
+            return None
+        return int(self.pending[0]) + (0 if self.last_judged is None else 1)
+
+    def _judge(self, count: int, final: bool = False) -> np.ndarray:
+        """Judge the first ``count`` intervals of the pending edges; the edges that end them,
+        repaired."""
+        full = self.pending
+        if count <= 0 or full.size < 2:
+            if final and self.last_judged is None and full.size:  # one edge in all
+                self.last_judged = int(full[0])
+                return full.copy()
+            return np.zeros(0, np.int64)
         intervals = np.diff(full).astype(np.float64)
-        if intervals.size == 0:
-            return e
-        h, n = self.history.size, intervals.size
+        h = self.history.size
         context = np.concatenate([self.history, intervals])  # interval i is at h + i
-        self.history = context[-NEIGHBOURS:]
-        ratio = np.full(n, np.nan)
-        if context.size > NEIGHBOURS:
-            med = np.median(sliding_window_view(context, NEIGHBOURS), axis=1)  # row r: [r, r+8)
-            i = np.arange(max(0, NEIGHBOURS - h), n)
-            ratio[i] = intervals[i] / med[h + i - NEIGHBOURS]
-        with np.errstate(invalid="ignore"):
-            lost = np.where(ratio >= MISSED_RATIO, np.rint(ratio) - 1, 0).astype(np.int64)
+        pred, slow, alone = _paces(context, h, count, final)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = intervals[:count] / pred
+            stop = intervals[:count] >= STOP_RATIO * slow
+            near = np.abs(ratio - np.rint(ratio)) <= MULTIPLE_TOLERANCE
+            lost = np.where((ratio >= MISSED_RATIO) & near & alone & ~stop, np.rint(ratio) - 1,
+                            0).astype(np.int64)
             short = ratio < EXTRA_RATIO
-        # an extra pulse splits one interval into one or two short ones: count the runs
+        self.stops += int(np.count_nonzero(stop))
+        self.stopped += int(intervals[:count][stop].sum())
         prev = np.concatenate([[self.short_before], short[:-1]])
         self.extra += int(np.count_nonzero(short & ~prev))
         self.short_before = bool(short[-1])
         self.missed += int(lost.sum())
-        out = e
-        pieces = intervals  # the pitch statistics always see the repaired intervals
+        out = full[1:count + 1]
+        pieces = intervals[:count]  # the pitch statistics see the repaired intervals
         if lost.any():
-            pieces = np.repeat(intervals / (lost + 1), lost + 1)
+            pieces = np.repeat(pieces / (lost + 1), lost + 1)
+            where = np.flatnonzero(lost)
+            inserted = [full[w] + np.rint(np.arange(1, q + 1) * intervals[w] / (q + 1))
+                        for w, q in zip(where.tolist(), lost[where].tolist())]
+            out = np.sort(np.concatenate([out, np.concatenate(inserted).astype(np.int64)]))
             if self.repair:
-                where = np.flatnonzero(lost)
-                inserted = [full[w] + np.rint(np.arange(1, q + 1) * intervals[w] / (q + 1))
-                            for w, q in zip(where.tolist(), lost[where].tolist())]
-                out = np.sort(np.concatenate([e, np.concatenate(inserted).astype(np.int64)]))
                 self.repaired += int(lost.sum())
         if self.slots:
             self._pitch(pieces)
+        if self.last_judged is None:  # the very first edge ends no interval: pass it too
+            out = np.concatenate([full[:1], out])
+        self.history = context[: h + count][-NEIGHBOURS:]
+        self.pending = full[count:]
+        self.last_judged = int(full[count])
         return out
 
     def _pitch(self, intervals: np.ndarray) -> None:
@@ -116,7 +167,9 @@ class Quality:
         out = {"duty_cycle": self.high / self.period if self.period else None,
                "missed_pulses": self.missed, "extra_pulses": self.extra,
                "repaired_pulses": self.repaired if self.repair else None,
-               "pitch_error": None}
+               "pitch_error": None,
+               "stops": {"count": self.stops,
+                         "total_s": self.stopped / self.fs if self.fs else None}}
         if self.slots and self.slot_n.min() > 0:
             per_slot = self.slot_sum / self.slot_n
             per_slot = per_slot / per_slot.mean() - 1
@@ -125,3 +178,35 @@ class Quality:
                                   "max_abs": float(np.abs(per_slot).max()),
                                   "per_slot": [round(float(v), 6) for v in per_slot]}
         return out
+
+
+def _paces(context: np.ndarray, h: int, count: int, final: bool):
+    """For the intervals ``h .. h + count`` of ``context``: the predicted interval (the
+    geometric mean of the medians of the NEIGHBOURS before and after, NaN where they disagree
+    or a side is missing), the slower pace (the larger median), and whether the interval
+    stands alone: one of its immediate neighbours at least keeps the predicted pace (a missed
+    pulse lengthens one interval, two close misses two; a dwell at a slower pace lengthens
+    several in a row)."""
+    N = NEIGHBOURS
+    pred = np.full(count, np.nan)
+    slow = np.full(count, np.inf)
+    i = np.arange(count) + h
+    if context.size <= N:
+        return pred, slow, np.zeros(count, bool)
+    med = np.median(sliding_window_view(context, N), axis=1)  # row r: intervals [r, r + N)
+    before = np.where(i >= N, med[np.clip(i - N, 0, med.size - 1)], np.nan)
+    after_ok = i + 1 + N <= context.size
+    after = np.where(after_ok, med[np.clip(i + 1, 0, med.size - 1)], np.nan)
+    if final:  # the last intervals: the ones after them there are, at least 3
+        for k in np.flatnonzero(~after_ok & (context.size - i - 1 >= 3)).tolist():
+            after[k] = np.median(context[i[k] + 1:])
+    with np.errstate(invalid="ignore"):
+        agree = np.maximum(before, after) <= AGREE_RATIO * np.minimum(before, after)
+        pred = np.where(agree, np.sqrt(before * after), np.nan)
+        slow = np.where(np.isfinite(before) & np.isfinite(after), np.maximum(before, after),
+                        np.inf)
+        prev = context[np.clip(i - 1, 0, context.size - 1)] / pred
+        nxt = context[np.clip(i + 1, 0, context.size - 1)] / pred
+        at_pace = lambda r: np.abs(np.log(r)) <= np.log(AGREE_RATIO)  # noqa: E731
+        alone = ((i >= 1) & at_pace(prev)) | ((i + 1 < context.size) & at_pace(nxt))
+    return pred, slow, alone

@@ -99,3 +99,47 @@ def test_repair_through_the_cli(tmp_path):
     assert fixed["edges"] == plain["edges"]  # found; the put-back ones count in edges_used
     assert fixed["edges_used"] == plain["edges"] + fixed["quality"]["repaired_pulses"]
     assert abs(fixed["reference"]["speed_rev_s"] / truth["mean_speed_rev_s"] - 1) < 1e-3
+
+
+def _judged(edges, chunk=50):
+    q = Quality(repair=True, fs=1000.0)
+    out = [q.edges(np.asarray(edges[a:a + chunk], np.int64)) for a in range(0, len(edges), chunk)]
+    return q, np.concatenate(out + [q.finish()])
+
+
+def test_a_stop_is_a_stop_not_missed_pulses():
+    edges = list(range(0, 1000, 10)) + list(range(5000, 6000, 10))  # 4 s at rest between
+    q, out = _judged(edges)
+    assert q.missed == 0 and q.extra == 0 and out.tolist() == edges
+    assert q.report()["stops"] == {"count": 1, "total_s": 4.01}
+
+
+def test_ramps_and_a_dwell_are_not_missed_pulses():
+    t = np.cumsum(np.linspace(100, 400, 300)).astype(np.int64)  # decelerating: intervals grow
+    dwell = t[-1] + np.cumsum([800] * 6)  # six intervals at twice the pace, then on again
+    again = dwell[-1] + np.cumsum(np.linspace(400, 100, 100)).astype(np.int64)
+    q, out = _judged(np.concatenate([t, dwell, again]).tolist())
+    assert (q.missed, q.extra, q.stops) == (0, 0, 0) and out.size == t.size + 6 + again.size
+
+
+def test_one_missed_pulse_among_steady_ones_is_found_in_any_chunking():
+    edges = np.arange(0, 20_000, 100)
+    broken = np.delete(edges, 77)
+    for chunk in (1, 7, 1000):
+        q, out = _judged(broken.tolist(), chunk)
+        assert q.missed == 1 and q.repaired == 1 and out.tolist() == edges.tolist()
+
+
+@pytest.mark.parametrize("probe", ["3", "5"])
+def test_step_generators_are_not_missing_pulses(probe):
+    """The Smoothieware STEP lines (tests/data/sigrok): ramps, dwells and the generator's
+    timing jitter, recorded directly: nothing missed, nothing extra."""
+    import os
+
+    from encspeed_cli.io import read_capture
+
+    path = os.path.join(os.path.dirname(__file__), "data", "sigrok", "smoothieware",
+                        "smoothieware.sr")
+    q = Quality(slots=80, fs=12e6)
+    scan(read_capture(path).channel(probe), quality=q)
+    assert q.missed == 0 and q.extra == 0

@@ -109,6 +109,10 @@ def quality_line(q: dict) -> str:
              + (f" (put back {q['repaired_pulses']})" if q.get("repaired_pulses") is not None
                 else ""),
              f"extra {q['extra_pulses']}"]
+    stops = q.get("stops") or {}
+    if stops.get("count"):
+        parts.append(f"stops {stops['count']}" + (f" ({stops['total_s']:.3g} s)"
+                                                  if stops.get("total_s") is not None else ""))
     pitch = q.get("pitch_error")
     if pitch:
         parts.append(f"pitch error rms {pitch['rms'] * 100:.2f} % max {pitch['max_abs'] * 100:.2f} % "
