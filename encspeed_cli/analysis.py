@@ -2,8 +2,7 @@
 
 :func:`scan_capture` makes one pass over a capture and feeds its edges to the reference run
 and to an :class:`Estimation` per (dt, k); :func:`estimate_capture` is the main job
-(``encspeed estimate``), a sweep asks for many (dt, k) at once, and :func:`describe` is what
-``encspeed info`` reports.
+(``encspeed estimate``) and a sweep asks for many (dt, k) at once.
 """
 
 from __future__ import annotations
@@ -211,6 +210,7 @@ class EstimateResult:
     decayed: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
     steady: dict = field(default_factory=dict)
+    segments: list | None = None
 
     def table(self) -> dict:
         """The per-method table as columns: ``method`` (str array) and each statistic as a
@@ -245,6 +245,12 @@ class EstimateResult:
                            "decay_estimates": self.decayed},
             "estimates": self.rows,
             "warnings": self.warnings,
+            "segments": None if self.segments is None else [
+                {"start_s": seg.capture.start_s,
+                 "end_s": seg.capture.start_s + seg.capture.n / seg.capture.fs,
+                 "reference_rev_s": seg.reference.speed_rev_s,
+                 "reference_method": seg.reference.method, "estimates": seg.rows}
+                for seg in self.segments],
         }
 
 
@@ -288,9 +294,27 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
     pulses, reference, (est,), steady = scan_capture(capture, settings,
                                                      [(settings.dt, settings.k)], keep)
     rows = summary_rows(est, reference)
-    return EstimateResult(capture, settings, pulses, reference, est.D, est.omega_lim,
-                          est.edges_used, est.bank.estimates() if keep else {}, rows,
-                          est.bank.decayed(), degraded(capture, settings, reference, rows), steady)
+    result = EstimateResult(capture, settings, pulses, reference, est.D, est.omega_lim,
+                            est.edges_used, est.bank.estimates() if keep else {}, rows,
+                            est.bank.decayed(), degraded(capture, settings, reference, rows),
+                            steady)
+    if settings.segments:
+        result.segments = _on_plateaus(capture, settings, reference, pulses, keep)
+    return result
+
+
+def _on_plateaus(capture: Capture, settings: Settings, reference, pulses, keep: bool) -> list:
+    """The estimate again on every plateau of the capture (docs/method.md §4.6)."""
+    from encspeed_cli.reference import track
+    from encspeed_cli.segments import plateaus
+
+    series = reference.series if reference.moving and reference.method == "track" else \
+        track(pulses.edges, capture.fs, 1.0 / (settings.pul * EDGES_PER_PULSE[settings.mode]),
+              capture.n)
+    margin = series.span[0] - series.t[0]  # the track's own margin: its transition
+    inner = settings.replace(segments=None, reference=settings.reference or "mt")
+    return [estimate_capture(capture.window(a, b), inner, keep)
+            for a, b in plateaus(series, settings.dt, margin)]
 
 
 def degraded(capture: Capture, settings: Settings, reference: Reference, rows) -> list[str]:
@@ -312,56 +336,3 @@ def degraded(capture: Capture, settings: Settings, reference: Reference, rows) -
         out.append(f"fewer than two estimates: {', '.join(few)}; their errors say little or "
                    f"nothing")
     return out
-
-
-@dataclass(frozen=True)
-class Description:
-    """What ``encspeed info`` reports: ``json`` (the ``encspeed.info/1`` object), the capture,
-    the chosen channel and its pulses (for the trace figure)."""
-
-    json: dict
-    capture: Capture
-    channel: object
-    pulses: Pulses
-
-
-def describe(source, pul: int | None = None, fs: float | None = None, ts: float | None = None,
-             start: float | None = None, stop: float | None = None,
-             **conditioning) -> Description:
-    """Channels, rate, levels, edges and a rough speed of a capture.
-
-    Parameters
-    ----------
-    source : str or Capture
-    pul : int, optional
-        Pulses per revolution, for the speed in rev/s and the pitch error.
-    fs, ts : float, optional
-        Sample rate (Hz) or period (s), overriding the file's.
-    start, stop : float, optional
-        A time window, s.
-    **conditioning
-        :class:`Settings` fields: ``channel``, ``threshold``, ``hysteresis``, ``edge``,
-        ``min_pulse``, ...
-
-    Returns
-    -------
-    Description
-    """
-    capture = open_capture(source, fs, ts, start, stop)
-    settings = Settings(pul=pul or 1, dt=1.0, reference="mt", **conditioning)
-    pulses, _, _, _ = scan_capture(capture, settings, [])
-    chosen = capture.channel(pulses.channel)
-    rate = mt_whole(pulses.count, pulses.first, pulses.last, capture.fs, 1.0)  # edges per s
-    doc = {
-        "schema": "encspeed.info/1", "capture": capture.path, "fs_hz": capture.fs,
-        "fs_source": capture.fs_source, "duration_s": capture.n / capture.fs,
-        "window": window_block(capture),
-        "samples": capture.n,
-        "channels": [{"name": c.name, "dtype": str(c.raw.dtype), "gain": c.gain,
-                      "offset": c.offset, "samples": int(c.raw.size)} for c in capture.channels],
-        "channel": pulses.channel, "conditioning": conditioning_block(pulses, settings),
-        "edges": pulses.count, "edge_rate_hz": rate, "pul": pul,
-        "quality": {k: v for k, v in pulses.quality.items() if pul or k != "pitch_error"},
-        "speed_rev_s": rate / (pul * pulses.edges_per_pulse) if pul else None,
-    }
-    return Description(doc, capture, chosen, pulses)

@@ -198,8 +198,9 @@ class Capture:
         return self
 
     def window(self, start: float | None = None, stop: float | None = None) -> "Capture":
-        """The samples from ``start`` to ``stop`` (s from the file's first sample), read on
-        demand; the whole capture when both are None.
+        """The samples from ``start`` to ``stop`` (s from this capture's first sample), read
+        on demand; the whole capture when both are None. ``start_s`` keeps the time in the
+        file.
 
         Raises
         ------

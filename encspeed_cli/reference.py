@@ -122,7 +122,7 @@ class ReferencePlan:
         self.bank = Bank(["sync-harmonic"], D_ref, angle * fs / D_ref, keep=False,
                          signer=signer) if self.kind in ("auto", "window") else None
         self.steadiness = Steadiness(D_ref, n)
-        self.keep_edges = self.kind in ("auto", "track")
+        self.keep_edges = self.kind in ("auto", "track") or bool(settings.segments)
 
     def sinks(self) -> list:
         out = [self.steadiness]

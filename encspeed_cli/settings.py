@@ -53,6 +53,9 @@ class Settings:
         always strict.
     min_speed : float or None
         rev/s below which a decaying estimate is 0 (stopped).
+    segments : {"auto"} or None
+        Also estimate on each plateau (docs/method.md §4.6), with mt over the plateau as its
+        reference unless ``reference`` is given.
     quadrature : {"x1", "x2", "x4"} or None
         Decode channels A and B (``channel_a``, ``channel_b``, found by name when not given)
         and an optional index ``channel_z``; the speeds are signed by direction.
@@ -75,6 +78,7 @@ class Settings:
     zero_speed: str = "honest"
     min_speed: float | None = None
     quadrature: str | None = None
+    segments: str | None = None
     channel_a: str | int | None = None
     channel_b: str | int | None = None
     channel_z: str | int | None = None
@@ -101,6 +105,10 @@ class Settings:
                 isinstance(given, (int, float)) and given > 0)):
             raise InputError(f"reference= must be mt, track, a file or a positive speed in "
                              f"rev/s, got {given!r}")
+        if self.segments not in (None, "auto"):
+            raise InputError(f"segments= must be auto, got {self.segments!r}")
+        if self.segments and self.quadrature:
+            raise InputError("segments= is not available with quadrature= yet")
         if given == "track" and self.quadrature:
             raise InputError("reference=track is not available with quadrature= yet")
         if self.reference_units is not None and self.reference_units not in SPEED_UNITS:

@@ -25,7 +25,7 @@ LAYERS = {
     "pulses": 4, "quality": 4,
     "quadrature": 5,
     "bounds": 6, "profiles": 6, "settings": 6, "reference": 6, "moving": 6,
-    "analysis": 7, "simulate": 7, "accel": 7,
+    "analysis": 7, "simulate": 7, "accel": 7, "info": 7, "segments": 7,
     "report": 8,
     "sweep": 9, "regress": 9,
     "cli": 10, "__main__": 10,

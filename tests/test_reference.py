@@ -156,3 +156,32 @@ def test_a_window_is_the_same_as_cutting_the_samples(tmp_path):
         bad = encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--start", start,
                        "--stop", stop)
         assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "window" in bad.stderr
+
+
+@pytest.mark.parametrize("probe,moves", [("3", [106.07, 399.5]), ("5", [106.07, 19.975])])
+def test_plateaus_are_the_cruise_phases_of_the_moves(probe, moves):
+    """The Smoothieware recording of test.gcode (80 steps/mm, so rev/s is mm/s): for each G1
+    move the axis's plateau sits within 0.5 % of its share of the commanded feed (F/60 times
+    the axis's distance over the move's length: 150/sqrt(2) for both axes on the first move;
+    400 * 200/200.25 for Y and 400 * 10/200.25 for X on the second)."""
+    path = os.path.join(ROOT, "tests", "data", "sigrok", "smoothieware", "smoothieware.sr")
+    result = estimate_capture(path, Settings(pul=80, dt=0.01, channel=probe, methods="mt",
+                                             segments="auto"))
+    segments = result.as_json()["segments"]
+    for want in moves:
+        near = [s for s in segments if abs(s["reference_rev_s"] / want - 1) < 0.005]
+        assert len(near) == 1, (want, [s["reference_rev_s"] for s in segments])
+        seg = near[0]
+        assert seg["reference_method"] == "mt-whole" and seg["end_s"] - seg["start_s"] > 0.3
+        assert seg["estimates"][0]["max_abs_rel_error"] < 0.05  # the generator's own jitter
+    assert result.pulses.quality["missed_pulses"] == 0 and result.pulses.quality["extra_pulses"] == 0
+
+
+def test_a_steady_capture_is_one_plateau():
+    result = estimate_capture(os.path.join(SAMPLE, "capture_5V.mat"),
+                              Settings(pul=160, dt=1e-3, segments="auto"))
+    (seg,) = result.as_json()["segments"]
+    assert seg["start_s"] < 0.1 and seg["end_s"] > 9.9
+    assert seg["reference_rev_s"] == pytest.approx(result.reference.speed_rev_s, rel=1e-3)
+    assert result.rows == estimate_capture(os.path.join(SAMPLE, "capture_5V.mat"),
+                                           Settings(pul=160, dt=1e-3)).rows  # unchanged

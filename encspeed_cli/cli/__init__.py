@@ -65,6 +65,8 @@ def cli():
                  help="Speed unit of a CSV --reference whose header does not say."),
     click.option("--units", type=UNITS, default="rev/s", show_default=True,
                  help="Speed units of the table (JSON and CSV are always rev/s)."),
+    click.option("--segments", type=click.Choice(["auto"]), default=None,
+                 help="Also estimate on every plateau (steady stretch) of the capture."),
     click.option("--series", type=click.Path(),
                  help=f"Write every estimate ({extension_list(SERIES_FORMATS)})."))
 @output_options(output=f"Write the report here ({extension_list(REPORT_FORMATS)}).",
@@ -226,11 +228,11 @@ def bounds(pul, dt, k, speeds, methods, fs, target, accel, accels, fmt, output, 
                 plot=f"The first milliseconds of the trace ({extension_list(FIGURE_FORMATS)}).")
 def info(capture, conditioning, rate, pul, span, fmt, plot, force):
     """What a capture holds: channels, sample rate, levels, edges, a rough speed."""
-    from encspeed_cli import analysis, report
+    from encspeed_cli import info as info_, report
     from encspeed_cli.report import outputs
 
     report.check_outputs(figure=plot, force=force)
-    description = analysis.describe(capture, pul=pul, **rate, **conditioning)
+    description = info_.describe(capture, pul=pul, **rate, **conditioning)
     say_written(outputs.info_outputs(description, fmt, plot, span, echo_text))
 
 

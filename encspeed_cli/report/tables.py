@@ -31,15 +31,30 @@ def estimate_table(result, units: str = "rev/s"):
     moving reference the bound columns (no single bound applies) give way to the rms error,
     the error against the speed when each estimate is known, and the mean delay."""
     doc = result.as_json()
-    moving = result.reference.moving
     lines = _estimate_header(result, doc, units)
+    parts = [*lines, "", _rows_table(result, doc["estimates"], units)]
+    for i, seg in enumerate(result.segments or [], 1):
+        ref = seg.reference
+        parts += ["", f"plateau {i}  {seg.capture.start_s:.4g} .. "
+                      f"{seg.capture.start_s + seg.capture.n / seg.capture.fs:.4g} s  reference "
+                      f"{to_unit(ref.speed_rev_s, units):.6g} {units} ({ref.method})  edges "
+                      f"{seg.pulses.count}", _rows_table(seg, seg.rows, units)]
+    if result.segments == []:
+        parts += ["", "plateaus: none found (no stretch of steady speed long enough)"]
+    return stack(*parts)
+
+
+def _rows_table(result, rows, units: str):
+    """The per-method table of a result (its bound columns, or against a moving reference the
+    rms error, the error when known and the delay)."""
+    moving = result.reference.moving
     table = new_table(["method", "estimates", f"mean {units}", f"min {units}", f"max {units}",
                        "max |err| %", "mean err %"] + (
-        ["rms err %", "max |err| known %", "delay ms"] if moving else
+        ["rms err %", "|err| known %", "delay ms"] if moving else
         ["paper bound %", "sampled bound %"]), pad_edge=False)
     table.columns[0].justify, table.columns[0].no_wrap, table.columns[0].min_width = \
         "left", True, 13
-    for row in doc["estimates"]:
+    for row in rows:
         speeds = [None if row[k] is None else to_unit(row[k], units)
                   for k in ("mean_rev_s", "min_rev_s", "max_rev_s")]
         tail = (_fmt(row["rms_rel_error"], ".4f", 100),
@@ -50,7 +65,7 @@ def estimate_table(result, units: str = "rev/s"):
         table.add_row(row["method"], str(row["count"]), *[_fmt(s, ".6g") for s in speeds],
                       _fmt(row["max_abs_rel_error"], ".4f", 100),
                       _fmt(row["mean_rel_error"], "+.4f", 100), *tail)
-    return stack(*lines, "", table)
+    return table
 
 
 def _window(doc: dict) -> str:
