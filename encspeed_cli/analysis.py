@@ -169,14 +169,14 @@ def summarize(method: str, stats: Accumulator, reference: float, omega_lim: floa
     """
     row = {"method": method, "count": stats.count, "mean_rev_s": None, "min_rev_s": None,
            "max_rev_s": None, "max_abs_rel_error": None, "mean_rel_error": None}
-    if stats.count:
+    if stats.count and reference != 0:
         row.update(mean_rev_s=stats.mean, min_rev_s=stats.min, max_rev_s=stats.max,
                    max_abs_rel_error=max(abs((stats.min - reference) / reference),
                                          abs((stats.max - reference) / reference)),
                    mean_rel_error=(stats.mean - reference) / reference)
     row["bound_rel_error"] = bounds.paper_bound(method, abs(reference), omega_lim)
     row["bound_sampled_rel_error"] = bounds.sampled_bound(method, abs(reference), omega_lim, D)
-    row["rms_rel_error"] = None if not stats.count else \
+    row["rms_rel_error"] = None if not stats.count or reference == 0 else \
         stats.rms_about(reference) / abs(reference)
     row["max_abs_rel_error_when_known"] = row["max_abs_rel_error"]
     if moving is not None:
@@ -331,6 +331,11 @@ def degraded(capture: Capture, settings: Settings, reference: Reference, rows) -
                    f"sync-harmonic "
                    f"estimate on this {duration:g} s capture: the reference fell back to mt over "
                    f"the whole capture")
+    if reference.moving:
+        lo, hi = reference.series.span
+        if lo > 0.05 * duration or hi < 0.95 * duration:
+            out.append(f"the reference covers {max(lo, 0):.4g} .. {min(hi, duration):.4g} s of "
+                       f"this {duration:g} s capture: estimates outside it are not scored")
     few = [f"{r['method']} ({r['count']})" for r in rows if r["count"] < 2]
     if few:
         out.append(f"fewer than two estimates: {', '.join(few)}; their errors say little or "

@@ -143,6 +143,12 @@ def crossings(x: np.ndarray, at: np.ndarray, rising: np.ndarray, level: float,
                     (at + origin).astype(np.float64))
 
 
+#: Levels closer than this many noise sigmas are noise, not pulses; so are levels of ADC codes
+#: (16 bits or more) this few codes apart (logic data, 8-bit 0/1 levels, are pulses).
+NOISE_SWINGS = 8
+ADC_NOISE_CODES = 3
+
+
 @dataclass(frozen=True)
 class Conditioner:
     """A channel made ready for its comparator: the samples, the comparator, the levels.
@@ -201,6 +207,13 @@ def channel_comparator(channel: Channel, threshold: float | None = None,
     if not swing > 0 and not allow_constant:
         raise InputError(f"channel {channel.name!r} is constant at {low:g} V: no edges "
                          f"(wrong channel? give channel=NAME)")
+    noise = levels.sigma * abs(gain)
+    codes = np.dtype(raw.dtype).kind in "iu" and np.dtype(raw.dtype).itemsize >= 2
+    if swing > 0 and not allow_constant and threshold is None and (
+            swing < NOISE_SWINGS * noise or (codes and swing <= ADC_NOISE_CODES * abs(gain))):
+        raise InputError(f"channel {channel.name!r} has no pulses: its two levels are "
+                         f"{swing:.3g} V apart, within its noise ({noise:.3g} V rms); a shaft "
+                         f"at rest, or the wrong channel (give channel=NAME or threshold=V)")
     if not swing > 0:  # never switches: thresholds on either side of the constant
         swing = 1.0
     mid = 0.5 * (low + high) if threshold is None else float(threshold)

@@ -158,6 +158,10 @@ def _csv_series(path: str, units: str | None) -> SpeedSeries:
         data = np.array([[float(r[0]), float(r[1])] for r in rows[1 if header else 0:]])
     except (ValueError, IndexError):
         raise InputError(f"{path}: the rows are not all (time, speed) numbers") from None
+    if header:  # "Time (ms)", "t [us]": the time column's unit
+        m = re.search(r"[\[(]\s*(s|ms|us|µs|ns|min)\s*[\])]", header[0].lower())
+        data[:, 0] *= {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9,
+                       "min": 60.0}[m.group(1)] if m else 1.0
     if data.ndim != 2 or data.shape[0] < 2:
         raise InputError(f"{path}: fewer than two (time, speed) rows")
     return SpeedSeries(data[:, 0], data[:, 1] / SPEED_UNITS[unit], f"{path} ({unit})")
@@ -200,14 +204,58 @@ def track(edges: np.ndarray, fs: float, angle: float, n: int) -> SpeedSeries:
     one-sample timing error and the edge-to-edge pitch error average out while curvature of
     the speed (a ramp's ends, a sine) stays followed.
     """
-    from scipy.interpolate import make_smoothing_spline
-
     t = np.asarray(edges, np.float64) / fs
     if t.size < 4:
-        raise InputError("a track needs at least four edges")
-    theta = np.arange(t.size) * angle
+        raise InputError(f"a track needs at least four edges, the capture has {t.size}")
     rho = (t.size - 1) / (t[-1] - t[0])
     h = max(TRACK_EDGES / rho, TRACK_SAMPLES / fs)
+    times, speeds, rels = [], [], []
+    for a, b in _runs(t):  # the shaft's runs between stops: a spline each, 0 while at rest
+        w, rel = _run_speed(t[a:b], angle, rho, h)
+        if times:  # the stop before this run: at rest from 1.5 intervals after the last edge
+            last, first = times[-1][-1], t[a]
+            pace_before, pace_after = np.diff(times[-1][-2:]), np.diff(t[a:a + 2])
+            rest = [last + 1.5 * float(pace_before[0]) if pace_before.size else last,
+                    first - 1.5 * float(pace_after[0]) if pace_after.size else first]
+            rest = [x for x in rest if last < x < first]
+            if len(rest) == 2 and rest[0] < rest[1]:
+                times.append(np.array(rest))
+                speeds.append(np.zeros(2))
+        times.append(t[a:b])
+        speeds.append(w)
+        rels.append(rel)
+    rel = np.concatenate(rels)
+    u = float(np.sqrt(np.nanmean(rel ** 2))) if np.isfinite(rel).any() else None
+    return SpeedSeries(np.concatenate(times), np.concatenate(speeds),
+                       f"bandwidth {h * 1e3:.3g} ms", u, (float(t[0] + 2 * h),
+                                                          float(t[-1] - 2 * h)))
+
+
+#: An interval this many times the local median interval is a stop: the track breaks there.
+TRACK_STOP_RATIO = 4.5
+
+
+def _runs(t: np.ndarray) -> list[tuple[int, int]]:
+    """Index ranges ``[a, b)`` of the edges between stops (intervals much longer than the
+    median of the 17 around them)."""
+    from scipy.ndimage import median_filter
+
+    iv = np.diff(t)
+    local = median_filter(iv, size=17, mode="nearest")
+    cuts = np.flatnonzero(iv > TRACK_STOP_RATIO * local) + 1
+    bounds = [0, *cuts.tolist(), t.size]
+    return [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def _run_speed(t: np.ndarray, angle: float, rho: float, h: float):
+    """The spline speed at each edge of one run, and its relative change at half bandwidth
+    (a run of fewer than four edges: its mean speed)."""
+    from scipy.interpolate import make_smoothing_spline
+
+    if t.size < 4:
+        w = np.full(t.size, angle * (t.size - 1) / (t[-1] - t[0]) if t.size > 1 else 0.0)
+        return w, np.full(t.size, np.nan)
+    theta = np.arange(t.size) * angle
     tp, thp = _padded(t, theta, h)
 
     def speed(bandwidth):
@@ -215,10 +263,7 @@ def track(edges: np.ndarray, fs: float, angle: float, n: int) -> SpeedSeries:
 
     w, w_half = speed(h), speed(h / 2)
     with np.errstate(invalid="ignore", divide="ignore"):
-        rel = (w_half - w) / np.where(w != 0, w, np.nan)
-    u = float(np.sqrt(np.nanmean(rel ** 2)))
-    return SpeedSeries(t, w, f"bandwidth {h * 1e3:.3g} ms", u,
-                       (float(t[0] + 2 * h), float(t[-1] - 2 * h)))
+        return w, (w_half - w) / np.where(w != 0, w, np.nan)
 
 
 class MovingErrors:
@@ -254,9 +299,15 @@ class MovingErrors:
         with np.errstate(invalid="ignore", divide="ignore"):
             e = speed / ref - 1
             known = speed / now - 1
+        ok = np.isfinite(e)  # a reference at rest scores nothing: no relative error exists
+        self.outside += int(np.count_nonzero(~ok))
+        e, known = e[ok], known[ok][np.isfinite(known[ok])]
+        if not e.size:
+            return
         self.count += int(e.size)
-        self.max_abs = max(self.max_abs, float(np.nanmax(np.abs(e))))
-        self.max_abs_known = max(self.max_abs_known, float(np.nanmax(np.abs(known))))
+        self.max_abs = max(self.max_abs, float(np.abs(e).max()))
+        if known.size:
+            self.max_abs_known = max(self.max_abs_known, float(np.abs(known).max()))
         self._sum.add(e)
         self._squares.add(e * e)
 

@@ -43,6 +43,8 @@ class Pulses:
         ``rising``, ``falling`` or ``both``; ``x1``, ``x2`` or ``x4`` for a quadrature pair.
     count : int
         Edges found (before decimation and before any repair).
+    passed : int
+        Edges passed on to the estimators (with repair, the put-back pulses too).
     first, last : int or None
         Samples of the first and last edge.
     glitches : int
@@ -66,6 +68,7 @@ class Pulses:
     hysteresis: float
     edge: str
     count: int = 0
+    passed: int = 0
     first: int | None = None
     last: int | None = None
     glitches: int = 0
@@ -87,7 +90,7 @@ class EdgeTally:
     """
 
     def __init__(self, keep: bool = False):
-        self.count, self.first, self.last = 0, None, None
+        self.count, self.first, self.last, self.passed_count = 0, None, None, 0
         self.head = np.zeros(0, np.int64)
         self.kept = [] if keep else None
         self.kept_fine = [] if keep else None
@@ -102,6 +105,7 @@ class EdgeTally:
 
     def passed(self, e: np.ndarray, fine=None) -> None:
         """Edges passed on to the estimators, in order (and their sub-sample times)."""
+        self.passed_count += int(e.size)
         if e.size and self.head.size < HEAD:
             self.head = np.concatenate([self.head, e[: HEAD - self.head.size]])
         if e.size and self.kept is not None:
@@ -115,8 +119,8 @@ class EdgeTally:
             np.concatenate(self.kept) if self.kept else np.zeros(0, np.int64))
         fine = np.concatenate(self.kept_fine) if self.kept_fine else None
         return Pulses(channel, cond.low, cond.high, cond.mid, cond.hysteresis, edge,
-                      self.count, self.first, self.last, edges=edges, fine=fine,
-                      head=self.head, **extra)
+                      self.count, self.passed_count, self.first, self.last, edges=edges,
+                      fine=fine, head=self.head, **extra)
 
 
 class _Scan:

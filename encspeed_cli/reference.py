@@ -74,26 +74,49 @@ def mt_whole(count: int, first: int, last: int, fs: float, angle: float) -> floa
 
 
 class Steadiness:
-    """Edge counts in consecutive windows of ``W`` samples (a scan sink): the reference window,
-    or half the capture when it holds fewer than two of them."""
+    """Edge counts in consecutive windows (a scan sink): the reference window ``W`` (or half
+    the capture when it holds fewer than two of them), and windows of ``W / 4`` and ``W / 10``,
+    which see a speed that swings and averages out within ``W`` (a sine, a triangle, a stop
+    between two runs)."""
 
     def __init__(self, window: int, n: int):
         self.W = window if n >= 2 * window else max(1, n // 2)
-        self.counts = np.zeros(max(n // self.W, 1), np.int64)
+        self.sizes = [self.W] + [s for s in (self.W // 4, self.W // 10) if s >= 1]
+        self.counts = [np.zeros(max(n // s, 1), np.int64) for s in self.sizes]
 
     def __call__(self, edges: np.ndarray, upto: int, fine=None) -> None:
-        j = edges // self.W
-        j = j[j < self.counts.size]
-        if j.size:
-            self.counts += np.bincount(j, minlength=self.counts.size)
+        for size, counts in zip(self.sizes, self.counts):
+            j = edges // size
+            j = j[j < counts.size]
+            if j.size:
+                counts += np.bincount(j, minlength=counts.size)
 
     def report(self, fs: float, angle: float, reversals: int = 0) -> dict:
-        """``steady`` and ``spread_rel``: (max - min) / mean of the windows' mean speeds."""
-        means = self.counts * angle * fs / self.W
-        spread = float((means.max() - means.min()) / means.mean()) if means.size >= 2 and \
-            means.mean() > 0 else 0.0
-        return {"steady": bool(spread <= STEADY_SPREAD and not reversals),
-                "spread_rel": spread, "window_s": self.W / fs, "windows": int(means.size)}
+        """``steady``, ``spread_rel`` ((max - min) / mean of the reference windows' mean
+        speeds), and for the shorter windows ``short_window_s`` and ``short_spread_rel``, their
+        worst; a shorter window's spread may exceed 2 % by its counting step, 2 / edges."""
+        spreads = [_spread(c) for c in self.counts]
+        allowed = [STEADY_SPREAD] + [STEADY_SPREAD + (2.0 / c.min() if c.min() else 0.0)
+                                     for c in self.counts[1:]]
+        worst = max(range(1, len(spreads)), key=lambda i: spreads[i] - allowed[i], default=0)
+        steady = all(sp <= ok for sp, ok in zip(spreads, allowed)) and not reversals
+        return {"steady": bool(steady), "spread_rel": spreads[0], "window_s": self.W / fs,
+                "windows": int(self.counts[0].size),
+                "short_window_s": self.sizes[worst] / fs, "short_spread_rel": spreads[worst]}
+
+
+def _unsteady(steady: dict) -> str:
+    """Which windows differ, and by how much."""
+    if steady["spread_rel"] > STEADY_SPREAD:
+        return (f"its {steady['window_s']:g} s windows differ by "
+                f"{steady['spread_rel'] * 100:.3g} %")
+    return (f"its {steady['short_window_s']:g} s windows differ by "
+            f"{steady['short_spread_rel'] * 100:.3g} %")
+
+
+def _spread(counts: np.ndarray) -> float:
+    return float((counts.max() - counts.min()) / counts.mean()) if counts.size >= 2 and \
+        counts.mean() > 0 else 0.0
 
 
 class ReferencePlan:
@@ -110,7 +133,7 @@ class ReferencePlan:
         from encspeed_cli.estimators.bank import Bank
         from encspeed_cli.units import samples_per
 
-        self.settings, self.fs, self.angle = settings, fs, angle
+        self.settings, self.fs, self.angle, self.n = settings, fs, angle, n
         given = settings.reference
         self.kind = ("auto" if settings.reference_dt is None else "window") if given is None \
             else "given" if isinstance(given, (int, float)) else given if given in (
@@ -144,13 +167,14 @@ class ReferencePlan:
         if self.kind == "given":
             return Reference("given", None, float(s.reference), "given"), steady
         if self.kind == "file":
-            return Reference("file", None, self.series.mean(), "given as a file", s.reference,
+            lo, hi = max(self.series.t[0], 0.0), min(self.series.t[-1], self.n / fs)
+            mean = float(self.series.mean_over(lo, hi)) if hi > lo else self.series.mean()
+            return Reference("file", None, mean, "given as a file", s.reference,
                              self.series), steady
         if self.kind == "track" or (self.kind == "auto" and not steady["steady"]
                                     and not s.quadrature):
             because = "given" if self.kind == "track" else (
-                f"the speed is not steady: its {steady['window_s']:g} s windows differ by "
-                f"{steady['spread_rel'] * 100:.3g} % (more than {STEADY_SPREAD * 100:g} %)")
+                f"the speed is not steady: {_unsteady(steady)}")
             series = track(pulses.edges, fs, angle, 0)
             return Reference("track", None, series.mean(), because, series=series), steady
         if self.kind == "mt":
@@ -166,5 +190,7 @@ class ReferencePlan:
                          "the capture is shorter than one reference window"), steady
 
     def _mt_whole(self, pulses) -> float:
-        return mt_whole(pulses.count, pulses.first, pulses.last, self.fs, self.angle)
+        """Over the edges passed on (put-back pulses included), first to last."""
+        return mt_whole(pulses.passed or pulses.count, pulses.first, pulses.last, self.fs,
+                        self.angle)
 

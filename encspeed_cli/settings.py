@@ -102,7 +102,7 @@ class Settings:
             raise InputError("min_pulse= is not available with quadrature=")
         given = self.reference
         if isinstance(given, bool) or not (given is None or isinstance(given, str) or (
-                isinstance(given, (int, float)) and given > 0)):
+                isinstance(given, (int, float)) and 0 < given < float("inf"))):
             raise InputError(f"reference= must be mt, track, a file or a positive speed in "
                              f"rev/s, got {given!r}")
         if self.segments not in (None, "auto"):

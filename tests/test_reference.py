@@ -185,3 +185,49 @@ def test_a_steady_capture_is_one_plateau():
     assert seg["reference_rev_s"] == pytest.approx(result.reference.speed_rev_s, rel=1e-3)
     assert result.rows == estimate_capture(os.path.join(SAMPLE, "capture_5V.mat"),
                                            Settings(pul=160, dt=1e-3)).rows  # unchanged
+
+
+@pytest.fixture(scope="module")
+def stop_in_the_middle(tmp_path_factory):
+    """1 s at 5 rev/s, 1 s at rest, 1 s at 5 rev/s (ideal, pul 160, 100 kS/s)."""
+    from encspeed_cli.capture import Capture, Channel
+
+    parts = [sim.simulate(sim.Model(profile="constant:5", duration_s=1.0, seed=s).ideal())[0]
+             ["data"] for s in (1, 2)]
+    rest = np.full(100_000, parts[0][-1])
+    x = np.concatenate([parts[0], rest, parts[1]])
+    return Capture("stop", [Channel("d", x)], fs=1e5)
+
+
+def test_a_stop_in_the_middle_is_not_steady_and_the_track_rests(stop_in_the_middle):
+    result = estimate_capture(stop_in_the_middle, Settings(pul=160, dt=1e-2, methods="mt"))
+    assert result.steady["steady"] is False  # the halves hold the same count; 0.15 s do not
+    assert result.reference.method == "track"
+    assert result.reference.speed_rev_s == pytest.approx(10 / 3, rel=0.01)  # 2 s of 5 in 3
+    assert result.reference.series.at(1.5) == 0.0  # at rest in the stop
+    assert result.pulses.quality["stops"]["count"] == 1
+
+
+def test_references_that_cannot_score_are_refused_or_say_so(tmp_path):
+    path = os.path.join(SAMPLE, "capture_5V.mat")
+    zero = tmp_path / "zero.csv"
+    zero.write_text("Time,RPM\n0,0\n10,0\n")
+    doc = json.loads(encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--reference",
+                              zero, "--format", "json").stdout)  # valid JSON: no NaN
+    assert all(r["max_abs_rel_error"] is None for r in doc["estimates"])
+    part = tmp_path / "part.csv"
+    part.write_text("Time (ms),RPM\n2000,301.8\n4000,301.8\n")  # ms in the header: 2 .. 4 s
+    doc = json.loads(encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--reference",
+                              part, "--format", "json").stdout)
+    assert any("covers 2 .. 4 s" in w for w in doc["warnings"])
+    assert doc["reference"]["speed_rev_s"] == pytest.approx(5.03)
+    for bad in ("inf", "1e400"):
+        r = encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--reference", bad)
+        assert r.returncode == 2 and r.stderr.startswith("error: ")
+
+
+def test_a_shaft_at_rest_is_not_read_as_pulses(tmp_path):
+    path = str(tmp_path / "step.mat")
+    sim.write(path, sim.Model(profile="step:5:0:1", duration_s=2.5))
+    r = encspeed("estimate", path, "--pul", 160, "--dt", "10ms", "--start", "1.2")
+    assert r.returncode == 2 and "no pulses" in r.stderr and "within its noise" in r.stderr
