@@ -177,18 +177,58 @@ def test_cli_commands_are_thin():
     assert long == []
 
 
-@pytest.mark.parametrize("word", ["../shared", "SPEC.md", "SPEC section"])
-def test_the_project_stands_alone(word):
-    """No tracked file points outside the repository (CI's own folder aside)."""
+def _tracked():
+    """(path, text) of every tracked text file outside CI's own folder."""
     import subprocess
 
     files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
     if files.returncode != 0:
         pytest.skip("not a git checkout")
-    hits = [f for f in files.stdout.split() if not f.startswith(".ci/")
-            and os.path.isfile(os.path.join(ROOT, f)) and f != "tests/test_house.py"
-            and word.encode() in open(os.path.join(ROOT, f), "rb").read()]
-    assert hits == []
+    out = []
+    for f in files.stdout.split():
+        path = os.path.join(ROOT, f)
+        if f.startswith(".ci/") or not os.path.isfile(path):
+            continue
+        try:
+            out.append((f, open(path, encoding="utf-8").read()))
+        except UnicodeDecodeError:
+            continue  # captures and figures
+    return out
+
+
+def test_no_path_leaves_the_repository():
+    """A clone is all a reader gets: no relative path in any tracked file climbs out of it."""
+    import re
+
+    root = os.path.realpath(ROOT)
+    outside = [(f, m) for f, text in _tracked()
+               for m in re.findall(r"\.\./[A-Za-z0-9_.\-/]+", text)
+               if not os.path.realpath(os.path.join(ROOT, os.path.dirname(f), m))
+               .startswith(root + os.sep)]
+    assert outside == []
+
+
+def test_every_document_named_is_in_the_repository():
+    """Every ``*.md`` a tracked file names is a tracked file (so no doc cites one that a
+    clone does not have)."""
+    import re
+
+    tracked = _tracked()
+    names = {os.path.basename(f) for f, _ in tracked} | {f for f, _ in tracked}
+    named = {m for _, text in tracked for m in re.findall(r"[A-Za-z0-9_/-]*[A-Za-z0-9_-]\.md\b",
+                                                            text)}
+    assert sorted(m for m in named if m.lstrip("/") not in names
+                  and os.path.basename(m) not in names) == []
+
+
+def test_method_sections_cited_exist():
+    """Every ``docs/method.md §N`` a tracked file cites is a section of docs/method.md."""
+    import re
+
+    method = open(os.path.join(ROOT, "docs", "method.md")).read()
+    sections = set(re.findall(r"^(?:#+ |\*\*)(\d+(?:\.\d+)?)[. ]", method, re.M))
+    cited = {c for _, text in _tracked() for c in re.findall(r"method\.md §(\d+(?:\.\d+)?)", text)}
+    assert len(sections) > 20 and cited and sorted(cited - sections) == []
 
 
 def test_help_imports_no_numpy():
