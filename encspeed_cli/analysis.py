@@ -118,8 +118,7 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
     steady : dict
         ``steady``, ``spread_rel``, ``window_s``, ``windows`` (docs/method.md §4).
     """
-    fs = capture.fs
-    angle = 1.0 / (settings.pul * EDGES_PER_PULSE[settings.mode])
+    fs, angle = capture.fs, settings.edge_angle
     direction = None
     if settings.quadrature:
         from encspeed_cli.quadrature import Direction
@@ -309,8 +308,7 @@ def _on_plateaus(capture: Capture, settings: Settings, reference, pulses, keep: 
     from encspeed_cli.segments import plateaus
 
     series = reference.series if reference.moving and reference.method == "track" else \
-        track(pulses.edges, capture.fs, 1.0 / (settings.pul * EDGES_PER_PULSE[settings.mode]),
-              capture.n)
+        track(pulses.edges, capture.fs, settings.edge_angle)
     margin = series.span[0] - series.t[0]  # the track's own margin: its transition
     inner = settings.replace(segments=None, reference=settings.reference or "mt")
     return [estimate_capture(capture.window(a, b), inner, keep)

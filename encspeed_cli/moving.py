@@ -173,7 +173,7 @@ def _unit_of(name: str) -> str | None:
     return UNIT_WORDS.get(m.group(1).strip() if m else word)
 
 
-def track(edges: np.ndarray, fs: float, angle: float, n: int) -> SpeedSeries:
+def track(edges: np.ndarray, fs: float, angle: float) -> SpeedSeries:
     """The speed of the capture's own edges: a smoothing spline of angle against time,
     differentiated (docs/method.md §4).
 
@@ -185,8 +185,6 @@ def track(edges: np.ndarray, fs: float, angle: float, n: int) -> SpeedSeries:
         Sample rate, Hz.
     angle : float
         rev between consecutive edges (1 / (pul e)).
-    n : int
-        Capture length, samples.
 
     Returns
     -------

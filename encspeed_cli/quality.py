@@ -53,7 +53,6 @@ class Quality:
 
     def __init__(self, slots: int | None = None, repair: bool = False, fs: float | None = None):
         self.slots, self.repair, self.fs = slots, repair, fs
-        self.last_edge = None
         self.pending = np.zeros(0, np.int64)  # the last judged edge, then the edges not judged
         self.history = np.zeros(0)  # the last NEIGHBOURS judged intervals
         self.missed = self.extra = self.repaired = 0
@@ -64,7 +63,7 @@ class Quality:
             self.slot_sum = np.zeros(slots)
             self.slot_n = np.zeros(slots, dtype=np.int64)
         self.short_before = False
-        self.last_judged = None
+        self.started = False  # whether the first edge has been passed on
         self.high = self.period = 0
         self.carry_idx, self.carry_up = np.zeros(0, np.int64), np.zeros(0, bool)
 
@@ -83,8 +82,6 @@ class Quality:
         """Diagnose a chunk of selected edges. Returns the edges to pass on: as given, or with
         repair the judged ones with the missed pulses put back (the last ``NEIGHBOURS`` wait
         for the intervals after them)."""
-        if e.size:
-            self.last_edge = int(e[-1])
         self.pending = np.concatenate([self.pending, e]) if self.pending.size else e.copy()
         judged = self._judge(self.pending.size - 1 - NEIGHBOURS)
         return judged if self.repair else e
@@ -102,15 +99,15 @@ class Quality:
         none is judged; else None."""
         if not self.repair or not self.pending.size:
             return None
-        return int(self.pending[0]) + (0 if self.last_judged is None else 1)
+        return int(self.pending[0]) + (1 if self.started else 0)
 
     def _judge(self, count: int, final: bool = False) -> np.ndarray:
         """Judge the first ``count`` intervals of the pending edges; the edges that end them,
         repaired."""
         full = self.pending
         if count <= 0 or full.size < 2:
-            if final and self.last_judged is None and full.size:  # one edge in all
-                self.last_judged = int(full[0])
+            if final and not self.started and full.size:  # one edge in all
+                self.started = True
                 return full.copy()
             return np.zeros(0, np.int64)
         intervals = np.diff(full).astype(np.float64)
@@ -142,11 +139,11 @@ class Quality:
                 self.repaired += int(lost.sum())
         if self.slots:
             self._pitch(pieces)
-        if self.last_judged is None:  # the very first edge ends no interval: pass it too
+        if not self.started:  # the very first edge ends no interval: pass it too
             out = np.concatenate([full[:1], out])
         self.history = context[: h + count][-NEIGHBOURS:]
         self.pending = full[count:]
-        self.last_judged = int(full[count])
+        self.started = True
         return out
 
     def _pitch(self, intervals: np.ndarray) -> None:

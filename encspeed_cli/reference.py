@@ -102,11 +102,14 @@ class Steadiness:
         steady = all(sp <= ok for sp, ok in zip(spreads, allowed)) and not reversals
         return {"steady": bool(steady), "spread_rel": spreads[0], "window_s": self.W / fs,
                 "windows": int(self.counts[0].size),
-                "short_window_s": self.sizes[worst] / fs, "short_spread_rel": spreads[worst]}
+                "short_window_s": self.sizes[worst] / fs, "short_spread_rel": spreads[worst],
+                "reversals": int(reversals)}
 
 
-def _unsteady(steady: dict) -> str:
-    """Which windows differ, and by how much."""
+def unsteady_reason(steady: dict) -> str:
+    """Why a capture is not steady: which windows differ and by how much, or its reversals."""
+    if steady.get("reversals"):
+        return f"it reverses {steady['reversals']} times"
     if steady["spread_rel"] > STEADY_SPREAD:
         return (f"its {steady['window_s']:g} s windows differ by "
                 f"{steady['spread_rel'] * 100:.3g} %")
@@ -117,6 +120,16 @@ def _unsteady(steady: dict) -> str:
 def _spread(counts: np.ndarray) -> float:
     return float((counts.max() - counts.min()) / counts.mean()) if counts.size >= 2 and \
         counts.mean() > 0 else 0.0
+
+
+def _kind(given, reference_dt) -> str:
+    """``auto`` (nothing given), ``window`` (only reference_dt), ``given`` (a speed), ``mt``,
+    ``track`` or ``file``."""
+    if given is None:
+        return "auto" if reference_dt is None else "window"
+    if isinstance(given, (int, float)):
+        return "given"
+    return given if given in ("mt", "track") else "file"
 
 
 class ReferencePlan:
@@ -135,9 +148,7 @@ class ReferencePlan:
 
         self.settings, self.fs, self.angle, self.n = settings, fs, angle, n
         given = settings.reference
-        self.kind = ("auto" if settings.reference_dt is None else "window") if given is None \
-            else "given" if isinstance(given, (int, float)) else given if given in (
-                "mt", "track") else "file"
+        self.kind = _kind(given, settings.reference_dt)
         self.series = read_series(given, settings.reference_units).shifted(-origin_s) \
             if self.kind == "file" else None  # on the capture's clock (a window starts at 0)
         dt_ref = settings.reference_dt or DEFAULT_REFERENCE_DT
@@ -174,8 +185,8 @@ class ReferencePlan:
         if self.kind == "track" or (self.kind == "auto" and not steady["steady"]
                                     and not s.quadrature):
             because = "given" if self.kind == "track" else (
-                f"the speed is not steady: {_unsteady(steady)}")
-            series = track(pulses.edges, fs, angle, 0)
+                f"the speed is not steady: {unsteady_reason(steady)}")
+            series = track(pulses.edges, fs, angle)
             return Reference("track", None, series.mean(), because, series=series), steady
         if self.kind == "mt":
             return Reference("mt-whole", None, self._mt_whole(pulses), "given"), steady

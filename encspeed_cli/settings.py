@@ -6,7 +6,7 @@ from dataclasses import dataclass, field, fields
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators import METHODS, parse_methods
-from encspeed_cli.modes import EDGE_MODES, QUADRATURE_MODES, ZERO_SPEED_MODES
+from encspeed_cli.modes import EDGE_MODES, EDGES_PER_PULSE, QUADRATURE_MODES, ZERO_SPEED_MODES
 from encspeed_cli.units import SPEED_UNITS
 
 
@@ -118,6 +118,11 @@ class Settings:
     def mode(self) -> str:
         """The edge mode or, with quadrature, the quadrature mode."""
         return self.quadrature or self.edge
+
+    @property
+    def edge_angle(self) -> float:
+        """The angle between consecutive edges (or quadrature events), rev."""
+        return 1.0 / (self.pul * EDGES_PER_PULSE[self.mode])
 
     def replace(self, **changes) -> "Settings":
         """A copy with some fields changed (checked again)."""

@@ -2,9 +2,20 @@
 
 from __future__ import annotations
 
+import sys
+
 from encspeed_cli.files import write_text
 from encspeed_cli.report import REPORT_FORMATS, kind_for
 from encspeed_cli.report.console import print_rich
+
+
+def _stdout(text: str) -> None:
+    sys.stdout.write(text)
+
+
+def _stderr(*lines) -> None:
+    for line in lines:
+        print(line, file=sys.stderr)
 
 
 def report_format(fmt: str | None, output: str | None) -> str:
@@ -12,7 +23,7 @@ def report_format(fmt: str | None, output: str | None) -> str:
     return fmt or (kind_for(output, REPORT_FORMATS) if output else "table")
 
 
-def emit_text(text: str, output: str | None, echo) -> list[str]:
+def emit_text(text: str, output: str | None, echo=_stdout) -> list[str]:
     """Write ``text`` to ``output``, or give it to ``echo`` (stdout); the paths written."""
     if output:
         write_text(output, text)
@@ -22,7 +33,7 @@ def emit_text(text: str, output: str | None, echo) -> list[str]:
 
 
 def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plot=None,
-                     echo=None, say=None) -> list[str]:
+                     echo=_stdout, say=_stderr) -> list[str]:
     """Everything ``encspeed estimate`` writes for one result.
 
     Parameters
@@ -66,7 +77,7 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
     return written
 
 
-def study_outputs(study, fmt: str, output=None, plot=None, echo=None) -> list[str]:
+def study_outputs(study, fmt: str, output=None, plot=None, echo=_stdout) -> list[str]:
     """What ``encspeed bounds`` writes for a BoundsTable, a Design or an AccelStudy: its text
     in ``fmt`` (to ``output`` or ``echo``) and, where it has one, its figure. The paths
     written."""
@@ -83,7 +94,7 @@ def study_outputs(study, fmt: str, output=None, plot=None, echo=None) -> list[st
     return written + emit_text(text(study, fmt), output, echo)
 
 
-def info_outputs(description, fmt: str, plot=None, span=None, echo=None) -> list[str]:
+def info_outputs(description, fmt: str, plot=None, span=None, echo=_stdout) -> list[str]:
     """What ``encspeed info`` prints and draws for a Description; the paths written."""
     from encspeed_cli.report.documents import json_text
     from encspeed_cli.report.tables import info_table
@@ -133,7 +144,8 @@ def skipped_line(skipped) -> str | None:
     return f"skipped {len(names)} file(s) that are not captures: {shown}"
 
 
-def regress_outputs(drift: list, cases: int, folder: str, update: bool, echo, say) -> int:
+def regress_outputs(drift: list, cases: int, folder: str, update: bool, echo=_stdout,
+                    say=_stderr) -> int:
     """The drift table, the one-line verdict (``echo`` for stdout, ``say`` for stderr) and the
     exit status: 1 when a number drifted (and expected.json was not rewritten)."""
     from encspeed_cli.report.tables import drift_table

@@ -95,10 +95,9 @@ def _estimate_header(result, doc, units) -> list[str]:
         lines.append(f"reference {to_unit(ref['speed_rev_s'], units):.6g} {units} "
                      f"({ref['method']}" + (f", dt {ref['dt_s']:g} s)" if ref["dt_s"] else ")"))
     if steady and not steady["steady"]:
-        unsteady = steady["spread_rel"] > 0.02
-        window, spread = (steady["window_s"], steady["spread_rel"]) if unsteady else (
-            steady["short_window_s"], steady["short_spread_rel"])
-        lines.append(f"steady   no: its {window:g} s windows differ by {spread * 100:.3g} %" + (
+        from encspeed_cli.reference import unsteady_reason
+
+        lines.append(f"steady   no: {unsteady_reason(steady)}" + (
                          "; each estimate is measured against the reference's mean over its "
                          "own interval" if result.reference.moving else
                          "; errors against one constant reference mean little here"))
