@@ -79,7 +79,7 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: b
         name = f"{a.name}+{b.name}"
         pulses = scan_quadrature(a, b, z, settings.quadrature, settings.threshold,
                                  settings.hysteresis, sinks, direction, keep=keep,
-                                 pul=settings.pul)
+                                 pul=settings.pul, fs=capture.fs)
     else:
         channel = choose_channel(capture, settings.channel)
         name = channel.name
@@ -125,7 +125,7 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
 
         direction = Direction()
     signer = direction.sign if direction is not None else None
-    plan = ReferencePlan(settings, fs, angle, capture.n, signer, capture.start_s)
+    plan = ReferencePlan(settings, fs, angle, capture.n, direction, capture.start_s)
     estimations = [make_estimation(fs, settings, dt, k, keep, signer, plan.observer())
                    for dt, k in pairs]
     pulses = _scan_pulses(capture, settings, estimations + plan.sinks(), direction,
@@ -304,11 +304,9 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
 
 def _on_plateaus(capture: Capture, settings: Settings, reference, pulses, keep: bool) -> list:
     """The estimate again on every plateau of the capture (docs/method.md §4.6)."""
-    from encspeed_cli.reference import track
     from encspeed_cli.segments import plateaus
 
-    series = reference.series if reference.moving and reference.method == "track" else \
-        track(pulses.edges, capture.fs, settings.edge_angle)
+    series = reference.own_track
     margin = series.span[0] - series.t[0]  # the track's own margin: its transition
     inner = settings.replace(segments=None, reference=settings.reference or "mt")
     return [estimate_capture(capture.window(a, b), inner, keep)

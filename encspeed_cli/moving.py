@@ -173,7 +173,7 @@ def _unit_of(name: str) -> str | None:
     return UNIT_WORDS.get(m.group(1).strip() if m else word)
 
 
-def track(edges: np.ndarray, fs: float, angle: float) -> SpeedSeries:
+def track(edges: np.ndarray, fs: float, angle: float, signs=None) -> SpeedSeries:
     """The speed of the capture's own edges: a smoothing spline of angle against time,
     differentiated (docs/method.md §4).
 
@@ -185,6 +185,9 @@ def track(edges: np.ndarray, fs: float, angle: float) -> SpeedSeries:
         Sample rate, Hz.
     angle : float
         rev between consecutive edges (1 / (pul e)).
+    signs : numpy.ndarray of int, optional
+        The direction of each edge (+1 / -1, a quadrature event's): the angle then steps by
+        ``sign * angle`` at each edge and the track is signed, through reversals.
 
     Returns
     -------
@@ -207,9 +210,11 @@ def track(edges: np.ndarray, fs: float, angle: float) -> SpeedSeries:
         raise InputError(f"a track needs at least four edges, the capture has {t.size}")
     rho = (t.size - 1) / (t[-1] - t[0])
     h = max(TRACK_EDGES / rho, TRACK_SAMPLES / fs)
+    steps = np.ones(t.size) if signs is None else np.asarray(signs, np.float64)
     times, speeds, rels = [], [], []
     for a, b in _runs(t):  # the shaft's runs between stops: a spline each, 0 while at rest
-        w, rel = _run_speed(t[a:b], angle, rho, h)
+        theta = np.concatenate([[0.0], np.cumsum(steps[a + 1:b])]) * angle  # rev from a
+        w, rel = _run_speed(t[a:b], theta, rho, h)
         if times:  # the stop before this run: at rest from 1.5 intervals after the last edge
             last, first = times[-1][-1], t[a]
             pace_before, pace_after = np.diff(times[-1][-2:]), np.diff(t[a:a + 2])
@@ -245,15 +250,14 @@ def _runs(t: np.ndarray) -> list[tuple[int, int]]:
     return [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 
 
-def _run_speed(t: np.ndarray, angle: float, rho: float, h: float):
-    """The spline speed at each edge of one run, and its relative change at half bandwidth
-    (a run of fewer than four edges: its mean speed)."""
+def _run_speed(t: np.ndarray, theta: np.ndarray, rho: float, h: float):
+    """The spline speed at each edge of one run (angles ``theta``, rev), and its relative
+    change at half bandwidth (a run of fewer than four edges: its mean speed)."""
     from scipy.interpolate import make_smoothing_spline
 
     if t.size < 4:
-        w = np.full(t.size, angle * (t.size - 1) / (t[-1] - t[0]) if t.size > 1 else 0.0)
+        w = np.full(t.size, (theta[-1] - theta[0]) / (t[-1] - t[0]) if t.size > 1 else 0.0)
         return w, np.full(t.size, np.nan)
-    theta = np.arange(t.size) * angle
     tp, thp = _padded(t, theta, h)
 
     def speed(bandwidth):

@@ -233,7 +233,7 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
     state.final = True
     state.emit(*cond.comparator.finish(n))
     glitches = cond.comparator.glitches
-    report = {"glitches_rejected": glitches, **quality.report()} if quality is not None else {}
+    report = {"glitches_rejected": glitches, **quality.report(n)} if quality is not None else {}
     return state.tally.pulses(channel.name, cond, edge, glitches=glitches, quality=report)
 
 

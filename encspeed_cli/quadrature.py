@@ -24,6 +24,7 @@ from encspeed_cli.errors import InputError
 from encspeed_cli.estimators.base import Estimates
 from encspeed_cli.modes import STEPS_PER_EVENT as MODES  # x4 steps per event
 from encspeed_cli.pulses import EdgeTally, Pulses, pulse_likeness
+from encspeed_cli.quality import Quality
 
 
 class Decoder:
@@ -88,6 +89,7 @@ class Direction:
         self.reversal_parts = [np.zeros(0, np.int64)]
         self.run_dirs = [0]  # direction of each run, run 0 before any event
         self.reversals = 0
+        self.net = self.forward = self.backward = 0  # events: summed, each way
         self._cache = None
 
     def add(self, samples: np.ndarray, dirs: np.ndarray) -> None:
@@ -101,15 +103,31 @@ class Direction:
         self.run_dirs.extend(dirs[turn].tolist())
         self.reversals += int(np.count_nonzero(turn)) - (1 if self.last == 0 else 0)
         self.last = int(dirs[-1])
+        self.net += int(dirs.sum())
+        self.forward += int(np.count_nonzero(dirs > 0))
+        self.backward += int(np.count_nonzero(dirs < 0))
         self._cache = None
+
+    def _runs(self):
+        if self._cache is None:
+            self._cache = (np.concatenate(self.reversal_parts), np.array(self.run_dirs))
+        return self._cache
+
+    def net_intervals(self) -> int:
+        """The intervals from the first event to the last, counted with their direction (an
+        interval takes the direction of the event that ends it)."""
+        return self.net - (self.run_dirs[1] if len(self.run_dirs) > 1 else 0)
+
+    def signs_at(self, events: np.ndarray) -> np.ndarray:
+        """The direction (+1 / -1) of each of the events (samples) this Direction was fed."""
+        turns, dirs = self._runs()
+        return dirs[np.searchsorted(turns, events, side="right")]
 
     def sign(self, est):
         """The estimates with their run's sign; those spanning a reversal left out."""
         if est.start is None or len(est) == 0:
             return est
-        if self._cache is None:
-            self._cache = (np.concatenate(self.reversal_parts), np.array(self.run_dirs))
-        turns, dirs = self._cache
+        turns, dirs = self._runs()
         run_start = np.searchsorted(turns, est.start, side="right")
         run_known = np.searchsorted(turns, est.time, side="right")
         keep = run_start == run_known
@@ -186,7 +204,8 @@ def quadrature_channels(capture: Capture, a=None, b=None, z=None):
 def scan_quadrature(a: Channel, b: Channel, z: Channel | None = None, mode: str = "x4",
                     threshold: float | None = None, hysteresis: float | None = None,
                     sinks=(), direction: Direction | None = None, keep: bool = False,
-                    chunk: int | None = None, pul: int | None = None) -> Pulses:
+                    chunk: int | None = None, pul: int | None = None,
+                    fs: float | None = None) -> Pulses:
     """Decode quadrature channels A and B (and index Z) and feed the events to ``sinks``.
 
     Each channel has its own levels and comparator; the :class:`Decoder` turns their
@@ -208,39 +227,50 @@ def scan_quadrature(a: Channel, b: Channel, z: Channel | None = None, mode: str 
     chunk : int, optional
     pul : int, optional
         Pulses per revolution: with Z, the steps per revolution are checked against 4 pul.
+    fs : float, optional
+        Sample rate, Hz, for the stops' times.
 
     Returns
     -------
     Pulses
         Of channel A's conditioning, ``edge`` the mode, ``count`` the events, and
         ``quadrature`` the report: events forward and backward, reversals, invalid
-        transitions and, with Z and ``pul``, the steps counted per revolution.
+        transitions, the stops (as in :meth:`~encspeed_cli.quality.Quality.stops_block`) and,
+        with Z and ``pul``, the steps counted per revolution.
     """
     if mode not in MODES:
         raise InputError(f"unknown quadrature mode {mode!r}: use x1, x2 or x4")
     direction = direction if direction is not None else Direction()
     conds = _conditioners(a, b, z, threshold, hysteresis, chunk)
-    ca, cb = conds[0].comparator, conds[1].comparator
-    decoder, index = Decoder(ca.state > 0, cb.state > 0, mode), Index()
-    tally, counts = EdgeTally(keep), {"forward": 0, "backward": 0}
+    decoder = Decoder(conds[0].comparator.state > 0, conds[1].comparator.state > 0, mode)
+    index, tally = Index(), EdgeTally(keep)
+    pace = Quality(fs=fs)  # only its stops: x4 events are not evenly spaced
     for pieces in zip(*[chunks(c.raw, chunk) for c in conds]):
-        (offset, xa), (_, xb) = pieces[0], pieces[1]
-        before = decoder.pos
-        events, dirs, step_at, positions = decoder.feed(*ca.feed(xa, offset)[:2],
-                                                        *cb.feed(xb, offset)[:2])
-        if z is not None:
-            iz, uz, _ = conds[2].comparator.feed(pieces[2][1], offset)
-            index.add(iz[uz], step_at, positions, before)
-        direction.add(events, dirs)
-        counts["forward"] += int(np.count_nonzero(dirs > 0))
-        counts["backward"] += int(np.count_nonzero(dirs < 0))
-        tally.found(events)
-        tally.passed(events)
+        events = _decode(pieces, conds, decoder, index)
+        direction.add(*events)
+        tally.found(events[0])
+        tally.passed(events[0])
+        pace.edges(events[0])
         for sink in sinks:
-            sink(events, offset + xa.size, None)
-    report = _report(mode, [a, b, z], counts, direction, decoder,
+            sink(events[0], pieces[0][0] + pieces[0][1].size, None)
+    pace.finish()
+    report = _report(mode, [a, b, z], direction, decoder,
                      index.report(pul) if z is not None and pul is not None else None)
+    report["stops"] = pace.stops_block(len(a.raw))
     return tally.pulses(f"{a.name}+{b.name}", conds[0], mode, quadrature=report)
+
+
+def _decode(pieces, conds, decoder: Decoder, index: Index):
+    """One chunk of A, B (and Z) through their comparators and the decoder: the events
+    (samples) and their directions."""
+    (offset, xa), (_, xb) = pieces[0], pieces[1]
+    before = decoder.pos
+    events, dirs, step_at, positions = decoder.feed(*conds[0].comparator.feed(xa, offset)[:2],
+                                                    *conds[1].comparator.feed(xb, offset)[:2])
+    if len(conds) > 2:
+        iz, uz, _ = conds[2].comparator.feed(pieces[2][1], offset)
+        index.add(iz[uz], step_at, positions, before)
+    return events, dirs
 
 
 def _conditioners(a, b, z, threshold, hysteresis, chunk) -> list:
@@ -255,11 +285,11 @@ def _conditioners(a, b, z, threshold, hysteresis, chunk) -> list:
     return conds
 
 
-def _report(mode, channels, counts, direction, decoder, index) -> dict:
+def _report(mode, channels, direction, decoder, index) -> dict:
     """The ``quadrature`` block: events each way, reversals, invalid transitions, position and
     (with an index) the steps per revolution."""
     report = {"mode": mode, "channels": [c.name for c in channels if c is not None],
-              "events_forward": counts["forward"], "events_backward": counts["backward"],
+              "events_forward": direction.forward, "events_backward": direction.backward,
               "reversals": direction.reversals, "invalid_transitions": decoder.invalid,
               "position_x4": decoder.pos}
     if index is not None:

@@ -57,6 +57,7 @@ class Quality:
         self.history = np.zeros(0)  # the last NEIGHBOURS judged intervals
         self.missed = self.extra = self.repaired = 0
         self.stops, self.stopped = 0, 0  # count, samples
+        self.opening = np.zeros(0)  # the first NEIGHBOURS intervals: the pace at the start
         self.revolution = np.zeros(0)  # the last `slots` intervals, repaired
         self.count = 0  # repaired intervals seen
         if slots:
@@ -111,6 +112,10 @@ class Quality:
                 return full.copy()
             return np.zeros(0, np.int64)
         intervals = np.diff(full).astype(np.float64)
+        if self.opening.size < NEIGHBOURS:
+            if not self.started:
+                self.first_edge = int(full[0])
+            self.opening = np.concatenate([self.opening, intervals[:NEIGHBOURS]])[:NEIGHBOURS]
         h = self.history.size
         context = np.concatenate([self.history, intervals])  # interval i is at h + i
         pred, slow, alone = _paces(context, h, count, final)
@@ -159,14 +164,29 @@ class Quality:
             np.add.at(self.slot_n, slot, 1)
         self.count += n
 
-    def report(self) -> dict:
-        """The ``quality`` block (fractions; the pitch error in fractions of a pitch)."""
+    def stops_block(self, n: int | None = None) -> dict:
+        """``count`` and ``total_s`` of the stops between edges and, with the capture's length
+        ``n`` (samples), ``before_first_s`` and ``after_last_s``: the time at rest before the
+        first edge and after the last, when that is at least STOP_RATIO times the pace there
+        (the median of the first or last NEIGHBOURS intervals), else 0."""
+        fs = self.fs
+        out = {"count": self.stops, "total_s": self.stopped / fs if fs else None}
+        if n is not None and fs and self.opening.size and self.history.size:
+            last = int(self.pending[-1])
+            first = getattr(self, "first_edge", 0)
+            rest_before = first >= STOP_RATIO * float(np.median(self.opening))
+            rest_after = n - 1 - last >= STOP_RATIO * float(np.median(self.history))
+            out["before_first_s"] = first / fs if rest_before else 0.0
+            out["after_last_s"] = (n - 1 - last) / fs if rest_after else 0.0
+        return out
+
+    def report(self, n: int | None = None) -> dict:
+        """The ``quality`` block (fractions; the pitch error in fractions of a pitch); ``n``,
+        the capture's length in samples, for the rest at its ends (:meth:`stops_block`)."""
         out = {"duty_cycle": self.high / self.period if self.period else None,
                "missed_pulses": self.missed, "extra_pulses": self.extra,
                "repaired_pulses": self.repaired if self.repair else None,
-               "pitch_error": None,
-               "stops": {"count": self.stops,
-                         "total_s": self.stopped / self.fs if self.fs else None}}
+               "pitch_error": None, "stops": self.stops_block(n)}
         if self.slots and self.slot_n.min() > 0:
             per_slot = self.slot_sum / self.slot_n
             per_slot = per_slot / per_slot.mean() - 1

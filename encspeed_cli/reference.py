@@ -43,6 +43,9 @@ class Reference:
         The file a ``file`` reference came from.
     series : SpeedSeries or None
         The reference against time, for ``file`` and ``track``.
+    own_track : SpeedSeries or None
+        The capture's own track (signed for a quadrature pair), made when the reference is the
+        track or plateaus are asked for (settings ``segments``).
     """
 
     method: str
@@ -51,6 +54,7 @@ class Reference:
     chosen_because: str = ""
     file: str | None = None
     series: SpeedSeries | None = None
+    own_track: SpeedSeries | None = None
 
     @property
     def moving(self) -> bool:
@@ -141,12 +145,14 @@ class ReferencePlan:
     paper's sync-harmonic run at 2 s and one whose speed changes gets the track.
     """
 
-    def __init__(self, settings, fs: float, angle: float, n: int, signer=None,
+    def __init__(self, settings, fs: float, angle: float, n: int, direction=None,
                  origin_s: float = 0.0):
         from encspeed_cli.estimators.bank import Bank
         from encspeed_cli.units import samples_per
 
         self.settings, self.fs, self.angle, self.n = settings, fs, angle, n
+        self.direction = direction  # a quadrature pair's: the track is signed
+        signer = direction.sign if direction is not None else None
         given = settings.reference
         self.kind = _kind(given, settings.reference_dt)
         self.series = read_series(given, settings.reference_units).shifted(-origin_s) \
@@ -172,6 +178,16 @@ class ReferencePlan:
 
     def decide(self, pulses) -> tuple[Reference, dict]:
         """The reference and the ``steady`` block, once the scan is over."""
+        from dataclasses import replace
+
+        reference, steady = self._decide(pulses)
+        if reference.method == "track":
+            return replace(reference, own_track=reference.series), steady
+        if self.settings.segments:
+            return replace(reference, own_track=self.track(pulses)), steady
+        return reference, steady
+
+    def _decide(self, pulses) -> tuple[Reference, dict]:
         s, fs, angle = self.settings, self.fs, self.angle
         reversals = (pulses.quadrature or {}).get("reversals", 0)
         steady = self.steadiness.report(fs, angle, reversals)
@@ -182,26 +198,32 @@ class ReferencePlan:
             mean = float(self.series.mean_over(lo, hi)) if hi > lo else self.series.mean()
             return Reference("file", None, mean, "given as a file", s.reference,
                              self.series), steady
-        if self.kind == "track" or (self.kind == "auto" and not steady["steady"]
-                                    and not s.quadrature):
+        if self.kind == "track" or (self.kind == "auto" and not steady["steady"]):
             because = "given" if self.kind == "track" else (
                 f"the speed is not steady: {unsteady_reason(steady)}")
-            series = track(pulses.edges, fs, angle)
+            series = self.track(pulses)
             return Reference("track", None, series.mean(), because, series=series), steady
         if self.kind == "mt":
             return Reference("mt-whole", None, self._mt_whole(pulses), "given"), steady
         stats = self.bank.stats["sync-harmonic"]
-        because = "reference_dt given" if self.kind == "window" else (
-            "the speed is steady" if steady["steady"] else
-            "the speed is not steady, but a quadrature pair has no signed track yet")
+        because = "reference_dt given" if self.kind == "window" else "the speed is steady"
         if stats.count and stats.mean != 0:
             return Reference("sync-harmonic", s.reference_dt or DEFAULT_REFERENCE_DT,
                              stats.mean, because), steady
         return Reference("mt-whole", None, self._mt_whole(pulses),
                          "the capture is shorter than one reference window"), steady
 
+    def track(self, pulses) -> SpeedSeries:
+        """The track of the kept edges, signed for a quadrature pair."""
+        signs = self.direction.signs_at(pulses.edges) if self.direction is not None else None
+        return track(pulses.edges, self.fs, self.angle, signs)
+
     def _mt_whole(self, pulses) -> float:
-        """Over the edges passed on (put-back pulses included), first to last."""
-        return mt_whole(pulses.passed or pulses.count, pulses.first, pulses.last, self.fs,
-                        self.angle)
+        """Over the edges passed on (put-back pulses included), first to last; for a
+        quadrature pair the net angle (reversals counted back) over that time."""
+        whole = mt_whole(pulses.passed or pulses.count, pulses.first, pulses.last, self.fs,
+                         self.angle)
+        if self.direction is None:
+            return whole
+        return whole * self.direction.net_intervals() / max(pulses.count - 1, 1)
 

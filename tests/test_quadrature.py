@@ -125,6 +125,13 @@ def test_real_mouse_sensor():
     assert abs(q["position_x4"]) < 0.1 * (q["events_forward"] + q["events_backward"])
     speeds = res.estimates["sync-harmonic"].speed
     assert speeds.min() < 0 < speeds.max()
+    # the hand rests between strokes: stops counted, and at rest before the first event
+    assert q["stops"]["count"] >= q["reversals"] - 1 and q["stops"]["total_s"] > 0.1
+    assert q["stops"]["before_first_s"] > 0.2
+    net = q["position_x4"] / 400 / ((res.pulses.last - res.pulses.first) / cap.fs)
+    assert res.reference.speed_rev_s == pytest.approx(net, rel=0.05)  # signed mt-whole
+    auto = estimate_capture(cap, Settings(pul=100, dt=0.01, quadrature="x4"))
+    assert auto.reference.method == "track" and auto.reference.series.w.min() < -1
 
 
 def test_cli_quadrature_json(tmp_path):

@@ -112,6 +112,18 @@ def test_a_stop_is_a_stop_not_missed_pulses():
     q, out = _judged(edges)
     assert q.missed == 0 and q.extra == 0 and out.tolist() == edges
     assert q.report()["stops"] == {"count": 1, "total_s": 4.01}
+    assert q.report(n=9000)["stops"] == {"count": 1, "total_s": 4.01, "before_first_s": 0.0,
+                                         "after_last_s": 3.009}
+
+
+def test_rest_before_the_first_edge_and_after_the_last():
+    edges = list(range(2000, 3000, 10))  # 2 s at rest, 1 s of pulses, 1 s at rest
+    q, _ = _judged(edges)
+    assert q.report(n=4000)["stops"] == {"count": 0, "total_s": 0.0, "before_first_s": 2.0,
+                                         "after_last_s": 1.009}
+    q, _ = _judged(list(range(5, 4000, 10)))  # pulses to the ends: no rest
+    stops = q.report(n=4000)["stops"]
+    assert stops["before_first_s"] == 0.0 and stops["after_last_s"] == 0.0
 
 
 def test_ramps_and_a_dwell_are_not_missed_pulses():

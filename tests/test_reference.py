@@ -206,6 +206,7 @@ def test_a_stop_in_the_middle_is_not_steady_and_the_track_rests(stop_in_the_midd
     assert result.reference.speed_rev_s == pytest.approx(10 / 3, rel=0.01)  # 2 s of 5 in 3
     assert result.reference.series.at(1.5) == 0.0  # at rest in the stop
     assert result.pulses.quality["stops"]["count"] == 1
+    assert result.pulses.quality["stops"]["total_s"] == pytest.approx(1.0, abs=0.01)
 
 
 def test_references_that_cannot_score_are_refused_or_say_so(tmp_path):
@@ -231,3 +232,32 @@ def test_a_shaft_at_rest_is_not_read_as_pulses(tmp_path):
     sim.write(path, sim.Model(profile="step:5:0:1", duration_s=2.5))
     r = encspeed("estimate", path, "--pul", 160, "--dt", "10ms", "--start", "1.2")
     assert r.returncode == 2 and "no pulses" in r.stderr and "within its noise" in r.stderr
+
+
+def test_a_quadrature_pair_that_reverses_gets_a_signed_track(tmp_path):
+    """A shaft swinging 0 +- 8 rev/s at 0.5 Hz (it reverses twice a second): the automatic
+    reference is the signed track, with the sign of the truth wherever that is above 1 rev/s,
+    within 1 % of it there (0.45 % measured) and 0.25 % above 4 rev/s (0.12 %); mt-whole is
+    the net angle over the time."""
+    path = str(tmp_path / "swing.h5")
+    sim.write(path, sim.Model(profile="sine:0:8:0.5", duration_s=4.0, quadrature=True,
+                              pul=100))
+    truth = read_series(sim.truth_path(path))
+    result = estimate_capture(path, Settings(pul=100, dt=1e-3, quadrature="x4"))
+    ref = result.reference
+    assert result.pulses.quadrature["reversals"] >= 3
+    assert ref.method == "track" and "reverses" in ref.chosen_because
+    ticks = np.arange(0.1, 3.9, 1e-3)
+    w, want = ref.series.at(ticks), truth.at(ticks)
+    fast = np.abs(want) > 1.0
+    assert np.all(np.sign(w[fast]) == np.sign(want[fast]))
+    assert np.abs(w[fast] / want[fast] - 1).max() < 1e-2
+    faster = np.abs(want) > 4.0
+    assert np.abs(w[faster] / want[faster] - 1).max() < 2.5e-3
+    stops = result.pulses.quadrature["stops"]  # a reversal of a sine stands still an instant
+    assert stops["count"] <= result.pulses.quadrature["reversals"]
+    assert stops["before_first_s"] == 0.0 and stops["after_last_s"] == 0.0
+    net = estimate_capture(path, Settings(pul=100, dt=1e-3, quadrature="x4", reference="mt"))
+    first, last = net.pulses.first / net.capture.fs, net.pulses.last / net.capture.fs
+    mean = truth.mean_over(first, last)
+    assert net.reference.speed_rev_s == pytest.approx(float(mean), abs=0.01)

@@ -103,6 +103,9 @@ def _estimate_header(result, doc, units) -> list[str]:
                          "; errors against one constant reference mean little here"))
     lines.append(quality_line(doc["quality"]) if doc["quality"] else
                  quadrature_line(doc["quadrature"]))
+    stops = stops_line((doc["quality"] or doc["quadrature"] or {}).get("stops"))
+    if stops:
+        lines.append(stops)
     return lines + [f"warning  {w}" for w in doc["warnings"]]
 
 
@@ -118,6 +121,22 @@ def quadrature_line(q: dict) -> str:
     return line
 
 
+def stops_line(stops: dict | None) -> str | None:
+    """One line of the stops (between edges, and the rest before the first and after the
+    last), or None when the shaft never stopped."""
+    if not stops:
+        return None
+    parts = []
+    if stops.get("count"):
+        parts.append(f"{stops['count']} between edges" + (
+            f" ({stops['total_s']:.3g} s in all)" if stops.get("total_s") is not None else ""))
+    if stops.get("before_first_s"):
+        parts.append(f"at rest {stops['before_first_s']:.3g} s before the first edge")
+    if stops.get("after_last_s"):
+        parts.append(f"at rest {stops['after_last_s']:.3g} s after the last")
+    return "stops    " + "; ".join(parts) if parts else None
+
+
 def quality_line(q: dict) -> str:
     """One line of diagnostics: duty, missed and extra pulses, pitch error."""
     parts = [f"duty {q['duty_cycle'] * 100:.1f} %" if q.get("duty_cycle") else "duty —",
@@ -125,10 +144,6 @@ def quality_line(q: dict) -> str:
              + (f" (put back {q['repaired_pulses']})" if q.get("repaired_pulses") is not None
                 else ""),
              f"extra {q['extra_pulses']}"]
-    stops = q.get("stops") or {}
-    if stops.get("count"):
-        parts.append(f"stops {stops['count']}" + (f" ({stops['total_s']:.3g} s)"
-                                                  if stops.get("total_s") is not None else ""))
     pitch = q.get("pitch_error")
     if pitch:
         parts.append(f"pitch error rms {pitch['rms'] * 100:.2f} % max {pitch['max_abs'] * 100:.2f} % "
@@ -157,6 +172,9 @@ def info_table(doc: dict):
            " (give --pul for rev/s)"),
         quality_line(doc["quality"]).replace("quality  ", "quality   "),
     ]
+    stops = stops_line(doc["quality"].get("stops"))
+    if stops:
+        lines.append(stops.replace("stops    ", "stops     "))
     return stack(ch, "", *lines)
 
 
