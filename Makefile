@@ -37,6 +37,15 @@ docs: $(STAMP)
 	    --plot docs/accel_dt1ms.png --force > /dev/null
 	$(BIN)/encspeed info sample_data/capture_7V.h5 --pul 160 --plot docs/info_7V.png --force \
 	    > /dev/null
+	$(BIN)/encspeed estimate tests/data/tachorpm/test_input.csv --pul 1 --dt 10ms --units rpm \
+	    --method period,mt,sync-harmonic --plot docs/estimate_tachorpm.png --force > /dev/null
+	$(BIN)/encspeed estimate tests/data/sigrok/smoothieware/smoothieware.sr --pul 80 --dt 10ms \
+	    --channel 3 --method fixed-time,period,sync-harmonic,mt --segments auto \
+	    --plot docs/estimate_smoothieware.png --force > /dev/null
+	$(BIN)/encspeed estimate \
+	    tests/data/sigrok/avago_adns_2051/avago_adns_2051_move_mouse_left_right.sr \
+	    --quadrature x4 --pul 100 --dt 10ms --method sync-harmonic,mt,period \
+	    --plot docs/estimate_mouse.png --force > /dev/null
 
 ## make bench: speed and memory measurements (long; not part of the tests)
 bench: $(STAMP)

@@ -293,10 +293,11 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
     pulses, reference, (est,), steady = scan_capture(capture, settings,
                                                      [(settings.dt, settings.k)], keep)
     rows = summary_rows(est, reference)
+    near_rest = {m: obs[0].near_rest for m, obs in (est.bank.observers or {}).items()}
     result = EstimateResult(capture, settings, pulses, reference, est.D, est.omega_lim,
                             est.edges_used, est.bank.estimates() if keep else {}, rows,
-                            est.bank.decayed(), degraded(capture, settings, reference, rows),
-                            steady)
+                            est.bank.decayed(),
+                            degraded(capture, settings, reference, rows, near_rest), steady)
     if settings.segments:
         result.segments = _on_plateaus(capture, settings, reference, pulses, keep)
     return result
@@ -304,19 +305,33 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
 
 def _on_plateaus(capture: Capture, settings: Settings, reference, pulses, keep: bool) -> list:
     """The estimate again on every plateau of the capture (docs/method.md §4.6)."""
+    inner = plateau_settings(settings)
+    return [estimate_capture(capture.window(a, b), inner, keep)
+            for a, b in plateau_windows(reference, settings.dt)]
+
+
+def plateau_windows(reference: Reference, dt: float) -> list[tuple[float, float]]:
+    """The plateaus of a capture, ``(start, end)`` s from its first sample, found on its own
+    track (``reference.own_track``: scan with settings ``segments``) for the estimator's
+    ``dt`` (s), trimmed by the track's own margin, its transition."""
     from encspeed_cli.segments import plateaus
 
     series = reference.own_track
-    margin = series.span[0] - series.t[0]  # the track's own margin: its transition
-    inner = settings.replace(segments=None, reference=settings.reference or "mt")
-    return [estimate_capture(capture.window(a, b), inner, keep)
-            for a, b in plateaus(series, settings.dt, margin)]
+    return plateaus(series, dt, series.span[0] - series.t[0])
 
 
-def degraded(capture: Capture, settings: Settings, reference: Reference, rows) -> list[str]:
+def plateau_settings(settings: Settings) -> Settings:
+    """The settings of the run on a plateau: no plateaus within, and mt over the plateau as
+    the reference unless one was given."""
+    return settings.replace(segments=None, reference=settings.reference or "mt")
+
+
+def degraded(capture: Capture, settings: Settings, reference: Reference, rows,
+             near_rest: dict | None = None) -> list[str]:
     """Where a result is empty or degraded, one sentence each (the report prints them as
     warnings): dt or the reference's dt longer than the capture, a reference that fell back
-    to mt-whole, methods with fewer than two estimates."""
+    to mt-whole, estimates a moving reference could not score (outside its span, or near rest:
+    ``near_rest`` counts them per method), methods with fewer than two estimates."""
     duration = capture.n / capture.fs
     out = []
     if settings.dt >= duration:
@@ -332,6 +347,13 @@ def degraded(capture: Capture, settings: Settings, reference: Reference, rows) -
         if lo > 0.05 * duration or hi < 0.95 * duration:
             out.append(f"the reference covers {max(lo, 0):.4g} .. {min(hi, duration):.4g} s of "
                        f"this {duration:g} s capture: estimates outside it are not scored")
+    resting = {m: c for m, c in (near_rest or {}).items() if c}
+    if resting:
+        from encspeed_cli.moving import NEAR_REST
+
+        out.append(f"estimates made near rest (the reference under {NEAR_REST * 100:g} % of its "
+                   f"peak speed) are not scored, a relative error there having no bound: "
+                   + ", ".join(f"{m} {c}" for m, c in resting.items()))
     few = [f"{r['method']} ({r['count']})" for r in rows if r["count"] < 2]
     if few:
         out.append(f"fewer than two estimates: {', '.join(few)}; their errors say little or "

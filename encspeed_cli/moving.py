@@ -26,6 +26,9 @@ UNIT_WORDS = {"rpm": "rpm", "rev/min": "rpm", "rev/s": "rev/s", "rps": "rev/s", 
               "rad/s": "rad/s"}
 #: Edges a track's smoothing bandwidth holds at least, and samples it spans at least.
 TRACK_EDGES, TRACK_SAMPLES = 8, 25
+#: An estimate whose reference mean is under this fraction of the reference's peak |speed|
+#: is near rest: a relative error there grows without bound, and it is not scored.
+NEAR_REST = 0.02
 
 
 @dataclass(frozen=True)
@@ -62,6 +65,7 @@ class SpeedSeries:
         object.__setattr__(self, "_angle", angle)
         if self.span is None:
             object.__setattr__(self, "span", (float(self.t[0]), float(self.t[-1])))
+        object.__setattr__(self, "peak", float(np.abs(self.w).max()))
 
     def shifted(self, by: float) -> "SpeedSeries":
         """The same series with every time moved by ``by`` s."""
@@ -285,25 +289,17 @@ class MovingErrors:
 
         self.series, self.fs = series, fs
         self.count, self.outside, self.max_abs, self.max_abs_known = 0, 0, 0.0, 0.0
+        self.near_rest = 0
         self._sum, self._squares = BlockSum(), BlockSum()
 
     def add(self, est) -> None:
-        if len(est) == 0 or est.start is None:
+        scored = relative_errors(self.series, est, self.fs)
+        if scored is None:
             return
-        t0, t1 = (est.start + 1) / self.fs, est.time / self.fs
-        inside = (t0 >= self.series.span[0]) & (t1 <= self.series.span[1])
-        self.outside += int(np.count_nonzero(~inside))
-        if not inside.any():
-            return
-        t0, t1, speed = t0[inside], t1[inside], est.speed[inside]
-        ref = self.series.mean_over(t0, t1)
-        now = self.series.at(t1)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            e = speed / ref - 1
-            known = speed / now - 1
-        ok = np.isfinite(e)  # a reference at rest scores nothing: no relative error exists
-        self.outside += int(np.count_nonzero(~ok))
-        e, known = e[ok], known[ok][np.isfinite(known[ok])]
+        _, e, known, outside, near_rest = scored
+        self.outside += outside
+        self.near_rest += near_rest
+        known = known[np.isfinite(known)]
         if not e.size:
             return
         self.count += int(e.size)
@@ -322,6 +318,46 @@ class MovingErrors:
         return {"max_abs_rel_error": self.max_abs, "mean_rel_error": self._sum.value / self.count,
                 "rms_rel_error": float(np.sqrt(self._squares.value / self.count)),
                 "max_abs_rel_error_when_known": self.max_abs_known}
+
+
+def relative_errors(series: SpeedSeries, est, fs: float):
+    """Each estimate's relative error against the series (docs/method.md §4.5).
+
+    Parameters
+    ----------
+    series : SpeedSeries
+        On the estimates' clock (s from their first sample).
+    est : Estimates
+        With ``start`` (samples): the measurement interval runs from the sample after it to
+        ``time``.
+    fs : float
+        Sample rate, Hz.
+
+    Returns
+    -------
+    tuple or None
+        ``(t_known, e, e_known, outside, near_rest)``: for every estimate scored, when it
+        became known (s), its error against the series' mean over its interval and against
+        the series at ``t_known`` (fractions; ``e_known`` NaN where the series is near rest
+        then); how many estimates were outside the series' span, and how many were near rest
+        (the series' mean over the interval under NEAR_REST of its peak |speed|): neither is
+        scored. None when ``est`` is empty or has no starts.
+    """
+    if len(est) == 0 or est.start is None:
+        return None
+    t0, t1 = (est.start + 1) / fs, est.time / fs
+    inside = (t0 >= series.span[0]) & (t1 <= series.span[1])
+    outside = int(np.count_nonzero(~inside))
+    t0, t1, speed = t0[inside], t1[inside], est.speed[inside]
+    ref = series.mean_over(t0, t1)
+    now = series.at(t1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        e = speed / ref - 1
+        known = speed / now - 1
+    floor = NEAR_REST * series.peak
+    ok = (np.abs(ref) >= floor) & np.isfinite(e)  # at rest: no relative error exists
+    known = np.where(np.abs(now) >= floor, known, np.nan)
+    return t1[ok], e[ok], known[ok], outside, int(np.count_nonzero(~ok))
 
 
 def _padded(t: np.ndarray, theta: np.ndarray, h: float):

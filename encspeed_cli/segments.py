@@ -41,6 +41,8 @@ def plateaus(series, dt: float, margin: float = 0.0) -> list[tuple[float, float]
     lo, hi = series.span
     step = min(1e-3, shortest / 10)
     grid = np.arange(lo, hi, step)
+    if grid.size < 2:  # a track shorter than its own margins: nothing is steady for long
+        return []
     half = shortest / 20  # the mean over a tenth of the shortest plateau: timing jitter out
     w = np.abs(series.mean_over(np.maximum(grid - half, lo), np.minimum(grid + half, hi)))
     found, start, total, count = [], 0, 0.0, 0

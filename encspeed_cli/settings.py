@@ -107,10 +107,6 @@ class Settings:
                              f"rev/s, got {given!r}")
         if self.segments not in (None, "auto"):
             raise InputError(f"segments= must be auto, got {self.segments!r}")
-        if self.segments and self.quadrature:
-            raise InputError("segments= is not available with quadrature= yet")
-        if given == "track" and self.quadrature:
-            raise InputError("reference=track is not available with quadrature= yet")
         if self.reference_units is not None and self.reference_units not in SPEED_UNITS:
             raise InputError(f"reference_units= must be one of {', '.join(SPEED_UNITS)}")
 

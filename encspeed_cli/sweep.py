@@ -111,15 +111,42 @@ def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float | None = Non
 
 
 def sweep_capture(path: str, plan: Plan) -> list[dict]:
-    """The rows of one capture (raises InputError for a bad capture)."""
+    """The rows of one capture (raises InputError for a bad capture); with settings
+    ``segments``, the rows of each of its plateaus."""
     from encspeed_cli import analysis
 
     capture = analysis.open_capture(path, plan.fs, plan.ts, plan.start, plan.stop)
-    pairs = [(dt, k) for dt in plan.dts for k in plan.ks]
-    pulses, reference, estimations, _ = analysis.scan_capture(capture, plan.settings, pairs)
     voltage = voltage_from_name(path)
     if voltage is None and isinstance(capture.metadata.get("voltage"), (int, float)):
         voltage = float(capture.metadata["voltage"])
+    pairs = [(dt, k) for dt in plan.dts for k in plan.ks]
+    if not plan.settings.segments:
+        return _rows(path, voltage, capture, plan.settings, pairs)
+    _, reference, _, _ = analysis.scan_capture(capture, plan.settings, [])
+    windows = analysis.plateau_windows(reference, max(plan.dts))
+    if not windows:
+        raise InputError(f"{path}: no plateau (a steady stretch of at least "
+                         f"{_shortest(plan):g} s) in this capture")
+    inner = analysis.plateau_settings(plan.settings)
+    return [row for i, (a, b) in enumerate(windows, 1)
+            for row in _rows(path, voltage, capture.window(a, b), inner, pairs, i)]
+
+
+def _shortest(plan: Plan) -> float:
+    from encspeed_cli.segments import PLATEAU_MIN_DT, PLATEAU_MIN_S
+
+    return max(PLATEAU_MIN_S, PLATEAU_MIN_DT * max(plan.dts))
+
+
+def _rows(path: str, voltage, capture, settings: Settings, pairs, segment=None) -> list[dict]:
+    """The rows of one capture (or of its plateau number ``segment``, a window of it)."""
+    from encspeed_cli import analysis
+
+    pulses, reference, estimations, _ = analysis.scan_capture(capture, settings, pairs)
+    where = {"segment": segment, "segment_start_s": None, "segment_end_s": None}
+    if segment is not None:
+        where.update(segment_start_s=capture.start_s,
+                     segment_end_s=capture.start_s + capture.n / capture.fs)
     rows = []
     for est in estimations:
         for row in analysis.summary_rows(est, reference):
@@ -128,7 +155,7 @@ def sweep_capture(path: str, plan: Plan) -> list[dict]:
                          "reference_method": reference.method, **row,
                          "omega_lim_rev_s": est.omega_lim, "fs_hz": capture.fs,
                          "channel": pulses.channel, "edges": pulses.count,
-                         "edges_used": est.edges_used})
+                         "edges_used": est.edges_used, **where})
     return rows
 
 
@@ -157,11 +184,13 @@ def _ordered(rows: list, order, methods) -> list:
     rank = {p: i for i, p in enumerate(order)}
     mrank = {m: i for i, m in enumerate(methods)}
     return sorted(rows, key=lambda r: (rank.get(r["capture"], len(rank)), r["capture"],
-                                       r["dt_s"], r["k"], mrank.get(r["method"], 99)))
+                                       r.get("segment") or 0, r["dt_s"], r["k"],
+                                       mrank.get(r["method"], 99)))
 
 
 def _resumed(output: str, captures, plan: Plan) -> dict:
-    """The captures of ``output`` that have every row of the plan: capture -> rows."""
+    """The captures of ``output`` that have every row of the plan (with segments: every row
+    of each of their plateaus, and rows of plateaus only): capture -> rows."""
     from encspeed_cli.report.rows import read_rows
 
     want = len(plan.dts) * len(plan.ks) * len(plan.methods)
@@ -169,8 +198,11 @@ def _resumed(output: str, captures, plan: Plan) -> dict:
     for row in read_rows(output):
         if row["capture"] in captures and row["method"] in plan.methods and \
                 row["dt_s"] in plan.dts and row["k"] in plan.ks:
-            done.setdefault(row["capture"], []).append(row)
-    return {c: rows for c, rows in done.items() if len(rows) == want}
+            done.setdefault(row["capture"], {}).setdefault(row.get("segment"), []).append(row)
+    segmented = bool(plan.settings.segments)
+    return {c: [r for part in parts.values() for r in part] for c, parts in done.items()
+            if all(len(part) == want for part in parts.values())
+            and all((s is not None) == segmented for s in parts)}
 
 
 def sweep(collection: Collection, plan: Plan, output: str | None = None,

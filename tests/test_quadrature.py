@@ -153,3 +153,22 @@ def test_cli_quadrature_json(tmp_path):
                         "YB", "--format", "json", "--reference", "mt"],
                        capture_output=True, text=True)
     assert r.returncode == 0 and json.loads(r.stdout)["quadrature"]["channels"] == ["YA", "YB"]
+
+
+def test_plateaus_of_a_quadrature_pair_are_signed(tmp_path):
+    """Forward at 4 rev/s, then backward at 6: --segments finds both plateaus, the second
+    with a negative mt reference, and --reference track is the signed track."""
+    from encspeed_cli import simulate as sim
+
+    path = str(tmp_path / "back.h5")
+    sim.write(path, sim.Model(profile="step:4:-6:1.5", duration_s=3.0, quadrature=True))
+    result = estimate_capture(path, Settings(pul=160, dt=0.01, quadrature="x4",
+                                             segments="auto", methods="mt"))
+    refs = [seg.reference.speed_rev_s for seg in result.segments]
+    assert len(refs) == 2 and refs[0] == pytest.approx(4, rel=0.01) \
+        and refs[1] == pytest.approx(-6, rel=0.01)
+    for seg in result.segments:
+        assert seg.rows[0]["max_abs_rel_error"] < 0.05  # signed estimates against a signed mt
+    track = estimate_capture(path, Settings(pul=160, dt=0.01, quadrature="x4",
+                                            reference="track", methods="mt"))
+    assert track.reference.series.at(2.5) == pytest.approx(-6, rel=0.01)

@@ -36,7 +36,6 @@ def test_frozen_and_replace_checks_again():
     ({"quadrature": "x4", "min_pulse": 1e-3}, "min_pulse= is not available with quadrature="),
     ({"reference": -1.0}, "reference= must be mt, track, a file or a positive speed"),
     ({"reference": True}, "reference= must be mt, track, a file or a positive speed"),
-    ({"reference": "track", "quadrature": "x4"}, "not available with quadrature"),
     ({"reference_units": "furlongs"}, "reference_units= must be one of"),
 ])
 def test_refusals_name_the_argument(changes, match):

@@ -157,3 +157,45 @@ def test_summary_worst_median_and_over():
     assert mt["median"] == pytest.approx(0.25)  # the mean of the middle two, not the upper one
     assert period == {"dt_s": 1e-3, "k": 1, "method": "period", "captures": 1, "worst": None,
                       "median": None, "over_sampled_bound": 0}
+
+
+def test_sweep_segments_rows_per_plateau_and_resume(tmp_path):
+    """--segments auto: one row per capture, plateau, dt and method, each plateau's rows the
+    estimate on that window (the Smoothieware Y line: its two cruise phases); a steady
+    capture is one plateau; a capture without one is a failure the batch goes past; --resume
+    keeps the plateau rows."""
+    from encspeed_cli.analysis import estimate_capture
+    from encspeed_cli.settings import Settings
+
+    smoothie = os.path.join(ROOT, "tests", "data", "sigrok", "smoothieware", "smoothieware.sr")
+    out = tmp_path / "rows.csv"
+    args = ["sweep", smoothie, "--pul", 80, "--dt", "10ms", "--method", "mt,sync-harmonic",
+            "--channel", "3", "--segments", "auto", "-o", out, "--jobs", "1"]
+    r = encspeed(*args)
+    assert r.returncode == 0, r.stderr
+    rows = read_rows(str(out))
+    assert [(row["segment"], row["method"]) for row in rows] == [
+        (1, "mt"), (1, "sync-harmonic"), (2, "mt"), (2, "sync-harmonic")]
+    first, second = rows[0], rows[2]
+    assert first["reference_rev_s"] == pytest.approx(106.07, rel=0.005)
+    assert second["reference_rev_s"] == pytest.approx(399.5, rel=0.005)
+    assert first["reference_method"] == "mt-whole"
+    assert first["segment_start_s"] < first["segment_end_s"] < second["segment_start_s"]
+    window = estimate_capture(smoothie, Settings(pul=80, dt=0.01, channel="3", methods="mt",
+                                                 reference="mt"),
+                              start=first["segment_start_s"], stop=first["segment_end_s"])
+    assert window.rows[0]["count"] == first["count"]
+    assert window.rows[0]["max_abs_rel_error"] == pytest.approx(first["max_abs_rel_error"])
+    again = encspeed(*args, "--resume")
+    assert again.returncode == 0 and "1 captures resumed" in again.stderr
+    assert read_rows(str(out)) == rows
+
+    short = tmp_path / "short.csv"  # 0.05 s: shorter than any plateau
+    short.write_text("t,v\n" + "".join(f"{i * 1e-4:.4f},{5 * ((i // 10) % 2)}\n"
+                                       for i in range(500)))
+    steady = os.path.join(SAMPLE, "capture_5V.mat")
+    r = encspeed("sweep", steady, short, "--pul", 160, "--dt", "1ms", "--method", "mt",
+                 "--segments", "auto", "-o", tmp_path / "two.json", "--jobs", "1")
+    assert r.returncode == 1 and "short.csv: no plateau" in r.stderr
+    (row,) = read_rows(str(tmp_path / "two.json"))
+    assert row["segment"] == 1 and row["segment_start_s"] < 0.1 and row["segment_end_s"] > 9.9

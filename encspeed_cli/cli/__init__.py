@@ -161,17 +161,20 @@ def regress(folder, update):
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes (default: the cores).")
 @click.option("--resume", is_flag=True, help="Keep the rows in -o and skip finished captures.")
+@click.option("--segments", type=click.Choice(["auto"]), default=None,
+              help="Rows for every plateau (steady stretch) of each capture instead.")
 @output_options(formats=None, output=f"Rows file: {extension_list(ROWS_FORMATS)}.",
                 plot=f"The error-versus-speed figure ({extension_list(FIGURE_FORMATS)}).",
                 force="Replace an existing -o or --plot.")
 def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, jobs, output, resume,
-          force, plot):
+          segments, force, plot):
     """One row per capture x dt x k x method over folders or files of captures."""
     from encspeed_cli import report, sweep as sw
     from encspeed_cli.report import outputs
 
     report.check_outputs(rows=output, figure=plot, force=force, replace=(output,) * resume)
-    plan = sw.plan(pul, dts, ks, methods, reference_dt, **rate, **conditioning)
+    plan = sw.plan(pul, dts, ks, methods, reference_dt, segments=segments, **rate,
+                   **conditioning)
     collection = sw.collect(inputs)
     say(outputs.skipped_line(collection.skipped))
     with report.console.progress_bar(len(collection.captures), "sweep") as advance:

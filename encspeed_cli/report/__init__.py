@@ -5,7 +5,8 @@
 * :mod:`~encspeed_cli.report.documents`: each command's report as table, CSV or JSON text;
 * :mod:`~encspeed_cli.report.rows`: rows, series and tables written to and read back from
   CSV, JSON and HDF5 (the one HDF5 table writer);
-* :mod:`~encspeed_cli.report.figures`: the figures;
+* :mod:`~encspeed_cli.report.figures`: the figures, and
+  :mod:`~encspeed_cli.report.speed_figure` the estimate's (steady or moving);
 * :mod:`~encspeed_cli.report.outputs`: what each command writes, in one call.
 
 Nothing here computes; every function formats what the library produced. Every file is

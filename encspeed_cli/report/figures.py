@@ -27,77 +27,6 @@ def save(fig, path: str) -> None:
     _pyplot().close(fig)
 
 
-def estimate_figure(result, path: str, units: str = "rev/s") -> None:
-    """Estimates against time, one line per method, with the reference speed as a line.
-
-    Top: the whole capture, scaled to the reference +- four sampled bounds of sync-harmonic
-    (methods that swing further run off the scale, as the title says); against a moving
-    reference (a track or a file) at full scale with the reference's curve. Bottom: the first
-    cycles at full scale, where fixed-time's alternation and the synchronised methods'
-    steadiness show.
-    """
-    import numpy as np
-
-    from encspeed_cli.bounds import sampled_bound
-
-    plt = _pyplot()
-    fig, (top, zoom) = plt.subplots(2, 1, figsize=(9, 7.5), gridspec_kw={"height_ratios": [3, 2]})
-    fs = result.capture.fs
-    ref = result.reference
-    ref_u = to_unit(ref.speed_rev_s, units)
-    spread = sampled_bound("sync-harmonic", ref.speed_rev_s, result.omega_lim, result.D) or 0.05
-    half = max(4 * spread, 0.05) * ref_u
-    origin = result.capture.start_s  # a window's start: times stay times of the file
-    start = origin + min((e.time[0] for e in result.estimates.values() if len(e)),
-                         default=0) / fs
-    span = 40 * result.settings.dt
-    clipped, seen = [], []
-    for name, est in result.estimates.items():
-        if not len(est):
-            continue
-        t, v = origin + est.time / fs, to_unit(est.speed, units)
-        top.step(t, v, where="post", lw=0.9, label=name)
-        window = (t >= start) & (t <= start + span)
-        zoom.step(t[window], v[window], where="post", lw=1.0, marker=".", ms=3, label=name)
-        seen.append(v[window])
-        if v.min() < ref_u - half or v.max() > ref_u + half:
-            clipped.append(name)
-    for ax in (top, zoom):
-        _draw_reference(ax, ref, units, ref_u, origin)
-        ax.set_ylabel(f"speed ({units})")
-        ax.grid(True, alpha=0.3)
-    if ref.moving:  # a changing speed: full scale, and the title says against what
-        clipped = []
-        shown = np.concatenate(seen) if seen else np.zeros(0)
-        if shown.size and np.ptp(shown) > 0:
-            pad = 0.1 * np.ptp(shown)
-            zoom.set_ylim(shown.min() - pad, shown.max() + pad)
-    else:
-        top.set_ylim(ref_u - half, ref_u + half)
-    zoom.set_xlim(start, start + span)
-    zoom.set_xlabel("time (s)")
-    s = result.settings
-    top.set_title(f"{os.path.basename(result.capture.path)}: pul {s.pul}, k {s.k}, "
-                  f"dt {s.dt * 1e3:g} ms, omega_lim {to_unit(result.omega_lim, units):.4g} {units}"
-                  + (f"\noff scale: {', '.join(clipped)}" if clipped else "")
-                  + ("\nthe speed is not steady: full scale, against the reference's "
-                     f"{ref.method}" if ref.moving else ""), fontsize=10)
-    zoom.set_title(f"the first {span * 1e3:g} ms of estimates, full scale", fontsize=9)
-    top.legend(loc="upper right", fontsize=7, ncol=2)
-    save(fig, path)
-
-
-def _draw_reference(ax, ref, units: str, ref_u: float, origin: float = 0.0) -> None:
-    """The reference on an axis: a line at its value, or its curve when it moves."""
-    if ref.moving:
-        ax.plot(origin + ref.series.t, to_unit(ref.series.w, units), color="black", ls="--",
-                lw=1.2,
-                label=f"reference ({ref.method}), mean {ref_u:.5g} {units}")
-    else:
-        ax.axhline(ref_u, color="black", ls="--", lw=1.2,
-                   label=f"reference ({ref.method}) {ref_u:.5g} {units}")
-
-
 def sweep_figure(rows: list, path: str) -> None:
     """The paper's Fig. 11: relative error against reference speed.
 
@@ -178,8 +107,8 @@ def _error_panel(ax, rows: list, dts, colors, lo: float, hi: float) -> None:
 
 def _voltage_panel(ax, rows: list) -> None:
     ax.set_visible(True)
-    seen = {r["capture"]: (r["voltage_v"], r["reference_rev_s"]) for r in rows
-            if r["voltage_v"] is not None}
+    seen = {(r["capture"], r.get("segment")): (r["voltage_v"], r["reference_rev_s"])
+            for r in rows if r["voltage_v"] is not None}  # a point per capture or plateau
     v, w = zip(*sorted(seen.values()))
     ax.plot(v, w, "o-", color="black", ms=4)
     ax.set_xlabel("supply voltage (V)", fontsize=8)

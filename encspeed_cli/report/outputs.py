@@ -70,7 +70,7 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
         write_series(series, result.estimates, result.capture.fs, result.capture.start_s)
         written.append(series)
     if plot:
-        from encspeed_cli.report.figures import estimate_figure
+        from encspeed_cli.report.speed_figure import estimate_figure
 
         estimate_figure(result, plot, units)
         written.append(plot)

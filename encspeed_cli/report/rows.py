@@ -24,8 +24,9 @@ SWEEP_FIELDS = ("capture", "voltage_v", "dt_s", "k", "method", "reference_rev_s"
                 "reference_method", "count", "mean_rev_s", "min_rev_s", "max_rev_s",
                 "max_abs_rel_error", "mean_rel_error", "bound_rel_error",
                 "bound_sampled_rel_error", "omega_lim_rev_s", "fs_hz", "channel", "edges",
-                "edges_used", "rms_rel_error", "max_abs_rel_error_when_known", "mean_delay_s")
-_INTS = ("k", "count", "edges", "edges_used")
+                "edges_used", "rms_rel_error", "max_abs_rel_error_when_known", "mean_delay_s",
+                "segment", "segment_start_s", "segment_end_s")
+_INTS = ("k", "count", "edges", "edges_used", "segment")
 _STRS = ("capture", "method", "reference_method", "channel")
 
 

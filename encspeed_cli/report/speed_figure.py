@@ -1,0 +1,191 @@
+"""The estimate figure: speed against time, for a steady capture and for one whose speed moves.
+
+A steady capture (a constant reference) keeps the paper's view: the whole capture zoomed
+around the reference, and the first cycles at full scale. A capture whose speed changes
+(a track or a file reference) is drawn at full scale with the reference's curve over it, the
+plateaus shaded, and a panel of each estimate's error against the reference. Signed speeds
+stay signed. A series of more points than the figure has pixel columns is drawn as its
+envelope, the min and max in each column, so that a million points stay readable.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from encspeed_cli.report.figures import _pyplot, save
+from encspeed_cli.units import to_unit
+
+#: Pixel columns of a panel: a series with more points than this many is drawn as an envelope.
+COLUMNS = 900
+#: The error panel's scale: this percentile of |error| (the rest is off scale, and said so).
+ERROR_PERCENTILE = 99.0
+
+
+def estimate_figure(result, path: str, units: str = "rev/s") -> None:
+    """Estimates against time, one colour per method, with the reference (docs/method.md §4).
+
+    A steady capture: top, the whole capture scaled to the reference +- four sampled bounds
+    of sync-harmonic (methods that swing further run off the scale, as the title says);
+    bottom, the first 40 dt at full scale, where fixed-time's alternation and the
+    synchronised methods' steadiness show. A moving reference: top, full scale with the
+    reference's curve and the plateaus (``--segments``) shaded; bottom, each estimate's error
+    against the reference's mean over its own interval, in %.
+    """
+    if result.reference.moving:
+        _moving_figure(result, path, units)
+    else:
+        _steady_figure(result, path, units)
+
+
+def _title(result, units: str) -> str:
+    s = result.settings
+    return (f"{os.path.basename(result.capture.path)}: pul {s.pul}, k {s.k}, "
+            f"dt {s.dt * 1e3:g} ms, omega_lim {to_unit(result.omega_lim, units):.4g} {units}")
+
+
+def _steady_figure(result, path: str, units: str) -> None:
+    from encspeed_cli.bounds import sampled_bound
+
+    plt = _pyplot()
+    fig, (top, zoom) = plt.subplots(2, 1, figsize=(9, 7.5), gridspec_kw={"height_ratios": [3, 2]})
+    fs, ref = result.capture.fs, result.reference
+    ref_u = to_unit(ref.speed_rev_s, units)
+    spread = sampled_bound("sync-harmonic", ref.speed_rev_s, result.omega_lim, result.D) or 0.05
+    half = max(4 * spread, 0.05) * abs(ref_u)
+    origin = result.capture.start_s  # a window's start: times stay times of the file
+    start = origin + min((e.time[0] for e in result.estimates.values() if len(e)),
+                         default=0) / fs
+    span = 40 * result.settings.dt
+    clipped, banded = [], False
+    for i, (name, est) in enumerate(_drawn(result)):
+        t, v = origin + est.time / fs, to_unit(est.speed, units)
+        banded |= draw_series(top, t, v, f"C{i}", name, rank=_rank(est.speed))
+        window = (t >= start) & (t <= start + span)
+        zoom.step(t[window], v[window], where="post", lw=1.0, marker=".", ms=3, color=f"C{i}",
+                  label=name)
+        if v.min() < ref_u - half or v.max() > ref_u + half:
+            clipped.append(name)
+    for ax in (top, zoom):
+        ax.axhline(ref_u, color="black", ls="--", lw=1.2,
+                   label=f"reference ({ref.method}) {ref_u:.5g} {units}")
+        ax.set_ylabel(f"speed ({units})")
+        ax.grid(True, alpha=0.3)
+    top.set_ylim(ref_u - half, ref_u + half)
+    zoom.set_xlim(start, start + span)
+    zoom.set_xlabel("time (s)")
+    top.set_title(_title(result, units) + (f"\noff scale: {', '.join(clipped)}" if clipped
+                                           else "") + (BANDS if banded else ""), fontsize=10)
+    zoom.set_title(f"the first {span * 1e3:g} ms of estimates, full scale", fontsize=9)
+    top.legend(loc="upper right", fontsize=7, ncol=2)
+    save(fig, path)
+
+
+#: The title's note when a series is drawn as its envelope.
+BANDS = "\nbands: the min and max of the estimates in each pixel column"
+
+
+def _rank(v: np.ndarray) -> float:
+    """A band's drawing order: the widest first, so that narrower ones show over it."""
+    return -float(np.ptp(v)) if v.size else 0.0
+
+
+def _drawn(result):
+    """(method, estimates) of every method with estimates, in the table's order."""
+    return [(name, est) for name, est in result.estimates.items() if len(est)]
+
+
+def _moving_figure(result, path: str, units: str) -> None:
+    from encspeed_cli.moving import relative_errors
+
+    plt = _pyplot()
+    fig, (top, err) = plt.subplots(2, 1, figsize=(10, 8), sharex=True,
+                                   gridspec_kw={"height_ratios": [3, 2]})
+    fs, ref, origin = result.capture.fs, result.reference, result.capture.start_s
+    series = ref.series
+    _shade(top, err, result, origin)
+    errors, banded = [], False
+    for i, (name, est) in enumerate(_drawn(result)):
+        banded |= draw_series(top, origin + est.time / fs, to_unit(est.speed, units), f"C{i}",
+                              name, rank=_rank(est.speed))
+        scored = relative_errors(series, est, fs)
+        if scored is not None and scored[1].size:
+            t_known, e = origin + scored[0], 100 * scored[1]
+            draw_series(err, t_known, e, f"C{i}", name, dots=True, rank=_rank(e))
+            errors.append(np.abs(e))
+    top.plot(origin + series.t, to_unit(series.w, units), color="black",
+             lw=1.1, ls="--", label=f"reference ({ref.method}), mean "
+             f"{to_unit(ref.speed_rev_s, units):.5g} {units}")
+    if series.w.min() < 0 < series.w.max():
+        top.axhline(0, color="grey", lw=0.8)
+    lo, hi = series.span
+    end = result.capture.n / fs
+    for ax in (top, err):
+        ax.axvspan(origin, origin + max(lo, 0.0), color="grey", alpha=0.1, lw=0)
+        ax.axvspan(origin + min(hi, end), origin + end, color="grey", alpha=0.1, lw=0)
+        ax.grid(True, alpha=0.3)
+    top.set_ylabel(f"speed ({units})")
+    note = _error_scale(err, errors)
+    err.axhline(0, color="black", lw=0.8)
+    err.set_ylabel("error (%)")
+    err.set_xlabel("time (s)")
+    err.set_title("the error of each estimate against the reference's mean over its own "
+                  "interval, at the time it is known" + note, fontsize=9)
+    top.set_title(_title(result, units) + "\nthe speed is not steady: full scale, against the "
+                  f"reference's {ref.method} (grey: not scored"
+                  + ("; yellow: plateaus" if result.segments else "") + ")"
+                  + (BANDS if banded else ""), fontsize=10)
+    top.legend(loc="best", fontsize=7, ncol=2)
+    save(fig, path)
+
+
+def _shade(top, err, result, origin: float) -> None:
+    """The plateaus of ``--segments``, shaded on both panels (yellow)."""
+    for i, seg in enumerate(result.segments or []):
+        a = seg.capture.start_s
+        b = a + seg.capture.n / seg.capture.fs
+        for ax in (top, err):
+            ax.axvspan(a, b, color="#f7e08a", alpha=0.35, lw=0, zorder=0)
+
+
+def _error_scale(ax, errors: list) -> str:
+    """Scale the error panel to the ERROR_PERCENTILE of |error|; the note says what is off it."""
+    if not errors:
+        return "\n(no estimate inside the reference's span)"
+    every = np.concatenate(errors)
+    limit = float(np.percentile(every, ERROR_PERCENTILE)) * 1.15 or 1.0
+    worst = float(every.max())
+    ax.set_ylim(-limit, limit)
+    if worst <= limit:
+        return ""
+    beyond = int(np.count_nonzero(every > limit))
+    return f"\n{beyond} of {every.size} errors off scale, the largest {worst:.3g} %"
+
+
+def draw_series(ax, t, v, color, label, dots: bool = False, rank: float = 0.0) -> bool:
+    """A series on an axis: as a step line (or dots), or, when it has more points than
+    COLUMNS, as its envelope (the min and max of each of COLUMNS time columns), drawn in the
+    order of ``rank`` among the bands; True for an envelope."""
+    t, v = np.asarray(t, np.float64), np.asarray(v, np.float64)
+    if t.size <= COLUMNS:
+        if dots:
+            ax.plot(t, v, ".", ms=2.5, color=color, label=label, zorder=3)
+        else:
+            ax.step(t, v, where="post", lw=0.9, color=color, label=label, zorder=3)
+        return False
+    centre, lo, hi = envelope(t, v, COLUMNS)
+    ax.fill_between(centre, lo, hi, step="mid", color=color, alpha=0.55, lw=0.4,
+                    edgecolor=color, label=label, zorder=2 + 1 / (1 + np.exp(-rank)))
+    return True
+
+
+def envelope(t: np.ndarray, v: np.ndarray, columns: int):
+    """The min and max of ``v`` in each of ``columns`` equal time columns over ``t``
+    (increasing): ``(centres, lo, hi)`` of the columns that hold points."""
+    edges = np.linspace(t[0], t[-1], columns + 1)
+    which = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, columns - 1)
+    starts = np.flatnonzero(np.concatenate([[True], which[1:] != which[:-1]]))
+    lo, hi = np.minimum.reduceat(v, starts), np.maximum.reduceat(v, starts)
+    centre = 0.5 * (edges[which[starts]] + edges[which[starts] + 1])
+    return centre, lo, hi
