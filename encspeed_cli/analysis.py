@@ -7,6 +7,7 @@ and to an :class:`Estimation` per (dt, k); :func:`estimate_capture` is the main 
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -225,6 +226,20 @@ class EstimateResult:
         """When each estimate of ``method`` became known, s (times of the file)."""
         return self.capture.start_s + self.estimates[method].time / self.capture.fs
 
+    def series(self) -> dict:
+        """Every method's estimates and, against a moving reference, the reference at every
+        dt tick inside the times it covers (method ``reference``): for ``--series``."""
+        out = dict(self.estimates)
+        if self.reference.moving:
+            from encspeed_cli.estimators.base import Estimates
+
+            ref = self.reference.series
+            fs = self.capture.fs
+            ticks = np.arange(self.D, self.capture.n, self.D, dtype=np.int64)
+            ticks = ticks[(ticks / fs >= ref.t[0]) & (ticks / fs <= ref.t[-1])]
+            out["reference"] = Estimates("reference", ticks, ref.at(ticks / fs))
+        return out
+
     def as_json(self) -> dict:
         """The ``encspeed.estimate/1`` object (docs/schemas.md)."""
         c, s, p = self.capture, self.settings, self.pulses
@@ -248,7 +263,8 @@ class EstimateResult:
                 {"start_s": seg.capture.start_s,
                  "end_s": seg.capture.start_s + seg.capture.n / seg.capture.fs,
                  "reference_rev_s": seg.reference.speed_rev_s,
-                 "reference_method": seg.reference.method, "estimates": seg.rows}
+                 "reference_method": seg.reference.method, "edges": seg.pulses.count,
+                 "edges_used": seg.edges_used, "estimates": seg.rows}
                 for seg in self.segments],
         }
 
@@ -326,6 +342,20 @@ def plateau_settings(settings: Settings) -> Settings:
     return settings.replace(segments=None, reference=settings.reference or "mt")
 
 
+def _truth_of_another(capture: Capture, given) -> str | None:
+    """The capture a ``.truth.json`` reference was written for, when it is not this one."""
+    if not isinstance(given, str) or not given.endswith(".truth.json"):
+        return None
+    import json
+
+    try:
+        with open(given) as f:
+            name = json.load(f).get("capture")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return name if name and name != os.path.basename(capture.path) else None
+
+
 def degraded(capture: Capture, settings: Settings, reference: Reference, rows,
              near_rest: dict | None = None) -> list[str]:
     """Where a result is empty or degraded, one sentence each (the report prints them as
@@ -347,6 +377,10 @@ def degraded(capture: Capture, settings: Settings, reference: Reference, rows,
         if lo > 0.05 * duration or hi < 0.95 * duration:
             out.append(f"the reference covers {max(lo, 0):.4g} .. {min(hi, duration):.4g} s of "
                        f"this {duration:g} s capture: estimates outside it are not scored")
+    other = _truth_of_another(capture, settings.reference)
+    if other:
+        out.append(f"the reference {settings.reference} is the truth of {other}, not of "
+                   f"{os.path.basename(capture.path)}")
     resting = {m: c for m, c in (near_rest or {}).items() if c}
     if resting:
         from encspeed_cli.moving import NEAR_REST

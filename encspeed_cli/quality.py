@@ -142,8 +142,12 @@ class Quality:
             out = np.sort(np.concatenate([out, np.concatenate(inserted).astype(np.int64)]))
             if self.repair:
                 self.repaired += int(lost.sum())
-        if self.slots:
-            self._pitch(pieces)
+        if self.slots:  # a stop is no pitch: the revolution's context starts again after it
+            at_stop = np.repeat(stop, lost + 1) if lost.any() else stop
+            for part, stopped in _split_at(pieces, at_stop):
+                self._pitch(part)
+                if stopped:
+                    self.revolution, self.count = np.zeros(0), self.count + 1
         if not self.started:  # the very first edge ends no interval: pass it too
             out = np.concatenate([full[:1], out])
         self.history = context[: h + count][-NEIGHBOURS:]
@@ -195,6 +199,20 @@ class Quality:
                                   "max_abs": float(np.abs(per_slot).max()),
                                   "per_slot": [round(float(v), 6) for v in per_slot]}
         return out
+
+
+def _split_at(pieces: np.ndarray, mask: np.ndarray):
+    """``(part, stop_follows)``: the runs of ``pieces`` between the True entries of ``mask``
+    (each True entry left out, and ``stop_follows`` after the runs it ends)."""
+    if not mask.any():
+        return [(pieces, False)]
+    cuts = np.flatnonzero(mask).tolist()
+    out, start = [], 0
+    for c in cuts:
+        out.append((pieces[start:c], True))
+        start = c + 1
+    out.append((pieces[start:], False))
+    return out
 
 
 def _paces(context: np.ndarray, h: int, count: int, final: bool):

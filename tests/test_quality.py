@@ -155,3 +155,23 @@ def test_step_generators_are_not_missing_pulses(probe):
     q = Quality(slots=80, fs=12e6)
     scan(read_capture(path).channel(probe), quality=q)
     assert q.missed == 0 and q.extra == 0
+
+
+def test_a_stop_does_not_pollute_the_pitch_error():
+    """16 slots with a known pitch error, 40 revolutions, a rest within the next slot, 40
+    more: the per-slot error comes back to 1e-3 of a pitch (the stop's interval and the
+    revolution after it would read as tens of per cent if they were counted)."""
+    S = 16
+    pitch = np.random.default_rng(4).normal(0, 0.01, S)
+    pitch -= pitch.mean()
+    intervals = np.tile(1000 * (1 + pitch), 81)  # 81 revolutions of 16 s at 1 kHz
+    intervals[40 * S] = 3_000_000  # the shaft rests 3000 s within slot 0 of revolution 41
+    edges = np.concatenate([[0], np.cumsum(intervals)]).astype(np.int64)
+    q = Quality(slots=S, fs=1000.0)
+    for a in range(0, edges.size, 97):
+        q.edges(edges[a:a + 97])
+    q.finish()
+    report = q.report()
+    assert report["stops"]["count"] == 1 and report["missed_pulses"] == 0
+    got = np.array(report["pitch_error"]["per_slot"])
+    assert np.abs(got - pitch).max() < 1e-3, np.abs(got - pitch).max()

@@ -261,3 +261,61 @@ def test_a_quadrature_pair_that_reverses_gets_a_signed_track(tmp_path):
     first, last = net.pulses.first / net.capture.fs, net.pulses.last / net.capture.fs
     mean = truth.mean_over(first, last)
     assert net.reference.speed_rev_s == pytest.approx(float(mean), abs=0.01)
+
+
+def test_series_holds_the_reference_at_every_dt_tick(moving, tmp_path):
+    """--series of a moving capture: rows of method reference at every dt tick the track
+    covers, on the file's clock, equal to the track there (and to the truth to 0.1 %); a
+    steady capture has none."""
+    _, truth, path = moving
+    out = tmp_path / "series.csv"
+    r = encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--method", "mt",
+                 "--start", "0.5", "--series", out)
+    assert r.returncode == 0, r.stderr
+    with open(out) as f:
+        rows = [line.split(",") for line in f.read().splitlines()[1:]]
+    ref = np.array([[float(t), float(w)] for m, t, w in rows if m == "reference"])
+    assert ref.shape[0] > 1400 and np.allclose(np.diff(ref[:, 0]), 1e-3)
+    assert ref[0, 0] > 0.5 and ref[-1, 0] <= 2.0  # times of the file, inside the window
+    inner = (ref[:, 0] > 0.6) & (ref[:, 0] < 1.9)
+    assert np.abs(ref[inner, 1] / truth.at(ref[inner, 0]) - 1).max() < 1e-3
+    steady = tmp_path / "steady.csv"
+    encspeed("estimate", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", 160, "--dt", "1ms",
+             "--method", "mt", "--series", steady)
+    assert "reference," not in steady.read_text()
+
+
+def test_estimate_csv_with_plateaus():
+    """--format csv with --segments: the whole capture's rows, then each plateau's, with its
+    own reference, edges and duration; without --segments the columns are as before."""
+    import csv
+    import io
+
+    path = os.path.join(ROOT, "tests", "data", "sigrok", "smoothieware", "smoothieware.sr")
+    args = ["estimate", path, "--pul", 80, "--dt", "10ms", "--channel", "3", "--method",
+            "mt,sync-harmonic", "--format", "csv"]
+    rows = list(csv.DictReader(io.StringIO(encspeed(*args, "--segments", "auto").stdout)))
+    assert [(r["segment"], r["method"]) for r in rows] == [
+        ("", "mt"), ("", "sync-harmonic"), ("1", "mt"), ("1", "sync-harmonic"), ("2", "mt"),
+        ("2", "sync-harmonic")]
+    one = rows[2]
+    assert one["reference_method"] == "mt-whole"
+    assert float(one["reference_rev_s"]) == pytest.approx(106.07, rel=0.005)
+    assert float(one["duration_s"]) == pytest.approx(
+        float(one["segment_end_s"]) - float(one["segment_start_s"]))
+    assert int(one["edges"]) < int(rows[0]["edges"])
+    plain = list(csv.DictReader(io.StringIO(encspeed(*args).stdout)))
+    assert "segment" not in plain[0] and len(plain) == 2
+
+
+def test_a_truth_of_another_capture_is_said():
+    doc = json.loads(encspeed("estimate", os.path.join(SAMPLE, "capture_7V.h5"), "--pul", 160,
+                              "--dt", "1ms", "--method", "mt", "--reference",
+                              os.path.join(SAMPLE, "capture_5V.truth.json"), "--format",
+                              "json").stdout)
+    assert any("truth of capture_5V.mat, not of capture_7V.h5" in w for w in doc["warnings"])
+    own = json.loads(encspeed("estimate", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", 160,
+                              "--dt", "1ms", "--method", "mt", "--reference",
+                              os.path.join(SAMPLE, "capture_5V.truth.json"), "--format",
+                              "json").stdout)
+    assert not any("truth of" in w for w in own["warnings"])

@@ -16,7 +16,9 @@ def json_text(doc: dict, indent: int = 1) -> str:
 
 
 def estimate_csv(result) -> str:
-    """One CSV row per method with the capture's figures repeated on each row."""
+    """One CSV row per method with the capture's figures repeated on each row; with plateaus
+    (``--segments``), then one row per plateau and method, with ``segment``,
+    ``segment_start_s`` and ``segment_end_s`` (empty on the whole capture's rows)."""
     doc = result.as_json()
     head = {"capture": doc["capture"], "channel": doc["channel"], "fs_hz": doc["fs_hz"],
             "duration_s": doc["duration_s"], "edges": doc["edges"],
@@ -24,7 +26,17 @@ def estimate_csv(result) -> str:
             "dt_s": doc["dt_s"], "omega_lim_rev_s": doc["omega_lim_rev_s"],
             "reference_method": doc["reference"]["method"],
             "reference_rev_s": doc["reference"]["speed_rev_s"]}
-    return rows_csv([{**head, **row} for row in doc["estimates"]])
+    rows = [{**head, **row} for row in doc["estimates"]]
+    if doc["segments"] is None:
+        return rows_csv(rows)
+    for i, seg in enumerate(doc["segments"], 1):
+        where = {**head, "duration_s": seg["end_s"] - seg["start_s"], "edges": seg["edges"],
+                 "edges_used": seg["edges_used"], "reference_method": seg["reference_method"],
+                 "reference_rev_s": seg["reference_rev_s"], "segment": i,
+                 "segment_start_s": seg["start_s"], "segment_end_s": seg["end_s"]}
+        rows += [{**where, **row} for row in seg["estimates"]]
+    fields = list(rows[0]) + ["segment", "segment_start_s", "segment_end_s"]
+    return rows_csv(rows, fields)
 
 
 def estimate_text(result, fmt: str, units: str = "rev/s") -> str:

@@ -67,7 +67,7 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
     if series:
         from encspeed_cli.report.rows import write_series
 
-        write_series(series, result.estimates, result.capture.fs, result.capture.start_s)
+        write_series(series, result.series(), result.capture.fs, result.capture.start_s)
         written.append(series)
     if plot:
         from encspeed_cli.report.speed_figure import estimate_figure
