@@ -7,12 +7,11 @@ and to an :class:`Estimation` per (dt, k); :func:`estimate_capture` is the main 
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from encspeed_cli import bounds
+from encspeed_cli import bounds, caveats
 from encspeed_cli.capture import Capture, Window
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators.bank import Bank
@@ -60,18 +59,21 @@ class Estimation:
 
 
 def make_estimation(fs: float, settings: Settings, dt: float, k: int, keep: bool,
-                    signer=None, observe=None) -> Estimation:
+                    direction=None, observe=None) -> Estimation:
     """An Estimation with ``D = dt * fs`` (checked whole) and ``omega_lim = k / (pul e dt)``;
     ``observe`` as for :class:`~encspeed_cli.estimators.bank.Bank`."""
     D = samples_per(dt, 1.0 / fs, "dt")
     omega_lim = bounds.omega_lim(settings.pul, k, dt, EDGES_PER_PULSE[settings.mode])
-    bank = Bank(settings.methods, D, omega_lim, keep, signer, settings.zero_speed == "honest",
+    bank = Bank(settings.methods, D, omega_lim, keep, direction,
+                settings.zero_speed == "honest",
                 settings.min_speed, observe)
     return Estimation(dt, k, D, omega_lim, bank, Decimator(k))
 
 
 def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: bool) -> Pulses:
-    """The one pass over the samples: single channel or quadrature, feeding ``sinks``."""
+    """The one pass over the samples: one channel, a quadrature pair or a step/direction
+    pair, feeding ``sinks``."""
+    min_samples = int(round(settings.min_pulse * capture.fs)) if settings.min_pulse else 0
     if settings.quadrature:
         from encspeed_cli.quadrature import quadrature_channels, scan_quadrature
 
@@ -80,11 +82,19 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: b
         name = f"{a.name}+{b.name}"
         pulses = scan_quadrature(a, b, z, settings.quadrature, settings.threshold,
                                  settings.hysteresis, sinks, direction, keep=keep,
-                                 pul=settings.pul, fs=capture.fs)
+                                 pul=settings.pul, fs=capture.fs,
+                                 min_pulse_samples=min_samples)
+    elif settings.step_dir:
+        from encspeed_cli.stepdir import scan_step_dir, step_dir_channels
+
+        step, dir_line = step_dir_channels(capture, settings.step_dir)
+        name = f"{step.name}/{dir_line.name}"
+        pulses = scan_step_dir(step, dir_line, settings.dir_invert, settings.threshold,
+                               settings.hysteresis, sinks, direction, keep=keep, fs=capture.fs,
+                               min_pulse_samples=min_samples)
     else:
         channel = choose_channel(capture, settings.channel)
         name = channel.name
-        min_samples = int(round(settings.min_pulse * capture.fs)) if settings.min_pulse else 0
         quality = Quality(slots=settings.pul * EDGES_PER_PULSE[settings.edge],
                           repair=settings.repair_missing, fs=capture.fs)
         pulses = scan(channel, settings.threshold, settings.hysteresis, settings.edge,
@@ -98,7 +108,8 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: b
     return pulses
 
 
-def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False):
+def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False,
+                 position=None):
     """One pass over a capture: its edges, its reference run and an Estimation per (dt, k).
 
     Parameters
@@ -109,6 +120,8 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
     pairs : iterable of (dt, k)
     keep : bool
         Keep every estimate (series, plots, regression digests).
+    position : float, optional
+        With signed events: log the position every ``position`` s (``pulses.position``).
 
     Returns
     -------
@@ -119,23 +132,28 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
     steady : dict
         ``steady``, ``spread_rel``, ``window_s``, ``windows`` (docs/method.md §4).
     """
-    fs, angle = capture.fs, settings.edge_angle
-    direction = None
-    if settings.quadrature:
-        from encspeed_cli.quadrature import Direction
+    from encspeed_cli.direction import Direction, Position
 
-        direction = Direction()
-    signer = direction.sign if direction is not None else None
+    fs, angle = capture.fs, settings.edge_angle
+    direction = Direction() if settings.signed else None
+    log = Position(samples_per(position, 1.0 / fs, "dt"), direction) \
+        if direction is not None and position else None
     plan = ReferencePlan(settings, fs, angle, capture.n, direction, capture.start_s)
-    estimations = [make_estimation(fs, settings, dt, k, keep, signer, plan.observer())
+    estimations = [make_estimation(fs, settings, dt, k, keep, direction, plan.observer())
                    for dt, k in pairs]
-    pulses = _scan_pulses(capture, settings, estimations + plan.sinks(), direction,
-                          plan.keep_edges or keep)
+    pulses = _scan_pulses(capture, settings, estimations + plan.sinks() + ([log] if log else []),
+                          direction, plan.keep_edges or keep)
+    if log is not None:
+        from dataclasses import replace
+
+        pulses = replace(pulses, position=log.ticks())
     reference, steady = plan.decide(pulses)
     if reference.moving and plan.observer() is None:  # found only now: count again
         observe = lambda method: MovingErrors(reference.series, fs)  # noqa: E731
-        estimations = [make_estimation(fs, settings, dt, k, keep, signer, observe)
+        estimations = [make_estimation(fs, settings, dt, k, keep, direction, observe)
                        for dt, k in pairs]
+        if direction is not None:  # the whole run at once: its events' signs
+            direction.chunk = (pulses.edges, direction.signs_at(pulses.edges))
         for est in estimations:
             est(pulses.edges, capture.n, pulses.fine)
     return pulses, reference, estimations, steady
@@ -179,19 +197,22 @@ def summarize(method: str, stats: Accumulator, reference: float, omega_lim: floa
     row["rms_rel_error"] = None if not stats.count or reference == 0 else \
         stats.rms_about(reference) / abs(reference)
     row["max_abs_rel_error_when_known"] = row["max_abs_rel_error"]
-    if moving is not None:
-        row.update(moving.row(), bound_rel_error=None, bound_sampled_rel_error=None)
     span = stats.mean_span()
     row["mean_delay_s"] = None if span is None else 0.5 * span * ts
+    if moving is not None:
+        row.update(moving.row(), bound_rel_error=None, bound_sampled_rel_error=None)
     return row
 
 
 def summary_rows(estimation: Estimation, reference: Reference) -> list[dict]:
     """One summary row per method of an Estimation."""
     bank = estimation.bank
-    return [summarize(m, bank.stats[m], reference.speed_rev_s, estimation.omega_lim,
+    rows = [summarize(m, bank.stats[m], reference.speed_rev_s, estimation.omega_lim,
                       estimation.D, estimation.dt / estimation.D,
                       bank.observers[m][0] if bank.observers else None) for m in bank.methods]
+    for row in rows if bank.left_out else ():  # signed events: what spanned a reversal
+        row["left_out_reversal"] = bank.left_out[row["method"]]
+    return rows
 
 
 @dataclass
@@ -255,6 +276,7 @@ class EstimateResult:
             "steady": self.steady,
             "quality": p.quality or None,
             "quadrature": p.quadrature,
+            **({"step_dir": p.step_dir} if p.step_dir is not None else {}),
             "zero_speed": {"mode": s.zero_speed, "min_speed_rev_s": s.min_speed,
                            "decay_estimates": self.decayed},
             "estimates": self.rows,
@@ -284,7 +306,7 @@ def open_capture(source, fs: float | None = None, ts: float | None = None,
 
 def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | None = None,
                      ts: float | None = None, start: float | None = None,
-                     stop: float | None = None) -> EstimateResult:
+                     stop: float | None = None, position: bool = False) -> EstimateResult:
     """The main job: read, condition, reference run, every asked estimator, error statistics.
 
     Parameters
@@ -299,6 +321,9 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
     start, stop : float, optional
         A time window, s from the file's first sample: only those samples are used, and every
         time reported (series, figures) is still a time of the file.
+    position : bool
+        Log the position at every dt tick (``result.pulses.position``): quadrature or
+        step/direction only.
 
     Returns
     -------
@@ -306,14 +331,18 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
     """
     capture = open_capture(source, fs, ts, start, stop)
     samples_per(settings.dt, capture.ts, "dt")  # refuse a bad dt before any work
+    if position and not settings.signed:
+        raise InputError("position= needs signed events: quadrature= or step_dir=")
     pulses, reference, (est,), steady = scan_capture(capture, settings,
-                                                     [(settings.dt, settings.k)], keep)
+                                                     [(settings.dt, settings.k)], keep,
+                                                     settings.dt if position else None)
     rows = summary_rows(est, reference)
     near_rest = {m: obs[0].near_rest for m, obs in (est.bank.observers or {}).items()}
     result = EstimateResult(capture, settings, pulses, reference, est.D, est.omega_lim,
                             est.edges_used, est.bank.estimates() if keep else {}, rows,
                             est.bank.decayed(),
-                            degraded(capture, settings, reference, rows, near_rest), steady)
+                            caveats.degraded(capture, settings, reference, rows, near_rest),
+                            steady)
     if settings.segments:
         result.segments = _on_plateaus(capture, settings, reference, pulses, keep)
     return result
@@ -340,56 +369,3 @@ def plateau_settings(settings: Settings) -> Settings:
     """The settings of the run on a plateau: no plateaus within, and mt over the plateau as
     the reference unless one was given."""
     return settings.replace(segments=None, reference=settings.reference or "mt")
-
-
-def _truth_of_another(capture: Capture, given) -> str | None:
-    """The capture a ``.truth.json`` reference was written for, when it is not this one."""
-    if not isinstance(given, str) or not given.endswith(".truth.json"):
-        return None
-    import json
-
-    try:
-        with open(given) as f:
-            name = json.load(f).get("capture")
-    except (OSError, ValueError, AttributeError):
-        return None
-    return name if name and name != os.path.basename(capture.path) else None
-
-
-def degraded(capture: Capture, settings: Settings, reference: Reference, rows,
-             near_rest: dict | None = None) -> list[str]:
-    """Where a result is empty or degraded, one sentence each (the report prints them as
-    warnings): dt or the reference's dt longer than the capture, a reference that fell back
-    to mt-whole, estimates a moving reference could not score (outside its span, or near rest:
-    ``near_rest`` counts them per method), methods with fewer than two estimates."""
-    duration = capture.n / capture.fs
-    out = []
-    if settings.dt >= duration:
-        out.append(f"dt ({settings.dt:g} s) is not shorter than the capture ({duration:g} s): "
-                   f"the methods that count on the dt clock have no window")
-    if settings.reference is None and reference.method == "mt-whole":
-        out.append(f"the reference run's dt ({settings.reference_dt or 2.0:g} s) gave no "
-                   f"sync-harmonic "
-                   f"estimate on this {duration:g} s capture: the reference fell back to mt over "
-                   f"the whole capture")
-    if reference.moving:
-        lo, hi = reference.series.span
-        if lo > 0.05 * duration or hi < 0.95 * duration:
-            out.append(f"the reference covers {max(lo, 0):.4g} .. {min(hi, duration):.4g} s of "
-                       f"this {duration:g} s capture: estimates outside it are not scored")
-    other = _truth_of_another(capture, settings.reference)
-    if other:
-        out.append(f"the reference {settings.reference} is the truth of {other}, not of "
-                   f"{os.path.basename(capture.path)}")
-    resting = {m: c for m, c in (near_rest or {}).items() if c}
-    if resting:
-        from encspeed_cli.moving import NEAR_REST
-
-        out.append(f"estimates made near rest (the reference under {NEAR_REST * 100:g} % of its "
-                   f"peak speed) are not scored, a relative error there having no bound: "
-                   + ", ".join(f"{m} {c}" for m, c in resting.items()))
-    few = [f"{r['method']} ({r['count']})" for r in rows if r["count"] < 2]
-    if few:
-        out.append(f"fewer than two estimates: {', '.join(few)}; their errors say little or "
-                   f"nothing")
-    return out

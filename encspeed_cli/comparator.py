@@ -13,7 +13,7 @@ from typing import Callable
 
 import numpy as np
 
-from encspeed_cli.capture import Channel
+from encspeed_cli.capture import Channel, Window
 from encspeed_cli.errors import InputError
 from encspeed_cli.levels import measure_levels
 
@@ -90,6 +90,44 @@ class Comparator:
         else:
             self.held = (np.zeros(0, np.int64), np.zeros(0, bool))
         return index[keep], rising[keep], upto
+
+
+class Aligned:
+    """Several channels' comparators fed the same chunks, passing on only the switches before
+    the earliest one a comparator still holds (a glitch merge waits for the run after a
+    switch), so that the channels' switches come out in time order across them: a decoder
+    (quadrature, step/direction) never sees a later switch of one channel before an earlier
+    one of another. Without glitch merging nothing is held and every switch goes at once.
+    """
+
+    def __init__(self, comparators: list):
+        self.comparators = comparators
+        self.waiting = [(np.zeros(0, np.int64), np.zeros(0, bool)) for _ in comparators]
+
+    def feed(self, pieces: list, offset: int) -> tuple[list, int]:
+        """``pieces``: each channel's chunk of raw samples (the same samples). Returns the
+        ``(index, rising)`` of each channel's switches that can go, and ``upto``: every
+        switch before it has gone."""
+        fed = [c.feed(x, offset)[:2] for c, x in zip(self.comparators, pieces)]
+        held = [int(c.held[0][0]) for c in self.comparators if c.held[0].size]
+        horizon = min(held) if held else None
+        return self._release(fed, horizon), offset + len(pieces[0]) if horizon is None \
+            else horizon
+
+    def finish(self, n: int) -> list:
+        """Every switch still waiting or held, at the end of the capture (``n`` samples)."""
+        return self._release([c.finish(n)[:2] for c in self.comparators], None)
+
+    def _release(self, fed: list, horizon) -> list:
+        out = []
+        for i, (idx, up) in enumerate(fed):
+            idx = np.concatenate([self.waiting[i][0], idx])
+            up = np.concatenate([self.waiting[i][1], up])
+            go = slice(None) if horizon is None else idx < horizon
+            out.append((idx[go], up[go]))
+            self.waiting[i] = (idx[~go], up[~go]) if horizon is not None else \
+                (np.zeros(0, np.int64), np.zeros(0, bool))
+        return out
 
 
 def transitions(raw: np.ndarray, lo: float, hi: float, start_high: bool):
@@ -214,9 +252,17 @@ def channel_comparator(channel: Channel, threshold: float | None = None,
         raise InputError(f"channel {channel.name!r} has no pulses: its two levels are "
                          f"{swing:.3g} V apart, within its noise ({noise:.3g} V rms); a shaft "
                          f"at rest, or the wrong channel (give channel=NAME or threshold=V)")
-    if not swing > 0:  # never switches: thresholds on either side of the constant
+    constant = not swing > 0
+    if constant and isinstance(raw, Window):  # a window of a line that moves elsewhere
+        whole = measure_levels(raw.raw, chunk=chunk, name=channel.name)
+        if whole.high > whole.low:
+            low, high = whole.low * gain + offset, whole.high * gain + offset
+            swing, constant = high - low, False
+    if constant:  # never switches: thresholds on either side of the constant
         swing = 1.0
     mid = 0.5 * (low + high) if threshold is None else float(threshold)
+    if constant and threshold is None:  # a line held high or low all along: above 0 is high
+        mid = low - 0.5 if low > 0 else low + 0.5
     if hysteresis is None:
         hysteresis = min(0.5 * swing, max(0.1 * swing, 6.0 * levels.sigma * gain))
     if hysteresis < 0:

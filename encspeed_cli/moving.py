@@ -162,12 +162,13 @@ def _csv_series(path: str, units: str | None) -> SpeedSeries:
         data = np.array([[float(r[0]), float(r[1])] for r in rows[1 if header else 0:]])
     except (ValueError, IndexError):
         raise InputError(f"{path}: the rows are not all (time, speed) numbers") from None
+    if data.ndim != 2 or data.shape[0] < 2:
+        raise InputError(f"{path}: fewer than two (time, speed) rows")
     if header:  # "Time (ms)", "t [us]": the time column's unit
         m = re.search(r"[\[(]\s*(s|ms|us|µs|ns|min)\s*[\])]", header[0].lower())
         data[:, 0] *= {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9,
                        "min": 60.0}[m.group(1)] if m else 1.0
-    if data.ndim != 2 or data.shape[0] < 2:
-        raise InputError(f"{path}: fewer than two (time, speed) rows")
+
     return SpeedSeries(data[:, 0], data[:, 1] / SPEED_UNITS[unit], f"{path} ({unit})")
 
 
@@ -290,15 +291,17 @@ class MovingErrors:
         self.series, self.fs = series, fs
         self.count, self.outside, self.max_abs, self.max_abs_known = 0, 0, 0.0, 0.0
         self.near_rest = 0
+        self._spans = BlockSum()  # measurement spans of the scored estimates, s
         self._sum, self._squares = BlockSum(), BlockSum()
 
     def add(self, est) -> None:
         scored = relative_errors(self.series, est, self.fs)
         if scored is None:
             return
-        _, e, known, outside, near_rest = scored
+        t_known, e, known, outside, near_rest, t_start = scored
         self.outside += outside
         self.near_rest += near_rest
+        self._spans.add(t_known - t_start)
         known = known[np.isfinite(known)]
         if not e.size:
             return
@@ -311,13 +314,15 @@ class MovingErrors:
 
     def row(self) -> dict:
         """``max_abs_rel_error``, ``mean_rel_error``, ``rms_rel_error`` and
-        ``max_abs_rel_error_when_known``, fractions (None without estimates)."""
+        ``max_abs_rel_error_when_known``, fractions, and ``mean_delay_s``, half the mean
+        measurement span of the estimates scored, s (None without estimates)."""
         if not self.count:
             return {"max_abs_rel_error": None, "mean_rel_error": None, "rms_rel_error": None,
-                    "max_abs_rel_error_when_known": None}
+                    "max_abs_rel_error_when_known": None, "mean_delay_s": None}
         return {"max_abs_rel_error": self.max_abs, "mean_rel_error": self._sum.value / self.count,
                 "rms_rel_error": float(np.sqrt(self._squares.value / self.count)),
-                "max_abs_rel_error_when_known": self.max_abs_known}
+                "max_abs_rel_error_when_known": self.max_abs_known,
+                "mean_delay_s": 0.5 * self._spans.value / self.count}
 
 
 def relative_errors(series: SpeedSeries, est, fs: float):
@@ -336,12 +341,13 @@ def relative_errors(series: SpeedSeries, est, fs: float):
     Returns
     -------
     tuple or None
-        ``(t_known, e, e_known, outside, near_rest)``: for every estimate scored, when it
+        ``(t_known, e, e_known, outside, near_rest, t_start)``: for every estimate scored, when it
         became known (s), its error against the series' mean over its interval and against
         the series at ``t_known`` (fractions; ``e_known`` NaN where the series is near rest
         then); how many estimates were outside the series' span, and how many were near rest
         (the series' mean over the interval under NEAR_REST of its peak |speed|): neither is
-        scored. None when ``est`` is empty or has no starts.
+        scored; and when each scored estimate's measurement began (s). None when ``est`` is
+        empty or has no starts.
     """
     if len(est) == 0 or est.start is None:
         return None
@@ -357,7 +363,7 @@ def relative_errors(series: SpeedSeries, est, fs: float):
     floor = NEAR_REST * series.peak
     ok = (np.abs(ref) >= floor) & np.isfinite(e)  # at rest: no relative error exists
     known = np.where(np.abs(now) >= floor, known, np.nan)
-    return t1[ok], e[ok], known[ok], outside, int(np.count_nonzero(~ok))
+    return t1[ok], e[ok], known[ok], outside, int(np.count_nonzero(~ok)), t0[ok] - 1 / fs
 
 
 def _padded(t: np.ndarray, theta: np.ndarray, h: float):

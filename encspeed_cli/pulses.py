@@ -59,6 +59,11 @@ class Pulses:
         Diagnostics (:mod:`encspeed_cli.quality`), when the scan had them computed.
     quadrature : dict or None
         The quadrature report, for a decoded A/B pair.
+    step_dir : dict or None
+        The step/direction report, for a STEP/DIR pair.
+    position : tuple of numpy.ndarray or None
+        Of a signed run asked for it: ``(tick samples, signed counts)``, the position after
+        every dt tick (:class:`~encspeed_cli.direction.Position`).
     """
 
     channel: str
@@ -77,6 +82,8 @@ class Pulses:
     head: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     quality: dict = field(default_factory=dict)
     quadrature: dict | None = None
+    step_dir: dict | None = None
+    position: tuple | None = None
 
     @property
     def edges_per_pulse(self) -> int:

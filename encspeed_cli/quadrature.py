@@ -19,9 +19,9 @@ import re
 import numpy as np
 
 from encspeed_cli.capture import Capture, Channel, chunks
-from encspeed_cli.comparator import channel_comparator
+from encspeed_cli.comparator import Aligned, channel_comparator
+from encspeed_cli.direction import Direction
 from encspeed_cli.errors import InputError
-from encspeed_cli.estimators.base import Estimates
 from encspeed_cli.modes import STEPS_PER_EVENT as MODES  # x4 steps per event
 from encspeed_cli.pulses import EdgeTally, Pulses, pulse_likeness
 from encspeed_cli.quality import Quality
@@ -76,64 +76,6 @@ class Decoder:
             keep = (np.floor_divide(position, self.step) != np.floor_divide(before, self.step)) \
                 & (direction != 0)
         return idx[keep], direction[keep], idx, position
-
-
-class Direction:
-    """Runs of one direction, for signing estimates.
-
-    ``reversals`` holds the samples of the events that turned the motion round.
-    """
-
-    def __init__(self):
-        self.last = 0
-        self.reversal_parts = [np.zeros(0, np.int64)]
-        self.run_dirs = [0]  # direction of each run, run 0 before any event
-        self.reversals = 0
-        self.net = self.forward = self.backward = 0  # events: summed, each way
-        self._cache = None
-
-    def add(self, samples: np.ndarray, dirs: np.ndarray) -> None:
-        if dirs.size == 0:
-            return
-        prev = np.concatenate([[self.last], dirs[:-1]])
-        turn = dirs != prev
-        if self.last == 0:
-            turn[0] = True  # the first event starts run 1
-        self.reversal_parts.append(samples[turn])
-        self.run_dirs.extend(dirs[turn].tolist())
-        self.reversals += int(np.count_nonzero(turn)) - (1 if self.last == 0 else 0)
-        self.last = int(dirs[-1])
-        self.net += int(dirs.sum())
-        self.forward += int(np.count_nonzero(dirs > 0))
-        self.backward += int(np.count_nonzero(dirs < 0))
-        self._cache = None
-
-    def _runs(self):
-        if self._cache is None:
-            self._cache = (np.concatenate(self.reversal_parts), np.array(self.run_dirs))
-        return self._cache
-
-    def net_intervals(self) -> int:
-        """The intervals from the first event to the last, counted with their direction (an
-        interval takes the direction of the event that ends it)."""
-        return self.net - (self.run_dirs[1] if len(self.run_dirs) > 1 else 0)
-
-    def signs_at(self, events: np.ndarray) -> np.ndarray:
-        """The direction (+1 / -1) of each of the events (samples) this Direction was fed."""
-        turns, dirs = self._runs()
-        return dirs[np.searchsorted(turns, events, side="right")]
-
-    def sign(self, est):
-        """The estimates with their run's sign; those spanning a reversal left out."""
-        if est.start is None or len(est) == 0:
-            return est
-        turns, dirs = self._runs()
-        run_start = np.searchsorted(turns, est.start, side="right")
-        run_known = np.searchsorted(turns, est.time, side="right")
-        keep = run_start == run_known
-        sign = dirs[run_known[keep]]
-        return Estimates(est.method, est.time[keep], est.speed[keep] * np.where(sign < 0, -1, 1),
-                         {k: v[keep] for k, v in est.counts.items()}, est.start[keep])
 
 
 class Index:
@@ -205,7 +147,7 @@ def scan_quadrature(a: Channel, b: Channel, z: Channel | None = None, mode: str 
                     threshold: float | None = None, hysteresis: float | None = None,
                     sinks=(), direction: Direction | None = None, keep: bool = False,
                     chunk: int | None = None, pul: int | None = None,
-                    fs: float | None = None) -> Pulses:
+                    fs: float | None = None, min_pulse_samples: int = 0) -> Pulses:
     """Decode quadrature channels A and B (and index Z) and feed the events to ``sinks``.
 
     Each channel has its own levels and comparator; the :class:`Decoder` turns their
@@ -229,59 +171,74 @@ def scan_quadrature(a: Channel, b: Channel, z: Channel | None = None, mode: str 
         Pulses per revolution: with Z, the steps per revolution are checked against 4 pul.
     fs : float, optional
         Sample rate, Hz, for the stops' times.
+    min_pulse_samples : int
+        Input qualification: on each channel, A, B and Z alike, a level that holds fewer
+        samples than this is a glitch (contact bounce) and merged away before decoding
+        (:class:`~encspeed_cli.comparator.Aligned` keeps the channels in time order).
 
     Returns
     -------
     Pulses
         Of channel A's conditioning, ``edge`` the mode, ``count`` the events, and
         ``quadrature`` the report: events forward and backward, reversals, invalid
-        transitions, the stops (as in :meth:`~encspeed_cli.quality.Quality.stops_block`) and,
-        with Z and ``pul``, the steps counted per revolution.
+        transitions, the glitches merged per channel, the stops (as in
+        :meth:`~encspeed_cli.quality.Quality.stops_block`) and, with Z and ``pul``, the steps
+        counted per revolution.
     """
     if mode not in MODES:
         raise InputError(f"unknown quadrature mode {mode!r}: use x1, x2 or x4")
-    direction = direction if direction is not None else Direction()
-    conds = _conditioners(a, b, z, threshold, hysteresis, chunk)
-    decoder = Decoder(conds[0].comparator.state > 0, conds[1].comparator.state > 0, mode)
-    index, tally = Index(), EdgeTally(keep)
-    pace = Quality(fs=fs)  # only its stops: x4 events are not evenly spaced
+    conds = _conditioners(a, b, z, threshold, hysteresis, chunk, min_pulse_samples)
+    run = _Run(conds, mode, direction, keep, fs, sinks)
+    aligned = Aligned([c.comparator for c in conds])
     for pieces in zip(*[chunks(c.raw, chunk) for c in conds]):
-        events = _decode(pieces, conds, decoder, index)
-        direction.add(*events)
-        tally.found(events[0])
-        tally.passed(events[0])
-        pace.edges(events[0])
-        for sink in sinks:
-            sink(events[0], pieces[0][0] + pieces[0][1].size, None)
-    pace.finish()
-    report = _report(mode, [a, b, z], direction, decoder,
-                     index.report(pul) if z is not None and pul is not None else None)
-    report["stops"] = pace.stops_block(len(a.raw))
-    return tally.pulses(f"{a.name}+{b.name}", conds[0], mode, quadrature=report)
+        run.emit(*aligned.feed([x for _, x in pieces], pieces[0][0]))
+    run.emit(aligned.finish(len(a.raw)), len(a.raw))
+    run.pace.finish()
+    report = _report(mode, [a, b, z], run.direction, run.decoder,
+                     run.index.report(pul) if z is not None and pul is not None else None)
+    report["stops"] = run.pace.stops_block(len(a.raw))
+    report["glitches_rejected"] = {c.name: cond.comparator.glitches
+                                   for c, cond in zip([a, b, z], conds) if c is not None}
+    return run.tally.pulses(f"{a.name}+{b.name}", conds[0], mode, quadrature=report,
+                            glitches=sum(cond.comparator.glitches for cond in conds))
 
 
-def _decode(pieces, conds, decoder: Decoder, index: Index):
-    """One chunk of A, B (and Z) through their comparators and the decoder: the events
-    (samples) and their directions."""
-    (offset, xa), (_, xb) = pieces[0], pieces[1]
-    before = decoder.pos
-    events, dirs, step_at, positions = decoder.feed(*conds[0].comparator.feed(xa, offset)[:2],
-                                                    *conds[1].comparator.feed(xb, offset)[:2])
-    if len(conds) > 2:
-        iz, uz, _ = conds[2].comparator.feed(pieces[2][1], offset)
-        index.add(iz[uz], step_at, positions, before)
-    return events, dirs
+class _Run:
+    """The decoding state of one quadrature scan: decoder, index, tallies and the sinks."""
+
+    def __init__(self, conds, mode, direction, keep, fs, sinks):
+        self.decoder = Decoder(conds[0].comparator.state > 0, conds[1].comparator.state > 0,
+                               mode)
+        self.direction = direction if direction is not None else Direction()
+        self.index, self.tally = Index(), EdgeTally(keep)
+        self.pace = Quality(fs=fs)  # only its stops: x4 events are not evenly spaced
+        self.sinks = list(sinks)
+
+    def emit(self, switches: list, upto: int) -> None:
+        """Decode the switches of A, B (and Z) that can go and pass the events on."""
+        before = self.decoder.pos
+        events, dirs, step_at, positions = self.decoder.feed(*switches[0], *switches[1])
+        if len(switches) > 2:
+            iz, uz = switches[2]
+            self.index.add(iz[uz], step_at, positions, before)
+        self.direction.add(events, dirs)
+        self.tally.found(events)
+        self.tally.passed(events)
+        self.pace.edges(events)
+        for sink in self.sinks:
+            sink(events, upto, None)
 
 
-def _conditioners(a, b, z, threshold, hysteresis, chunk) -> list:
-    """Levels and a comparator for A and B (as asked) and Z (its own levels); a constant
-    channel is a shaft at rest, not an error."""
+def _conditioners(a, b, z, threshold, hysteresis, chunk, min_samples: int = 0) -> list:
+    """Levels and a comparator for A and B (as asked) and Z (its own levels), each merging
+    runs shorter than ``min_samples``; a constant channel is a shaft at rest, not an error."""
     if len(a.raw) != len(b.raw):
         raise InputError("channels A and B have different lengths")
-    conds = [channel_comparator(ch, threshold, hysteresis, 0, chunk, allow_constant=True)
-             for ch in (a, b)]
+    conds = [channel_comparator(ch, threshold, hysteresis, min_samples, chunk,
+                                allow_constant=True) for ch in (a, b)]
     if z is not None:
-        conds.append(channel_comparator(z, None, None, 0, chunk, allow_constant=True))
+        conds.append(channel_comparator(z, None, None, min_samples, chunk,
+                                        allow_constant=True))
     return conds
 
 

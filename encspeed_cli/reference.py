@@ -152,7 +152,6 @@ class ReferencePlan:
 
         self.settings, self.fs, self.angle, self.n = settings, fs, angle, n
         self.direction = direction  # a quadrature pair's: the track is signed
-        signer = direction.sign if direction is not None else None
         given = settings.reference
         self.kind = _kind(given, settings.reference_dt)
         self.series = read_series(given, settings.reference_units).shifted(-origin_s) \
@@ -160,7 +159,7 @@ class ReferencePlan:
         dt_ref = settings.reference_dt or DEFAULT_REFERENCE_DT
         D_ref = samples_per(dt_ref, 1.0 / fs, "reference_dt")
         self.bank = Bank(["sync-harmonic"], D_ref, angle * fs / D_ref, keep=False,
-                         signer=signer) if self.kind in ("auto", "window") else None
+                         direction=direction) if self.kind in ("auto", "window") else None
         self.steadiness = Steadiness(D_ref, n)
         self.keep_edges = self.kind in ("auto", "track") or bool(settings.segments)
 
@@ -189,7 +188,7 @@ class ReferencePlan:
 
     def _decide(self, pulses) -> tuple[Reference, dict]:
         s, fs, angle = self.settings, self.fs, self.angle
-        reversals = (pulses.quadrature or {}).get("reversals", 0)
+        reversals = (pulses.quadrature or pulses.step_dir or {}).get("reversals", 0)
         steady = self.steadiness.report(fs, angle, reversals)
         if self.kind == "given":
             return Reference("given", None, float(s.reference), "given"), steady

@@ -59,6 +59,11 @@ class Settings:
     quadrature : {"x1", "x2", "x4"} or None
         Decode channels A and B (``channel_a``, ``channel_b``, found by name when not given)
         and an optional index ``channel_z``; the speeds are signed by direction.
+    step_dir : tuple of (str or int) or None
+        ``(STEP, DIR)`` channels of a step/direction drive: each rising STEP edge is a step
+        (``pul`` steps per revolution), forward while DIR is high (low with ``dir_invert``).
+    dir_invert : bool
+        DIR low counts forward.
     """
 
     pul: int
@@ -82,6 +87,8 @@ class Settings:
     channel_a: str | int | None = None
     channel_b: str | int | None = None
     channel_z: str | int | None = None
+    step_dir: tuple | None = None
+    dir_invert: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "methods", tuple(parse_methods(self.methods)))
@@ -98,8 +105,14 @@ class Settings:
             raise InputError(f"unknown edge mode {self.edge!r}: use rising, falling or both")
         if self.quadrature is not None and self.quadrature not in QUADRATURE_MODES:
             raise InputError(f"unknown quadrature mode {self.quadrature!r}: use x1, x2 or x4")
-        if self.quadrature and self.min_pulse:
-            raise InputError("min_pulse= is not available with quadrature=")
+        if self.step_dir is not None:
+            pair = tuple(self.step_dir)
+            if len(pair) != 2 or pair[0] == pair[1]:
+                raise InputError(f"step_dir= must be two different channels (STEP, DIR), got "
+                                 f"{self.step_dir!r}")
+            object.__setattr__(self, "step_dir", pair)
+            if self.quadrature:
+                raise InputError("step_dir= and quadrature= exclude each other")
         given = self.reference
         if isinstance(given, bool) or not (given is None or isinstance(given, str) or (
                 isinstance(given, (int, float)) and 0 < given < float("inf"))):
@@ -112,8 +125,14 @@ class Settings:
 
     @property
     def mode(self) -> str:
-        """The edge mode or, with quadrature, the quadrature mode."""
-        return self.quadrature or self.edge
+        """The edge mode or, with quadrature, the quadrature mode (step/direction: rising,
+        one event per step)."""
+        return self.quadrature or ("rising" if self.step_dir else self.edge)
+
+    @property
+    def signed(self) -> bool:
+        """Whether the events have a direction (quadrature or step/direction)."""
+        return bool(self.quadrature or self.step_dir)
 
     @property
     def edge_angle(self) -> float:

@@ -58,6 +58,7 @@ class Model:
     adc: bool = True
     seed: int = 0
     quadrature: bool = False
+    bounce: bool = False
 
     def ideal(self) -> "Model":
         """The same capture with every imperfection off."""
@@ -160,9 +161,10 @@ def _block_maker(model: Model, disc: _Disc):
     def block(offset: int, count: int) -> np.ndarray:
         t = (offset + np.arange(count)) * ts
         last = np.searchsorted(disc.t_switch, t, side="right") - 1
-        high = np.where(last >= 0, disc.level[np.maximum(last, 0)], disc.start_high)
+        high = np.where(last >= 0, disc.level[np.maximum(last, 0)], disc.start_high) \
+            if disc.level.size else np.full(count, disc.start_high)  # a shaft at rest
         v = np.where(high, hi, lo).astype(np.float64)
-        if model.rise_time_s > 0:
+        if model.rise_time_s > 0 and disc.t_switch.size:
             tau = model.rise_time_s / math.log(9.0)
             since = np.where(last >= 0, t - disc.t_switch[np.maximum(last, 0)], np.inf)
             v -= np.where(high, hi - lo, lo - hi) * np.exp(-since / tau)
@@ -228,6 +230,10 @@ def simulate_quadrature(model: Model) -> tuple[dict, dict, dict]:
     q = np.floor(4 * (x - warp)).astype(np.int64) % 4
     levels = {"A": (q == 1) | (q == 2), "B": (q == 2) | (q == 3),
               "Z": (np.mod(th, 1.0) * model.pul) < 0.25}
+    if model.bounce:  # a mechanical encoder's contacts: bursts at every switch of A and B
+        for i, name in enumerate("AB"):
+            levels[name] = _bounce(levels[name], model.fs_hz,
+                                   np.random.default_rng([model.seed, 5, i]))
     arrays = {}
     for i, (name, high) in enumerate(levels.items()):
         v = np.where(high, model.high_v, model.low_v).astype(np.float64)
@@ -237,6 +243,29 @@ def simulate_quadrature(model: Model) -> tuple[dict, dict, dict]:
                                                         model.duration_s, signed=True),
              "position_rev": np.interp(t_truth, grid, theta) - theta[0]}
     return arrays, {"fs": model.fs_hz, **({"scale": ADC_SCALE} if model.adc else {})}, truth
+
+
+#: Contact bounce: 1 to BOUNCE_PULSES full-swing pulses of BOUNCE_S (s) each after a switch.
+BOUNCE_PULSES, BOUNCE_S = 3, (20e-6, 200e-6)
+
+
+def _bounce(high: np.ndarray, fs: float, rng) -> np.ndarray:
+    """A contact's level with a burst after every switch: 1 to BOUNCE_PULSES returns to the
+    old level, each BOUNCE_S long with as long a gap, within the first half of the new
+    level's run (so a burst never reaches the next true switch)."""
+    out = high.copy()
+    switch = np.flatnonzero(high[1:] != high[:-1]) + 1
+    ends = np.append(switch[1:], high.size)
+    lo, hi = (max(1, int(round(d * fs))) for d in BOUNCE_S)
+    for at, end in zip(switch.tolist(), ends.tolist()):
+        room, t = at + (end - at) // 2, at
+        for _ in range(int(rng.integers(1, BOUNCE_PULSES + 1))):
+            gap, width = (int(w) for w in rng.integers(lo, hi + 1, 2))
+            if t + gap + width >= room:
+                break
+            out[t + gap:t + gap + width] = not high[at]
+            t += gap + width
+    return out
 
 
 def _front_end(v: np.ndarray, model: Model, rng) -> np.ndarray:
@@ -280,7 +309,8 @@ def write(path: str, model: Model, mat_version: str = "5") -> dict:
         arrays = {("volts" if k == "data" else k): v * scale for k, v in arrays.items()}
     write_capture(path, arrays, scalars, truth, **extra)
     sidecar = {"schema": "encspeed.truth/1", "capture": os.path.basename(path),
-               "model": asdict(model),
+               "model": {k: v for k, v in asdict(model).items()
+                         if k != "bounce" or v},  # the field is new: only said when on
                "mean_speed_rev_s": float(truth["mean_speed_rev_s"][0]),
                "profile_rate_hz": TRUTH_RATE_HZ,
                "speed_rev_s_min": float(truth["speed_rev_s"].min()),

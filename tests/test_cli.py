@@ -267,8 +267,10 @@ class TestInProcess:
         (["estimate", FIVE, "--pul", 160, "--dt", "1ms", "--reference-dt", "1.5us"],
          "error: --reference-dt = 1.5e-06 s is 0.15 samples at ts = 1e-05 s, not a whole number: "
          "choose a multiple of the sample period"),
-        (["estimate", FIVE, "--pul", 160, "--dt", "1ms", "--quadrature", "x4", "--min-pulse",
-          "1ms"], "error: --min-pulse is not available with --quadrature"),
+        (["estimate", FIVE, "--pul", 160, "--dt", "1ms", "--quadrature", "x4", "--step-dir",
+          "0,1"], "error: --step-dir and --quadrature exclude each other"),
+        (["estimate", FIVE, "--pul", 160, "--dt", "1ms", "--position", "p.csv"],
+         "error: --position needs signed events: --quadrature or --step-dir"),
         (["estimate", FIVE, "--pul", 160, "--dt", "1ms", "--channel", "nope"],
          f"error: {FIVE}: no channel 'nope'; the channels are data (give --channel NAME or "
          f"INDEX)"),

@@ -64,14 +64,22 @@ class TestDecoder:
 
 def test_reversal_by_one_edge_is_not_a_speed():
     """A shaft resting on an edge and vibrating across it: A toggles, B stays. Every estimate
-    would span a reversal: none is reported, where an unsigned estimator would report motion."""
+    of the interval methods would span a reversal: none is reported (each counted as left out),
+    where an unsigned estimator would report motion. fixed-time is an up/down counter: each
+    window reads its net count, 0 or one step either way, and the counts sum to the net
+    motion."""
     a, b = gray([1, -1] * 40, start=0, hold=25)
     cap = Capture("jitter", [a, b], fs=1000.0)
     res = estimate_capture(cap, Settings(pul=10, dt=0.01, quadrature="x4", reference=1.0))
     assert res.pulses.quadrature["reversals"] == 79
+    rows = {r["method"]: r for r in res.rows}
     for m in ("period", "fixed-space", "sync-harmonic", "sync-upper", "s-method", "mt"):
         assert len(res.estimates[m]) == 0, m
-    assert np.all(res.estimates["fixed-time"].speed == 0)  # only the windows with no event
+        assert rows[m]["left_out_reversal"] > 0, m
+    step = 1 / (10 * 4 * 0.01)  # one x4 step in a 10 ms window, rev/s
+    net = np.rint(res.estimates["fixed-time"].speed / step)
+    assert set(net.tolist()) <= {-1.0, 0.0, 1.0} and np.count_nonzero(net) > 20
+    assert abs(net.sum()) <= 1 and rows["fixed-time"]["left_out_reversal"] == 0
     unsigned = estimators.estimate_edges(["period"], res.pulses.head, cap.n, 10, 1.0)["period"]
     assert len(unsigned) > 0 and unsigned.speed.min() > 0
 

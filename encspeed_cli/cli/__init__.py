@@ -20,7 +20,7 @@ from encspeed_cli.errors import InputError
 from encspeed_cli.estimators import METHODS
 from encspeed_cli.io import names as format_names
 from encspeed_cli.io import writable_extensions
-from encspeed_cli.modes import QUADRATURE_MODES, ZERO_SPEED_MODES
+from encspeed_cli.modes import ZERO_SPEED_MODES
 from encspeed_cli.report import FIGURE_FORMATS, REPORT_FORMATS, ROWS_FORMATS, SERIES_FORMATS
 
 
@@ -44,11 +44,6 @@ def cli():
 @METHOD
 @capture_options
 @options(
-    click.option("--quadrature", type=click.Choice(list(QUADRATURE_MODES)), default=None,
-                 help="Decode quadrature channels A and B; speeds signed by direction."),
-    click.option("--channel-a", help="Quadrature channel A (default: found by name)."),
-    click.option("--channel-b", help="Quadrature channel B (default: found by name)."),
-    click.option("--channel-z", help="Index channel Z: steps counted per revolution."),
     click.option("--zero-speed", type=click.Choice(ZERO_SPEED_MODES), default="honest",
                  show_default=True, help="honest: an estimate decays while no pulse comes; "
                                          "strict: the paper's estimators as they are."),
@@ -67,21 +62,27 @@ def cli():
                  help="Speed units of the table (JSON and CSV are always rev/s)."),
     click.option("--segments", type=click.Choice(["auto"]), default=None,
                  help="Also estimate on every plateau (steady stretch) of the capture."),
+    click.option("--position", type=click.Path(),
+                 help="With --quadrature or --step-dir: write the position at every dt tick "
+                      "(.csv)."),
     click.option("--series", type=click.Path(),
                  help=f"Write every estimate ({extension_list(SERIES_FORMATS)})."))
 @output_options(output=f"Write the report here ({extension_list(REPORT_FORMATS)}).",
                 plot=f"Draw estimates against time ({extension_list(FIGURE_FORMATS)}).")
-def estimate(capture, conditioning, rate, units, fmt, output, force, series, plot, **settings):
+def estimate(capture, conditioning, rate, units, fmt, output, force, series, plot, position,
+             **settings):
     """Estimate the speed in CAPTURE with every asked method, and their errors."""
     from encspeed_cli import analysis, report
     from encspeed_cli.report import outputs
 
     settings = analysis.Settings(**settings, **conditioning)
     fmt = outputs.report_format(fmt, output)
-    report.check_outputs(report=output, series=series, figure=plot, force=force)
-    result = analysis.estimate_capture(capture, settings, keep=bool(series or plot), **rate)
+    report.check_outputs(report=output, series=series, figure=plot, force=force,
+                         position=position)
+    result = analysis.estimate_capture(capture, settings, keep=bool(series or plot), **rate,
+                                       position=bool(position))
     say_written(outputs.estimate_outputs(result, fmt, units, output, series, plot, echo_text,
-                                         say))
+                                         say, position))
 
 
 @cli.command(short_help="Simulate a DAQ capture of an encoder, with its true speed.")
@@ -124,6 +125,9 @@ def estimate(capture, conditioning, rate, units, fmt, output, force, series, plo
                  show_default=True, help="Format of the files of a --voltages folder."),
     click.option("--quadrature", is_flag=True,
                  help="Channels A, B and Z of a quadrature encoder (the shaft may reverse)."),
+    click.option("--bounce", is_flag=True,
+                 help="With --quadrature: contact bounce, bursts of 20-200 us pulses after "
+                      "every switch of A and B (a mechanical encoder)."),
     click.option("--force", is_flag=True, help="Replace existing files."))
 def simulate(output, mat_version, **model):
     """Simulate a DAQ capture of an encoder on a DC motor, with its true speed."""

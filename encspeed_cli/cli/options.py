@@ -14,7 +14,7 @@ import click
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators import METHODS
-from encspeed_cli.modes import EDGE_MODES
+from encspeed_cli.modes import EDGE_MODES, QUADRATURE_MODES
 from encspeed_cli.units import SPEED_UNITS
 
 #: Library messages may begin with one of these argument names; the CLI says its flag.
@@ -154,7 +154,18 @@ def options(*decorators):
 
 #: The conditioning options every command that reads a capture shares: Settings fields.
 CONDITIONING = ("channel", "threshold", "hysteresis", "edge", "min_pulse", "subsample",
-                "repair_missing")
+                "repair_missing", "quadrature", "channel_a", "channel_b", "channel_z",
+                "step_dir", "dir_invert")
+
+
+def _pair(ctx, param, value):
+    """``--step-dir STEP,DIR``: two channels, by name or index."""
+    if value is None:
+        return None
+    parts = [p.strip() for p in value.split(",")]
+    if len(parts) != 2 or not all(parts):
+        raise click.BadParameter(f"{value!r}: give two channels, STEP,DIR (names or indices)")
+    return tuple(parts)
 
 
 def capture_options(f):
@@ -180,7 +191,16 @@ def capture_options(f):
         click.option("--subsample", is_flag=True,
                      help="Interpolate edge times between samples (period and mt)."),
         click.option("--repair-missing", is_flag=True,
-                     help="Put suspected missed pulses back before estimating."))
+                     help="Put suspected missed pulses back before estimating."),
+        click.option("--quadrature", type=click.Choice(list(QUADRATURE_MODES)), default=None,
+                     help="Decode quadrature channels A and B; speeds signed by direction."),
+        click.option("--channel-a", help="Quadrature channel A (default: found by name)."),
+        click.option("--channel-b", help="Quadrature channel B (default: found by name)."),
+        click.option("--channel-z", help="Index channel Z: steps counted per revolution."),
+        click.option("--step-dir", callback=_pair, default=None,
+                     help="STEP,DIR channels of a stepper drive (names or indices): a step "
+                          "at each rising STEP edge, signed by DIR."),
+        click.option("--dir-invert", is_flag=True, help="With --step-dir: DIR low is forward."))
     @functools.wraps(f)
     def command(**kw):
         conditioning = {name: kw.pop(name) for name in CONDITIONING}

@@ -21,24 +21,29 @@ class Bank:
         Limit speed, rev/s.
     keep : bool
         Keep every estimate (for series and plots); otherwise only the statistics.
-    signer : callable, optional
-        Applied to every chunk of estimates before it is counted (quadrature: signs them by
-        direction and leaves out those spanning a reversal).
+    direction : Direction, optional
+        Signed events (quadrature, step/direction): ``direction.signs_of(edges)`` gives the
+        direction of each edge fed, which the up/down counters (a family with ``SIGNED``:
+        fixed-time) count; ``direction.sign(estimates)`` signs every other method's
+        estimates by their run and leaves out those spanning a reversal.
     honest : bool
         Honest zero speed (:mod:`~encspeed_cli.estimators.decay`) for every method whose row
         says it decays; ``min_speed`` (rev/s) is where a decaying estimate becomes 0.
     observe : callable, optional
         ``observe(method)`` makes an object whose ``add(estimates)`` sees every chunk of that
-        method's estimates as they are counted (the errors against a moving reference).
+        method's measured estimates (not the decay bounds of honest zero speed) as they are
+        counted (the errors against a moving reference).
     """
 
-    def __init__(self, methods, D: int, omega_lim: float, keep: bool = True, signer=None,
+    def __init__(self, methods, D: int, omega_lim: float, keep: bool = True, direction=None,
                  honest: bool = False, min_speed: float | None = None, observe=None):
         rows = [method(m) for m in methods]
-        self.signer = signer
+        self.direction = direction
         self.decay = {m.name: Decay(m.name, D, omega_lim, min_speed) for m in rows
                       if honest and m.decays}
         self.methods = [m.name for m in rows]
+        #: Estimates left out because their measurement spans a reversal, per method.
+        self.left_out = {m: 0 for m in self.methods} if direction is not None else {}
         families = dict.fromkeys(m.family for m in TABLE if m.name in self.methods)
         self.families = [family(D, omega_lim) for family in families]
         self.stats = {m: Accumulator() for m in self.methods}
@@ -48,18 +53,26 @@ class Bank:
     def feed(self, edges: np.ndarray, upto: int, fine=None) -> None:
         """Edges (int64 samples, increasing) of the samples before ``upto`` not fed before,
         and optionally their sub-sample times (float64 samples), which period and mt use."""
+        signs = self.direction.signs_of(edges) if self.direction is not None else None
         for family in self.families:
-            for name, parts in family.feed(edges, upto, fine).items():
+            signed = signs is not None and getattr(family, "SIGNED", False)
+            out = family.feed(edges, upto, fine, signs) if signed else \
+                family.feed(edges, upto, fine)
+            for name, parts in out.items():
                 if name not in self.stats:
                     continue
-                if self.signer is not None:
-                    parts = [self.signer(part) for part in parts]
+                if signs is not None and not signed:
+                    signed_parts = [self.direction.sign(part) for part in parts]
+                    self.left_out[name] += sum(len(a) - len(b)
+                                               for a, b in zip(parts, signed_parts))
+                    parts = signed_parts
+                for part in parts:  # measured estimates only: a decay is a bound
+                    for observer in self.observers.get(name, ()):
+                        observer.add(part)
                 if name in self.decay:
                     parts = self.decay[name](parts, edges, upto)
                 for part in parts:
                     self.stats[name].add(part.speed, part.time, part.start)
-                    for observer in self.observers.get(name, ()):
-                        observer.add(part)
                     if self.parts is not None:
                         self.parts[name].append(part)
 

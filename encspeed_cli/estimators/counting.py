@@ -26,17 +26,27 @@ class FixedTime:
     -----
     The first window starts at the capture start, so it is warm-up and left out. A window
     without a pulse is an estimate of 0. Paper bound: ``1/n`` above omega_lim.
+
+    With signed edges (``signs``: quadrature, step/direction) it is an up/down counter, as a
+    hardware M method is: each window counts its net signed edges, whatever reversals it
+    holds (``nep`` stays the edges counted, ``net`` is the signed sum).
     """
 
+    #: It counts signed edges itself (the Bank gives it their signs).
+    SIGNED = True
 
     def __init__(self, D: int, omega_lim: float):
         self.D, self.omega_lim = D, omega_lim
         self.pending = EMPTY
+        self.pending_signs = None
         self.next_window = 0
 
-    def feed(self, edges: np.ndarray, upto: int, fine=None) -> dict:
+    def feed(self, edges: np.ndarray, upto: int, fine=None, signs=None) -> dict:
         D = self.D
         pending = np.concatenate([self.pending, edges]) if self.pending.size else edges
+        if signs is not None:
+            signs = np.concatenate([self.pending_signs, signs]) \
+                if self.pending_signs is not None else signs
         done = (upto - 1) // D  # windows j < done end at (j+1)D <= upto - 1: known
         out = []
         if done > self.next_window:
@@ -44,12 +54,23 @@ class FixedTime:
             counts = np.bincount(pending // D - first, minlength=done - first)[: done - first]
             j = np.arange(first, done, dtype=np.int64)
             keep = j >= 1
-            out.append(Estimates("fixed-time", (j[keep] + 1) * D,
-                                 counts[keep].astype(np.float64) * self.omega_lim,
-                                 {"nep": counts[keep]}, j[keep] * D - 1))
-            pending = pending[pending >= done * D]
+            extra = {}
+            if signs is None:
+                value = counts[keep].astype(np.float64)
+            else:
+                net = np.bincount(pending // D - first, weights=signs,
+                                  minlength=done - first)[: done - first]
+                value = net[keep]
+                extra = {"net": net[keep].astype(np.int64)}
+            out.append(Estimates("fixed-time", (j[keep] + 1) * D, value * self.omega_lim,
+                                 {"nep": counts[keep], **extra}, j[keep] * D - 1))
+            later = pending >= done * D
+            pending = pending[later]
+            if signs is not None:
+                signs = signs[later]
             self.next_window = done
         self.pending = pending
+        self.pending_signs = signs
         return {"fixed-time": out}
 
 

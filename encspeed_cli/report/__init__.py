@@ -23,6 +23,8 @@ from encspeed_cli.files import check_writable, extension, kind_for
 REPORT_FORMATS = {".json": "json", ".csv": "csv", ".txt": "table"}
 #: Every estimate of ``estimate --series``.
 SERIES_FORMATS = {".csv": "csv", ".h5": "hdf5", ".hdf5": "hdf5"}
+#: A signed run's position at every dt tick.
+POSITION_FORMATS = {".csv": "csv"}
 #: The rows of a sweep.
 ROWS_FORMATS = {".csv": "csv", ".json": "json", ".h5": "hdf5", ".hdf5": "hdf5"}
 #: Figures (matplotlib writes them).
@@ -31,7 +33,7 @@ FIGURE_FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 
 def check_outputs(report: str | None = None, series: str | None = None,
                   rows: str | None = None, figure: str | None = None, force: bool = False,
-                  replace: tuple = ()) -> None:
+                  replace: tuple = (), position: str | None = None) -> None:
     """Check every output path before any work, so a refusal changes nothing.
 
     Parameters
@@ -44,12 +46,13 @@ def check_outputs(report: str | None = None, series: str | None = None,
         Paths that may exist whatever ``force`` says (a sweep's rows with ``resume``).
     """
     for path, kinds in ((report, REPORT_FORMATS), (series, SERIES_FORMATS),
-                        (rows, ROWS_FORMATS)):
+                        (rows, ROWS_FORMATS), (position, POSITION_FORMATS)):
         if path:
             kind_for(path, kinds)
     if figure:
         check_figure_path(figure)
-    check_writable([p for p in (report, series, rows, figure) if p and p not in replace], force)
+    check_writable([p for p in (report, series, rows, figure, position)
+                    if p and p not in replace], force)
 
 
 def check_figure_path(path: str) -> None:

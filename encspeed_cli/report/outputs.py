@@ -33,7 +33,7 @@ def emit_text(text: str, output: str | None, echo=_stdout) -> list[str]:
 
 
 def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plot=None,
-                     echo=_stdout, say=_stderr) -> list[str]:
+                     echo=_stdout, say=_stderr, position=None) -> list[str]:
     """Everything ``encspeed estimate`` writes for one result.
 
     Parameters
@@ -42,8 +42,8 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
     fmt : {"table", "csv", "json"}
     units : {"rev/s", "rpm", "rad/s"}
         Of the table and the figure.
-    output, series, plot : str, optional
-        Paths of the report, every estimate and the figure.
+    output, series, plot, position : str, optional
+        Paths of the report, every estimate, the figure and the position log.
     echo : callable
         Prints a report given as text when there is no ``output``.
     say : callable
@@ -69,6 +69,13 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
 
         write_series(series, result.series(), result.capture.fs, result.capture.start_s)
         written.append(series)
+    if position:
+        from encspeed_cli.report.rows import write_position
+
+        ticks, counts = result.pulses.position
+        write_position(position, ticks, counts, result.capture.fs,
+                       result.settings.edge_angle, result.capture.start_s)
+        written.append(position)
     if plot:
         from encspeed_cli.report.speed_figure import estimate_figure
 

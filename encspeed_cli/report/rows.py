@@ -160,3 +160,13 @@ def write_series(path: str, estimates: dict, fs: float, origin_s: float = 0.0) -
             if len(est):
                 np.savetxt(f, np.column_stack([origin_s + est.time / fs, est.speed]),
                            fmt=f"{name},%.10g,%.17g")
+
+
+def write_position(path: str, ticks: np.ndarray, counts: np.ndarray, fs: float,
+                   angle: float, origin_s: float = 0.0) -> None:
+    """A signed run's position at every dt tick as CSV: ``time_s,position_counts,position_rev``
+    (counts: the run's events, x4/x2/x1 quadrature events or steps; ``angle`` rev each)."""
+    with atomic_output(path, mode="w") as f:
+        f.write("time_s,position_counts,position_rev\n")
+        for t, c in zip((origin_s + ticks / fs).tolist(), counts.tolist()):
+            f.write(f"{t:.10g},{c},{c * angle:.12g}\n")

@@ -102,8 +102,15 @@ def _estimate_header(result, doc, units) -> list[str]:
                          "own interval" if result.reference.moving else
                          "; errors against one constant reference mean little here"))
     lines.append(quality_line(doc["quality"]) if doc["quality"] else
-                 quadrature_line(doc["quadrature"]))
-    stops = stops_line((doc["quality"] or doc["quadrature"] or {}).get("stops"))
+                 quadrature_line(doc["quadrature"]) if doc["quadrature"] else
+                 step_dir_line(doc["step_dir"]))
+    left = {r["method"]: r["left_out_reversal"] for r in doc["estimates"]
+            if r.get("left_out_reversal")}
+    if left:
+        lines.append("reversal left out (the measurement spans a reversal): "
+                     + ", ".join(f"{m} {c}" for m, c in left.items()))
+    stops = stops_line((doc["quality"] or doc["quadrature"] or doc.get("step_dir") or {})
+                       .get("stops"))
     if stops:
         lines.append(stops)
     return lines + [f"warning  {w}" for w in doc["warnings"]]
@@ -119,6 +126,14 @@ def quadrature_line(q: dict) -> str:
         line += (f"; index: {index['revolutions']} revolutions, {index['bad_revolutions']} not "
                  f"{index['expected_steps']} steps")
     return line
+
+
+def step_dir_line(q: dict) -> str:
+    """One line of a step/direction decode: steps each way, reversals, net position."""
+    return (f"step/dir {q['channels'][0]} / {q['channels'][1]}"
+            + (" (DIR low is forward)" if q["dir_invert"] else "")
+            + f": {q['steps_forward']} forward, {q['steps_backward']} backward, "
+              f"{q['reversals']} reversals, position {q['position_steps']:+d} steps")
 
 
 def stops_line(stops: dict | None) -> str | None:
