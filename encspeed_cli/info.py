@@ -34,28 +34,75 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
     start, stop : float, optional
         A time window, s.
     **conditioning
-        :class:`Settings` fields: ``channel``, ``threshold``, ``hysteresis``, ``edge``,
-        ``min_pulse``, ...
+        :class:`Settings` fields: ``channel``, ``min_pulse``, ``quadrature``, ``step_dir``...
 
     Returns
     -------
     Description
+        Never refused for a readable file: when no channel can be analysed, ``json["error"]``
+        says why and the channels are still listed.
     """
+    from encspeed_cli.errors import InputError
+    from encspeed_cli.probes import pairs, survey
+
     capture = open_capture(source, fs, ts, start, stop)
     settings = Settings(pul=pul or 1, dt=1.0, reference="mt", **conditioning)
-    pulses, _, _, _ = scan_capture(capture, settings, [])
-    chosen = capture.channel(pulses.channel)
-    rate = mt_whole(pulses.count, pulses.first, pulses.last, capture.fs, 1.0)  # edges per s
+    looks = survey(capture)
+    try:
+        pulses, _, _, _ = scan_capture(capture, settings, [])
+        error = None
+    except InputError as exc:  # a readable file is still described: its channels, and why
+        pulses, error = None, str(exc)
     doc = {
         "schema": "encspeed.info/1", "capture": capture.path, "fs_hz": capture.fs,
         "fs_source": capture.fs_source, "duration_s": capture.n / capture.fs,
-        "window": window_block(capture),
-        "samples": capture.n,
-        "channels": [{"name": c.name, "dtype": str(c.raw.dtype), "gain": c.gain,
-                      "offset": c.offset, "samples": int(c.raw.size)} for c in capture.channels],
+        "window": window_block(capture), "samples": capture.n,
+        "channels": [_channel_row(c, lk) for c, lk in zip(capture.channels, looks)],
+        "sampled": _sampled(capture), "pairs": pairs(capture, looks),
+        "chosen_because": _because(capture, settings, looks), "error": error, "pul": pul}
+    if pulses is None:
+        doc.update(channel=None, conditioning=None, edges=None, edge_rate_hz=None,
+                   quality=None, speed_rev_s=None)
+        return Description(doc, capture, None, None)
+    rate = mt_whole(pulses.count, pulses.first, pulses.last, capture.fs, 1.0)  # edges per s
+    doc.update({
         "channel": pulses.channel, "conditioning": conditioning_block(pulses, settings),
-        "edges": pulses.count, "edge_rate_hz": rate, "pul": pul,
-        "quality": {k: v for k, v in pulses.quality.items() if pul or k != "pitch_error"},
+        "edges": pulses.count, "edge_rate_hz": rate,
+        "quality": {k: v for k, v in pulses.quality.items() if pul or k != "pitch_error"}
+        or None,
         "speed_rev_s": rate / (pul * pulses.edges_per_pulse) if pul else None,
-    }
-    return Description(doc, capture, chosen, pulses)
+    })
+    doc.update({k: v for k, v in (("quadrature", pulses.quadrature),
+                                  ("step_dir", pulses.step_dir)) if v is not None})
+    first = (pulses.quadrature or pulses.step_dir or {}).get("channels", [pulses.channel])[0]
+    return Description(doc, capture, capture.channel(first), pulses)
+
+
+def _channel_row(c, lk) -> dict:
+    """One channel of the ``channels`` list: its data, and how its sampled blocks look."""
+    return {"name": c.name, "dtype": str(c.raw.dtype), "gain": c.gain, "offset": c.offset,
+            "samples": int(c.raw.size), "switches_sampled": lk.switches,
+            "rising_per_s": lk.rising_per_s, "duty": lk.duty, "pulse_like": lk.pulse_like}
+
+
+def _sampled(capture: Capture) -> dict:
+    """How the channel columns were measured: the blocks read."""
+    from encspeed_cli.probes import _blocks
+
+    spans = _blocks(capture.n)
+    return {"blocks": len(spans), "samples": int(sum(b - a for a, b in spans))}
+
+
+def _because(capture: Capture, settings: Settings, looks) -> str:
+    """Why the channel analysed is that one."""
+    if settings.quadrature:
+        return "quadrature pair (channel_a=, channel_b=, else found by name or pulses)"
+    if settings.step_dir:
+        return "step/direction pair given"
+    if settings.channel is not None:
+        return "given"
+    if len(looks) == 1:
+        return "the only channel"
+    pulse_like = sum(lk.pulse_like for lk in looks)
+    return (f"the most pulse-like of the {pulse_like} of {len(looks)} channels with pulses, "
+            f"over blocks spread over the capture (near its levels, regular, busy)")

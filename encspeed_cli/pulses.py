@@ -21,7 +21,6 @@ from encspeed_cli.levels import measure_levels
 from encspeed_cli.modes import EDGE_MODES, EDGES_PER_PULSE
 
 #: Samples from the start that decide which channel is the most pulse-like.
-LIKENESS_SAMPLES = 1 << 20
 #: Edges kept in :attr:`Pulses.head` for figures.
 HEAD = 64
 
@@ -266,30 +265,33 @@ class Decimator:
         return edges[skip::self.k], None if fine is None else fine[skip::self.k]
 
 
-def pulse_likeness(channel: Channel) -> tuple[float, int]:
-    """How much the start of a channel looks like a pulse train: (fraction of samples near a
-    level, switches), over its first ``LIKENESS_SAMPLES`` samples."""
-    raw = np.asarray(channel.raw[:LIKENESS_SAMPLES])
-    if raw.dtype.kind == "f" and not np.isfinite(raw).all():
-        return 0.0, 0
-    levels = measure_levels(raw)
-    low, high = levels.low, levels.high
-    swing = high - low
-    if not swing > 0:
-        return 0.0, 0
-    x = raw[:: max(1, raw.size // 200_000)]
-    near = (np.abs(x - low) < 0.2 * swing) | (np.abs(x - high) < 0.2 * swing)
-    mid = 0.5 * (low + high)
-    index, _ = transitions(raw, mid - 0.05 * swing, mid + 0.05 * swing, bool(raw[0] > mid))
-    return (float(near.mean()) if index.size >= 2 else 0.0), int(index.size)
+def pulse_likeness(channel: Channel, fs: float = 1.0) -> tuple:
+    """How much a channel looks like a pulse train, over blocks spread over the whole of it
+    (:func:`~encspeed_cli.probes.look`): a key to rank channels by."""
+    from encspeed_cli.probes import look
+
+    return look(channel, fs).score()
 
 
 def choose_channel(capture: Capture, key: str | int | None = None) -> Channel:
-    """The channel named by ``key``, else the only one, else the most pulse-like one."""
+    """The channel named by ``key``, else the only one, else the most pulse-like one over
+    blocks spread over the capture (never a constant or nearly constant one).
+
+    Raises
+    ------
+    InputError
+        Several channels and none of them pulse-like.
+    """
+    from encspeed_cli.probes import best, survey
+
     if key is not None:
         return capture.channel(key)
     if len(capture.channels) == 1:
         return capture.channels[0]
-    scored = [(pulse_likeness(c), i) for i, c in enumerate(capture.channels)]
-    _, best = max(scored)
-    return capture.channels[best]
+    looks = survey(capture)
+    chosen = best(looks)
+    if chosen is None:
+        raise InputError(f"{capture.path}: none of its {len(looks)} channels "
+                         f"({', '.join(c.name for c in looks)}) has pulses in blocks spread "
+                         f"over the capture: give channel=NAME")
+    return capture.channels[chosen]

@@ -22,7 +22,7 @@ LAYERS = {
     "capture": 1,
     "io": 2,
     "levels": 3, "comparator": 3, "estimators": 3,
-    "pulses": 4, "quality": 4, "direction": 4,
+    "pulses": 4, "quality": 4, "direction": 4, "probes": 4,
     "quadrature": 5, "stepdir": 5,
     "bounds": 6, "profiles": 6, "settings": 6, "reference": 6, "moving": 6,
     "analysis": 7, "simulate": 7, "accel": 7, "info": 7, "segments": 7, "caveats": 6,

@@ -112,6 +112,11 @@ def info_outputs(description, fmt: str, plot=None, span=None, echo=_stdout) -> l
         print_rich(info_table(description.json))
     if not plot:
         return []
+    if description.pulses is None:
+        from encspeed_cli.errors import InputError
+
+        raise InputError(f"{plot}: no trace to draw, no channel could be analysed "
+                         f"({description.json['error']})")
     from encspeed_cli.report.figures import trace_figure
 
     trace_figure(description.capture, description.channel, description.pulses, plot, span)

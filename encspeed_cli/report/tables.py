@@ -120,7 +120,8 @@ def quadrature_line(q: dict) -> str:
     """One line of a quadrature decode: events each way, reversals, invalid transitions."""
     line = (f"quadrature {q['mode']} on {' '.join(q['channels'])}: {q['events_forward']} forward, "
             f"{q['events_backward']} backward, {q['reversals']} reversals, "
-            f"{q['invalid_transitions']} invalid transitions")
+            f"{q['invalid_transitions']} invalid transitions, position {q['position_x4']:+d} x4 "
+            f"steps")
     index = q.get("index")
     if index:
         line += (f"; index: {index['revolutions']} revolutions, {index['bad_revolutions']} not "
@@ -167,30 +168,52 @@ def quality_line(q: dict) -> str:
 
 
 def info_table(doc: dict):
-    """A rich renderable for ``encspeed info``."""
-    ch = new_table(["channel", "dtype", "gain V", "offset V", "samples"], title="channels",
-                   justify="left")
+    """A rich renderable for ``encspeed info``: every channel as its sampled blocks show it,
+    the one analysed (marked *), the suggested pairs, and the analysed channel's figures."""
+    ch = new_table(["channel", "dtype", "gain V", "offset V", "samples", "rising/s", "duty"],
+                   title=f"channels (rising/s and duty over {doc['sampled']['blocks']} "
+                         f"block(s) spread over the capture)", justify="left")
+    chosen = _analysed(doc)
     for c in doc["channels"]:
-        ch.add_row(c["name"] + (" *" if c["name"] == doc["channel"] else ""), c["dtype"],
-                   f"{c['gain']:g}", f"{c['offset']:g}", str(c["samples"]))
+        ch.add_row(c["name"] + (" *" if c["name"] in chosen else ""), c["dtype"],
+                   f"{c['gain']:g}", f"{c['offset']:g}", str(c["samples"]),
+                   f"{c['rising_per_s']:.4g}" if c["pulse_like"] else "—",
+                   f"{c['duty'] * 100:.1f} %" if c["duty"] is not None else "constant")
+    lines = [f"capture   {doc['capture']}",
+             f"rate      {doc['fs_hz']:g} Hz ({doc['fs_source']}), {doc['duration_s']:g} s"
+             + _window(doc)]
+    lines += [f"pair      --{p['kind']} {','.join(p['channels'])}? {p['why']}"
+              if p["kind"] == "step-dir" else
+              f"pair      --quadrature x4 --channel-a {p['channels'][0]} --channel-b "
+              f"{p['channels'][1]}? {p['why']}" for p in doc["pairs"]]
+    if doc["error"]:
+        return stack(ch, "", *lines, f"analysed  none: {doc['error']}")
     c = doc["conditioning"]
-    lines = [
-        f"capture   {doc['capture']}",
-        f"rate      {doc['fs_hz']:g} Hz ({doc['fs_source']}), {doc['duration_s']:g} s"
-        + _window(doc),
-        f"channel   {doc['channel']} (* above)",
+    lines += [
+        f"channel   {doc['channel']} (* above): {doc['chosen_because']}",
         f"levels    {c['low_v']:.4g} V / {c['high_v']:.4g} V, threshold {c['threshold_v']:.4g} V, "
         f"hysteresis {c['hysteresis_v']:.4g} V",
         f"edges     {doc['edges']} {c['edge']}, glitches rejected {c['glitches_rejected']}",
         f"pulses    {doc['edge_rate_hz']:.6g} per s"
         + (f", about {doc['speed_rev_s']:.6g} rev/s at pul {doc['pul']}" if doc.get("pul") else
-           " (give --pul for rev/s)"),
-        quality_line(doc["quality"]).replace("quality  ", "quality   "),
-    ]
-    stops = stops_line(doc["quality"].get("stops"))
+           " (give --pul for rev/s)")]
+    block = doc.get("quadrature") or doc.get("step_dir")
+    if doc["quality"]:
+        lines.append(quality_line(doc["quality"]).replace("quality  ", "quality   "))
+    elif doc.get("quadrature"):
+        lines.append(quadrature_line(doc["quadrature"]))
+    elif doc.get("step_dir"):
+        lines.append(step_dir_line(doc["step_dir"]))
+    stops = stops_line((doc["quality"] or block or {}).get("stops"))
     if stops:
         lines.append(stops.replace("stops    ", "stops     "))
     return stack(ch, "", *lines)
+
+
+def _analysed(doc: dict) -> list[str]:
+    """The channel names analysed: one, or a pair's."""
+    block = doc.get("quadrature") or doc.get("step_dir")
+    return block["channels"] if block else [doc["channel"]]
 
 
 def sweep_summary(summary: list):

@@ -1,0 +1,166 @@
+"""What each channel of a capture looks like, from blocks spread over the whole capture
+(docs/method.md §7): how pulse-like it is, its rough pulse rate and duty, and which channels
+pair up as quadrature A/B or as a stepper drive's STEP/DIR.
+
+A logic analyser's file holds many probes, most of them idle at the start; so every channel is
+read in ``BLOCKS`` blocks spread evenly over the capture (a strided read: the formats read a
+block without decoding the rest), never only its beginning.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from encspeed_cli.capture import Capture, Channel
+from encspeed_cli.comparator import transitions
+from encspeed_cli.levels import measure_levels
+
+#: Blocks read per channel, and samples per block (at most; all of a short capture).
+BLOCKS, BLOCK_SAMPLES = 16, 1 << 16
+#: A channel is pulse-like when its sampled blocks hold at least this many switches.
+MIN_SWITCHES = 8
+#: Intervals between rising edges agree with the next when within this ratio (a pulse train).
+REGULAR_RATIO = 1.25
+
+
+@dataclass(frozen=True)
+class Look:
+    """One channel as its sampled blocks show it.
+
+    Attributes
+    ----------
+    name : str
+    switches : int
+        Comparator switches in the sampled blocks.
+    rising_per_s : float
+        Rising edges per second of the sampled blocks.
+    duty : float or None
+        High time over the sampled time (None: constant).
+    near : float
+        Fraction of the sampled points near one of the two levels (1 for logic data).
+    regular : float
+        Fraction of consecutive rising-edge intervals that agree within REGULAR_RATIO.
+    levels_seen : int
+        How many distinct levels the blocks start at (2: the line changed somewhere).
+    """
+
+    name: str
+    switches: int
+    rising_per_s: float
+    duty: float | None
+    near: float
+    regular: float
+    levels_seen: int
+
+    @property
+    def pulse_like(self) -> bool:
+        return self.switches >= MIN_SWITCHES and self.near > 0
+
+    def score(self) -> tuple:
+        """Ranks channels for the automatic choice: pulse-like first, then near-level,
+        regular and busy."""
+        return (self.pulse_like, round(self.near, 2), round(self.regular, 1), self.switches)
+
+
+def _blocks(n: int) -> list[tuple[int, int]]:
+    if n <= BLOCKS * BLOCK_SAMPLES:
+        return [(0, n)]
+    starts = np.linspace(0, n - BLOCK_SAMPLES, BLOCKS).astype(np.int64)
+    return [(int(a), int(a) + BLOCK_SAMPLES) for a in starts]
+
+
+def look(channel: Channel, fs: float) -> Look:
+    """How a channel looks over blocks spread over it (see the module)."""
+    spans = _blocks(len(channel.raw))
+    pieces = [np.asarray(channel.raw[a:b]) for a, b in spans]
+    joined = np.concatenate(pieces)
+    if joined.dtype.kind == "f" and not np.isfinite(joined).all():
+        return Look(channel.name, 0, 0.0, None, 0.0, 0.0, 1)
+    levels = measure_levels(joined)
+    low, high = float(levels.low), float(levels.high)
+    swing = high - low
+    mid = 0.5 * (low + high)
+    starts = {bool(p[0] > mid) for p in pieces if p.size} if swing > 0 else {False}
+    if not swing > 0:
+        return Look(channel.name, 0, 0.0, None, 0.0, 0.0, 1)
+    switches, rising, high_time, regular = 0, 0, 0, []
+    for p in pieces:
+        index, up = transitions(p, mid - 0.05 * swing, mid + 0.05 * swing, bool(p[0] > mid))
+        switches += int(index.size)
+        rising += int(np.count_nonzero(up))
+        high_time += int(np.count_nonzero(p > mid))
+        iv = np.diff(index[up]).astype(np.float64)
+        if iv.size >= 3:
+            regular.append(float(np.mean(np.abs(np.log(iv[1:] / iv[:-1]))
+                                         < np.log(REGULAR_RATIO))))
+    x = joined[:: max(1, joined.size // 200_000)]
+    near = (np.abs(x - low) < 0.2 * swing) | (np.abs(x - high) < 0.2 * swing)
+    seconds = joined.size / fs
+    return Look(channel.name, switches, rising / seconds, high_time / joined.size,
+                float(near.mean()) if switches >= 2 else 0.0,
+                float(np.median(regular)) if regular else 0.0, len(starts))
+
+
+def survey(capture: Capture) -> list[Look]:
+    """Every channel's :class:`Look`, in the capture's order."""
+    return [look(c, capture.fs) for c in capture.channels]
+
+
+def best(looks: list[Look]) -> int | None:
+    """The index of the most pulse-like channel, or None when none is pulse-like."""
+    ranked = sorted(range(len(looks)), key=lambda i: looks[i].score(), reverse=True)
+    return ranked[0] if ranked and looks[ranked[0]].pulse_like else None
+
+
+def pairs(capture: Capture, looks: list[Look]) -> list[dict]:
+    """Suggested pairs: ``{"kind": "step-dir", "channels": [STEP, DIR], "why"}`` for a
+    pulse-like channel beside one that switches rarely but is seen at both levels, and
+    ``{"kind": "quadrature", ...}`` for two pulse-like channels at the same rate whose rising
+    edges interleave one for one."""
+    out = []
+    for i, s in enumerate(looks):
+        if not s.pulse_like:
+            continue
+        for j in (i + 1, i - 1):
+            if 0 <= j < len(looks) and not looks[j].pulse_like and looks[j].levels_seen == 2 \
+                    and looks[j].switches <= max(2, s.switches // 100):
+                out.append({"kind": "step-dir", "channels": [s.name, looks[j].name],
+                            "why": f"{looks[j].name} switches rarely and is seen at both "
+                                   f"levels beside {s.name}'s pulses"})
+                break
+    for i, a in enumerate(looks):
+        for j in range(i + 1, len(looks)):
+            b = looks[j]
+            if a.pulse_like and b.pulse_like and a.rising_per_s > 0 and \
+                    abs(b.rising_per_s / a.rising_per_s - 1) < 0.2 and \
+                    _interleaved(capture.channels[i], capture.channels[j]):
+                out.append({"kind": "quadrature", "channels": [a.name, b.name],
+                            "why": "pulses at the same rate, one rising edge of each between "
+                                   "two of the other"})
+    return out
+
+
+def _interleaved(a: Channel, b: Channel) -> bool:
+    """Whether, in the blocks where both switch, the rising edges of A and B alternate
+    (A/B in quadrature phase) for at least 80 % of them."""
+    agree, total = 0, 0
+    for lo, hi in _blocks(len(a.raw)):
+        ra, rb = (_rises(np.asarray(ch.raw[lo:hi])) for ch in (a, b))
+        if ra.size < 3 or rb.size < 3:
+            continue
+        between = np.diff(np.searchsorted(rb, ra))  # B's rising edges between A's
+        agree += int(np.count_nonzero(between == 1))
+        total += int(between.size)
+    return total >= MIN_SWITCHES and agree >= 0.8 * total
+
+
+def _rises(x: np.ndarray) -> np.ndarray:
+    levels = measure_levels(x)
+    swing = float(levels.high - levels.low)
+    if not swing > 0:
+        return np.zeros(0, np.int64)
+    mid = 0.5 * float(levels.low + levels.high)
+    index, up = transitions(x, mid - 0.05 * swing, mid + 0.05 * swing, bool(x[0] > mid))
+    return index[up]
