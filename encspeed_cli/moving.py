@@ -11,6 +11,7 @@ or the ``.truth.json`` of a simulated capture) or from the capture's own edges
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 import re
@@ -150,9 +151,15 @@ def _truth_series(path: str) -> SpeedSeries:
 def _csv_series(path: str, units: str | None) -> SpeedSeries:
     try:
         with open(path, newline="", encoding="utf-8-sig") as f:
-            rows = [r for r in csv.reader(f) if r and not r[0].lstrip().startswith("#")]
+            text = f.read()
     except (OSError, UnicodeError) as exc:
         raise InputError(f"{path}: not a readable CSV file ({exc})") from None
+    if not text.strip():
+        raise InputError(f"{path}: an empty reference file")
+    first = next((line for line in text.splitlines() if line.strip()), "")
+    delimiter = next((d for d in (",", ";", "\t") if d in first), ",")  # Time;RPM, Time\tRPM
+    rows = [r for r in csv.reader(io.StringIO(text), delimiter=delimiter)
+            if r and not r[0].lstrip().startswith("#")]
     header = rows[0] if rows and not is_number(rows[0][0]) else None
     unit = units or (_unit_of(header[1]) if header and len(header) > 1 else None)
     if unit is None:
@@ -165,7 +172,7 @@ def _csv_series(path: str, units: str | None) -> SpeedSeries:
     if data.ndim != 2 or data.shape[0] < 2:
         raise InputError(f"{path}: fewer than two (time, speed) rows")
     if header:  # "Time (ms)", "t [us]": the time column's unit
-        m = re.search(r"[\[(]\s*(s|ms|us|µs|ns|min)\s*[\])]", header[0].lower())
+        m = re.search(r"(?:[\[(]\s*|_)(s|ms|us|µs|ns|min)\s*[\])]?$", header[0].strip().lower())
         data[:, 0] *= {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9,
                        "min": 60.0}[m.group(1)] if m else 1.0
 

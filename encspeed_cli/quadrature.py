@@ -79,29 +79,45 @@ class Decoder:
 
 
 class Index:
-    """The index channel: the x4 position at each Z rising edge, steps per revolution."""
+    """The index channel: the x4 position at each Z rising edge, and the direction the shaft
+    passed it in; steps per revolution.
+
+    Between two index pulses passed the same way the shaft turned one revolution, ``4 pul``
+    steps. Passed in opposite directions (it reversed in between) it came back: 0 steps, or
+    one, since Z rises at the opposite side of its window when passed backward.
+    """
 
     def __init__(self):
-        self.at = []
+        self.at, self.dirs = [], []
+        self.last_dir = 0
 
     def add(self, z_rises: np.ndarray, step_samples: np.ndarray, positions: np.ndarray,
             pos_before: int) -> None:
-        if z_rises.size == 0:
-            return
-        k = np.searchsorted(step_samples, z_rises, side="right") - 1
-        pos = np.where(k >= 0, positions[np.maximum(k, 0)], pos_before)
-        self.at.extend(pos.tolist())
+        steps = np.diff(np.concatenate([[pos_before], positions]))
+        moved = np.flatnonzero(steps)
+        if z_rises.size:
+            k = np.searchsorted(step_samples, z_rises, side="right") - 1
+            self.at.extend(np.where(k >= 0, positions[np.maximum(k, 0)], pos_before).tolist())
+            last = np.searchsorted(moved, np.maximum(k, -1), side="right") - 1  # last move <= k
+            dirs = np.where((k >= 0) & (last >= 0), np.sign(steps[moved[np.maximum(last, 0)]])
+                            if moved.size else 0, self.last_dir)
+            self.dirs.extend(np.where(dirs == 0, self.last_dir, dirs).astype(int).tolist())
+        if moved.size:
+            self.last_dir = int(np.sign(steps[moved[-1]]))
 
     def report(self, pul: int) -> dict | None:
         if len(self.at) < 2:
             return {"revolutions": 0, "expected_steps": 4 * pul, "bad_revolutions": 0,
-                    "steps_min": None, "steps_max": None, "lost_or_extra": []}
+                    "steps_min": None, "steps_max": None, "lost_or_extra": [],
+                    "reversed_between": 0}
         steps = np.abs(np.diff(self.at))
-        err = steps - 4 * pul
+        back = np.array(self.dirs[1:]) != np.array(self.dirs[:-1])  # reversed in between
+        err = np.where(back, np.where(steps <= 1, 0, steps), steps - 4 * pul)
         return {"revolutions": int(steps.size), "expected_steps": 4 * pul,
                 "bad_revolutions": int(np.count_nonzero(err)), "steps_min": int(steps.min()),
                 "steps_max": int(steps.max()),
-                "lost_or_extra": [[i, int(e)] for i, e in enumerate(err.tolist()) if e][:100]}
+                "lost_or_extra": [[i, int(e)] for i, e in enumerate(err.tolist()) if e][:100],
+                "reversed_between": int(np.count_nonzero(back))}
 
 
 _A = re.compile(r"(^|[^A-Za-z])([Xx]?A|ch_?a|enc_?a)$", re.I)

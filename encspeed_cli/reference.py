@@ -21,6 +21,9 @@ __all__ = ["MovingErrors", "Reference", "ReferencePlan", "SpeedSeries", "Steadin
 
 #: A capture is steady when its window means differ by at most this fraction of their mean.
 STEADY_SPREAD = 0.02
+#: A shorter window is used only when it holds this many edges on average: fewer, and its
+#: counting step alone (one edge in a handful) reads as a change of speed.
+SHORT_EDGES = 10
 #: The reference window when no reference_dt is given, s (the paper's 2 s).
 DEFAULT_REFERENCE_DT = 2.0
 
@@ -99,14 +102,17 @@ class Steadiness:
         """``steady``, ``spread_rel`` ((max - min) / mean of the reference windows' mean
         speeds), and for the shorter windows ``short_window_s`` and ``short_spread_rel``, their
         worst; a shorter window's spread may exceed 2 % by its counting step, 2 / edges."""
-        spreads = [_spread(c) for c in self.counts]
+        counts = [self.counts[0]] + [c for c in self.counts[1:] if c.mean() >= SHORT_EDGES]
+        spreads = [_spread(c) for c in counts]
         allowed = [STEADY_SPREAD] + [STEADY_SPREAD + (2.0 / c.min() if c.min() else 0.0)
-                                     for c in self.counts[1:]]
+                                     for c in counts[1:]]
+        sizes = [self.sizes[0]] + [s for s, c in zip(self.sizes[1:], self.counts[1:])
+                                   if c.mean() >= SHORT_EDGES]
         worst = max(range(1, len(spreads)), key=lambda i: spreads[i] - allowed[i], default=0)
         steady = all(sp <= ok for sp, ok in zip(spreads, allowed)) and not reversals
         return {"steady": bool(steady), "spread_rel": spreads[0], "window_s": self.W / fs,
                 "windows": int(self.counts[0].size),
-                "short_window_s": self.sizes[worst] / fs, "short_spread_rel": spreads[worst],
+                "short_window_s": sizes[worst] / fs, "short_spread_rel": spreads[worst],
                 "reversals": int(reversals)}
 
 
@@ -119,6 +125,16 @@ def unsteady_reason(steady: dict) -> str:
                 f"{steady['spread_rel'] * 100:.3g} %")
     return (f"its {steady['short_window_s']:g} s windows differ by "
             f"{steady['short_spread_rel'] * 100:.3g} %")
+
+
+def _mean_with_rest(series: SpeedSeries, pulses) -> float:
+    """A track's mean speed over the capture, rev/s: over its edges, and the time the shaft
+    stood at rest before the first and after the last (the stops block), at 0."""
+    stops = ((pulses.quality or pulses.quadrature or pulses.step_dir or {}).get("stops")
+             or {})
+    rest = (stops.get("before_first_s") or 0.0) + (stops.get("after_last_s") or 0.0)
+    moving = float(series.t[-1] - series.t[0])
+    return series.mean() * moving / (moving + rest) if rest else series.mean()
 
 
 def _spread(counts: np.ndarray) -> float:
@@ -201,7 +217,8 @@ class ReferencePlan:
             because = "given" if self.kind == "track" else (
                 f"the speed is not steady: {unsteady_reason(steady)}")
             series = self.track(pulses)
-            return Reference("track", None, series.mean(), because, series=series), steady
+            return Reference("track", None, _mean_with_rest(series, pulses), because,
+                             series=series), steady
         if self.kind == "mt":
             return Reference("mt-whole", None, self._mt_whole(pulses), "given"), steady
         stats = self.bank.stats["sync-harmonic"]

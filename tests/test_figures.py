@@ -82,3 +82,14 @@ def test_the_mouse_is_drawn_signed(drawn):
     (top, err) = drawn(result)
     assert top[2][0] < -1.5 and top[2][1] > 1.5  # both directions, nothing clipped
     assert result.reference.series.w.min() < -1
+
+
+def test_a_constant_reference_on_a_moving_capture_is_drawn_at_full_scale(drawn):
+    """tachorpm against --reference mt: the estimates' own full scale, the constant line,
+    and an error panel that says its errors are mostly the change of speed."""
+    path = os.path.join(ROOT, "tests", "data", "tachorpm", "test_input.csv")
+    result = estimate_capture(path, Settings(pul=1, dt=0.01, methods="period,mt",
+                                             reference="mt"))
+    (top, err) = drawn(result, "rpm")
+    assert top[2][0] <= 0 and top[2][1] > 2900  # 600 .. 3000 rpm, not around 1800
+    assert "one constant speed" in top[0] and "change of speed" in err[0]

@@ -180,3 +180,18 @@ def test_plateaus_of_a_quadrature_pair_are_signed(tmp_path):
     track = estimate_capture(path, Settings(pul=160, dt=0.01, quadrature="x4",
                                             reference="track", methods="mt"))
     assert track.reference.series.at(2.5) == pytest.approx(-6, rel=0.01)
+
+
+def test_the_index_passed_both_ways_is_not_a_bad_revolution(tmp_path):
+    """An ideal shaft swinging 0 +- 8 rev/s: every index pair passed in opposite directions
+    (it reversed in between) reads 0 or 1 steps and is not a bad revolution; the full turns
+    read 4 pul exactly."""
+    from encspeed_cli import simulate as sim
+
+    path = str(tmp_path / "swing.h5")
+    sim.write(path, sim.Model(profile="sine:0:8:0.5", duration_s=4.0, quadrature=True).ideal())
+    res = estimate_capture(path, Settings(pul=160, dt=1e-3, quadrature="x4", methods="mt",
+                                          reference="mt"))
+    index = res.pulses.quadrature["index"]
+    assert index["reversed_between"] == 3 and index["bad_revolutions"] == 0
+    assert index["steps_max"] == 640 and index["steps_min"] <= 1

@@ -199,3 +199,25 @@ def test_sweep_segments_rows_per_plateau_and_resume(tmp_path):
     assert r.returncode == 1 and "short.csv: no plateau" in r.stderr
     (row,) = read_rows(str(tmp_path / "two.json"))
     assert row["segment"] == 1 and row["segment_start_s"] < 0.1 and row["segment_end_s"] > 9.9
+
+
+def test_sweep_takes_quadrature_and_step_dir(tmp_path):
+    """sweep --quadrature on the two mouse recordings and --step-dir on the Smoothieware
+    file: one row per capture, dt, k and method, signed like estimate's."""
+    mouse = os.path.join(ROOT, "tests", "data", "sigrok", "avago_adns_2051")
+    out = tmp_path / "q.json"
+    r = encspeed("sweep", mouse, "--pul", 100, "--dt", "10ms,20ms", "--quadrature", "x4",
+                 "--method", "fixed-time,mt", "-o", out, "--jobs", "1")
+    assert r.returncode == 0, r.stderr
+    rows = read_rows(str(out))
+    assert len(rows) == 2 * 2 * 2 and {r["channel"] for r in rows} == {"XA+XB"}
+    assert all(r["reference_method"] == "track" for r in rows)  # reversing: the signed track
+    smoothie = os.path.join(ROOT, "tests", "data", "sigrok", "smoothieware", "smoothieware.sr")
+    out = tmp_path / "s.csv"
+    r = encspeed("sweep", smoothie, "--pul", 80, "--dt", "10ms", "--step-dir", "3,4",
+                 "--dir-invert", "--segments", "auto", "--method", "mt", "-o", out,
+                 "--jobs", "1")
+    assert r.returncode == 0, r.stderr
+    refs = [row["reference_rev_s"] for row in read_rows(str(out))]
+    assert refs[0] == pytest.approx(106.07, rel=0.005) and refs[1] == pytest.approx(-399.5,
+                                                                                  rel=0.005)

@@ -54,7 +54,8 @@ def cli():
                       "even when the speed is not steady)."),
     click.option("--reference", default=None, callback=_reference_value,
                  help="mt (whole-capture M/T), track (the capture's own speed against time), "
-                      "a .truth.json or (time, speed) CSV file, or a speed in rev/s. Default: "
+                      "a .truth.json or (time, speed) CSV file, or a speed in rev/s (whatever "
+                      "--units says). Default: "
                       "the reference run when the speed is steady, else track."),
     click.option("--reference-units", type=UNITS, default=None,
                  help="Speed unit of a CSV --reference whose header does not say."),

@@ -85,10 +85,14 @@ def _error_panel(ax, rows: list, dts, colors, lo: float, hi: float) -> None:
         if any(p is not None for p in paper):
             ax.plot(grid, [np.nan if p is None else p for p in paper], ":", color=colors[i],
                     lw=1.3)
-        w = [r["reference_rev_s"] for r in pts]
+        w = [abs(r["reference_rev_s"]) for r in pts]
         err = [max(r["max_abs_rel_error"], 1e-7) for r in pts]
         sampled = [r["bound_sampled_rel_error"] for r in pts]
-        ax.plot(w, err, "o", color=colors[i], ms=4.5, mfc="none", mew=1.2)
+        moving = [r.get("reference_method") in MOVING for r in pts]
+        for marker, which in (("o", False), ("x", True)):  # x: against a moving reference
+            ax.plot([x for x, m in zip(w, moving) if m == which],
+                    [e for e, m in zip(err, moving) if m == which], marker, color=colors[i],
+                    ms=4.5, mfc="none", mew=1.2, ls="none")
         ax.plot([x for x, b in zip(w, sampled) if b], [b for b in sampled if b], "_",
                 color=colors[i], ms=9, mew=1.5)
         values += err + [b for b in sampled if b]
@@ -105,12 +109,18 @@ def _error_panel(ax, rows: list, dts, colors, lo: float, hi: float) -> None:
     ax.grid(True, which="both", alpha=0.25)
 
 
+#: Reference methods of a capture whose speed moved: its row is an error against that, at
+#: its mean speed, which the constant-speed bounds do not describe.
+MOVING = ("track", "file")
+
+
 def _voltage_panel(ax, rows: list) -> None:
     ax.set_visible(True)
     seen = {(r["capture"], r.get("segment")): (r["voltage_v"], r["reference_rev_s"])
             for r in rows if r["voltage_v"] is not None}  # a point per capture or plateau
     v, w = zip(*sorted(seen.values()))
-    ax.plot(v, w, "o-", color="black", ms=4)
+    plateaus = any(segment is not None for _, segment in seen)  # several points per voltage
+    ax.plot(v, w, "o" if plateaus else "o-", color="black", ms=4)
     ax.set_xlabel("supply voltage (V)", fontsize=8)
     ax.set_ylabel("reference speed (rev/s)", fontsize=8)
     ax.set_title("speed against voltage", fontsize=10)
@@ -125,6 +135,8 @@ def _sweep_legend(dts, colors) -> list:
     return handles + [Line2D([], [], color="grey", ls=":", label="paper's bound"),
                       Line2D([], [], color="grey", marker="o", mfc="none", ls="none",
                              label="measured max |error|"),
+                      Line2D([], [], color="grey", marker="x", ls="none",
+                             label="not steady: against its track, at its mean speed"),
                       Line2D([], [], color="grey", marker="_", ms=9, mew=1.5, ls="none",
                              label="sampled bound at that speed")]
 

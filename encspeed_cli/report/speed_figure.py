@@ -33,8 +33,8 @@ def estimate_figure(result, path: str, units: str = "rev/s") -> None:
     reference's curve and the plateaus (``--segments``) shaded; bottom, each estimate's error
     against the reference's mean over its own interval, in %.
     """
-    if result.reference.moving:
-        _moving_figure(result, path, units)
+    if result.reference.moving or not result.steady.get("steady", True):
+        _moving_figure(result, path, units)  # a constant reference too, if the speed moves
     else:
         _steady_figure(result, path, units)
 
@@ -102,10 +102,14 @@ def _moving_figure(result, path: str, units: str) -> None:
     plt = _pyplot()
     fig, (top, err) = plt.subplots(2, 1, figsize=(10, 8), sharex=True,
                                    gridspec_kw={"height_ratios": [3, 2]})
+    from encspeed_cli.moving import SpeedSeries
+
     fs, ref, origin = result.capture.fs, result.reference, result.capture.start_s
-    series = ref.series
+    duration = result.capture.n / fs
+    series = ref.series if ref.moving else SpeedSeries(  # a constant reference, drawn as one
+        np.array([0.0, duration]), np.full(2, ref.speed_rev_s), ref.method)
     _shade(top, err, result, origin)
-    errors, banded = [], False
+    errors, banded = {}, False
     for i, (name, est) in enumerate(_drawn(result)):
         banded |= draw_series(top, origin + est.time / fs, to_unit(est.speed, units), f"C{i}",
                               name, rank=_rank(est.speed))
@@ -113,31 +117,57 @@ def _moving_figure(result, path: str, units: str) -> None:
         if scored is not None and scored[1].size:
             t_known, e = origin + scored[0], 100 * scored[1]
             draw_series(err, t_known, e, f"C{i}", name, dots=True, rank=_rank(e))
-            errors.append(np.abs(e))
+            errors[name] = np.abs(e)
     top.plot(origin + series.t, to_unit(series.w, units), color="black",
              lw=1.1, ls="--", label=f"reference ({ref.method}), mean "
              f"{to_unit(ref.speed_rev_s, units):.5g} {units}")
     if series.w.min() < 0 < series.w.max():
         top.axhline(0, color="grey", lw=0.8)
-    lo, hi = series.span
-    end = result.capture.n / fs
+    off = _speed_scale(top, series, units, result)
+    lo, hi = max(series.span[0], 0.0), min(series.span[1], duration)
+    greyed = lo > 0 or hi < duration
     for ax in (top, err):
-        ax.axvspan(origin, origin + max(lo, 0.0), color="grey", alpha=0.1, lw=0)
-        ax.axvspan(origin + min(hi, end), origin + end, color="grey", alpha=0.1, lw=0)
+        if lo > 0:
+            ax.axvspan(origin, origin + lo, color="grey", alpha=0.1, lw=0)
+        if hi < duration:
+            ax.axvspan(origin + hi, origin + duration, color="grey", alpha=0.1, lw=0)
         ax.grid(True, alpha=0.3)
     top.set_ylabel(f"speed ({units})")
     note = _error_scale(err, errors)
     err.axhline(0, color="black", lw=0.8)
     err.set_ylabel("error (%)")
     err.set_xlabel("time (s)")
-    err.set_title("the error of each estimate against the reference's mean over its own "
-                  "interval, at the time it is known" + note, fontsize=9)
+    err.set_title(("the error of each estimate against the reference's mean over its own "
+                   "interval, at the time it is known" if ref.moving else
+                   "the error of each estimate against one constant reference: for a speed "
+                   "that is not steady, mostly the change of speed") + note, fontsize=9)
+    notes = (["grey: not scored"] if greyed else []) + (["yellow: plateaus"]
+                                                         if result.segments else [])
     top.set_title(_title(result, units) + "\nthe speed is not steady: full scale, against the "
-                  f"reference's {ref.method} (grey: not scored"
-                  + ("; yellow: plateaus" if result.segments else "") + ")"
+                  f"reference's {ref.method}" + ("" if ref.moving else " (one constant speed)")
+                  + (f" ({'; '.join(notes)})" if notes else "")
+                  + (f"\noff scale: {', '.join(off)}" if off else "")
                   + (BANDS if banded else ""), fontsize=10)
     top.legend(loc="best", fontsize=7, ncol=2)
     save(fig, path)
+
+
+def _speed_scale(ax, series, units: str, result) -> list[str]:
+    """Full scale of the motion: the reference's range with 0 and a margin; the methods whose
+    estimates run off it (fixed-time's 0 / omega_lim at few pulses per dt)."""
+    w = to_unit(series.w, units)
+    if not result.reference.moving:  # one constant speed: the scale of the estimates
+        every = np.concatenate([to_unit(e.speed, units) for _, e in _drawn(result)] + [w])
+        w = np.percentile(every, [1, 99])
+    lo, hi = min(float(w.min()), 0.0), max(float(w.max()), 0.0)
+    pad = 0.15 * (hi - lo) or 1.0
+    ax.set_ylim(lo - pad, hi + pad)
+    off = []
+    for name, est in _drawn(result):
+        v = to_unit(est.speed, units)
+        if np.count_nonzero((v < lo - pad) | (v > hi + pad)) > 0.01 * v.size:
+            off.append(name)
+    return off
 
 
 def _shade(top, err, result, origin: float) -> None:
@@ -149,18 +179,24 @@ def _shade(top, err, result, origin: float) -> None:
             ax.axvspan(a, b, color="#f7e08a", alpha=0.35, lw=0, zorder=0)
 
 
-def _error_scale(ax, errors: list) -> str:
-    """Scale the error panel to the ERROR_PERCENTILE of |error|; the note says what is off it."""
+def _error_scale(ax, errors: dict) -> str:
+    """Scale the error panel to the ERROR_PERCENTILE of |error| of the methods that are not
+    far worse than the rest (a method whose own percentile is over four times the median of
+    theirs would flatten every other); the note says what is off scale and whose it is."""
     if not errors:
         return "\n(no estimate inside the reference's span)"
-    every = np.concatenate(errors)
-    limit = float(np.percentile(every, ERROR_PERCENTILE)) * 1.15 or 1.0
-    worst = float(every.max())
+    own = {m: float(np.percentile(e, ERROR_PERCENTILE)) for m, e in errors.items()}
+    typical = float(np.median(list(own.values())))
+    kept = [v for v in own.values() if v <= 4 * typical] or list(own.values())
+    limit = max(kept) * 1.15 or 1.0
     ax.set_ylim(-limit, limit)
-    if worst <= limit:
-        return ""
+    every = np.concatenate(list(errors.values()))
     beyond = int(np.count_nonzero(every > limit))
-    return f"\n{beyond} of {every.size} errors off scale, the largest {worst:.3g} %"
+    if not beyond:
+        return ""
+    whose = [m for m, e in errors.items() if np.count_nonzero(e > limit) > 0.05 * e.size]
+    return (f"\n{beyond} of {every.size} errors off scale, the largest {every.max():.3g} %"
+            + (f" (mostly {', '.join(whose)})" if whose else ""))
 
 
 def draw_series(ax, t, v, color, label, dots: bool = False, rank: float = 0.0) -> bool:
@@ -175,7 +211,7 @@ def draw_series(ax, t, v, color, label, dots: bool = False, rank: float = 0.0) -
             ax.step(t, v, where="post", lw=0.9, color=color, label=label, zorder=3)
         return False
     centre, lo, hi = envelope(t, v, COLUMNS)
-    ax.fill_between(centre, lo, hi, step="mid", color=color, alpha=0.55, lw=0.4,
+    ax.fill_between(centre, lo, hi, step="mid", color=color, alpha=0.4, lw=0.4,
                     edgecolor=color, label=label, zorder=2 + 1 / (1 + np.exp(-rank)))
     return True
 
