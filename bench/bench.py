@@ -8,7 +8,10 @@
 (c) whole-process time of `encspeed estimate --method all` and `encspeed --help` against
     `python -c "import numpy"`;
 (d) peak resident memory of `encspeed estimate` on a 1-hour capture (360 M samples);
-(e) a sweep of 43 captures with --jobs 1 against --jobs 2.
+(e) a sweep of 43 captures with --jobs 1 against --jobs 2;
+(f) a sweep of many small captures (600 of 2e4 samples) writing rows as CSV, JSON and HDF5
+    against the same sweep without -o: paired, interleaved runs (none, csv, json, h5, none,
+    ...), the ratio of medians, the worst format against the target.
 Medians of several runs. Writes bench/results.json and prints a table.
 """
 
@@ -30,8 +33,9 @@ PY = sys.executable
 ENCSPEED = [PY, "-m", "encspeed_cli"]
 REPEAT = int(os.environ.get("BENCH_REPEAT", "5"))
 HOUR_S = float(os.environ.get("BENCH_LONG_S", "3600"))
+SMALL = int(os.environ.get("BENCH_SMALL", "600"))
 TARGETS = {"a": ("<=", 3.0), "b": (">=", 100.0), "c": ("<=", 1.5), "d": ("<", 400.0),
-           "e": (">=", 1.7)}
+           "e": (">=", 1.7), "f": ("<=", 1.2)}
 
 
 def median_time(fn, repeat=REPEAT):
@@ -70,6 +74,42 @@ def make_data():
         print(f"making a {HOUR_S:g} s capture (once) ...", flush=True)
         run(*ENCSPEED, "simulate", "-o", long, "--voltage", "12", "--duration", f"{HOUR_S}s")
     return ten, sweep, long
+
+
+def make_small():
+    """SMALL captures of 0.2 s (2e4 samples) in one folder, made once."""
+    from encspeed_cli import simulate as sim
+
+    folder = os.path.join(DATA, f"small{SMALL}")
+    os.makedirs(folder, exist_ok=True)
+    for i in range(SMALL):
+        path = os.path.join(folder, f"c{i:05d}_{3 + i % 20}V.mat")
+        if not os.path.exists(path):
+            sim.write(path, sim.Model(profile="constant:5", duration_s=0.2, seed=i))
+    return folder
+
+
+def output_cost(folder):
+    """(f): the sweep of the small captures with and without -o, runs interleaved."""
+    import tempfile
+
+    base = [*ENCSPEED, "sweep", folder, "--pul", "160", "--dt", "1ms,10ms", "-k", "1,40",
+            "--jobs", "2"]
+    times = {k: [] for k in ("none", "csv", "json", "h5")}
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(max(1, REPEAT // 2)):
+            for kind in times:
+                out = [] if kind == "none" else ["-o", os.path.join(tmp, f"rows.{kind}"),
+                                                 "--force"]
+                t = time.perf_counter()
+                subprocess.run([*base, *out], stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)  # exit 1 would be a failed capture
+                times[kind].append(time.perf_counter() - t)
+    none = statistics.median(times["none"])
+    ratios = {k: statistics.median(v) / none for k, v in times.items() if k != "none"}
+    return {"captures": SMALL, "none_s": none, "ratios": ratios,
+            "spread_s": {k: max(v) - min(v) for k, v in times.items()},
+            "worst": max(ratios.values())}
 
 
 def plain_loop(x, lo, hi, D):
@@ -179,7 +219,8 @@ def main():
 
     ten, sweep_dir, long = make_data()
     results = {"machine": {"cpu": _cpu(), "cores": os.cpu_count(), "python": platform.python_version(),
-                           "numpy": np.__version__, "platform": platform.platform()},
+                           "numpy": np.__version__, "platform": platform.platform(),
+                           "load_1min": os.getloadavg()[0]},
                "repeat": REPEAT}
     settings = Settings(pul=160, dt=1e-3)
     n = read_capture(ten).n
@@ -239,9 +280,10 @@ def main():
                     "in_process_jobs1_s": i1, "in_process_jobs2_s": i2,
                     "in_process_speedup": i1 / i2}
 
+    results["f"] = output_cost(make_small())
     measured = {"a": results["a"]["ratio"], "b": results["b"]["speedup"],
                 "c": results["c"]["help_ratio"], "d": results["d"]["peak_rss_mb"],
-                "e": results["e"]["speedup"]}
+                "e": results["e"]["speedup"], "f": results["f"]["worst"]}
     results["targets"] = {}
     for key, (op, target) in TARGETS.items():
         ok = measured[key] <= target if op == "<=" else measured[key] >= target if op == ">=" \
@@ -275,8 +317,13 @@ def table(r):
          f"{r['e']['in_process_jobs1_s']:.2f} s vs {r['e']['in_process_jobs2_s']:.2f} s "
          f"({r['e']['in_process_speedup']:.2f}x)", t["e"]),
     ]
+    f = r["f"]
+    rows.append((f"(f) sweep of {f['captures']} small captures, with -o / without",
+                 f"{f['worst']:.2f}x", ", ".join(f"{k} {v:.2f}x" for k, v in f["ratios"].items())
+                 + f"; {f['none_s']:.2f} s without", t["f"]))
     m = r["machine"]
-    lines = [f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}",
+    lines = [f"machine: {m['cpu']}, {m['cores']} cores, load {m.get('load_1min', 0):.2f}, "
+             f"Python {m['python']}, numpy {m['numpy']}",
              "", "| measurement | result | detail | target |", "|---|---|---|---|"]
     for name, value, detail, target in rows:
         lines.append(f"| {name} | {value} | {detail} | {target['target']} "

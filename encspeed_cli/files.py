@@ -59,6 +59,19 @@ def write_json(path: str, doc, indent: int = 1, sort_keys: bool = False) -> None
     write_text(path, json.dumps(doc, indent=indent, sort_keys=sort_keys) + "\n")
 
 
+def append_record(path: str, text: str) -> None:
+    """Append ``text`` to ``path`` (created if missing) in one ``write`` call: a process
+    killed at any moment leaves the record whole or absent (a write to a regular file is not
+    interrupted by a signal), and what was there before is never touched."""
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        data = text.encode("utf-8")
+        while data:  # a regular file takes it all at once; a full disk would raise
+            data = data[os.write(fd, data):]
+    finally:
+        os.close(fd)
+
+
 def extension(path: str) -> str:
     """The lower-case extension of ``path``, with its dot (``""`` when none)."""
     return os.path.splitext(path)[1].lower()

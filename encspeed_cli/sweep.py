@@ -1,9 +1,10 @@
 """Sweeps: every capture of a folder x every dt x every k x every method, one row each.
 
 Each capture is read and conditioned once, its reference run once; then the estimators run
-for each (dt, k). Captures run in worker processes (``jobs``). After every finished capture
-the whole output is rewritten atomically, so a sweep killed at any moment leaves a readable
-file with every completed row, and ``resume`` skips the captures already in it.
+for each (dt, k). Captures run in worker processes (``jobs``). Every finished capture is
+recorded at a constant cost (appended to a CSV output, or to a JSON or HDF5 output's journal),
+so a sweep killed at any moment keeps every completed capture whole, and ``resume`` skips the
+captures already done; the output is written in order once, at the end.
 """
 
 from __future__ import annotations
@@ -191,11 +192,12 @@ def _ordered(rows: list, order, methods) -> list:
 def _resumed(output: str, captures, plan: Plan) -> dict:
     """The captures of ``output`` that have every row of the plan (with segments: every row
     of each of their plateaus, and rows of plateaus only): capture -> rows."""
-    from encspeed_cli.report.rows import read_rows
+    from encspeed_cli.report.rows import journal_path, read_journal, read_rows
 
     want = len(plan.dts) * len(plan.ks) * len(plan.methods)
-    done: dict = {}
-    for row in read_rows(output):
+    done: dict = {}  # a killed JSON or HDF5 sweep's journal holds every row it finished
+    for row in read_journal(output) if os.path.exists(journal_path(output)) else \
+            read_rows(output):
         if row["capture"] in captures and row["method"] in plan.methods and \
                 row["dt_s"] in plan.dts and row["k"] in plan.ks:
             done.setdefault(row["capture"], {}).setdefault(row.get("segment"), []).append(row)
@@ -215,7 +217,9 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
         From :func:`collect`.
     plan : Plan
     output : str, optional
-        Rows file (.csv, .json, .h5), rewritten atomically after every capture.
+        Rows file (.csv, .json, .h5): every finished capture is recorded at a constant cost
+        (:class:`~encspeed_cli.report.rows.RowsLog`), and the file is written in order at the
+        end.
     jobs : int or None
         Worker processes (1: in this process; None: one per core).
     resume : bool
@@ -223,25 +227,26 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
     progress : callable, optional
         Called as ``progress(path, ok)`` after each capture.
     """
-    from encspeed_cli.report.rows import write_rows
+    from encspeed_cli.report.rows import RowsLog, journal_path
 
     captures = list(collection.captures)
     result = SweepResult(skipped=list(collection.skipped))
-    complete = _resumed(output, captures, plan) if resume and output and \
-        os.path.exists(output) else {}
+    found = resume and output and (os.path.exists(output) or
+                                   os.path.exists(journal_path(output)))
+    complete = _resumed(output, captures, plan) if found else {}
     result.rows = [r for c in complete for r in complete[c]]
     result.resumed = len(complete)
     todo = [c for c in captures if c not in complete]
     jobs = jobs or os.cpu_count() or 1
+    log = RowsLog(output, _ordered(result.rows, captures, plan.methods)) if output else None
 
     def finish(path, rows, error):
         if error is None:
             result.rows.extend(rows)
-            result.rows = _ordered(result.rows, captures, plan.methods)
         else:
             result.failed.append((path, error))
-        if output and (result.rows or os.path.exists(output)):
-            write_rows(output, result.rows, result.failed, result.skipped)
+        if log is not None:  # a constant cost per capture, whatever the rows so far
+            log.add(rows or [], None if error is None else (path, error))
         if progress:
             progress(path, error is None)
 
@@ -253,8 +258,8 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
             for future in as_completed([pool.submit(_sweep_one, p, plan) for p in todo]):
                 finish(*future.result())
     result.rows = _ordered(result.rows, captures, plan.methods)
-    if output and not result.rows and not os.path.exists(output):
-        write_rows(output, result.rows, result.failed, result.skipped)
+    if log is not None:
+        log.close(result.rows, result.failed, result.skipped)
     return result
 
 

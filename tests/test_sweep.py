@@ -221,3 +221,46 @@ def test_sweep_takes_quadrature_and_step_dir(tmp_path):
     refs = [row["reference_rev_s"] for row in read_rows(str(out))]
     assert refs[0] == pytest.approx(106.07, rel=0.005) and refs[1] == pytest.approx(-399.5,
                                                                                   rel=0.005)
+
+
+def test_a_killed_json_sweep_keeps_its_journal_and_resumes_identically(tmp_path):
+    """JSON cannot be appended: a sweep records each capture in FILE.journal, one line each,
+    and writes the document at the end. SIGKILL it halfway: the journal holds whole captures
+    only, and --resume ends with the same document as one clean run, the journal gone."""
+    from encspeed_cli.report.rows import journal_path, read_journal
+
+    d = tmp_path / "caps"
+    assert encspeed("simulate", "-o", d, "--voltages", "3:24:3", "--duration",
+                    "3s").returncode == 0
+    args = [d, "--pul", 160, "--dt", "1ms,2ms,5ms", "-k", "1,40", "--method", "all",
+            "--jobs", 1]
+    clean = tmp_path / "clean.json"
+    assert encspeed("sweep", *args, "-o", clean).returncode == 0
+    assert not os.path.exists(journal_path(str(clean)))
+    out = tmp_path / "killed.json"
+    proc = subprocess.Popen([sys.executable, "-m", "encspeed_cli", "sweep", *map(str, args),
+                             "-o", str(out)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline and len(read_journal(str(out))) < 2 * 48:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    partial = read_journal(str(out))
+    assert 0 < len(partial) < 8 * 48 and len(partial) % 48 == 0  # whole captures only
+    r = encspeed("sweep", *args, "-o", out, "--resume")
+    assert r.returncode == 0 and "resumed" in r.stderr, r.stderr
+    assert json.loads(out.read_text()) == json.loads(clean.read_text())
+    assert not os.path.exists(journal_path(str(out)))
+
+
+def test_a_journal_left_by_a_killed_sweep_is_not_overwritten(folder, tmp_path):
+    out = tmp_path / "rows.json"
+    journal = tmp_path / "rows.json.journal"
+    journal.write_text('{"rows": []}\n')
+    r = encspeed("sweep", folder / "capture_4V.mat", "--pul", 160, "--dt", "1ms", "-o", out)
+    assert r.returncode == 2 and "--resume" in r.stderr and "--force" in r.stderr
+    assert journal.read_text() == '{"rows": []}\n' and not out.exists()
+    assert encspeed("sweep", folder / "capture_4V.mat", "--pul", 160, "--dt", "1ms", "-o", out,
+                    "--resume").returncode == 0
+    assert out.exists() and not journal.exists()

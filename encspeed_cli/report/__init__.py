@@ -16,6 +16,8 @@ list of output kinds by extension; the command line's help and refusals read the
 
 from __future__ import annotations
 
+import os
+
 from encspeed_cli.errors import InputError
 from encspeed_cli.files import check_writable, extension, kind_for
 
@@ -53,6 +55,9 @@ def check_outputs(report: str | None = None, series: str | None = None,
         check_figure_path(figure)
     check_writable([p for p in (report, series, rows, figure, position)
                     if p and p not in replace], force)
+    if rows and rows not in replace and not force and os.path.exists(rows + ".journal"):
+        raise InputError(f"{rows}.journal holds the rows of a sweep that did not finish: "
+                         f"resume it (resume=True), or start again (force=True)")
 
 
 def check_figure_path(path: str) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 
 import numpy as np
 
@@ -86,6 +87,75 @@ def write_rows(path: str, rows: list, failed=(), skipped=()) -> None:
             columns[name] = [str(v) for v in values] if name in _STRS else np.array(
                 [np.nan if v is None else v for v in values], dtype=np.float64)
         _write_h5_groups(path, SWEEP_SCHEMA, {"rows": columns})
+
+
+class RowsLog:
+    """A sweep's output while it runs, at a constant cost per finished capture.
+
+    CSV: the header (and any rows kept by a resume) first, then each capture's rows appended
+    in one write, so a killed sweep leaves a CSV of whole captures. JSON and HDF5 cannot be
+    appended safely: each capture's rows (or its failure) go, in one write, to a journal
+    beside the output (``FILE.journal``, a JSON object per line), which a killed sweep leaves
+    behind. :meth:`close` writes the output once, rows in order, and removes the journal;
+    ``--resume`` reads the journal when there is one, else the output.
+
+    Parameters
+    ----------
+    path : str
+        ``.csv``, ``.json``, ``.h5`` or ``.hdf5``.
+    rows : list of dict
+        Rows already finished (kept by a resume).
+    """
+
+    def __init__(self, path: str, rows: list):
+        from encspeed_cli.files import write_text
+
+        self.path, self.kind = path, kind_for(path, ROWS_FORMATS)
+        self.journal = journal_path(path)
+        self.captures = 0
+        if self.kind == "csv":
+            write_text(path, rows_csv(rows, SWEEP_FIELDS))
+        else:
+            write_text(self.journal, json.dumps({"rows": rows}) + "\n" if rows else "")
+
+    def add(self, rows: list, failed=None) -> None:
+        """One finished capture: its ``rows``, or its failure ``(capture, message)``."""
+        from encspeed_cli.files import append_record
+
+        self.captures += 1
+        if self.kind == "csv":
+            if rows:
+                append_record(self.path, rows_csv(rows, SWEEP_FIELDS).split("\n", 1)[1])
+            return
+        record = {"rows": rows} if failed is None else {"failed": list(failed)}
+        append_record(self.journal, json.dumps(record) + "\n")
+
+    def close(self, rows: list, failed=(), skipped=()) -> None:
+        """The finished output, rows in order, written once; the journal removed."""
+        write_rows(self.path, rows, failed, skipped)
+        if os.path.exists(self.journal):
+            os.remove(self.journal)
+
+
+def journal_path(path: str) -> str:
+    """The journal of a JSON or HDF5 sweep output (:class:`RowsLog`)."""
+    return path + ".journal"
+
+
+def read_journal(path: str) -> list[dict]:
+    """The rows in the journal of a sweep output (none when there is no journal); a last line
+    cut short by a kill is left out."""
+    journal = journal_path(path)
+    if not os.path.exists(journal):
+        return []
+    rows = []
+    with open(journal) as f:
+        for line in f:
+            try:
+                rows.extend(json.loads(line).get("rows", []))
+            except ValueError:
+                break
+    return rows
 
 
 def read_rows(path: str) -> list[dict]:
