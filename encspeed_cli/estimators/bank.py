@@ -6,7 +6,7 @@ import numpy as np
 
 from encspeed_cli.estimators import TABLE, method
 from encspeed_cli.estimators.base import Accumulator, Estimates
-from encspeed_cli.estimators.decay import Decay
+from encspeed_cli.estimators.decay import Decay, Overdue
 
 
 class Bank:
@@ -41,6 +41,7 @@ class Bank:
         self.direction = direction
         self.decay = {m.name: Decay(m.name, D, omega_lim, min_speed) for m in rows
                       if honest and m.decays}
+        self.overdue = Overdue(D)  # one decay scan per chunk for every method
         self.methods = [m.name for m in rows]
         #: Estimates left out because their measurement spans a reversal, per method.
         self.left_out = {m: 0 for m in self.methods} if direction is not None else {}
@@ -54,6 +55,7 @@ class Bank:
         """Edges (int64 samples, increasing) of the samples before ``upto`` not fed before,
         and optionally their sub-sample times (float64 samples), which period and mt use."""
         signs = self.direction.signs_of(edges) if self.direction is not None else None
+        late = self.overdue.ticks(edges, upto) if self.decay else None
         for family in self.families:
             signed = signs is not None and getattr(family, "SIGNED", False)
             out = family.feed(edges, upto, fine, signs) if signed else \
@@ -70,7 +72,7 @@ class Bank:
                     for observer in self.observers.get(name, ()):
                         observer.add(part)
                 if name in self.decay:
-                    parts = self.decay[name](parts, edges, upto)
+                    parts = self.decay[name](parts, edges, upto, late)
                 for part in parts:
                     self.stats[name].add(part.speed, part.time, part.start)
                     if self.parts is not None:

@@ -20,28 +20,29 @@ from encspeed_cli.estimators.base import Estimates
 OVERDUE = 1.5
 
 
-class Decay:
-    """Adds decay estimates to one method's stream, chunk by chunk.
+class Overdue:
+    """The ticks at which the next pulse of one edge stream is overdue, chunk by chunk.
 
-    Parameters
-    ----------
-    method : str
-    D : int
-        dt in samples (the ticks).
-    omega_lim : float
-        Limit speed, rev/s; ``omega_lim * D`` samples x rev/s is one pulse angle.
-    min_speed : float or None
-        Below this |speed| (rev/s) a decayed estimate is 0: stopped.
+    They depend on the edges and the ticks only, not on the method, so a Bank asks once per
+    chunk and hands them to every method's Decay (the decay scan runs once per capture and
+    (dt, k), not once per method).
     """
 
-    def __init__(self, method: str, D: int, omega_lim: float, min_speed: float | None = None):
-        self.method, self.D, self.scale = method, D, omega_lim * D
-        self.min_speed = min_speed
+    def __init__(self, D: int):
+        self.D = D
         self.last_edges = np.zeros(0, np.int64)  # the last two edges
-        self.last_value = np.nan
         self.next_tick = 1
-        self.added = 0
-        self.keys: tuple = ()  # the method's counts, for the decay estimates too
+
+    def ticks(self, edges: np.ndarray, upto: int):
+        """``(ticks, last edge before each)`` (samples) of the next chunk's overdue ticks:
+        call once per chunk."""
+        first_tick, last_tick = self.next_tick, (upto - 1) // self.D
+        self.next_tick = max(self.next_tick, last_tick + 1)
+        seen = np.concatenate([self.last_edges, edges])
+        t = self._late_ticks(seen, first_tick * self.D, last_tick * self.D, upto)
+        before = seen[np.searchsorted(seen, t, side="right") - 1] if t.size else t
+        self.last_edges = seen[-2:]
+        return t, before
 
     def _late_ticks(self, seen: np.ndarray, lo: int, hi: int, upto: int) -> np.ndarray:
         """Tick samples in [lo, hi] at which the next pulse is overdue: inside a gap longer
@@ -63,21 +64,42 @@ class Decay:
                 out.append(np.arange(first, last + 1, self.D, dtype=np.int64))
         return np.concatenate(out) if out else np.zeros(0, np.int64)
 
-    def __call__(self, parts: list, edges: np.ndarray, upto: int) -> list:
+
+class Decay:
+    """Adds decay estimates to one method's stream, chunk by chunk.
+
+    Parameters
+    ----------
+    method : str
+    D : int
+        dt in samples (the ticks).
+    omega_lim : float
+        Limit speed, rev/s; ``omega_lim * D`` samples x rev/s is one pulse angle.
+    min_speed : float or None
+        Below this |speed| (rev/s) a decayed estimate is 0: stopped.
+    """
+
+    def __init__(self, method: str, D: int, omega_lim: float, min_speed: float | None = None):
+        self.method, self.D, self.scale = method, D, omega_lim * D
+        self.min_speed = min_speed
+        self.overdue = Overdue(D)  # when not given the chunk's ticks
+        self.last_value = np.nan
+        self.added = 0
+        self.keys: tuple = ()  # the method's counts, for the decay estimates too
+
+    def __call__(self, parts: list, edges: np.ndarray, upto: int, late=None) -> list:
+        """The chunk's estimates with the decay estimates added; ``late``, the chunk's
+        ``Overdue.ticks`` when a Bank computed them once for all its methods."""
         if parts:
             self.keys = tuple(parts[0].counts)
         est = Estimates.join(self.method, parts)
-        first_tick, last_tick = self.next_tick, (upto - 1) // self.D
-        self.next_tick = max(self.next_tick, last_tick + 1)
-        seen = np.concatenate([self.last_edges, edges])
         out = parts
-        t = self._late_ticks(seen, first_tick * self.D, last_tick * self.D, upto)
+        t, last_edge = late if late is not None else self.overdue.ticks(edges, upto)
         if t.size:
             times = np.concatenate([[-1], est.time])
             values = np.concatenate([[self.last_value], est.speed])
             last = values[np.searchsorted(times, t, side="right") - 1]
-            k = np.searchsorted(seen, t, side="right") - 1
-            gap = (t - seen[k]).astype(np.float64)
+            gap = (t - last_edge).astype(np.float64)
             late = np.isfinite(last) & (last != 0)
             if late.any():
                 value = np.sign(last[late]) * np.minimum(np.abs(last[late]),
@@ -86,14 +108,13 @@ class Decay:
                     value[np.abs(value) < self.min_speed] = 0.0
                 decay = Estimates(self.method, t[late], value,
                                   {key: np.full(value.size, -1, np.int64) for key in self.keys},
-                                  seen[k][late])
+                                  last_edge[late])
                 merged = Estimates.join(self.method, [*parts, decay])
                 order = np.argsort(merged.time, kind="stable")
                 out = [Estimates(self.method, merged.time[order], merged.speed[order],
                                  {key: v[order] for key, v in merged.counts.items()},
                                  merged.start[order] if merged.start is not None else None)]
                 self.added += int(value.size)
-        self.last_edges = seen[-2:]
         if len(est):
             self.last_value = float(est.speed[-1])
         return out
