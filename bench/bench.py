@@ -11,7 +11,9 @@
 (e) a sweep of 43 captures with --jobs 1 against --jobs 2;
 (f) a sweep of many small captures (600 of 2e4 samples) writing rows as CSV, JSON and HDF5
     against the same sweep without -o: paired, interleaved runs (none, csv, json, h5, none,
-    ...), the ratio of medians, the worst format against the target.
+    ...), the ratio of medians, the worst format against the target;
+(g) the sweep of (e) on a local Dask cluster of 2 workers (--scheduler local:2, cluster start
+    included) against --jobs 2, interleaved.
 Medians of several runs. Writes bench/results.json and prints a table.
 """
 
@@ -35,7 +37,7 @@ REPEAT = int(os.environ.get("BENCH_REPEAT", "5"))
 HOUR_S = float(os.environ.get("BENCH_LONG_S", "3600"))
 SMALL = int(os.environ.get("BENCH_SMALL", "600"))
 TARGETS = {"a": ("<=", 3.0), "b": (">=", 100.0), "c": ("<=", 1.5), "d": ("<", 400.0),
-           "e": (">=", 1.7), "f": ("<=", 1.2)}
+           "e": (">=", 1.7), "f": ("<=", 1.2), "g": ("<=", 1.3)}
 
 
 def median_time(fn, repeat=REPEAT):
@@ -281,9 +283,18 @@ def main():
                     "in_process_speedup": i1 / i2}
 
     results["f"] = output_cost(make_small())
+    jobs2, dask2 = [], []
+    for _ in range(max(1, REPEAT // 2)):  # interleaved: jobs, dask, jobs, dask ...
+        for times, extra in ((jobs2, ["--jobs", "2"]), (dask2, ["--scheduler", "local:2"])):
+            t = time.perf_counter()
+            run(*args, *extra)
+            times.append(time.perf_counter() - t)
+    results["g"] = {"jobs2_s": statistics.median(jobs2), "dask2_s": statistics.median(dask2),
+                    "ratio": statistics.median(dask2) / statistics.median(jobs2)}
     measured = {"a": results["a"]["ratio"], "b": results["b"]["speedup"],
                 "c": results["c"]["help_ratio"], "d": results["d"]["peak_rss_mb"],
-                "e": results["e"]["speedup"], "f": results["f"]["worst"]}
+                "e": results["e"]["speedup"], "f": results["f"]["worst"],
+                "g": results["g"]["ratio"]}
     results["targets"] = {}
     for key, (op, target) in TARGETS.items():
         ok = measured[key] <= target if op == "<=" else measured[key] >= target if op == ">=" \
@@ -321,6 +332,10 @@ def table(r):
     rows.append((f"(f) sweep of {f['captures']} small captures, with -o / without",
                  f"{f['worst']:.2f}x", ", ".join(f"{k} {v:.2f}x" for k, v in f["ratios"].items())
                  + f"; {f['none_s']:.2f} s without", t["f"]))
+    g = r["g"]
+    rows.append(("(g) the sweep of (e) on a local Dask cluster / --jobs 2", f"{g['ratio']:.2f}x",
+                 f"{g['dask2_s']:.2f} s vs {g['jobs2_s']:.2f} s, the cluster's start included",
+                 t["g"]))
     m = r["machine"]
     lines = [f"machine: {m['cpu']}, {m['cores']} cores, load {m.get('load_1min', 0):.2f}, "
              f"Python {m['python']}, numpy {m['numpy']}",

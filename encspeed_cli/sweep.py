@@ -208,7 +208,8 @@ def _resumed(output: str, captures, plan: Plan) -> dict:
 
 
 def sweep(collection: Collection, plan: Plan, output: str | None = None,
-          jobs: int | None = 1, resume: bool = False, progress=None) -> SweepResult:
+          jobs: int | None = 1, resume: bool = False, progress=None,
+          scheduler: str | None = None) -> SweepResult:
     """Run a sweep over collected captures.
 
     Parameters
@@ -226,6 +227,11 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
         Keep the rows of ``output`` and skip the captures that have all of theirs.
     progress : callable, optional
         Called as ``progress(path, ok)`` after each capture.
+    scheduler : str, optional
+        Run the captures on a Dask distributed cluster instead of ``jobs`` processes: the
+        address of its scheduler (``tcp://host:8786``), or ``local:N`` for a local cluster of
+        N worker processes (:func:`run_on_dask`). The rows, ``resume`` and the failures are
+        the same as with ``jobs``.
     """
     from encspeed_cli.report.rows import RowsLog, journal_path
 
@@ -250,17 +256,81 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
         if progress:
             progress(path, error is None)
 
-    if jobs <= 1 or len(todo) <= 1:
-        for path in todo:
-            finish(*_sweep_one(path, plan))
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            for future in as_completed([pool.submit(_sweep_one, p, plan) for p in todo]):
-                finish(*future.result())
+    _run(todo, plan, jobs, scheduler, finish)
     result.rows = _ordered(result.rows, captures, plan.methods)
     if log is not None:
         log.close(result.rows, result.failed, result.skipped)
     return result
+
+
+def _run(todo: list, plan: Plan, jobs: int, scheduler, finish) -> None:
+    """Every capture of ``todo`` through :func:`_sweep_one`: here, in ``jobs`` processes or
+    on a Dask cluster; ``finish(path, rows, error)`` in this process as each ends."""
+    if scheduler:
+        run_on_dask(scheduler, todo, plan, finish)
+    elif jobs <= 1 or len(todo) <= 1:
+        for path in todo:
+            finish(*_sweep_one(path, plan))
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = {pool.submit(_sweep_one, p, plan): p for p in todo}
+            for future in as_completed(futures):
+                finish(*_outcome(future, futures[future]))
+
+
+def _outcome(future, path: str):
+    """A finished task's ``(path, rows, error)``; a worker that died is that capture's
+    failure, and the sweep goes on."""
+    try:
+        return future.result()
+    except Exception as exc:  # noqa: BLE001 - a crashed worker is one capture's failure
+        return path, None, f"{path}: the worker failed ({type(exc).__name__}: {exc})"
+
+
+def run_on_dask(scheduler: str, todo: list, plan: Plan, finish) -> None:
+    """The captures ``todo`` on a Dask distributed cluster, each through :func:`_sweep_one`
+    as with ``jobs``, ``finish(path, rows, error)`` called here, in the parent, as each
+    ends. ``scheduler`` is a scheduler's address, or ``local:N`` to start a local cluster of
+    N single-threaded worker processes for the sweep.
+
+    Raises
+    ------
+    InputError
+        dask.distributed is not installed, ``local:N`` is malformed, or the scheduler cannot
+        be reached.
+    """
+    import logging
+
+    try:
+        from distributed import Client, LocalCluster, as_completed as completed
+    except ImportError:
+        raise InputError("scheduler= needs dask.distributed: pip install 'encspeed[dask]'") \
+            from None
+    if not todo:
+        return
+    cluster = None
+    try:
+        if scheduler.startswith("local:"):
+            workers = scheduler.split(":", 1)[1]
+            if not workers.isdigit() or int(workers) < 1:
+                raise InputError(f"scheduler={scheduler!r}: give local:N with N workers")
+            cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1,
+                                   processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR)
+            client = Client(cluster)
+        else:
+            client = Client(scheduler, timeout=30)
+    except OSError as exc:
+        raise InputError(f"scheduler={scheduler!r}: cannot reach it ({exc})") from None
+    try:
+        futures = client.map(_sweep_one, todo, plan=plan, pure=False)
+        paths = {f.key: p for f, p in zip(futures, todo)}
+        for future in completed(futures):
+            finish(*_outcome(future, paths[future.key]))
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def summary(rows: list) -> list[dict]:

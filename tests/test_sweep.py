@@ -264,3 +264,36 @@ def test_a_journal_left_by_a_killed_sweep_is_not_overwritten(folder, tmp_path):
     assert encspeed("sweep", folder / "capture_4V.mat", "--pul", 160, "--dt", "1ms", "-o", out,
                     "--resume").returncode == 0
     assert out.exists() and not journal.exists()
+
+
+def test_dask_local_cluster_gives_the_same_rows_as_jobs(folder, tmp_path):
+    """--scheduler local:2 (a real dask.distributed cluster of two worker processes): the
+    same rows file as --jobs 2, byte for byte, the bad capture isolated and reported, and
+    --resume over a partial output ending identical."""
+    pytest.importorskip("distributed")
+    args = [folder, "--pul", 160, "--dt", "1ms,10ms", "-k", "1,40", "--method",
+            "mt,sync-harmonic"]
+    jobs, dask = tmp_path / "jobs.csv", tmp_path / "dask.csv"
+    a = encspeed("sweep", *args, "--jobs", 2, "-o", jobs)
+    b = encspeed("sweep", *args, "--scheduler", "local:2", "-o", dask)
+    assert a.returncode == b.returncode
+    assert dask.read_bytes() == jobs.read_bytes()
+    assert [line for line in b.stderr.splitlines() if line.startswith("failed")] == \
+        [line for line in a.stderr.splitlines() if line.startswith("failed")]
+    lines = dask.read_text().splitlines()
+    first = lines[1].split(",")[0]
+    dask.write_text("\n".join([lines[0]] + [x for x in lines[1:] if x.startswith(first + ",")])
+                    + "\n")  # only the first capture kept, as a killed sweep leaves it
+    c = encspeed("sweep", *args, "--scheduler", "local:2", "-o", dask, "--resume")
+    assert "1 captures resumed" in c.stderr and dask.read_bytes() == jobs.read_bytes()
+
+
+def test_a_scheduler_without_dask_says_how_to_install_it(folder, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    plan = sw.plan(160, [1e-3], methods="mt")
+    with pytest.raises(sw.InputError, match=r"pip install 'encspeed\[dask\]'"):
+        sw.sweep(sw.collect([str(folder / "capture_4V.mat")]), plan, scheduler="local:1")
+    with pytest.raises(sw.InputError, match="local:N"):
+        pytest.importorskip("dask")
+        monkeypatch.delitem(sys.modules, "distributed")
+        sw.sweep(sw.collect([str(folder / "capture_4V.mat")]), plan, scheduler="local:x")

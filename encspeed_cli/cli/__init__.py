@@ -168,11 +168,15 @@ def regress(folder, update):
 @click.option("--resume", is_flag=True, help="Keep the rows in -o and skip finished captures.")
 @click.option("--segments", type=click.Choice(["auto"]), default=None,
               help="Rows for every plateau (steady stretch) of each capture instead.")
+@click.option("--scheduler", default=None,
+              help="Run the captures on a Dask cluster: its scheduler's address "
+                   "(tcp://host:8786), or local:N for a local cluster of N workers (needs "
+                   "pip install 'encspeed[dask]'; --jobs is then unused).")
 @output_options(formats=None, output=f"Rows file: {extension_list(ROWS_FORMATS)}.",
                 plot=f"The error-versus-speed figure ({extension_list(FIGURE_FORMATS)}).",
                 force="Replace an existing -o or --plot.")
 def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, jobs, output, resume,
-          segments, force, plot):
+          segments, scheduler, force, plot):
     """One row per capture x dt x k x method over folders or files of captures."""
     from encspeed_cli import report, sweep as sw
     from encspeed_cli.report import outputs
@@ -183,7 +187,8 @@ def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, jobs,
     collection = sw.collect(inputs)
     say(outputs.skipped_line(collection.skipped))
     with report.console.progress_bar(len(collection.captures), "sweep") as advance:
-        result = sw.sweep(collection, plan, output, jobs, resume, lambda path, ok: advance())
+        result = sw.sweep(collection, plan, output, jobs, resume, lambda path, ok: advance(),
+                          scheduler)
     say(*outputs.sweep_outputs(result, len(collection.captures), output, plot))
     sys.exit(1 if result.failed else 0)
 
