@@ -373,3 +373,17 @@ def test_npy_and_npz(tmp_path):
     np.save(objects, np.array([{"a": 1}], dtype=object), allow_pickle=True)
     with pytest.raises(InputError, match="NumPy"):
         read_capture(objects, fs=1.0)
+
+
+def test_a_time_vector_is_checked_across_its_pieces(monkeypatch):
+    """rate_from_time reads a time vector in pieces (small copies, flat memory): a step that
+    is not uniform is found even where two pieces meet, and a uniform one gives its rate."""
+    from encspeed_cli.io import common
+
+    monkeypatch.setattr(common, "TIME_CHUNK", 10)
+    t = np.arange(100) * 1e-3
+    assert common.rate_from_time("x", "time", t) == 1000.0
+    bad = t.copy()
+    bad[10:] += 0.5e-3  # the jump sits between the first and the second piece
+    with pytest.raises(InputError, match="not uniform"):
+        common.rate_from_time("x", "time", bad)

@@ -143,6 +143,10 @@ def rate_from_scalars(scalars: dict) -> tuple[float | None, str]:
     return None, ""
 
 
+#: Samples of a time vector checked at a time.
+TIME_CHUNK = 1 << 20
+
+
 def rate_from_time(path: str, name: str, t) -> float:
     """The sample rate of a time vector, checked to be uniform to 1 % of a sample period
     (chunk by chunk for a lazy one)."""
@@ -157,12 +161,16 @@ def rate_from_time(path: str, name: str, t) -> float:
         raise InputError(f"{path}: time vector {name!r} does not increase: give fs=HZ")
     ts = span / (n - 1)
     lo, hi, prev = np.inf, -np.inf, None
-    for _, x in chunks(t):
-        x = x.astype(np.float64)
-        step = np.diff(x if prev is None else np.concatenate([prev, x]))
-        if step.size:
+    for _, x in chunks(t, TIME_CHUNK):  # small pieces: a copy and a difference each, no more
+        x = np.asarray(x, dtype=np.float64)
+        if prev is not None and x.size:
+            gap = float(x[0]) - prev
+            lo, hi = min(lo, gap), max(hi, gap)
+        if x.size >= 2:
+            step = np.diff(x)
             lo, hi = min(lo, float(step.min())), max(hi, float(step.max()))
-        prev = x[-1:]
+        if x.size:
+            prev = float(x[-1])
     if max(abs(hi - ts), abs(lo - ts)) > 0.01 * ts:
         raise InputError(f"{path}: time vector {name!r} is not uniform (steps from "
                          f"{lo:g} to {hi:g} s): resample it or give fs=HZ")
