@@ -98,8 +98,8 @@ class EdgeTally:
     def __init__(self, keep: bool = False):
         self.count, self.first, self.last, self.passed_count = 0, None, None, 0
         self.head = np.zeros(0, np.int64)
-        self.kept = [] if keep else None
-        self.kept_fine = [] if keep else None
+        self.kept = _Kept(np.int64) if keep else None
+        self.kept_fine = _Kept(np.float64) if keep else None
 
     def found(self, e: np.ndarray) -> None:
         """Edges found, in order (before any repair)."""
@@ -121,12 +121,50 @@ class EdgeTally:
 
     def pulses(self, channel: str, cond, edge: str, **extra) -> Pulses:
         """The finished record, with the levels of ``cond`` (a Conditioner)."""
-        edges = None if self.kept is None else (
-            np.concatenate(self.kept) if self.kept else np.zeros(0, np.int64))
-        fine = np.concatenate(self.kept_fine) if self.kept_fine else None
+        edges = None if self.kept is None else self.kept.array()
+        fine = self.kept_fine.array() if self.kept_fine is not None and self.kept_fine.size \
+            else None
         return Pulses(channel, cond.low, cond.high, cond.mid, cond.hysteresis, edge,
                       self.count, self.passed_count, self.first, self.last, edges=edges,
                       fine=fine, head=self.head, **extra)
+
+
+#: Kept edges beyond this many go to a temporary file, read back mapped: a long capture whose
+#: edges are kept in case its speed turns out not steady costs no memory when it is steady.
+SPILL_EDGES = 1 << 20
+
+
+class _Kept:
+    """Chunks of kept values (edges, or their sub-sample times): in memory while few, then
+    spilled to an anonymous temporary file; :meth:`array` gives them all, memory-mapped when
+    spilled (pages read only when used)."""
+
+    def __init__(self, dtype):
+        self.dtype, self.parts, self.size, self.file = np.dtype(dtype), [], 0, None
+
+    def append(self, x: np.ndarray) -> None:
+        self.size += int(x.size)
+        if self.file is None:
+            self.parts.append(x)
+            if self.size > SPILL_EDGES:
+                import tempfile
+
+                self.file = tempfile.TemporaryFile()
+                for part in self.parts:
+                    self.file.write(np.ascontiguousarray(part, self.dtype).tobytes())
+                self.parts = []
+        else:
+            self.file.write(np.ascontiguousarray(x, self.dtype).tobytes())
+
+    def __bool__(self) -> bool:
+        return self.size > 0
+
+    def array(self) -> np.ndarray:
+        if self.file is None:
+            return np.concatenate(self.parts).astype(self.dtype, copy=False) if self.parts \
+                else np.zeros(0, self.dtype)
+        self.file.flush()
+        return np.memmap(self.file, dtype=self.dtype, mode="r", shape=(self.size,))
 
 
 class _Scan:

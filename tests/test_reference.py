@@ -319,3 +319,17 @@ def test_a_truth_of_another_capture_is_said():
                               os.path.join(SAMPLE, "capture_5V.truth.json"), "--format",
                               "json").stdout)
     assert not any("truth of" in w for w in own["warnings"])
+
+
+def test_kept_edges_spilled_to_disk_give_the_same_track(moving, monkeypatch):
+    """Edges kept for a track go to a temporary file past SPILL_EDGES (a long capture that is
+    steady then costs no memory for them): spilled after 1000 edges, the track and every row
+    are those of the edges kept in memory."""
+    import encspeed_cli.pulses as pulses_module
+
+    result, _, path = moving
+    monkeypatch.setattr(pulses_module, "SPILL_EDGES", 1000)
+    spilled = estimate_capture(path, Settings(pul=160, dt=1e-3))
+    assert isinstance(spilled.pulses.edges, np.memmap) and spilled.pulses.edges.size > 1000
+    assert spilled.rows == result.rows
+    assert np.array_equal(spilled.reference.series.w, result.reference.series.w)
