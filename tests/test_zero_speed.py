@@ -1,12 +1,14 @@
 """Honest zero speed: estimates decay while no pulse arrives; strict keeps the paper's."""
 
 import json
+import os
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
+from cli_run import ROOT
 from encspeed_cli import simulate as sim
 from encspeed_cli.analysis import Settings, estimate_capture
 from encspeed_cli.capture import Capture, Channel
@@ -101,3 +103,18 @@ def test_decay_does_not_depend_on_chunks(both, monkeypatch, chunk):
     for m in METHODS:
         assert again.estimates[m].time.tolist() == honest.estimates[m].time.tolist()
         assert again.estimates[m].speed.tolist() == honest.estimates[m].speed.tolist()
+
+
+def test_a_tick_has_one_estimate_at_most():
+    """The Smoothieware Y line stops after its moves: mt reports the last pulse at the tick
+    (3.85 s) where the next one is already overdue; the measured estimate stands there and the
+    decay starts at the next tick, so no method has two estimates at one time."""
+    path = os.path.join(ROOT, "tests", "data", "sigrok", "smoothieware", "smoothieware.sr")
+    result = estimate_capture(path, Settings(pul=80, dt=0.01, channel="3",
+                                             methods="mt,s-method,sync-harmonic,period"))
+    for name, est in result.estimates.items():
+        assert np.all(np.diff(est.time) > 0), name
+    mt = result.estimates["mt"]
+    at = np.flatnonzero(mt.time == int(3.85 * result.capture.fs))
+    assert at.size == 1 and mt.speed[at[0]] == pytest.approx(28.2965, rel=1e-4)
+    assert result.decayed["mt"] > 0

@@ -100,7 +100,8 @@ class Decay:
             values = np.concatenate([[self.last_value], est.speed])
             last = values[np.searchsorted(times, t, side="right") - 1]
             gap = (t - last_edge).astype(np.float64)
-            late = np.isfinite(last) & (last != 0)
+            measured = np.isin(t, est.time)  # a tick with a measured estimate keeps only it
+            late = np.isfinite(last) & (last != 0) & ~measured
             if late.any():
                 value = np.sign(last[late]) * np.minimum(np.abs(last[late]),
                                                          self.scale / gap[late])
