@@ -153,7 +153,7 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
         estimations = [make_estimation(fs, settings, dt, k, keep, direction, observe)
                        for dt, k in pairs]
         if direction is not None:  # the whole run at once: its events' signs
-            direction.chunk = (pulses.edges, direction.signs_at(pulses.edges))
+            direction.replay(pulses.edges)
         for est in estimations:
             est(pulses.edges, capture.n, pulses.fine)
     return pulses, reference, estimations, steady

@@ -55,9 +55,9 @@ def degraded(capture: Capture, settings: Settings, reference: Reference, rows,
                        f"this {duration:g} s capture: estimates outside it are not scored")
         u = reference.series.uncertainty_rel
         if u is not None and u > TRACK_DOUBT:
-            out.append(f"the track's own uncertainty is {u * 100:.3g} % (its bandwidth, "
-                       f"{reference.series.source.split()[-2]} ms, is not short against the "
-                       f"motion, or the edges are too few): errors against it mean little")
+            out.append(f"the track's own uncertainty is {u * 100:.3g} % (its "
+                       f"{reference.series.source} is not short against the motion, or the "
+                       f"edges are too few): errors against it mean little")
     other = _truth_of_another(capture, settings.reference)
     if other:
         out.append(f"the reference {settings.reference} is the truth of {other}, not of "

@@ -55,6 +55,11 @@ class Direction:
         interval takes the direction of the event that ends it)."""
         return self.net - (self.run_dirs[1] if len(self.run_dirs) > 1 else 0)
 
+    def replay(self, events: np.ndarray) -> None:
+        """Make ``events`` (every event of the run so far, as kept) the latest chunk, for
+        sinks fed the whole run again at once."""
+        self.chunk = (events, self.signs_at(events))
+
     def signs_of(self, events: np.ndarray) -> np.ndarray:
         """The directions of events of the latest chunk (all of them, or a subset: every k-th
         kept by a decimator)."""

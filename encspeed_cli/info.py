@@ -58,7 +58,7 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
         "fs_source": capture.fs_source, "duration_s": capture.n / capture.fs,
         "window": window_block(capture), "samples": capture.n,
         "channels": [_channel_row(c, lk) for c, lk in zip(capture.channels, looks)],
-        "sampled": _sampled(capture), "pairs": pairs(capture, looks),
+        "sampled": _sampled(capture), "pairs": pairs(looks),
         "chosen_because": _because(capture, settings, looks), "error": error, "pul": pul}
     if pulses is None:
         doc.update(channel=None, conditioning=None, edges=None, edge_rate_hz=None,

@@ -9,7 +9,7 @@ block without decoding the rest), never only its beginning.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -44,6 +44,8 @@ class Look:
         Fraction of consecutive rising-edge intervals that agree within REGULAR_RATIO.
     levels_seen : int
         How many distinct levels the blocks start at (2: the line changed somewhere).
+    rises : tuple of numpy.ndarray
+        The rising edges in each block (samples within it), for the pair search.
     """
 
     name: str
@@ -53,6 +55,7 @@ class Look:
     near: float
     regular: float
     levels_seen: int
+    rises: tuple = field(default=(), repr=False, compare=False)
 
     @property
     def pulse_like(self) -> bool:
@@ -85,12 +88,13 @@ def look(channel: Channel, fs: float) -> Look:
     starts = {bool(p[0] > mid) for p in pieces if p.size} if swing > 0 else {False}
     if not swing > 0:
         return Look(channel.name, 0, 0.0, None, 0.0, 0.0, 1)
-    switches, rising, high_time, regular = 0, 0, 0, []
+    switches, rising, high_time, regular, rises = 0, 0, 0, [], []
     for p in pieces:
         index, up = transitions(p, mid - 0.05 * swing, mid + 0.05 * swing, bool(p[0] > mid))
         switches += int(index.size)
         rising += int(np.count_nonzero(up))
         high_time += int(np.count_nonzero(p > mid))
+        rises.append(index[up])
         iv = np.diff(index[up]).astype(np.float64)
         if iv.size >= 3:
             regular.append(float(np.mean(np.abs(np.log(iv[1:] / iv[:-1]))
@@ -100,7 +104,7 @@ def look(channel: Channel, fs: float) -> Look:
     seconds = joined.size / fs
     return Look(channel.name, switches, rising / seconds, high_time / joined.size,
                 float(near.mean()) if switches >= 2 else 0.0,
-                float(np.median(regular)) if regular else 0.0, len(starts))
+                float(np.median(regular)) if regular else 0.0, len(starts), tuple(rises))
 
 
 def survey(capture: Capture) -> list[Look]:
@@ -114,7 +118,7 @@ def best(looks: list[Look]) -> int | None:
     return ranked[0] if ranked and looks[ranked[0]].pulse_like else None
 
 
-def pairs(capture: Capture, looks: list[Look]) -> list[dict]:
+def pairs(looks: list[Look]) -> list[dict]:
     """Suggested pairs: ``{"kind": "step-dir", "channels": [STEP, DIR], "why"}`` for a
     pulse-like channel beside one that switches rarely but is seen at both levels, and
     ``{"kind": "quadrature", ...}`` for two pulse-like channels at the same rate whose rising
@@ -134,33 +138,21 @@ def pairs(capture: Capture, looks: list[Look]) -> list[dict]:
         for j in range(i + 1, len(looks)):
             b = looks[j]
             if a.pulse_like and b.pulse_like and a.rising_per_s > 0 and \
-                    abs(b.rising_per_s / a.rising_per_s - 1) < 0.2 and \
-                    _interleaved(capture.channels[i], capture.channels[j]):
+                    abs(b.rising_per_s / a.rising_per_s - 1) < 0.2 and _interleaved(a, b):
                 out.append({"kind": "quadrature", "channels": [a.name, b.name],
                             "why": "pulses at the same rate, one rising edge of each between "
                                    "two of the other"})
     return out
 
 
-def _interleaved(a: Channel, b: Channel) -> bool:
+def _interleaved(a: Look, b: Look) -> bool:
     """Whether, in the blocks where both switch, the rising edges of A and B alternate
     (A/B in quadrature phase) for at least 80 % of them."""
     agree, total = 0, 0
-    for lo, hi in _blocks(len(a.raw)):
-        ra, rb = (_rises(np.asarray(ch.raw[lo:hi])) for ch in (a, b))
+    for ra, rb in zip(a.rises, b.rises):
         if ra.size < 3 or rb.size < 3:
             continue
         between = np.diff(np.searchsorted(rb, ra))  # B's rising edges between A's
         agree += int(np.count_nonzero(between == 1))
         total += int(between.size)
     return total >= MIN_SWITCHES and agree >= 0.8 * total
-
-
-def _rises(x: np.ndarray) -> np.ndarray:
-    levels = measure_levels(x)
-    swing = float(levels.high - levels.low)
-    if not swing > 0:
-        return np.zeros(0, np.int64)
-    mid = 0.5 * float(levels.low + levels.high)
-    index, up = transitions(x, mid - 0.05 * swing, mid + 0.05 * swing, bool(x[0] > mid))
-    return index[up]

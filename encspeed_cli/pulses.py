@@ -15,9 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from encspeed_cli.capture import Capture, Channel, chunks
-from encspeed_cli.comparator import SUBSAMPLE_LOOKBACK, channel_comparator, crossings, transitions
+from encspeed_cli.comparator import SUBSAMPLE_LOOKBACK, channel_comparator, crossings
 from encspeed_cli.errors import InputError
-from encspeed_cli.levels import measure_levels
 from encspeed_cli.modes import EDGE_MODES, EDGES_PER_PULSE
 
 #: Samples from the start that decide which channel is the most pulse-like.

@@ -58,6 +58,7 @@ class Quality:
         self.missed = self.extra = self.repaired = 0
         self.stops, self.stopped = 0, 0  # count, samples
         self.opening = np.zeros(0)  # the first NEIGHBOURS intervals: the pace at the start
+        self.first_edge = 0
         self.revolution = np.zeros(0)  # the last `slots` intervals, repaired
         self.count = 0  # repaired intervals seen
         if slots:
@@ -177,7 +178,7 @@ class Quality:
         out = {"count": self.stops, "total_s": self.stopped / fs if fs else None}
         if n is not None and fs and self.opening.size and self.history.size:
             last = int(self.pending[-1])
-            first = getattr(self, "first_edge", 0)
+            first = self.first_edge
             rest_before = first >= STOP_RATIO * float(np.median(self.opening))
             rest_after = n - 1 - last >= STOP_RATIO * float(np.median(self.history))
             out["before_first_s"] = first / fs if rest_before else 0.0

@@ -3,13 +3,11 @@
 import csv
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
 import time
 
-import numpy as np
 import pytest
 
 from encspeed_cli import sweep as sw
@@ -74,33 +72,46 @@ def test_jobs_1_and_2_give_the_same_rows(folder, tmp_path):
     assert json.loads(a.read_text())["rows"] == json.loads(b.read_text())["rows"]
 
 
-def test_resume_after_sigkill_matches_uninterrupted(tmp_path):
-    """Kill a sweep halfway with SIGKILL: its output is readable and complete up to the last
-    finished capture, and --resume finishes it with the same result as one clean run."""
+@pytest.mark.parametrize("ext", [".csv", ".json"])
+def test_resume_after_sigkill_matches_uninterrupted(tmp_path, ext):
+    """Kill a sweep halfway with SIGKILL: what it recorded holds whole captures only (a CSV
+    output itself; for JSON, which cannot be appended, FILE.journal, the document being
+    written at the end), and --resume finishes it with the same result as one clean run, the
+    journal gone."""
+    from encspeed_cli.report.rows import journal_path, read_journal
+
     d = tmp_path / "caps"
     assert encspeed("simulate", "-o", d, "--voltages", "3:24:3", "--duration",
                     "3s").returncode == 0
     args = [d, "--pul", 160, "--dt", "1ms,2ms,5ms", "-k", "1,40", "--method", "all",
             "--jobs", 1]
-    clean = tmp_path / "clean.csv"
+    clean = tmp_path / f"clean{ext}"
     assert encspeed("sweep", *args, "-o", clean).returncode == 0
-    out = tmp_path / "killed.csv"
+    assert not os.path.exists(journal_path(str(clean)))
+    out = tmp_path / f"killed{ext}"
+
+    def recorded():
+        if ext == ".json":
+            return read_journal(str(out))
+        return read_rows(str(out)) if out.exists() else []
+
     proc = subprocess.Popen([sys.executable, "-m", "encspeed_cli", "sweep", *map(str, args),
                              "-o", str(out)], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     deadline = time.time() + 60
-    while time.time() < deadline:
-        if out.exists() and len(read_rows(str(out))) >= 2 * 48:
-            break
+    while time.time() < deadline and len(recorded()) < 2 * 48:
         time.sleep(0.02)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    partial = read_rows(str(out))
+    partial = recorded()
     assert 0 < len(partial) < 8 * 48 and len(partial) % 48 == 0  # whole captures only
     r = encspeed("sweep", *args, "-o", out, "--resume")
-    assert r.returncode == 0, r.stderr
-    assert "resumed" in r.stderr
-    assert out.read_text() == clean.read_text()
+    assert r.returncode == 0 and "resumed" in r.stderr, r.stderr
+    if ext == ".json":
+        assert json.loads(out.read_text()) == json.loads(clean.read_text())
+    else:
+        assert out.read_text() == clean.read_text()
+    assert not os.path.exists(journal_path(str(out)))
 
 
 def test_existing_output_without_resume_or_force(folder, tmp_path):
@@ -221,37 +232,6 @@ def test_sweep_takes_quadrature_and_step_dir(tmp_path):
     refs = [row["reference_rev_s"] for row in read_rows(str(out))]
     assert refs[0] == pytest.approx(106.07, rel=0.005) and refs[1] == pytest.approx(-399.5,
                                                                                   rel=0.005)
-
-
-def test_a_killed_json_sweep_keeps_its_journal_and_resumes_identically(tmp_path):
-    """JSON cannot be appended: a sweep records each capture in FILE.journal, one line each,
-    and writes the document at the end. SIGKILL it halfway: the journal holds whole captures
-    only, and --resume ends with the same document as one clean run, the journal gone."""
-    from encspeed_cli.report.rows import journal_path, read_journal
-
-    d = tmp_path / "caps"
-    assert encspeed("simulate", "-o", d, "--voltages", "3:24:3", "--duration",
-                    "3s").returncode == 0
-    args = [d, "--pul", 160, "--dt", "1ms,2ms,5ms", "-k", "1,40", "--method", "all",
-            "--jobs", 1]
-    clean = tmp_path / "clean.json"
-    assert encspeed("sweep", *args, "-o", clean).returncode == 0
-    assert not os.path.exists(journal_path(str(clean)))
-    out = tmp_path / "killed.json"
-    proc = subprocess.Popen([sys.executable, "-m", "encspeed_cli", "sweep", *map(str, args),
-                             "-o", str(out)], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    deadline = time.time() + 60
-    while time.time() < deadline and len(read_journal(str(out))) < 2 * 48:
-        time.sleep(0.02)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    partial = read_journal(str(out))
-    assert 0 < len(partial) < 8 * 48 and len(partial) % 48 == 0  # whole captures only
-    r = encspeed("sweep", *args, "-o", out, "--resume")
-    assert r.returncode == 0 and "resumed" in r.stderr, r.stderr
-    assert json.loads(out.read_text()) == json.loads(clean.read_text())
-    assert not os.path.exists(journal_path(str(out)))
 
 
 def test_a_journal_left_by_a_killed_sweep_is_not_overwritten(folder, tmp_path):

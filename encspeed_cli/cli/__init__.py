@@ -16,7 +16,6 @@ from encspeed_cli.cli.options import (DURATION, METHOD, POSITIVE, PUL, UNITS, Cl
                                       _list, _positive_int, _reference_value, capture_options,
                                       echo_text, extension_list, options, output_options, say,
                                       say_written)
-from encspeed_cli.errors import InputError
 from encspeed_cli.estimators import METHODS
 from encspeed_cli.io import names as format_names
 from encspeed_cli.io import writable_extensions

@@ -6,7 +6,6 @@ import os
 
 from encspeed_cli.files import atomic_output, extension
 from encspeed_cli.report import FIGURE_FORMATS, check_figure_path
-from encspeed_cli.units import to_unit
 
 
 def _pyplot():

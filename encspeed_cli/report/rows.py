@@ -112,7 +112,6 @@ class RowsLog:
 
         self.path, self.kind = path, kind_for(path, ROWS_FORMATS)
         self.journal = journal_path(path)
-        self.captures = 0
         if self.kind == "csv":
             write_text(path, rows_csv(rows, SWEEP_FIELDS))
         else:
@@ -122,7 +121,6 @@ class RowsLog:
         """One finished capture: its ``rows``, or its failure ``(capture, message)``."""
         from encspeed_cli.files import append_record
 
-        self.captures += 1
         if self.kind == "csv":
             if rows:
                 append_record(self.path, rows_csv(rows, SWEEP_FIELDS).split("\n", 1)[1])
