@@ -7,6 +7,7 @@ is a trace made block by block (the simulator's) for writers that can stream it.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -109,6 +110,58 @@ class Blocks:
                 dataset[0, offset:offset + x.size] = x
             else:
                 dataset[offset:offset + x.size] = x
+
+
+class Spill:
+    """Chunks of kept values (edges, their sub-sample times, a band record): in memory while
+    few, then spilled to an anonymous temporary file; :meth:`array` gives them all,
+    memory-mapped when spilled (pages read only when used).
+
+    Parameters
+    ----------
+    dtype : numpy dtype
+    limit : int
+        Values kept in memory before the rest go to the file.
+    """
+
+    def __init__(self, dtype, limit: int):
+        self.dtype, self.parts, self.size, self.file = np.dtype(dtype), [], 0, None
+        self.limit = limit
+
+    def append(self, x: np.ndarray) -> None:
+        self.size += int(x.size)
+        if self.file is None:
+            self.parts.append(x)
+            if self.size > self.limit:
+                import tempfile
+
+                self.file = tempfile.TemporaryFile()
+                for part in self.parts:
+                    self.file.write(np.ascontiguousarray(part, self.dtype).tobytes())
+                self.parts = []
+        else:
+            self.file.write(np.ascontiguousarray(x, self.dtype).tobytes())
+
+    def __bool__(self) -> bool:
+        return self.size > 0
+
+    def read(self, a: int, b: int) -> np.ndarray:
+        """Values ``a .. b``, read from the file when spilled (no pages stay mapped)."""
+        if self.file is None:
+            if len(self.parts) > 1:
+                self.parts = [np.concatenate(self.parts)]
+            return self.parts[0][a:b] if self.parts else np.zeros(0, self.dtype)
+        self.file.flush()
+        size = self.dtype.itemsize
+        raw = os.pread(self.file.fileno(), (b - a) * size, a * size)
+        return np.frombuffer(raw, dtype=self.dtype)
+
+    def array(self) -> np.ndarray:
+        if self.file is None:
+            return np.concatenate(self.parts).astype(self.dtype, copy=False) if self.parts \
+                else np.zeros(0, self.dtype)
+        self.file.flush()
+        return np.memmap(self.file, dtype=self.dtype, mode="r", shape=(self.size,))
 
 
 @dataclass

@@ -15,7 +15,7 @@ import numpy as np
 
 from encspeed_cli.capture import Channel, Window
 from encspeed_cli.errors import InputError
-from encspeed_cli.levels import measure_levels
+from encspeed_cli.levels import Levels, measure_levels
 
 
 class Comparator:
@@ -37,8 +37,13 @@ class Comparator:
         self.held = (np.zeros(0, np.int64), np.zeros(0, bool))
         self.glitches = 0
 
-    def feed(self, x: np.ndarray, offset: int):
+    def feed(self, x: np.ndarray, offset: int, at: np.ndarray | None = None,
+             upto: int | None = None):
         """Switches that became final, and ``upto``: every final switch before it is out.
+
+        ``x`` holds samples ``offset ..``; or, with ``at``, the samples at those indices out
+        of samples ``offset .. upto`` (a band record, :mod:`~encspeed_cli.onepass`: every
+        sample left out repeats the decision of the one kept before it).
 
         Returns
         -------
@@ -61,8 +66,11 @@ class Comparator:
             prev[1:] = values[:-1]
             self.state = int(values[-1])
         switch = values != prev
-        index = change[switch].astype(np.int64) + offset
-        return self._merge(index, values[switch] > 0, offset + x.size, final=False)
+        if at is None:
+            index, upto = change[switch].astype(np.int64) + offset, offset + x.size
+        else:
+            index = np.asarray(at[change[switch]], np.int64)
+        return self._merge(index, values[switch] > 0, upto, final=False)
 
     def finish(self, n: int):
         """The switch still held at the end of the capture."""
@@ -217,7 +225,8 @@ class Conditioner:
 
 def channel_comparator(channel: Channel, threshold: float | None = None,
                        hysteresis: float | None = None, min_pulse_samples: int = 0,
-                       chunk: int | None = None, allow_constant: bool = False) -> Conditioner:
+                       chunk: int | None = None, allow_constant: bool = False,
+                       levels: Levels | None = None) -> Conditioner:
     """Measure a channel's levels and set a :class:`Comparator` from them.
 
     Parameters
@@ -233,13 +242,14 @@ def channel_comparator(channel: Channel, threshold: float | None = None,
     chunk : int, optional
         Samples per chunk of the levels pass.
     allow_constant : bool
-        Accept a constant channel (a quadrature channel of a shaft at rest): its comparator
-        then never switches. Otherwise a constant channel is refused.
+        Accept a constant channel (a quadrature line of a shaft at rest, never switching).
+    levels : Levels, optional
+        The channel's levels in raw units when already measured (else they are, here).
     """
     raw, gain, offset = channel.raw, channel.gain, channel.offset
     if gain < 0:  # compare in volts; int16 data with a negative gain are rare
         raw, gain, offset = channel.volts(), 1.0, 0.0
-    levels = measure_levels(raw, chunk=chunk, name=channel.name)
+    levels = levels or measure_levels(raw, chunk=chunk, name=channel.name)
     low, high = levels.low * gain + offset, levels.high * gain + offset
     swing = high - low
     if not swing > 0 and not allow_constant:

@@ -1,8 +1,12 @@
 """State levels of a two-level trace, in its raw units (docs/method.md §1.1).
 
 The low and high levels come from a histogram, as MATLAB's ``statelevels`` (``mode``); the
-noise around them sets the default hysteresis. One pass over the samples for integer data of
-up to 16 bits (a histogram of every code), two for float data (range, then histogram).
+noise around them sets the default hysteresis. A :class:`LevelsTally` sees the samples once,
+chunk by chunk, in the same read as the comparator (:mod:`~encspeed_cli.onepass`): integer
+data of up to 16 bits by a histogram of every code; float data by a fine histogram over a
+range set by the first chunk, from which the 100-bin histogram over the whole range is
+bounded. When those bounds leave the most populated bin in doubt (rare: a late outlier that
+stretches the range, see docs/method.md §1.1), the exact histogram needs one more read.
 """
 
 from __future__ import annotations
@@ -17,6 +21,12 @@ from encspeed_cli.errors import InputError
 HISTOGRAM_BINS = 100
 #: Samples for the noise estimate (spread evenly over the capture).
 NOISE_SAMPLES = 200_000
+#: Bins of the fine histogram of float data (over twice the first chunk's range), at most;
+#: a trace of n samples gets n // 4 of them (at least 1024).
+FINE_BINS = 1 << 20
+#: Samples outside the fine histogram's range kept exactly (outliers; beyond this many
+#: only their count is kept).
+OUTLIERS = 1 << 16
 
 
 @dataclass
@@ -28,11 +38,165 @@ class Levels:
     sigma: float
 
 
+class LevelsTally:
+    """The levels of a trace seen chunk by chunk, in order (see the module).
+
+    Parameters
+    ----------
+    dtype : numpy dtype
+        Of the samples.
+    n : int
+        Samples in the trace (sets the noise subsample's stride).
+    bins : int
+    name : str
+        For the error on NaN or infinite samples.
+    fine : bool
+        Keep the fine histogram of float data (else :meth:`result` reads the trace again for
+        the exact one: cheaper for a trace in memory).
+    """
+
+    def __init__(self, dtype, n: int, bins: int = HISTOGRAM_BINS, name: str = "trace",
+                 fine: bool = True):
+        dtype = np.dtype(dtype)
+        self.dtype, self.bins, self.name, self.keep_fine = dtype, bins, name, fine
+        self.outliers = []
+        self.step = max(1, n // NOISE_SAMPLES)
+        self.fine_bins = int(min(FINE_BINS, max(1024, n // 4)))
+        self.integer = dtype.kind in "iu" and dtype.itemsize <= 2
+        self.sub, self.codes, self.fine = [], None, None
+        self.lo, self.hi = np.inf, -np.inf
+        self.under = self.over = 0
+
+    def add(self, offset: int, x: np.ndarray) -> None:
+        """Samples ``offset .. offset + x.size`` (raw units)."""
+        self.sub.append(x[(-offset) % self.step::self.step].copy())  # not a view of the chunk
+        if self.integer:
+            c = np.bincount(x.astype(np.int64) - np.iinfo(self.dtype).min,
+                            minlength=1 << (8 * self.dtype.itemsize))
+            self.codes = c if self.codes is None else self.codes + c
+            return
+        if not x.size:
+            return
+        lo, hi = float(x.min()), float(x.max())
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            raise InputError(f"channel {self.name!r} has NaN or infinite samples: clean or cut "
+                             f"the capture first")
+        self.lo, self.hi = min(self.lo, lo), max(self.hi, hi)
+        if not self.keep_fine:
+            return
+        if self.fine is None:
+            span = hi - lo
+            self.fine_range = (lo - 0.5 * span, hi + 0.5 * span)
+            self.fine = np.zeros(self.fine_bins, np.int64)
+        flo, fhi = self.fine_range
+        if not fhi > flo:
+            self.under += x.size  # a constant first chunk: no fine range
+            return
+        self.fine += np.histogram(x, bins=self.fine_bins, range=self.fine_range)[0]
+        if lo < flo or hi > fhi:
+            out = x[(x < flo) | (x > fhi)]
+            if self.outliers is not None and self.under + self.over + out.size <= OUTLIERS:
+                self.outliers.append(out.astype(np.float64))
+            else:
+                self.outliers = None
+            self.under += int(np.count_nonzero(out < flo))
+            self.over += int(out.size) - int(np.count_nonzero(out < flo))
+
+    def counts(self):
+        """The exact ``bins``-bin histogram over [min, max] when the samples decide it (or
+        ``"undecided"`` for float data whose fine histogram leaves a mode in doubt), None for
+        a constant trace."""
+        if not hasattr(self, "_counts"):
+            self._counts = self._count()
+        return self._counts
+
+    def _count(self):
+        if self.integer:
+            present = np.flatnonzero(self.codes)
+            values = (present + np.iinfo(self.dtype).min).astype(np.float64)
+            self.lo, self.hi = float(values[0]), float(values[-1])
+            if not self.hi > self.lo:
+                return None
+            return np.histogram(values, bins=self.bins, range=(self.lo, self.hi),
+                                weights=self.codes[present])[0]
+        if not self.hi > self.lo:
+            return None
+        return self._bounded_modes() if self.keep_fine else "undecided"
+
+    def _bounded_modes(self):
+        """Bounds on each final bin's count from the fine histogram; a histogram whose two
+        half maxima sit where the true counts put them if the bounds decide both, else
+        ``"undecided"``."""
+        bins, e = self.bins, np.linspace(self.lo, self.hi, self.bins + 1)
+        flo, fhi = self.fine_range
+        if not fhi > flo:
+            return "undecided"
+        g = np.linspace(flo, fhi, self.fine_bins + 1)
+        first = np.clip(np.searchsorted(e, g[:-1], "right") - 1, 0, bins - 1)
+        last = np.clip(np.searchsorted(e, g[1:], "left") - 1, 0, bins - 1)
+        last[-1] = min(bins - 1, max(0, int(np.searchsorted(e, g[-1], "right")) - 1))
+        sure = first == last
+        lower = np.bincount(first[sure], weights=self.fine[sure], minlength=bins)
+        spread = np.zeros(bins + 1)
+        np.add.at(spread, first[~sure], self.fine[~sure])
+        np.add.at(spread, last[~sure] + 1, -self.fine[~sure])
+        if self.outliers is not None:  # the outliers exactly
+            if self.outliers:
+                exact = np.histogram(np.concatenate(self.outliers), bins=bins,
+                                     range=(self.lo, self.hi))[0]
+                lower = lower + exact
+        elif self.under:
+            spread[0] += self.under
+            spread[max(0, min(bins, int(np.searchsorted(e, flo, "left"))))] -= self.under
+        if self.over and self.outliers is None:
+            spread[max(0, min(bins - 1, int(np.searchsorted(e, fhi, "right")) - 1))] += self.over
+            spread[bins] -= self.over
+        upper = lower + np.cumsum(spread)[:bins]
+        half = bins // 2
+        for part in (slice(0, half), slice(half, bins)):
+            lo_b, up_b = lower[part], upper[part]
+            best = int(np.argmax(lo_b))
+            others = np.arange(lo_b.size) != best
+            before = np.arange(lo_b.size) < best
+            beaten = np.where(before, up_b < lo_b[best], up_b <= lo_b[best])
+            if not beaten[others].all():
+                return "undecided"
+        return lower  # its two half maxima are the true ones
+
+    def result(self, raw=None, chunk: int | None = None) -> Levels:
+        """The levels; for an undecided float histogram, ``raw`` is read once more (exact
+        counts over [min, max])."""
+        counts = self.counts()
+        if isinstance(counts, str):
+            counts = np.zeros(self.bins)
+            for _, x in chunks(raw, chunk):
+                counts += np.histogram(x, bins=self.bins, range=(self.lo, self.hi))[0]
+        lo, hi = self.lo, self.hi
+        if counts is None:
+            return Levels(lo, hi, 0.0)
+        edges = np.linspace(lo, hi, self.bins + 1)
+        centres = 0.5 * (edges[:-1] + edges[1:])
+        half = self.bins // 2
+        low = float(centres[np.argmax(counts[:half])])
+        high = float(centres[half + np.argmax(counts[half:])])
+        x = np.concatenate(self.sub).astype(np.float64)
+        swing = high - low
+        resid = np.concatenate([x[np.abs(x - low) < 0.25 * swing] - low,
+                                x[np.abs(x - high) < 0.25 * swing] - high])
+        return Levels(low, high, float(np.std(resid)) if resid.size else 0.0)
+
+    @property
+    def decided(self) -> bool:
+        """Whether :meth:`result` needs no further read."""
+        return not isinstance(self.counts(), str)
+
+
 def measure_levels(raw, bins: int = HISTOGRAM_BINS, chunk: int | None = None,
                    name: str = "trace") -> Levels:
-    """Low and high state levels and the noise around them, in one pass for integer data.
+    """Low and high state levels and the noise around them (one read of ``raw``, two for
+    float data whose fine histogram leaves a mode in doubt).
 
-    Float samples are checked finite in the same pass (``name`` is for the error).
+    Float samples are checked finite in the same read (``name`` is for the error).
 
     Returns
     -------
@@ -42,41 +206,7 @@ def measure_levels(raw, bins: int = HISTOGRAM_BINS, chunk: int | None = None,
         ``sigma``: the standard deviation of the samples within a quarter swing of either
         level, over ``NOISE_SAMPLES`` samples spread evenly.
     """
-    n = len(raw)
-    step = max(1, n // NOISE_SAMPLES)
-    sub, codes = [], None
-    integer = np.dtype(raw.dtype).kind in "iu" and np.dtype(raw.dtype).itemsize <= 2
-    lo, hi = np.inf, -np.inf
+    tally = LevelsTally(raw.dtype, len(raw), bins, name, fine=not isinstance(raw, np.ndarray))
     for offset, x in chunks(raw, chunk):
-        sub.append(x[(-offset) % step::step].copy())  # a view would keep the chunk alive
-        if integer:
-            c = np.bincount(x.astype(np.int64) - np.iinfo(raw.dtype).min,
-                            minlength=1 << (8 * np.dtype(raw.dtype).itemsize))
-            codes = c if codes is None else codes + c
-        else:
-            if not np.isfinite(x).all():
-                raise InputError(f"channel {name!r} has NaN or infinite samples: clean or cut "
-                                 f"the capture first")
-            lo, hi = min(lo, float(x.min())), max(hi, float(x.max()))
-    if integer:
-        present = np.flatnonzero(codes)
-        values = (present + np.iinfo(raw.dtype).min).astype(np.float64)
-        lo, hi = float(values[0]), float(values[-1])
-        counts = np.histogram(values, bins=bins, range=(lo, hi), weights=codes[present])[0] \
-            if hi > lo else None
-    elif hi > lo:
-        counts = np.zeros(bins)
-        for _, x in chunks(raw, chunk):
-            counts += np.histogram(x, bins=bins, range=(lo, hi))[0]
-    if not hi > lo:
-        return Levels(lo, hi, 0.0)
-    edges = np.linspace(lo, hi, bins + 1)
-    centres = 0.5 * (edges[:-1] + edges[1:])
-    half = bins // 2
-    low = float(centres[np.argmax(counts[:half])])
-    high = float(centres[half + np.argmax(counts[half:])])
-    x = np.concatenate(sub).astype(np.float64)
-    swing = high - low
-    resid = np.concatenate([x[np.abs(x - low) < 0.25 * swing] - low,
-                            x[np.abs(x - high) < 0.25 * swing] - high])
-    return Levels(low, high, float(np.std(resid)) if resid.size else 0.0)
+        tally.add(offset, x)
+    return tally.result(raw, chunk)

@@ -14,10 +14,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from encspeed_cli.capture import Capture, Channel, chunks
+from encspeed_cli.capture import Capture, Channel, Column, Spill, chunks
 from encspeed_cli.comparator import SUBSAMPLE_LOOKBACK, channel_comparator, crossings
 from encspeed_cli.errors import InputError
 from encspeed_cli.modes import EDGE_MODES, EDGES_PER_PULSE
+from encspeed_cli.onepass import read_once
 
 #: Samples from the start that decide which channel is the most pulse-like.
 #: Edges kept in :attr:`Pulses.head` for figures.
@@ -97,8 +98,8 @@ class EdgeTally:
     def __init__(self, keep: bool = False):
         self.count, self.first, self.last, self.passed_count = 0, None, None, 0
         self.head = np.zeros(0, np.int64)
-        self.kept = _Kept(np.int64) if keep else None
-        self.kept_fine = _Kept(np.float64) if keep else None
+        self.kept = Spill(np.int64, SPILL_EDGES) if keep else None
+        self.kept_fine = Spill(np.float64, SPILL_EDGES) if keep else None
 
     def found(self, e: np.ndarray) -> None:
         """Edges found, in order (before any repair)."""
@@ -131,39 +132,6 @@ class EdgeTally:
 #: Kept edges beyond this many go to a temporary file, read back mapped: a long capture whose
 #: edges are kept in case its speed turns out not steady costs no memory when it is steady.
 SPILL_EDGES = 1 << 20
-
-
-class _Kept:
-    """Chunks of kept values (edges, or their sub-sample times): in memory while few, then
-    spilled to an anonymous temporary file; :meth:`array` gives them all, memory-mapped when
-    spilled (pages read only when used)."""
-
-    def __init__(self, dtype):
-        self.dtype, self.parts, self.size, self.file = np.dtype(dtype), [], 0, None
-
-    def append(self, x: np.ndarray) -> None:
-        self.size += int(x.size)
-        if self.file is None:
-            self.parts.append(x)
-            if self.size > SPILL_EDGES:
-                import tempfile
-
-                self.file = tempfile.TemporaryFile()
-                for part in self.parts:
-                    self.file.write(np.ascontiguousarray(part, self.dtype).tobytes())
-                self.parts = []
-        else:
-            self.file.write(np.ascontiguousarray(x, self.dtype).tobytes())
-
-    def __bool__(self) -> bool:
-        return self.size > 0
-
-    def array(self) -> np.ndarray:
-        if self.file is None:
-            return np.concatenate(self.parts).astype(self.dtype, copy=False) if self.parts \
-                else np.zeros(0, self.dtype)
-        self.file.flush()
-        return np.memmap(self.file, dtype=self.dtype, mode="r", shape=(self.size,))
 
 
 class _Scan:
@@ -265,19 +233,34 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
     """
     if edge not in EDGE_MODES:
         raise InputError(f"unknown edge mode {edge!r}: use rising, falling or both")
-    cond = channel_comparator(channel, threshold, hysteresis, min_pulse_samples, chunk)
+    cond, feed = _conditioned(channel, threshold, hysteresis, min_pulse_samples, chunk,
+                              subsample)
     state = _Scan(cond, edge, sinks, keep, subsample, quality)
     n = 0
-    for offset, x in chunks(cond.raw, chunk):
+    for offset, x, at, upto in feed:
         if subsample:
             state.remember(offset, x)
-        state.emit(*cond.comparator.feed(x, offset))
-        n = offset + x.size
+        state.emit(*cond.comparator.feed(x, offset, at, upto))
+        n = offset + x.size if at is None else upto
     state.final = True
     state.emit(*cond.comparator.finish(n))
     glitches = cond.comparator.glitches
     report = {"glitches_rejected": glitches, **quality.report(n)} if quality is not None else {}
     return state.tally.pulses(channel.name, cond, edge, glitches=glitches, quality=report)
+
+
+def _conditioned(channel, threshold, hysteresis, min_pulse_samples, chunk, subsample):
+    """The channel's conditioner and what to feed its comparator: ``(offset, samples,
+    indices or None, upto)`` per chunk. A lazy trace is read once (:mod:`~encspeed_cli.onepass`)
+    unless sub-sample crossings need the samples around every edge."""
+    got = None
+    if isinstance(channel.raw, Column) and not subsample:
+        got = read_once(channel, threshold, hysteresis, min_pulse_samples, chunk)
+    if got is not None and got[1] is not None:
+        return got
+    cond = got[0] if got is not None else channel_comparator(
+        channel, threshold, hysteresis, min_pulse_samples, chunk)
+    return cond, ((offset, x, None, None) for offset, x in chunks(cond.raw, chunk))
 
 
 def detect(channel: Channel, threshold: float | None = None, hysteresis: float | None = None,

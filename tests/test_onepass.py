@@ -1,0 +1,140 @@
+"""onepass.py and levels.LevelsTally: a lazy trace read once gives every switch, level and
+hysteresis the plain two reads give, whatever the trace, the chunk size or the options;
+and it is really read once (a counting reader), except in the documented fallbacks."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from encspeed_cli import levels as levels_module
+from encspeed_cli import onepass
+from encspeed_cli.capture import Channel, Column
+from encspeed_cli.errors import InputError
+from encspeed_cli.io import read_capture
+from encspeed_cli.pulses import scan
+
+
+class Counted(Column):
+    """A trace in memory seen as a lazy one, counting the samples read."""
+
+    def __init__(self, x):
+        self.x, self.n, self.dtype, self.read = x, x.size, x.dtype, 0
+
+    def _read(self, a, b):
+        self.read += b - a
+        return self.x[a:b]
+
+
+def both(x, chunk, gain=1.0, **options):
+    """(the plain scan of the array, the scan of it as a lazy trace, samples read lazily)."""
+    plain = scan(Channel("x", x, gain), keep=True, chunk=chunk, **options)
+    lazy = Counted(x)
+    once = scan(Channel("x", lazy, gain), keep=True, chunk=chunk, **options)
+    return plain, once, lazy.read
+
+
+def same(a, b):
+    assert a.edges.tolist() == b.edges.tolist()
+    assert (a.low, a.high, a.threshold, a.hysteresis, a.glitches) == \
+        (b.low, b.high, b.threshold, b.hysteresis, b.glitches)
+
+
+def pulses(n, period, seed, noise, dtype):
+    rng = np.random.default_rng(seed)
+    phase = np.arange(n) / period + rng.uniform()
+    x = np.where(phase % 1 < 0.45, 5.0, 0.0) + rng.normal(0, noise, n)
+    if dtype == np.int16:
+        return np.round(x / 0.005).astype(np.int16)
+    return x.astype(dtype)
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(500, 60_000), period=st.floats(3.0, 400.0), seed=st.integers(0, 10**6),
+       noise=st.floats(0.0, 0.6), dtype=st.sampled_from([np.int16, np.float64, np.float32]),
+       chunk=st.integers(64, 70_000), spikes=st.integers(0, 5), min_pulse=st.integers(0, 4),
+       edge=st.sampled_from(["rising", "falling", "both"]))
+def test_one_read_equals_two(n, period, seed, noise, dtype, chunk, spikes, min_pulse, edge):
+    x = pulses(n, period, seed, noise, dtype)
+    rng = np.random.default_rng(seed + 1)
+    for at in rng.integers(0, n, spikes):  # outliers anywhere, late ones too
+        x[at] = np.iinfo(np.int16).max // 3 if dtype == np.int16 else rng.normal(0, 40)
+    try:
+        plain, once, _ = both(x, chunk, edge=edge, min_pulse_samples=min_pulse)
+    except InputError as exc:  # a trace the plain reads refuse is refused alike
+        with pytest.raises(InputError) as lazy:
+            scan(Channel("x", Counted(x)), chunk=chunk, edge=edge, min_pulse_samples=min_pulse)
+        assert str(lazy.value) == str(exc)
+        return
+    same(plain, once)
+
+
+def test_a_simulated_capture_is_read_once(tmp_path, monkeypatch):
+    """A long int16 capture with noise, spikes and a pitch error: one read, same edges."""
+    from encspeed_cli import simulate as sim
+
+    path = str(tmp_path / "c.npy")
+    sim.write(path, sim.Model(profile="constant:14", duration_s=3.0, seed=5))
+    x = np.asarray(read_capture(path, fs=1e5).channels[0].raw)
+    plain, once, read = both(x, 1 << 16)
+    same(plain, once)
+    assert read <= x.size + 2  # the samples once (and sample 0 twice, for the start state)
+
+
+def test_a_float_trace_is_read_once():
+    x = pulses(200_000, 41.3, 3, 0.05, np.float64)
+    x[-5] = 8.0  # a late outlier stretches the range: kept exactly, still decided
+    plain, once, read = both(x, 1 << 14)
+    same(plain, once)
+    assert read <= x.size + 2
+
+
+def test_levels_that_move_after_the_first_chunk_take_a_second_read():
+    """The first chunk swings 0-5 V, the rest 0-10 V: the final thresholds leave the band
+    around the provisional ones, so the trace is read again (and the edges are right)."""
+    x = pulses(100_000, 50.0, 1, 0.02, np.float64)
+    x[20_000:] *= 2
+    plain, once, read = both(x, 1 << 14)
+    same(plain, once)
+    assert read > x.size
+
+
+def test_slow_edges_give_up_the_record():
+    """A sine spends most of its time inside the band: the record is given up past a
+    quarter of the samples and the trace read again."""
+    t = np.arange(80_000)
+    x = 2.5 + 2.5 * np.sin(2 * np.pi * t / 2000.0)
+    band = onepass.BandRecord(1.0, 4.0, x.dtype, limit=x.size // 4)
+    band.add(0, x)
+    assert band.given_up
+    plain, once, read = both(x, 1 << 13)
+    same(plain, once)
+    assert read > x.size
+
+
+def test_a_spilled_record_replays_the_same(monkeypatch):
+    monkeypatch.setattr(onepass, "RECORD_SPILL", 1000)
+    x = pulses(300_000, 23.0, 7, 0.1, np.int16)
+    plain, once, read = both(x, 1 << 15)
+    same(plain, once)
+    assert read <= x.size + 2
+
+
+def test_undecided_float_levels_read_the_histogram_again(monkeypatch):
+    """Few fine bins leave the modes in doubt: one more read for the exact histogram, the
+    levels as the plain two reads give them."""
+    monkeypatch.setattr(levels_module, "FINE_BINS", 8)
+    x = pulses(50_000, 30.0, 2, 0.3, np.float64)
+    tally = levels_module.LevelsTally(x.dtype, x.size)
+    tally.add(0, x)
+    assert not tally.decided
+    plain, once, _ = both(x, 1 << 12)
+    same(plain, once)
+
+
+def test_user_thresholds_and_a_nan_are_as_before():
+    x = pulses(40_000, 30.0, 4, 0.05, np.float64)
+    plain, once, _ = both(x, 1 << 12, threshold=1.5, hysteresis=0.4)
+    same(plain, once)
+    x[30_000] = np.nan
+    with pytest.raises(Exception, match="NaN or infinite"):
+        scan(Channel("x", Counted(x)), chunk=1 << 12)
