@@ -272,10 +272,24 @@ def _run(todo: list, plan: Plan, jobs: int, scheduler, finish) -> None:
         for path in todo:
             finish(*_sweep_one(path, plan))
     else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(_sweep_one, p, plan): p for p in todo}
+        from encspeed_cli.io import preload
+
+        preload(todo)  # the workers fork with the readers imported
+        with ProcessPoolExecutor(max_workers=jobs) as pool:  # the largest first: no core idles
+            futures = {pool.submit(_sweep_one, p, plan): p for p in _largest_first(todo)}
             for future in as_completed(futures):
                 finish(*_outcome(future, futures[future]))
+
+
+def _largest_first(paths: list) -> list:
+    """Paths by decreasing file size (the work grows with it), so that no worker is left
+    with a long capture while the others idle."""
+    def size(path):
+        try:
+            return os.path.getsize(path)
+        except OSError:
+            return 0  # its reader says what is wrong
+    return sorted(paths, key=lambda p: -size(p))
 
 
 def _outcome(future, path: str):
@@ -323,6 +337,7 @@ def run_on_dask(scheduler: str, todo: list, plan: Plan, finish) -> None:
     except OSError as exc:
         raise InputError(f"scheduler={scheduler!r}: cannot reach it ({exc})") from None
     try:
+        todo = _largest_first(todo)
         futures = client.map(_sweep_one, todo, plan=plan, pure=False)
         paths = {f.key: p for f, p in zip(futures, todo)}
         for future in completed(futures):

@@ -47,6 +47,8 @@ class Format:
     magic : bool
         Whether ``check`` looks for a magic number (binary formats); a text format's check is
         too weak to tell a file's format by, so it never names one in a refusal.
+    libraries : tuple of str
+        What the reader imports on first use (see :func:`preload`).
     """
 
     name: str
@@ -57,6 +59,7 @@ class Format:
     reader: str
     writer: str | None
     magic: bool = True
+    libraries: tuple[str, ...] = ()
 
     def _get(self, attr: str) -> Callable:
         import importlib
@@ -80,18 +83,29 @@ _IO = "encspeed_cli.io."
 #: The formats, in the order help texts list them.
 FORMATS = (
     Format("mat", "MATLAB MAT-file, v5 or v7.3", (".mat",), _IO + "matfile", "is_mat",
-           "read_mat", "write_mat"),
+           "read_mat", "write_mat", libraries=("scipy.io", "h5py")),
     Format("csv", "CSV text", (".csv",), _IO + "csvfile", "is_csv", "read_csv", "write_csv",
            magic=False),
     Format("hdf5", "HDF5", (".h5", ".hdf5"), _IO + "hdf5file", "is_hdf5", "read_hdf5",
-           "write_hdf5"),
+           "write_hdf5", libraries=("h5py",)),
     Format("tdms", "LabVIEW TDMS", (".tdms",), _IO + "tdms", "is_tdms", "read_tdms",
-           "write_tdms"),
+           "write_tdms", libraries=("nptdms",)),
     Format("sigrok", "sigrok session", (".sr",), _IO + "sigrok", "is_sr", "read_sr", None),
-    Format("wav", "WAV audio", (".wav",), _IO + "arrays", "is_wav", "read_wav", "write_wav"),
+    Format("wav", "WAV audio", (".wav",), _IO + "arrays", "is_wav", "read_wav", "write_wav",
+           libraries=("scipy.io.wavfile",)),
     Format("numpy", "NumPy array or archive", (".npy", ".npz"), _IO + "arrays",
            "is_npy", "read_npy", "write_npy"),
 )
+
+
+def preload(paths) -> None:
+    """Import the readers (and their libraries) of the formats of ``paths`` now: a sweep does
+    it once before its worker processes fork, so that none of them pays for it."""
+    import importlib
+
+    for fmt in {format_for(p) for p in paths if extension(p) in extensions()}:
+        for module in (fmt.module, *fmt.libraries):
+            importlib.import_module(module)
 
 
 def extensions() -> list[str]:
