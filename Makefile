@@ -49,6 +49,7 @@ docs: $(STAMP)
 
 ## make bench: speed and memory measurements (long; not part of the tests)
 bench: $(STAMP)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev,bench]'
 	$(BIN)/python bench/bench.py
 
 clean:

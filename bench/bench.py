@@ -1,5 +1,9 @@
 """encspeed benchmark: speed and memory as ratios measured in one run (`make bench`).
 
+Every comparison is paired: the runs of A and B alternate (A B A B ...), and each result
+gives the median, the spread (max - min) and, where a target says so, the fastest run of
+each. The machine's core count and its load before and after are stated.
+
 (a) in-process throughput of the whole pipeline (read, levels, comparator, edges, every
     estimator, the reference run) against a floor: one numpy pass that reads the same file,
     thresholds it and takes the difference;
@@ -8,13 +12,19 @@
 (c) whole-process time of `encspeed estimate --method all` and `encspeed --help` against
     `python -c "import numpy"`;
 (d) peak resident memory of `encspeed estimate` on a 1-hour capture (360 M samples);
-(e) a sweep of 43 captures with --jobs 1 against --jobs 2;
+(e) sweeps of 20 captures of 1e6 and of 1e7 samples, --jobs 1 against --jobs 2, and --jobs 1
+    against the sum of the single `estimate` runs of the same captures;
 (f) a sweep of many small captures (600 of 2e4 samples) writing rows as CSV, JSON and HDF5
-    against the same sweep without -o: paired, interleaved runs (none, csv, json, h5, none,
-    ...), the ratio of medians, the worst format against the target;
-(g) the sweep of (e) on a local Dask cluster of 2 workers (--scheduler local:2, cluster start
-    included) against --jobs 2, interleaved.
-Medians of several runs. Writes bench/results.json and prints a table.
+    against the same sweep without -o; and 6000 of them against 600;
+(g) the 20 captures of 1e7 samples on a local Dask cluster of 2 workers (--scheduler
+    local:2, cluster start included) against --jobs 2: the same rows, and the time;
+(h) whole `encspeed estimate FILE --pul 160 --dt 1ms --method all --format json` against the
+    minimal script bench/minimal.py (read, threshold, rising edges, one period estimator)
+    on the same file: .mat and .h5 of 1e7 and 1e8 samples, CSV of 1e7 rows against a
+    pandas `read_csv` script; the fastest of the interleaved runs each;
+(i) peak memory of (h)'s runs: .h5 and MATLAB v7.3 at 1e7 and 1e8 samples (flat in the
+    length), CSV in bytes per row.
+Writes bench/results.json and prints a table.
 """
 
 from __future__ import annotations
@@ -37,7 +47,11 @@ REPEAT = int(os.environ.get("BENCH_REPEAT", "5"))
 HOUR_S = float(os.environ.get("BENCH_LONG_S", "3600"))
 SMALL = int(os.environ.get("BENCH_SMALL", "600"))
 TARGETS = {"a": ("<=", 3.0), "b": (">=", 100.0), "c": ("<=", 1.5), "d": ("<", 400.0),
-           "e": (">=", 1.7), "f": ("<=", 1.2), "g": ("<=", 1.3)}
+           "e1e6": (">=", 1.7), "e1e7": (">=", 1.8), "e_sum": ("<=", 1.1),
+           "f": ("<=", 1.2), "f_scale": ("<=", 11.0), "g": ("<=", 1.3),
+           "h_mat_1e7": ("<=", 1.15), "h_mat_1e8": ("<=", 1.15), "h_h5_1e7": ("<=", 1.15),
+           "h_h5_1e8": ("<=", 1.15), "h_csv_1e7": ("<=", 1.0),
+           "i_flat": ("<=", 1.1), "i_csv": ("<=", 24.0)}
 
 
 def median_time(fn, repeat=REPEAT):
@@ -54,13 +68,32 @@ def run(*args):
 
 
 def peak_rss_mb(args):
-    """Run a command; its wall time (s) and peak resident memory (MB)."""
+    """Run a command; its wall time (s) and peak resident memory (MB).
+
+    The peak is the child's own ``VmHWM`` (/proc), polled while it runs: ``ru_maxrss`` from
+    ``wait4`` would report this process's size instead, because the child starts as a copy
+    of it (fork or vfork) before it executes the command.
+    """
+    import tempfile
+
+    errors = tempfile.TemporaryFile()
     t = time.perf_counter()
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    if status != 0:
-        raise RuntimeError(proc.stderr.read().decode())
-    return time.perf_counter() - t, usage.ru_maxrss / 1024.0
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=errors)
+    peak = 0.0
+    while proc.poll() is None:
+        try:
+            with open(f"/proc/{proc.pid}/status") as f:
+                for line in f:
+                    if line.startswith("VmHWM:"):
+                        peak = max(peak, int(line.split()[1]) / 1024.0)
+        except OSError:
+            pass
+        time.sleep(0.005)
+    wall = time.perf_counter() - t
+    if proc.returncode != 0:
+        errors.seek(0)
+        raise RuntimeError(errors.read().decode())
+    return wall, peak
 
 
 def make_data():
@@ -68,23 +101,148 @@ def make_data():
     ten = os.path.join(DATA, "capture_12V.mat")
     if not os.path.exists(ten):
         run(*ENCSPEED, "simulate", "-o", ten, "--voltage", "12", "--seed", "7")
-    sweep = os.path.join(DATA, "sweep43")
-    if not os.path.isdir(sweep) or len(os.listdir(sweep)) < 86:
-        run(*ENCSPEED, "simulate", "-o", sweep, "--voltages", "3:24:0.5", "--force")
     long = os.path.join(DATA, f"long_{int(HOUR_S)}s.h5")
     if not os.path.exists(long):
         print(f"making a {HOUR_S:g} s capture (once) ...", flush=True)
         run(*ENCSPEED, "simulate", "-o", long, "--voltage", "12", "--duration", f"{HOUR_S}s")
-    return ten, sweep, long
+    return ten, None, long
 
 
-def make_small():
-    """SMALL captures of 0.2 s (2e4 samples) in one folder, made once."""
+def make_formats():
+    """(h)/(i): one capture of 1e7 and one of 1e8 samples per format, made once."""
+    made = {}
+    for name, seconds, extra in (("mat_1e7.mat", 100, ()), ("mat_1e8.mat", 1000, ()),
+                                 ("h5_1e7.h5", 100, ()), ("h5_1e8.h5", 1000, ()),
+                                 ("v73_1e7.mat", 100, ("--mat-version", "7.3")),
+                                 ("v73_1e8.mat", 1000, ("--mat-version", "7.3")),
+                                 ("csv_1e7.csv", 100, ())):
+        path = os.path.join(DATA, name)
+        if not os.path.exists(path):
+            print(f"making {name} (once) ...", flush=True)
+            run(*ENCSPEED, "simulate", "-o", path, "--voltage", "12", "--seed", "3",
+                "--duration", f"{seconds}s", *extra)
+        made[name.rsplit(".", 1)[0]] = path
+    return made
+
+
+def make_sweeps():
+    """(e)/(g): 20 captures of 1e6 samples (10 s) and 20 of 1e7 (100 s), made once."""
+    folders = {}
+    for key, seconds in (("1e6", 10), ("1e7", 100)):
+        folder = os.path.join(DATA, f"sweep20_{key}")
+        if not os.path.isdir(folder) or len(os.listdir(folder)) < 40:
+            print(f"making 20 captures of {key} samples (once) ...", flush=True)
+            run(*ENCSPEED, "simulate", "-o", folder, "--voltages", "5:24:1", "--duration",
+                f"{seconds}s", "--force")
+        folders[key] = folder
+    return folders
+
+
+def paired(commands: dict, repeat: int) -> dict:
+    """name -> [(wall s, peak RSS MB)] of each command, the runs interleaved (A B A B ...)."""
+    out = {name: [] for name in commands}
+    for _ in range(repeat):
+        for name, argv in commands.items():
+            out[name].append(peak_rss_mb(argv))
+    return out
+
+
+def spread(runs) -> dict:
+    """Median, fastest, spread (s) and the largest peak RSS (MB) of paired runs."""
+    times = [t for t, _ in runs]
+    return {"median_s": statistics.median(times), "min_s": min(times),
+            "spread_s": max(times) - min(times), "peak_rss_mb": max(m for _, m in runs)}
+
+
+def against_minimal(files: dict) -> dict:
+    """(h) and (i): encspeed against bench/minimal.py, file by file, interleaved."""
+    minimal = [PY, os.path.join(HERE, "minimal.py")]
+    out = {}
+    for key in ("mat_1e7", "mat_1e8", "h5_1e7", "h5_1e8", "csv_1e7", "v73_1e7", "v73_1e8"):
+        path = files[key]
+        commands = {"encspeed": [*ENCSPEED, "estimate", path, "--pul", "160", "--dt", "1ms",
+                                 "--method", "all", "--format", "json"]}
+        if not key.startswith("v73"):
+            commands["minimal"] = [*minimal, path]
+        runs = paired(commands, REPEAT if not key.startswith("v73") else 2)
+        row = {name: spread(r) for name, r in runs.items()}
+        if "minimal" in row:
+            row["ratio_fastest"] = row["encspeed"]["min_s"] / row["minimal"]["min_s"]
+            row["ratio_median"] = row["encspeed"]["median_s"] / row["minimal"]["median_s"]
+        out[key] = row
+    rows = 1e7
+    out["csv_bytes_per_row"] = out["csv_1e7"]["encspeed"]["peak_rss_mb"] * 2**20 / rows
+    out["minimal_csv_bytes_per_row"] = out["csv_1e7"]["minimal"]["peak_rss_mb"] * 2**20 / rows
+    return out
+
+
+def sweeps(folders: dict) -> dict:
+    """(e): --jobs 1 against --jobs 2 on 20 captures of each size, interleaved; and the
+    sweep in this process against the sum of single estimate runs of the same captures."""
+    from encspeed_cli import sweep as sw
+    from encspeed_cli.analysis import Settings, estimate_capture
+    from encspeed_cli.io import read_capture
+
+    dts = "1ms,2ms,5ms,10ms,20ms,50ms,100ms"
+    out = {}
+    for key, folder in folders.items():
+        base = [*ENCSPEED, "sweep", folder, "--pul", "160", "--dt", dts, "-k", "1,40",
+                "--method", "all"]
+        runs = paired({"jobs1": [*base, "--jobs", "1"], "jobs2": [*base, "--jobs", "2"]},
+                      max(2, REPEAT // 2))
+        row = {name: spread(r) for name, r in runs.items()}
+        row["speedup_median"] = row["jobs1"]["median_s"] / row["jobs2"]["median_s"]
+        row["speedup_fastest"] = row["jobs1"]["min_s"] / row["jobs2"]["min_s"]
+        out[key] = row
+    settings = Settings(pul=160, dt=1e-3)
+    plan = sw.Plan(settings, dts=(1e-3,), ks=(1,))
+    collection = sw.collect([folders["1e6"]])
+    paths = list(collection.captures)
+
+    def singles():
+        for path in paths:
+            estimate_capture(read_capture(path), settings, keep=False)
+
+    times = {"sweep": [], "singles": []}
+    for _ in range(max(2, REPEAT // 2)):  # interleaved
+        for name, fn in (("sweep", lambda: sw.sweep(collection, plan, jobs=1)),
+                         ("singles", singles)):
+            t = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - t)
+    out["sum"] = {"sweep_s": statistics.median(times["sweep"]),
+                  "singles_s": statistics.median(times["singles"]),
+                  "ratio": statistics.median(times["sweep"]) / statistics.median(times["singles"])}
+    return out
+
+
+def dask_against_jobs(folder: str) -> dict:
+    """(g): the same sweep with -o on --jobs 2 and on a local Dask cluster, interleaved;
+    the rows files compared byte for byte."""
+    import filecmp
+    import tempfile
+
+    base = [*ENCSPEED, "sweep", folder, "--pul", "160", "--dt", "1ms,10ms,100ms", "-k", "1,40",
+            "--method", "all", "--force"]
+    with tempfile.TemporaryDirectory() as tmp:
+        jobs, dask = os.path.join(tmp, "jobs.csv"), os.path.join(tmp, "dask.csv")
+        runs = paired({"jobs2": [*base, "--jobs", "2", "-o", jobs],
+                       "dask2": [*base, "--scheduler", "local:2", "-o", dask]},
+                      max(2, REPEAT // 2))
+        same = filecmp.cmp(jobs, dask, shallow=False)
+    row = {name: spread(r) for name, r in runs.items()}
+    row["ratio"] = row["dask2"]["median_s"] / row["jobs2"]["median_s"]
+    row["same_rows"] = same
+    return row
+
+
+def make_small(count: int = SMALL):
+    """``count`` captures of 0.2 s (2e4 samples) in one folder, made once."""
     from encspeed_cli import simulate as sim
 
-    folder = os.path.join(DATA, f"small{SMALL}")
+    folder = os.path.join(DATA, f"small{count}")
     os.makedirs(folder, exist_ok=True)
-    for i in range(SMALL):
+    for i in range(count):
         path = os.path.join(folder, f"c{i:05d}_{3 + i % 20}V.mat")
         if not os.path.exists(path):
             sim.write(path, sim.Model(profile="constant:5", duration_s=0.2, seed=i))
@@ -112,6 +270,28 @@ def output_cost(folder):
     return {"captures": SMALL, "none_s": none, "ratios": ratios,
             "spread_s": {k: max(v) - min(v) for k, v in times.items()},
             "worst": max(ratios.values())}
+
+
+def small_scaling(few: str, many: str, n_few: int, n_many: int) -> dict:
+    """(f): the sweep with -o rows.csv of ``many`` small captures against ``few``,
+    interleaved."""
+    import tempfile
+
+    def argv(folder, out):
+        return [*ENCSPEED, "sweep", folder, "--pul", "160", "--dt", "1ms,10ms", "-k", "1,40",
+                "--jobs", "2", "-o", out, "--force"]
+
+    with tempfile.TemporaryDirectory() as tmp:
+        times = {"few": [], "many": []}
+        for _ in range(2):
+            for name, folder in (("few", few), ("many", many)):
+                t = time.perf_counter()
+                subprocess.run(argv(folder, os.path.join(tmp, f"{name}.csv")),
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                times[name].append(time.perf_counter() - t)
+    few_s, many_s = statistics.median(times["few"]), statistics.median(times["many"])
+    return {"few": n_few, "many": n_many, "few_s": few_s, "many_s": many_s,
+            "ratio": many_s / few_s, "captures_ratio": n_many / n_few}
 
 
 def plain_loop(x, lo, hi, D):
@@ -219,7 +399,7 @@ def main():
     from encspeed_cli.analysis import Settings, estimate_capture
     from encspeed_cli.io import read_capture
 
-    ten, sweep_dir, long = make_data()
+    ten, _, long = make_data()
     results = {"machine": {"cpu": _cpu(), "cores": os.cpu_count(), "python": platform.python_version(),
                            "numpy": np.__version__, "platform": platform.platform(),
                            "load_1min": os.getloadavg()[0]},
@@ -252,10 +432,11 @@ def main():
                     "speedup": t_port / t_pipe, "speedup_vs_minimal_loop": t_loop / t_pipe,
                     "floor_vs_minimal_loop": t_loop / t_floor}
 
-    t_numpy = median_time(lambda: run(PY, "-c", "import numpy"))
-    t_help = median_time(lambda: run(*ENCSPEED, "--help"))
-    t_est = median_time(lambda: run(*ENCSPEED, "estimate", ten, "--pul", "160", "--dt", "1ms",
-                                    "--method", "all", "--format", "json"))
+    starts = paired({"numpy": [PY, "-c", "import numpy"], "help": [*ENCSPEED, "--help"],
+                     "estimate": [*ENCSPEED, "estimate", ten, "--pul", "160", "--dt", "1ms",
+                                  "--method", "all", "--format", "json"]}, REPEAT)
+    t_numpy, t_help, t_est = (spread(starts[k])["median_s"] for k in ("numpy", "help",
+                                                                       "estimate"))
     results["c"] = {"import_numpy_s": t_numpy, "help_s": t_help, "estimate_s": t_est,
                     "help_ratio": t_help / t_numpy, "estimate_ratio": t_est / t_numpy}
 
@@ -267,34 +448,25 @@ def main():
     results["d"] = {"duration_s": HOUR_S, "samples": long_n, "wall_s": wall, "peak_rss_mb": rss,
                     "msamples_per_s": long_n / wall / 1e6, "peak_rss_10s_capture_mb": rss_small}
 
-    args = [*ENCSPEED, "sweep", sweep_dir, "--pul", "160", "--dt",
-            "1ms,2ms,5ms,10ms,20ms,50ms,100ms", "-k", "1,40", "--method", "all"]
-    t1 = median_time(lambda: run(*args, "--jobs", "1"), repeat=max(1, REPEAT // 2))
-    t2 = median_time(lambda: run(*args, "--jobs", "2"), repeat=max(1, REPEAT // 2))
-    from encspeed_cli import sweep as sw
-
-    plan = sw.Plan(Settings(pul=160, dt=1e-3), dts=(1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1),
-                   ks=(1, 40))
-    captures = sw.collect([sweep_dir])
-    i1 = median_time(lambda: sw.sweep(captures, plan, jobs=1), repeat=max(1, REPEAT // 2))
-    i2 = median_time(lambda: sw.sweep(captures, plan, jobs=2), repeat=max(1, REPEAT // 2))
-    results["e"] = {"captures": 43, "jobs1_s": t1, "jobs2_s": t2, "speedup": t1 / t2,
-                    "in_process_jobs1_s": i1, "in_process_jobs2_s": i2,
-                    "in_process_speedup": i1 / i2}
-
+    results["e"] = sweeps(make_sweeps())
     results["f"] = output_cost(make_small())
-    jobs2, dask2 = [], []
-    for _ in range(max(1, REPEAT // 2)):  # interleaved: jobs, dask, jobs, dask ...
-        for times, extra in ((jobs2, ["--jobs", "2"]), (dask2, ["--scheduler", "local:2"])):
-            t = time.perf_counter()
-            run(*args, *extra)
-            times.append(time.perf_counter() - t)
-    results["g"] = {"jobs2_s": statistics.median(jobs2), "dask2_s": statistics.median(dask2),
-                    "ratio": statistics.median(dask2) / statistics.median(jobs2)}
+    results["f"]["scaling"] = small_scaling(make_small(), make_small(10 * SMALL), SMALL,
+                                            10 * SMALL)
+    results["g"] = dask_against_jobs(make_sweeps()["1e7"])
+    hi = against_minimal(make_formats())
+    results["h"] = hi
+    results["machine"]["load_1min_after"] = os.getloadavg()[0]
     measured = {"a": results["a"]["ratio"], "b": results["b"]["speedup"],
                 "c": results["c"]["help_ratio"], "d": results["d"]["peak_rss_mb"],
-                "e": results["e"]["speedup"], "f": results["f"]["worst"],
-                "g": results["g"]["ratio"]}
+                "e1e6": results["e"]["1e6"]["speedup_median"],
+                "e1e7": results["e"]["1e7"]["speedup_median"],
+                "e_sum": results["e"]["sum"]["ratio"],
+                "f": results["f"]["worst"], "f_scale": results["f"]["scaling"]["ratio"],
+                "g": results["g"]["ratio"] if results["g"]["same_rows"] else float("inf"),
+                **{f"h_{k}": hi[k]["ratio_fastest"] for k in ("mat_1e7", "mat_1e8", "h5_1e7",
+                                                              "h5_1e8", "csv_1e7")},
+                "i_flat": results["d"]["peak_rss_mb"] / hi["h5_1e8"]["encspeed"]["peak_rss_mb"],
+                "i_csv": hi["csv_bytes_per_row"]}
     results["targets"] = {}
     for key, (op, target) in TARGETS.items():
         ok = measured[key] <= target if op == "<=" else measured[key] >= target if op == ">=" \
@@ -308,41 +480,66 @@ def main():
 
 def table(r):
     t = r["targets"]
+    a, b, c, d, e, f, g, h = (r[k] for k in "abcdefgh")
     rows = [
-        ("(a) pipeline / floor, 10 s capture, --method all", f"{r['a']['ratio']:.2f}x",
-         f"{r['a']['pipeline_s'] * 1e3:.0f} ms vs {r['a']['floor_s'] * 1e3:.0f} ms, "
-         f"{r['a']['pipeline_msamples_per_s']:.0f} MS/s", t["a"]),
-        ("(b) per-sample Simulink-style port / pipeline", f"{r['b']['speedup']:.0f}x",
-         f"{r['b']['simulink_port_s']:.2f} s vs {r['b']['pipeline_s'] * 1e3:.0f} ms; a minimal "
-         f"loop (no blocks) takes {r['b']['loop_s']:.2f} s, {r['b']['speedup_vs_minimal_loop']:.0f}x "
-         f"the pipeline and {r['b']['floor_vs_minimal_loop']:.1f}x the floor", t["b"]),
-        ("(c) encspeed --help / import numpy", f"{r['c']['help_ratio']:.2f}x",
-         f"{r['c']['help_s'] * 1e3:.0f} ms vs {r['c']['import_numpy_s'] * 1e3:.0f} ms; "
-         f"estimate --method all {r['c']['estimate_s'] * 1e3:.0f} ms "
-         f"({r['c']['estimate_ratio']:.1f}x)", t["c"]),
-        (f"(d) peak RSS, {r['d']['duration_s']:g} s capture", f"{r['d']['peak_rss_mb']:.0f} MB",
-         f"{r['d']['wall_s']:.0f} s, {r['d']['msamples_per_s']:.0f} MS/s; 10 s capture "
-         f"{r['d']['peak_rss_10s_capture_mb']:.0f} MB", t["d"]),
-        ("(e) sweep of 43 captures, jobs 1 / jobs 2", f"{r['e']['speedup']:.2f}x",
-         f"{r['e']['jobs1_s']:.2f} s vs {r['e']['jobs2_s']:.2f} s whole process; in process "
-         f"{r['e']['in_process_jobs1_s']:.2f} s vs {r['e']['in_process_jobs2_s']:.2f} s "
-         f"({r['e']['in_process_speedup']:.2f}x)", t["e"]),
+        ("(a) pipeline / floor, 10 s capture, --method all", f"{a['ratio']:.2f}x",
+         f"{a['pipeline_s'] * 1e3:.0f} ms vs {a['floor_s'] * 1e3:.0f} ms, "
+         f"{a['pipeline_msamples_per_s']:.0f} MS/s", [t["a"]]),
+        ("(b) per-sample Simulink-style port / pipeline", f"{b['speedup']:.0f}x",
+         f"{b['simulink_port_s']:.2f} s vs {b['pipeline_s'] * 1e3:.0f} ms; a minimal "
+         f"loop (no blocks) takes {b['loop_s']:.2f} s, {b['speedup_vs_minimal_loop']:.0f}x "
+         f"the pipeline and {b['floor_vs_minimal_loop']:.1f}x the floor", [t["b"]]),
+        ("(c) encspeed --help / import numpy", f"{c['help_ratio']:.2f}x",
+         f"{c['help_s'] * 1e3:.0f} ms vs {c['import_numpy_s'] * 1e3:.0f} ms; "
+         f"estimate --method all {c['estimate_s'] * 1e3:.0f} ms "
+         f"({c['estimate_ratio']:.1f}x)", [t["c"]]),
+        (f"(d) peak RSS, {d['duration_s']:g} s capture (.h5)", f"{d['peak_rss_mb']:.0f} MB",
+         f"{d['wall_s']:.0f} s, {d['msamples_per_s']:.0f} MS/s; 10 s capture "
+         f"{d['peak_rss_10s_capture_mb']:.0f} MB", [t["d"]]),
     ]
-    f = r["f"]
+    for key, target in (("1e6", "e1e6"), ("1e7", "e1e7")):
+        x = e[key]
+        rows.append((f"(e) sweep of 20 captures of {key} samples, jobs 1 / jobs 2",
+                     f"{x['speedup_median']:.2f}x",
+                     f"medians {x['jobs1']['median_s']:.2f} s vs {x['jobs2']['median_s']:.2f} s "
+                     f"(spread {x['jobs1']['spread_s']:.2f} / {x['jobs2']['spread_s']:.2f} s), "
+                     f"fastest {x['speedup_fastest']:.2f}x", [t[target]]))
+    rows.append(("(e) sweep --jobs 1 in process / sum of single estimates (20 x 1e6)",
+                 f"{e['sum']['ratio']:.2f}x",
+                 f"{e['sum']['sweep_s']:.2f} s vs {e['sum']['singles_s']:.2f} s", [t["e_sum"]]))
     rows.append((f"(f) sweep of {f['captures']} small captures, with -o / without",
                  f"{f['worst']:.2f}x", ", ".join(f"{k} {v:.2f}x" for k, v in f["ratios"].items())
-                 + f"; {f['none_s']:.2f} s without", t["f"]))
-    g = r["g"]
-    rows.append(("(g) the sweep of (e) on a local Dask cluster / --jobs 2", f"{g['ratio']:.2f}x",
-                 f"{g['dask2_s']:.2f} s vs {g['jobs2_s']:.2f} s, the cluster's start included",
-                 t["g"]))
+                 + f"; {f['none_s']:.2f} s without", [t["f"]]))
+    sc = f["scaling"]
+    rows.append((f"(f) {sc['many']} small captures / {sc['few']}, -o rows.csv",
+                 f"{sc['ratio']:.2f}x", f"{sc['many_s']:.1f} s vs {sc['few_s']:.2f} s "
+                 f"({sc['captures_ratio']:.0f}x the captures)", [t["f_scale"]]))
+    rows.append(("(g) 20 x 1e7 on a local Dask cluster / --jobs 2", f"{g['ratio']:.2f}x",
+                 f"{g['dask2']['median_s']:.2f} s vs {g['jobs2']['median_s']:.2f} s, the "
+                 f"cluster's start included; rows {'identical' if g['same_rows'] else 'DIFFER'}",
+                 [t["g"]]))
+    for key in ("mat_1e7", "mat_1e8", "h5_1e7", "h5_1e8", "csv_1e7"):
+        x, target = h[key], f"h_{key}"
+        rows.append((f"(h) estimate / minimal script, {key.replace('_', ' ')}",
+                     f"{x['ratio_fastest']:.2f}x",
+                     f"fastest {x['encspeed']['min_s']:.2f} s vs {x['minimal']['min_s']:.2f} s, "
+                     f"medians {x['ratio_median']:.2f}x; peak "
+                     f"{x['encspeed']['peak_rss_mb']:.0f} MB vs "
+                     f"{x['minimal']['peak_rss_mb']:.0f} MB", [t[target]]))
+    rows.append(("(i) peak RSS, 3600 s / 1000 s capture (.h5)", f"{t['i_flat']['measured']:.2f}x",
+                 f"{d['peak_rss_mb']:.0f} MB vs {h['h5_1e8']['encspeed']['peak_rss_mb']:.0f} MB; "
+                 f"v7.3 1e7 / 1e8: {h['v73_1e7']['encspeed']['peak_rss_mb']:.0f} / "
+                 f"{h['v73_1e8']['encspeed']['peak_rss_mb']:.0f} MB", [t["i_flat"]]))
+    rows.append(("(i) peak RSS per row, CSV of 1e7 rows", f"{h['csv_bytes_per_row']:.0f} B",
+                 f"the pandas script {h['minimal_csv_bytes_per_row']:.0f} B", [t["i_csv"]]))
     m = r["machine"]
-    lines = [f"machine: {m['cpu']}, {m['cores']} cores, load {m.get('load_1min', 0):.2f}, "
-             f"Python {m['python']}, numpy {m['numpy']}",
+    lines = [f"machine: {m['cpu']}, {m['cores']} cores, load {m.get('load_1min', 0):.2f} before "
+             f"and {m.get('load_1min_after', 0):.2f} after, Python {m['python']}, "
+             f"numpy {m['numpy']}",
              "", "| measurement | result | detail | target |", "|---|---|---|---|"]
-    for name, value, detail, target in rows:
-        lines.append(f"| {name} | {value} | {detail} | {target['target']} "
-                     f"{'met' if target['met'] else 'MISSED'} |")
+    for name, value, detail, targets in rows:
+        verdict = "; ".join(f"{x['target']} {'met' if x['met'] else 'MISSED'}" for x in targets)
+        lines.append(f"| {name} | {value} | {detail} | {verdict} |")
     return "\n".join(lines)
 
 

@@ -1,9 +1,10 @@
 """The minimal script `make bench` compares a whole `encspeed estimate` process against.
 
-Reads one trace from FILE (.mat with scipy.io or h5py, .h5 with h5py, .csv with pandas'
-default ``read_csv``), thresholds it half way between its extremes, finds the rising edges
-and computes one period estimator (pulses per second between consecutive edges, 160 ppr),
-printing the mean. Nothing else: no levels histogram, hysteresis, reference or report.
+Reads one trace from FILE (.mat v5 with scipy.io, .h5 with h5py, .csv with pandas' default
+``read_csv``), turns the ADC codes into volts with the file's ``scale`` as a user would,
+thresholds them half way between their extremes, finds the rising edges and computes one
+period estimator (revolutions per second between consecutive edges, 160 ppr), printing the
+mean. Nothing else: no levels histogram, hysteresis, reference, diagnostics or report.
 
     python bench/minimal.py FILE
 """
@@ -23,11 +24,11 @@ def read(path):
         import h5py
 
         with h5py.File(path, "r") as f:
-            return f["data"][()], float(np.asarray(f["fs"]) if "fs" in f else f.attrs["fs"])
+            return f["data"][()] * f.attrs["scale"], float(f.attrs["fs"])
     import scipy.io
 
     m = scipy.io.loadmat(path)
-    return np.ravel(m["data"]), float(np.ravel(m["fs"])[0])
+    return np.ravel(m["data"]) * float(np.ravel(m["scale"])[0]), float(np.ravel(m["fs"])[0])
 
 
 def main(path):
