@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from encspeed_cli.bounds import paper_bound, positive_speeds, sampled_bound
+from encspeed_cli.bounds import checked, paper_bound, positive_speeds, sampled_bound
 from encspeed_cli.errors import InputError
 from encspeed_cli.units import samples_per
 
@@ -138,6 +138,7 @@ def study(pul: int, dt: float | None, speeds, accels, k: int | None = 1,
 
     if dt is None:
         raise InputError("accel=True needs dt=")
+    checked(pul, k, fs, dt)
     speeds, k = positive_speeds(speeds), k or 1
     accels = parse_range(accels, "accels") if isinstance(accels, str) else accels
     if not any(a > 0 for a in accels):

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from encspeed_cli.errors import InputError
+from encspeed_cli.limits import check
 from encspeed_cli.estimators import method as method_row
 from encspeed_cli.estimators.base import floor_
 from encspeed_cli.units import samples_per
@@ -104,11 +105,12 @@ def bound_table(methods, speeds, omega_lim: float, D: int) -> dict[str, dict[str
 def segment_edges(lo: float, hi: float, omega_lim: float, limit: int = 2000) -> list[float]:
     """Speeds ``n omega_lim`` and ``omega_lim / N`` inside [lo, hi] (rev/s), at most ``limit``
     of each kind: where the estimators' counts step."""
-    edges = [n * omega_lim for n in range(max(1, math.ceil(lo / omega_lim)),
-                                          math.floor(hi / omega_lim) + 1)][:limit]
-    if lo < omega_lim:
-        top = math.floor(omega_lim / lo)
-        edges += [omega_lim / N for N in range(max(2, math.ceil(omega_lim / hi)), top + 1)][:limit]
+    first = max(1, math.ceil(lo / omega_lim))
+    edges = [n * omega_lim for n in range(first, min(math.floor(hi / omega_lim) + 1,
+                                                     first + limit))]
+    if lo < omega_lim:  # only the first ``limit`` are made, however wide the range
+        top, low_n = math.floor(omega_lim / lo), max(2, math.ceil(omega_lim / hi))
+        edges += [omega_lim / N for N in range(low_n, min(top + 1, low_n + limit))]
     return sorted(e for e in edges if lo <= e <= hi)
 
 
@@ -223,6 +225,7 @@ def bounds_over(pul: int, dt: float | None, speeds, k: int | None = 1, methods="
 
     if dt is None:
         raise InputError("give dt= (or target= to choose one)")
+    checked(pul, k, fs, dt)
     speeds, k = positive_speeds(speeds), k or 1
     D = samples_per(dt, 1.0 / fs, "dt")
     limit = omega_lim(pul, k, dt, edges_per_pulse)
@@ -241,7 +244,20 @@ def positive_speeds(speeds) -> list[float]:
     speeds = [float(w) for w in speeds]
     if not speeds or not all(w > 0 for w in speeds):
         raise InputError("speeds must be positive rev/s")
+    for w in speeds:
+        check("speed", w, "speeds", open_low=True)
     return speeds
+
+
+def checked(pul, k, fs, dt=None) -> None:
+    """The numbers every table of bounds starts from, in their physical ranges."""
+    check("pul", pul, "pul=")
+    if k is not None:
+        for one in (k if isinstance(k, (list, tuple)) else [k]):
+            check("k", one, "k=")
+    check("fs", fs, "fs=", open_low=True)
+    if dt is not None:
+        check("dt", dt, "dt=")
 
 
 @dataclass(frozen=True)
@@ -269,12 +285,14 @@ class Design:
 
 def parse_target(text) -> float:
     """A target error: ``1%`` or ``0.01`` (or the number 0.01) as the fraction 0.01."""
-    if not isinstance(text, str):
-        return float(text)
     try:
-        return float(text.rstrip("%")) / (100 if text.endswith("%") else 1)
-    except ValueError:
+        value = float(text) if not isinstance(text, str) else \
+            float(text.rstrip("%")) / (100 if text.endswith("%") else 1)
+    except (TypeError, ValueError):
         raise InputError(f"target {text!r} is not an error: write it like 1% or 0.01") from None
+    if not 0 < value < 1:
+        raise InputError(f"target {text!r} must be an error between 0 and 100 %")
+    return value
 
 
 def design(pul: int, speeds, target, fs: float = 100_000.0, ks=None) -> Design:
@@ -310,6 +328,7 @@ def design(pul: int, speeds, target, fs: float = 100_000.0, ks=None) -> Design:
     so either ``lo / omega_lim >= M`` (high) or ``omega_lim / hi >= M`` (low); the sampled
     bound then decides among the dt next to those limits.
     """
+    checked(pul, ks if ks else None, fs)
     speeds, target = positive_speeds(speeds), parse_target(target)
     lo, hi = min(speeds), max(speeds)
     if not lo < hi:

@@ -248,6 +248,9 @@ class Capture:
                 f"give it with fs=HZ or ts=DURATION")
         if not (np.isfinite(self.fs) and self.fs > 0):
             raise InputError(f"{self.path}: sample rate {self.fs!r} Hz is not positive: give fs=HZ")
+        from encspeed_cli.limits import check
+
+        check("fs", self.fs, f"{self.path}: the sample rate ({self.fs_source})")
         return self
 
     def window(self, start: float | None = None, stop: float | None = None) -> "Capture":

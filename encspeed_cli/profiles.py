@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from encspeed_cli.errors import InputError
+from encspeed_cli.limits import check
 
 #: DC-motor curve w(V) = c0 + c1 V + c2 V^2 rev/s, through 2.0 rev/s at 3 V, 5.03 at 5 V
 #: (the paper's 5 V bench capture) and 25.0 at 24 V: a friction dead band below 1.75 V and the
@@ -101,3 +102,38 @@ def shaft_angle(profile: str, duration: float, points: int, signed: bool = False
     grid = np.linspace(0.0, duration, points + 1)
     w = speed_profile(profile, grid, duration, signed=signed)
     return grid, np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(grid))])
+
+
+def peak_speed(profile: str) -> float:
+    """The largest |speed| of a profile ``kind:args`` (see :func:`speed_profile`), rev/s,
+    each of its speeds checked in range."""
+    kind, *args = profile.split(":")
+    try:
+        values = [float(x) for x in args]
+    except ValueError:
+        raise InputError(f"profile {profile!r}: arguments must be numbers") from None
+    if kind == "sine" and len(values) == 3:
+        values = [abs(values[0]) + abs(values[1])]
+    elif kind in ("step", "triangle") and len(values) == 3:
+        values = values[:2]
+    for w in values:
+        check("speed", abs(w), "speed=")
+    return max((abs(w) for w in values), default=0.0)
+
+
+def check_model(model) -> None:
+    """Every number of a simulator model (:class:`~encspeed_cli.simulate.Model`) in its
+    physical range, and pulses its sample rate can show."""
+    for field_name, limit in (("pul", "pul"), ("fs_hz", "fs"), ("duration_s", "duration"),
+                              ("voltage_v", "voltage"), ("noise_v", "noise"),
+                              ("spike_v", "amplitude"), ("spikes_per_s", "rate"),
+                              ("low_v", "threshold"), ("high_v", "threshold")):
+        if getattr(model, field_name) is not None:
+            label = "voltage" if field_name == "voltage_v" else field_name  # the CLI's names
+            check(limit, getattr(model, field_name), f"{label}=")
+    peak = peak_speed(model.profile)
+    if peak * model.pul * 2 > model.fs_hz / 2:
+        raise InputError(f"{peak:g} rev/s with {model.pul} pulses per revolution is "
+                         f"{peak * model.pul:.3g} pulses/s: more than fs/4 = "
+                         f"{model.fs_hz / 4:.3g} Hz, too fast for the sample rate to show "
+                         f"(a higher fs= or a lower speed)")

@@ -54,8 +54,10 @@ def case_result(folder: str, case: dict, defaults: dict) -> dict:
     for key in ("capture", "pul", "dt"):
         if key not in c:
             raise InputError(f"regress case {case.get('name', case)!r} has no {key}")
-    settings = Settings(pul=int(c["pul"]), dt=parse_duration(str(c["dt"]), "dt"),
-                        k=int(c.get("k", 1)), methods=str(c.get("methods", "all")),
+    name = case.get("name", c["capture"])
+    settings = Settings(pul=_whole(c["pul"], "pul", name),
+                        dt=parse_duration(str(c["dt"]), f"regress case {name!r}: dt"),
+                        k=_whole(c.get("k", 1), "k", name), methods=str(c.get("methods", "all")),
                         edge=c.get("edge", "rising"))
     result = estimate_capture(os.path.join(folder, c["capture"]), settings)
     out = {"edges": result.pulses.count, "edges_used": result.edges_used,
@@ -68,6 +70,14 @@ def case_result(folder: str, case: dict, defaults: dict) -> dict:
         if est.counts:
             out[f"{m}.sequence_sha256"] = _digest(est)
     return out
+
+
+def _whole(value, key: str, case: str) -> int:
+    """A case's whole-number field, or an InputError naming the case and the key."""
+    if isinstance(value, bool) or not isinstance(value, int) and not (
+            isinstance(value, str) and value.strip().isdigit()):
+        raise InputError(f"regress case {case!r}: {key} = {value!r} is not a whole number")
+    return int(value)
 
 
 def compare(expected: dict, got: dict, rel_tol: float) -> list[tuple[str, object, object]]:
@@ -94,7 +104,11 @@ def regress(folder: str, update: bool = False) -> tuple[list, dict]:
     """
     spec = _toml(os.path.join(folder, "regress.toml"))
     defaults = spec.get("defaults", {})
-    rel_tol = float(defaults.pop("rel_tol", DEFAULT_REL_TOL))
+    rel_tol = defaults.pop("rel_tol", DEFAULT_REL_TOL)
+    if isinstance(rel_tol, bool) or not isinstance(rel_tol, (int, float)) or not \
+            0 <= rel_tol < 1:
+        raise InputError(f"{folder}/regress.toml: rel_tol = {rel_tol!r} must be a number "
+                         f"from 0 to 1")
     cases = spec.get("case", [])
     if not cases:
         raise InputError(f"{folder}/regress.toml lists no [[case]]")

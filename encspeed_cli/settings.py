@@ -6,6 +6,7 @@ from dataclasses import dataclass, field, fields
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators import METHODS, parse_methods
+from encspeed_cli.limits import check
 from encspeed_cli.modes import EDGE_MODES, EDGES_PER_PULSE, QUADRATURE_MODES, ZERO_SPEED_MODES
 from encspeed_cli.units import SPEED_UNITS
 
@@ -99,6 +100,12 @@ class Settings:
         _whole("k", self.k)
         if not self.dt > 0:
             raise InputError(f"dt must be positive, got {self.dt!r}")
+        for name in ("pul", "k", "dt", "min_pulse"):
+            check(name, getattr(self, name), f"{name}=")
+        for name, limit in (("reference_dt", "reference_dt"), ("threshold", "threshold"),
+                            ("hysteresis", "hysteresis"), ("min_speed", "speed")):
+            if getattr(self, name) is not None:
+                check(limit, getattr(self, name), f"{name}=")
         if self.zero_speed not in ZERO_SPEED_MODES:
             raise InputError(f"zero speed mode {self.zero_speed!r}: use honest or strict")
         if self.edge not in EDGE_MODES:
@@ -118,6 +125,8 @@ class Settings:
                 isinstance(given, (int, float)) and 0 < given < float("inf"))):
             raise InputError(f"reference= must be mt, track, a file or a positive speed in "
                              f"rev/s, got {given!r}")
+        if isinstance(given, (int, float)):
+            check("speed", given, "reference=", open_low=True)
         if self.segments not in (None, "auto"):
             raise InputError(f"segments= must be auto, got {self.segments!r}")
         if self.reference_units is not None and self.reference_units not in SPEED_UNITS:

@@ -27,7 +27,7 @@ import numpy as np
 from encspeed_cli.capture import Blocks
 from encspeed_cli.errors import InputError
 from encspeed_cli.files import write_json
-from encspeed_cli.profiles import ANGLE_POINTS, motor_speed, shaft_angle, speed_profile
+from encspeed_cli.profiles import ANGLE_POINTS, check_model, motor_speed, shaft_angle, speed_profile
 
 ADC_BITS = 12
 ADC_RANGE_V = 10.0
@@ -87,10 +87,19 @@ def _transitions(model: Model, theta_at, rng, pitch):
 
 #: Samples generated at a time.
 BLOCK = 1 << 21
+#: Samples a simulated capture may have (an hour at 1 MS/s).
+MAX_SAMPLES = 3_600_000_000
+
+
 def _samples(model: Model) -> int:
-    """The capture's length, samples (refused below 2)."""
+    """The capture's length, samples (refused below 2 and above :data:`MAX_SAMPLES`)."""
     if model.pul < 1 or not model.fs_hz > 0 or not model.duration_s > 0:
         raise InputError("pul, fs and duration must be positive")
+    check_model(model)
+    if model.duration_s * model.fs_hz > MAX_SAMPLES:
+        raise InputError(f"duration {model.duration_s:g} s at fs {model.fs_hz:g} Hz is "
+                         f"{model.duration_s * model.fs_hz:.3g} samples: at most "
+                         f"{MAX_SAMPLES:,} (an hour at 1 MS/s)")
     n = int(round(model.duration_s * model.fs_hz))
     if n < 2:
         raise InputError(f"duration {model.duration_s:g} s at fs {model.fs_hz:g} Hz is {n} "

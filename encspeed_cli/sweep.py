@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import os
 import re
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 
 from encspeed_cli.errors import InputError
@@ -161,10 +160,19 @@ def _rows(path: str, voltage, capture, settings: Settings, pairs, segment=None) 
 
 
 def _sweep_one(path: str, plan: Plan):
+    """``(path, rows, None)``, or ``(path, None, message)``: whatever goes wrong with one
+    capture is that capture's failure, and the sweep goes on."""
     try:
         return path, sweep_capture(path, plan), None
     except InputError as exc:
         return path, None, str(exc)
+    except OSError as exc:  # unreadable (permissions, a disk error)
+        return path, None, f"{path}: cannot read it ({exc.strerror or exc})"
+    except MemoryError:
+        return path, None, f"{path}: not enough memory for this capture"
+    except Exception as exc:  # noqa: BLE001 - a defect of encspeed, shown as one
+        return path, None, (f"{path}: encspeed failed on this capture ({type(exc).__name__}: "
+                            f"{exc}); this is a bug, please report it with the file")
 
 
 @dataclass
@@ -230,12 +238,12 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
     scheduler : str, optional
         Run the captures on a Dask distributed cluster instead of ``jobs`` processes: the
         address of its scheduler (``tcp://host:8786``), or ``local:N`` for a local cluster of
-        N worker processes (:func:`run_on_dask`). The rows, ``resume`` and the failures are
-        the same as with ``jobs``.
+        N worker processes (:func:`~encspeed_cli.workers.run_on_dask`). The rows, ``resume``
+        and the failures are the same as with ``jobs``.
     """
     from encspeed_cli.report.rows import RowsLog, journal_path
 
-    captures = list(collection.captures)
+    captures = [c for c in collection.captures if not _is_output(c, output)]
     result = SweepResult(skipped=list(collection.skipped))
     found = resume and output and (os.path.exists(output) or
                                    os.path.exists(journal_path(output)))
@@ -256,96 +264,23 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
         if progress:
             progress(path, error is None)
 
-    _run(todo, plan, jobs, scheduler, finish)
+    from encspeed_cli.workers import run
+
+    run(todo, _sweep_one, plan, jobs, scheduler, finish)
     result.rows = _ordered(result.rows, captures, plan.methods)
     if log is not None:
         log.close(result.rows, result.failed, result.skipped)
     return result
 
 
-def _run(todo: list, plan: Plan, jobs: int, scheduler, finish) -> None:
-    """Every capture of ``todo`` through :func:`_sweep_one`: here, in ``jobs`` processes or
-    on a Dask cluster; ``finish(path, rows, error)`` in this process as each ends."""
-    if scheduler:
-        run_on_dask(scheduler, todo, plan, finish)
-    elif jobs <= 1 or len(todo) <= 1:
-        for path in todo:
-            finish(*_sweep_one(path, plan))
-    else:
-        from encspeed_cli.io import preload
+def _is_output(path: str, output: str | None) -> bool:
+    """Whether ``path`` is the sweep's own rows file (or its journal): never a capture."""
+    if not output:
+        return False
+    from encspeed_cli.report.rows import journal_path
 
-        preload(todo)  # the workers fork with the readers imported
-        with ProcessPoolExecutor(max_workers=jobs) as pool:  # the largest first: no core idles
-            futures = {pool.submit(_sweep_one, p, plan): p for p in _largest_first(todo)}
-            for future in as_completed(futures):
-                finish(*_outcome(future, futures[future]))
-
-
-def _largest_first(paths: list) -> list:
-    """Paths by decreasing file size (the work grows with it), so that no worker is left
-    with a long capture while the others idle."""
-    def size(path):
-        try:
-            return os.path.getsize(path)
-        except OSError:
-            return 0  # its reader says what is wrong
-    return sorted(paths, key=lambda p: -size(p))
-
-
-def _outcome(future, path: str):
-    """A finished task's ``(path, rows, error)``; a worker that died is that capture's
-    failure, and the sweep goes on."""
-    try:
-        return future.result()
-    except Exception as exc:  # noqa: BLE001 - a crashed worker is one capture's failure
-        return path, None, f"{path}: the worker failed ({type(exc).__name__}: {exc})"
-
-
-def run_on_dask(scheduler: str, todo: list, plan: Plan, finish) -> None:
-    """The captures ``todo`` on a Dask distributed cluster, each through :func:`_sweep_one`
-    as with ``jobs``, ``finish(path, rows, error)`` called here, in the parent, as each
-    ends. ``scheduler`` is a scheduler's address, or ``local:N`` to start a local cluster of
-    N single-threaded worker processes for the sweep.
-
-    Raises
-    ------
-    InputError
-        dask.distributed is not installed, ``local:N`` is malformed, or the scheduler cannot
-        be reached.
-    """
-    import logging
-
-    try:
-        from distributed import Client, LocalCluster, as_completed as completed
-    except ImportError:
-        raise InputError("scheduler= needs dask.distributed: pip install 'encspeed[dask]'") \
-            from None
-    if not todo:
-        return
-    cluster = None
-    try:
-        if scheduler.startswith("local:"):
-            workers = scheduler.split(":", 1)[1]
-            if not workers.isdigit() or int(workers) < 1:
-                raise InputError(f"scheduler={scheduler!r}: give local:N with N workers")
-            cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1,
-                                   processes=True, dashboard_address=None,
-                                   silence_logs=logging.ERROR)
-            client = Client(cluster)
-        else:
-            client = Client(scheduler, timeout=30)
-    except OSError as exc:
-        raise InputError(f"scheduler={scheduler!r}: cannot reach it ({exc})") from None
-    try:
-        todo = _largest_first(todo)
-        futures = client.map(_sweep_one, todo, plan=plan, pure=False)
-        paths = {f.key: p for f, p in zip(futures, todo)}
-        for future in completed(futures):
-            finish(*_outcome(future, paths[future.key]))
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    mine = {os.path.abspath(output), os.path.abspath(journal_path(output))}
+    return os.path.abspath(path) in mine
 
 
 def summary(rows: list) -> list[dict]:

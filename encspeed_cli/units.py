@@ -11,6 +11,9 @@ _DURATION = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(s|ms|us|µ
 _SCALE = {None: 1.0, "s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "μs": 1e-6, "ns": 1e-9,
           "min": 60.0}
 
+#: Values a range or list may hold (a table of speeds, a folder of simulated captures).
+MAX_VALUES = 100_000
+
 #: Factor from rev/s to each supported speed unit.
 SPEED_UNITS = {"rev/s": 1.0, "rpm": 60.0, "rad/s": 2.0 * math.pi}
 
@@ -35,6 +38,8 @@ def parse_duration(text: str, what: str = "duration") -> float:
         raise InputError(f"{what} {text!r} is not a duration: write it like 1ms, 10us, 2s or "
                          f"0.001".lstrip())
     value = float(m.group(1)) * _SCALE[m.group(2)]
+    if not math.isfinite(value):
+        raise InputError(f"{what} {text!r} is not a finite duration".lstrip())
     if not value > 0:
         raise InputError(f"{what} must be positive, got {text!r}".lstrip())
     return value
@@ -73,11 +78,22 @@ def parse_range(text: str, what: str = "range") -> list[float]:
             if len(parts) != 3:
                 raise ValueError
             start, stop, step = parts
+            if not all(math.isfinite(x) for x in parts):
+                raise InputError(f"{what} {text!r}: start, stop and step must be finite")
             if step <= 0 or stop < start:
                 raise InputError(f"{what} {text!r}: needs start <= stop and a positive step")
-            count = int(math.floor((stop - start) / step + 1e-9)) + 1
+            count = (stop - start) / step + 1e-9
+            if count >= MAX_VALUES:
+                raise InputError(f"{what} {text!r} would be {count:.3g} values: at most "
+                                 f"{MAX_VALUES:,} (a larger step?)")
+            count = int(math.floor(count)) + 1
             return [round(start + i * step, 12) for i in range(count)]
-        return [float(p) for p in text.split(",") if p.strip()]
+        values = [float(p) for p in text.split(",") if p.strip()]
+        if not all(math.isfinite(x) for x in values):
+            raise InputError(f"{what} {text!r}: every value must be a finite number")
+        if len(values) > MAX_VALUES:
+            raise InputError(f"{what}: {len(values):,} values, at most {MAX_VALUES:,}")
+        return values
     except ValueError as exc:
         if isinstance(exc, InputError):
             raise

@@ -18,7 +18,7 @@ PACKAGE = os.path.join(ROOT, "encspeed_cli")
 #: The layer of each module (by the first two name parts); imports go to the same or a
 #: lower layer. The package's own __init__ (lazy names for notebooks) stands outside.
 LAYERS = {
-    "errors": 0, "units": 0, "files": 0, "modes": 0,
+    "errors": 0, "units": 0, "files": 0, "modes": 0, "limits": 0,
     "capture": 1,
     "io": 2,
     "levels": 3, "comparator": 3, "onepass": 3, "estimators": 3,
@@ -27,7 +27,7 @@ LAYERS = {
     "bounds": 6, "profiles": 6, "settings": 6, "reference": 6, "moving": 6,
     "analysis": 7, "simulate": 7, "accel": 7, "info": 7, "segments": 7, "caveats": 6,
     "report": 8,
-    "sweep": 9, "regress": 9,
+    "sweep": 9, "workers": 9, "regress": 9,
     "cli": 10, "__main__": 10,
 }
 #: Calls that write a file: they must stand inside ``with atomic_output(...)``.

@@ -78,7 +78,7 @@ def estimate(capture, conditioning, rate, units, fmt, output, force, series, plo
     settings = analysis.Settings(**settings, **conditioning)
     fmt = outputs.report_format(fmt, output)
     report.check_outputs(report=output, series=series, figure=plot, force=force,
-                         position=position)
+                         position=position, inputs=(capture,))
     result = analysis.estimate_capture(capture, settings, keep=bool(series or plot), **rate,
                                        position=bool(position))
     say_written(outputs.estimate_outputs(result, fmt, units, output, series, plot, echo_text,
@@ -180,10 +180,11 @@ def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, jobs,
     from encspeed_cli import report, sweep as sw
     from encspeed_cli.report import outputs
 
-    report.check_outputs(rows=output, figure=plot, force=force, replace=(output,) * resume)
     plan = sw.plan(pul, dts, ks, methods, reference_dt, segments=segments, **rate,
                    **conditioning)
     collection = sw.collect(inputs)
+    report.check_outputs(rows=output, figure=plot, force=force, replace=(output,) * resume,
+                         inputs=tuple(c for c in collection.captures if c != output))
     say(outputs.skipped_line(collection.skipped))
     with report.console.progress_bar(len(collection.captures), "sweep") as advance:
         result = sw.sweep(collection, plan, output, jobs, resume, lambda path, ok: advance(),

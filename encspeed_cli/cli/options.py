@@ -53,9 +53,11 @@ class Cli(click.Group):
     """The group that turns library errors into :class:`InputFailure`."""
 
     def flags(self) -> dict:
-        """Every option's Python name and its long flag, over all commands."""
-        return {p.name: long[0] for cmd in self.commands.values() for p in cmd.params
-                if (long := [o for o in p.opts if o.startswith("--")])}
+        """Every option's Python name and its long flag (else its short one), over all
+        commands."""
+        return {p.name: (long or p.opts)[0] for cmd in self.commands.values()
+                for p in cmd.params if isinstance(p, click.Option)
+                for long in [[o for o in p.opts if o.startswith("--")]]}
 
     def invoke(self, ctx):
         try:

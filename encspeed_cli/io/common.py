@@ -19,6 +19,9 @@ PERIOD_NAMES = ("ts", "Ts", "sample_period", "wf_increment")
 TIME_NAMES = ("t", "time", "Time")
 #: Names that are metadata, never channels.
 META_NAMES = set(RATE_NAMES) | set(PERIOD_NAMES) | {"scale", "offset", "voltage"}
+#: Metadata as a scalar (a sweep capture's motor voltage), a trace as an array: a CSV column
+#: or MAT variable ``voltage`` holds samples.
+TRACE_OR_META = {"voltage"}
 #: A group (HDF5) or struct (MATLAB) of this name holds the simulator's truth, not channels.
 TRUTH_GROUP = "truth"
 #: What a reader's library raises on a damaged, truncated or foreign file (and on one that
@@ -234,7 +237,8 @@ def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = N
         lazy = isinstance(arr, (LazyArray, _ColumnAsArray))
         arr = arr if lazy else np.asarray(arr)
         base = name.rsplit("/", 1)[-1]
-        if arr.dtype.kind not in "biuf" or arr.size < 2 or base in META_NAMES:
+        if arr.dtype.kind not in "biuf" or arr.size < 2 or (
+                base in META_NAMES and base not in TRACE_OR_META):
             continue
         if base in TIME_NAMES:
             time_arrays[name] = arr.column(None) if lazy else arr

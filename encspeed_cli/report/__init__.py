@@ -35,7 +35,8 @@ FIGURE_FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 
 def check_outputs(report: str | None = None, series: str | None = None,
                   rows: str | None = None, figure: str | None = None, force: bool = False,
-                  replace: tuple = (), position: str | None = None) -> None:
+                  replace: tuple = (), position: str | None = None,
+                  inputs: tuple = ()) -> None:
     """Check every output path before any work, so a refusal changes nothing.
 
     Parameters
@@ -46,7 +47,21 @@ def check_outputs(report: str | None = None, series: str | None = None,
         Replace existing files.
     replace : tuple of str
         Paths that may exist whatever ``force`` says (a sweep's rows with ``resume``).
+    inputs : tuple of str
+        The files being read: no output may be one of them, even with ``force``.
     """
+    given = [p for p in (report, series, rows, figure, position) if p]
+    seen = {}
+    for path in given:
+        real = os.path.realpath(path)
+        if real in seen:
+            raise InputError(f"{path} is given for two outputs ({seen[real]} and {path}): "
+                             f"each output needs a file of its own")
+        seen[real] = path
+    for path in inputs:
+        if path and os.path.realpath(path) in seen:
+            raise InputError(f"{path} is the capture being read: an output cannot replace it, "
+                             f"even with force=True; choose another name")
     for path, kinds in ((report, REPORT_FORMATS), (series, SERIES_FORMATS),
                         (rows, ROWS_FORMATS), (position, POSITION_FORMATS)):
         if path:

@@ -151,9 +151,9 @@ def read_journal(path: str) -> list[dict]:
         for line in f:
             try:
                 rows.extend(json.loads(line).get("rows", []))
-            except ValueError:
+            except (ValueError, AttributeError, TypeError):
                 break
-    return rows
+    return checked_rows(journal, rows)
 
 
 def read_rows(path: str) -> list[dict]:
@@ -162,14 +162,30 @@ def read_rows(path: str) -> list[dict]:
     try:
         if fmt == "json":
             with open(path) as f:
-                return json.load(f)["rows"]
-        if fmt == "csv":
+                rows = json.load(f)["rows"]
+        elif fmt == "csv":
             with open(path, newline="") as f:
-                return [_typed(row) for row in csv.DictReader(f)]
-        return _read_h5_rows(path)
-    except (OSError, KeyError, ValueError) as exc:
-        raise InputError(f"{path}: not a readable sweep output ({exc}); remove it or use "
-                         f"force=True") from None
+                rows = [_typed(row) for row in csv.DictReader(f)]
+        else:
+            rows = _read_h5_rows(path)
+    except (OSError, KeyError, ValueError, TypeError, IndexError) as exc:
+        raise InputError(f"{path}: not a readable sweep output ({type(exc).__name__}: {exc}); "
+                         f"remove it or use force=True") from None
+    return checked_rows(path, rows)
+
+
+#: What every row of a sweep output has (and ``resume`` reads).
+ROW_KEYS = ("capture", "dt_s", "k", "method")
+
+
+def checked_rows(path: str, rows) -> list[dict]:
+    """``rows`` if they are a list of rows with :data:`ROW_KEYS`, else an InputError that
+    says what was expected."""
+    if not isinstance(rows, list) or not all(
+            isinstance(r, dict) and all(k in r for k in ROW_KEYS) for r in rows):
+        raise InputError(f"{path}: not a sweep output: expected rows with "
+                         f"{', '.join(ROW_KEYS)}; remove it or use force=True")
+    return rows
 
 
 def _read_h5_rows(path: str) -> list[dict]:

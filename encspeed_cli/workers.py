@@ -1,0 +1,121 @@
+"""Where a sweep's captures run: in this process, in a pool of worker processes started
+once (the readers imported before they fork, the largest captures first, each worker ending
+with its parent), or on a Dask distributed cluster. Only the parent writes output."""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+from encspeed_cli.errors import InputError
+
+
+def run(todo: list, task, plan, jobs: int, scheduler, finish) -> None:
+    """Every capture of ``todo`` through ``task(path, plan)`` (which returns ``(path, rows,
+    error)``): here, in ``jobs`` processes or on a Dask cluster; ``finish(path, rows,
+    error)`` in this process as each ends."""
+    if scheduler:
+        run_on_dask(scheduler, todo, task, plan, finish)
+    elif jobs <= 1 or len(todo) <= 1:
+        for path in todo:
+            finish(*task(path, plan))
+    else:
+        from encspeed_cli.io import preload
+
+        preload(todo)  # the workers fork with the readers imported
+        with ProcessPoolExecutor(max_workers=jobs, initializer=die_with_parent,
+                                 initargs=(os.getpid(),)) as pool:  # the largest first
+            futures = {pool.submit(task, p, plan): p for p in _largest_first(todo)}
+            for future in as_completed(futures):
+                finish(*_outcome(future, futures[future]))
+
+
+def die_with_parent(parent: int) -> None:
+    """In a worker: end when the sweep that started it is gone, even killed with SIGKILL
+    (which lets it clean up nothing). Linux is asked to kill the worker with its parent; a
+    thread also watches the parent, everywhere, every quarter of a second."""
+    import signal
+    import threading
+
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass  # not Linux: the thread below does it
+
+    def watch():
+        import time
+
+        while os.getppid() == parent:
+            time.sleep(0.25)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def _largest_first(paths: list) -> list:
+    """Paths by decreasing file size (the work grows with it), so that no worker is left
+    with a long capture while the others idle."""
+    def size(path):
+        try:
+            return os.path.getsize(path)
+        except OSError:
+            return 0  # its reader says what is wrong
+    return sorted(paths, key=lambda p: -size(p))
+
+
+def _outcome(future, path: str):
+    """A finished task's ``(path, rows, error)``; a worker that died is that capture's
+    failure, and the sweep goes on."""
+    try:
+        return future.result()
+    except Exception as exc:  # noqa: BLE001 - a crashed worker is one capture's failure
+        return path, None, f"{path}: the worker failed ({type(exc).__name__}: {exc})"
+
+
+def run_on_dask(scheduler: str, todo: list, task, plan, finish) -> None:
+    """The captures ``todo`` on a Dask distributed cluster, each through ``task`` as with
+    ``jobs``, ``finish(path, rows, error)`` called here, in the parent, as each
+    ends. ``scheduler`` is a scheduler's address, or ``local:N`` to start a local cluster of
+    N single-threaded worker processes for the sweep.
+
+    Raises
+    ------
+    InputError
+        dask.distributed is not installed, ``local:N`` is malformed, or the scheduler cannot
+        be reached.
+    """
+    import logging
+
+    try:
+        from distributed import Client, LocalCluster, as_completed as completed
+    except ImportError:
+        raise InputError("scheduler= needs dask.distributed: pip install 'encspeed[dask]'") \
+            from None
+    if not todo:
+        return
+    cluster = None
+    try:
+        if scheduler.startswith("local:"):
+            workers = scheduler.split(":", 1)[1]
+            if not workers.isdigit() or int(workers) < 1:
+                raise InputError(f"scheduler={scheduler!r}: give local:N with N workers")
+            cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1,
+                                   processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR)
+            client = Client(cluster)
+        else:
+            client = Client(scheduler, timeout=30)
+    except OSError as exc:
+        raise InputError(f"scheduler={scheduler!r}: cannot reach it ({exc})") from None
+    try:
+        todo = _largest_first(todo)
+        futures = client.map(task, todo, plan=plan, pure=False)
+        paths = {f.key: p for f, p in zip(futures, todo)}
+        for future in completed(futures):
+            finish(*_outcome(future, paths[future.key]))
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

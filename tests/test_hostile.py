@@ -1,0 +1,251 @@
+"""Hostile input through the real command line: every bad number, rows file and output path
+is refused with exit 2 and one line (click's usage message, ending in one ``Error:`` line,
+for a value click itself refuses), no traceback, under 200 MB of memory and nothing left on
+disk; a sweep goes past any broken capture; a killed sweep leaves no live worker.
+
+The classes follow the hostile-input issue: option values (2), allocations from options (4),
+sweep isolation (7), rows files of the wrong shape (8), orphaned workers (10), a report
+lost to another output or replacing its input (12), ``voltage`` as a trace (13), a sweep's
+own output taken as a capture (14).
+"""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from cli_run import SAMPLE, encspeed
+
+CAPTURE = os.path.join(SAMPLE, "capture_5V.mat")
+#: Peak resident memory any refusal may take, MB.
+REFUSAL_MB = 200
+
+
+def run_measured(args, cwd):
+    """``encspeed ARGS`` in ``cwd``: (exit code, stderr, peak resident MB from VmHWM)."""
+    with open(os.path.join(cwd, os.pardir, "stderr.txt"), "w+") as err:
+        proc = subprocess.Popen([sys.executable, "-m", "encspeed_cli", *map(str, args)],
+                                cwd=cwd, stdout=subprocess.DEVNULL, stderr=err)
+        peak = 0.0
+        while proc.poll() is None:
+            try:
+                with open(f"/proc/{proc.pid}/status") as f:
+                    for line in f:
+                        if line.startswith("VmHWM:"):
+                            peak = max(peak, int(line.split()[1]) / 1024)
+            except OSError:
+                pass
+            time.sleep(0.005)
+        err.seek(0)
+        return proc.returncode, err.read(), peak
+
+
+def assert_refused(args, tmp_path):
+    """Refused as promised: exit 2, one error line, no traceback, bounded memory, and the
+    folder it ran in left as it was."""
+    work = tmp_path / "work"
+    work.mkdir(exist_ok=True)
+    before = sorted(os.listdir(work))
+    code, err, peak = run_measured(args, work)
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2, err
+    assert "Traceback" not in err, err
+    assert lines and lines[-1].startswith(("error: ", "Error: ")), err
+    if lines[-1].startswith("error: "):
+        assert len(lines) == 1, err
+    assert peak < REFUSAL_MB, f"{peak:.0f} MB for {args}"
+    assert sorted(os.listdir(work)) == before
+    return lines[-1]
+
+
+ESTIMATE = ["estimate", CAPTURE, "--pul", "160", "--dt", "1ms"]
+BAD_OPTIONS = [
+    [*ESTIMATE, "--dt", "1e400"],
+    [*ESTIMATE, "--reference-dt", "1e400"],
+    [*ESTIMATE, "--min-pulse", "1e400"],
+    [*ESTIMATE, "--reference", "inf"],
+    [*ESTIMATE, "--reference", "1e300"],
+    [*ESTIMATE, "--pul", "100000000000"],
+    [*ESTIMATE, "-k", "100000000000"],
+    [*ESTIMATE, "--fs", "1e300"],
+    [*ESTIMATE, "--ts", "1e-300"],
+    [*ESTIMATE, "--threshold", "1e308"],
+    [*ESTIMATE, "--hysteresis", "1e300"],
+    ["bounds", "--pul", "160", "--dt", "1ms", "--fs", "inf"],
+    ["bounds", "--pul", "160", "--dt", "1ms", "--fs", "nan"],
+    ["bounds", "--pul", "160", "--target", "abc"],
+    ["bounds", "--pul", "160", "--target", "200%"],
+    ["bounds", "--pul", "160", "--dt", "1ms", "--speeds", "nan"],
+    ["bounds", "--pul", "160", "--dt", "1ms", "--speeds", "1:1e9:0.001"],
+    ["bounds", "--pul", "160", "--dt", "1ms", "-k", "100000000000000000000"],
+    ["simulate", "-o", "x.mat", "--speed", "5", "--fs", "1e-3"],
+    ["simulate", "-o", "x.mat", "--speed", "nan"],
+    ["simulate", "-o", "x.mat", "--speed", "1e12"],
+    ["simulate", "-o", "x.mat", "--voltage", "nan"],
+    ["simulate", "-o", "folder", "--voltages", "1:1e12:1"],
+    ["simulate", "-o", "x.mat", "--speed", "5", "--duration", "1e9s"],
+    ["simulate", "-o", "x.mat", "--speed", "5", "--noise", "1e300"],
+]
+
+
+@pytest.mark.parametrize("args", BAD_OPTIONS, ids=lambda a: " ".join(a[-2:]))
+def test_a_bad_number_is_refused_with_its_range(args, tmp_path):
+    line = assert_refused(args, tmp_path)
+    assert "must" in line or "not" in line or "would be" in line or "too fast" in line
+
+
+def test_a_range_says_why(tmp_path):
+    line = assert_refused([*ESTIMATE, "--pul", "100000000000"], tmp_path)
+    assert line == ("error: --pul must be at least 1 and at most 10,000,000 pulses per "
+                    "revolution (the finest encoders, interpolated, have a few million), "
+                    "got 100000000000")
+
+
+def test_a_huge_speed_range_of_bounds_stays_small(tmp_path):
+    """--speeds 1e-7,5 once built every segment edge below 5 rev/s (2.3 GB): now at most
+    2000 of each kind are made, and the table comes in well under the refusal budget."""
+    code, err, peak = run_measured(["bounds", "--pul", "160", "--dt", "1ms", "--speeds",
+                                    "1e-7,5"], tmp_path)
+    assert code == 0, err
+    assert peak < REFUSAL_MB
+
+
+def test_a_regress_file_with_a_word_for_a_number(tmp_path):
+    folder = tmp_path / "work"
+    folder.mkdir()
+    shutil.copy(CAPTURE, folder)
+    (folder / "regress.toml").write_text('[[case]]\ncapture = "capture_5V.mat"\n'
+                                         'pul = "abc"\ndt = "1ms"\n')
+    line = assert_refused(["regress", "."], tmp_path)
+    assert "pul = 'abc' is not a whole number" in line
+
+
+@pytest.mark.parametrize("name,text", [("r.json", "[]"), ("r.json", '{"rows": [1, 2]}'),
+                                       ("r.json", '{"rows": [{"capture": "x"}]}'),
+                                       ("r.csv", "a,b\n1,2\n")])
+def test_resume_on_a_rows_file_of_the_wrong_shape(name, text, tmp_path):
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / name).write_text(text)
+    line = assert_refused(["sweep", CAPTURE, "--pul", "160", "--dt", "1ms", "--method", "mt",
+                           "-o", name, "--resume"], tmp_path)
+    assert "sweep output" in line
+    assert (work / name).read_text() == text  # kept as it was
+
+
+def test_two_outputs_on_one_file_and_an_output_on_its_input(tmp_path):
+    line = assert_refused([*ESTIMATE, "-o", "x.csv", "--series", "x.csv"], tmp_path)
+    assert "given for two outputs" in line
+    work = tmp_path / "work"
+    shutil.copy(CAPTURE, work / "c.mat")
+    before = (work / "c.mat").read_bytes()
+    line = assert_refused(["estimate", "c.mat", "--pul", "160", "--dt", "1ms", "--format",
+                           "json", "-o", "c.mat", "--force"], tmp_path)
+    assert "is the capture being read" in line
+    assert (work / "c.mat").read_bytes() == before
+    line = assert_refused(["sweep", ".", "--pul", "160", "--dt", "1ms", "-o", "c.mat",
+                           "--force"], tmp_path)
+    assert "is the capture being read" in line
+
+
+def test_a_sweep_goes_past_every_broken_capture(tmp_path):
+    """An object .npz, a file that is no zip and a truncated MAT-file beside good captures:
+    each is a failure line, the good ones give rows, exit 1, no traceback."""
+    folder = tmp_path / "data"
+    folder.mkdir()
+    shutil.copy(CAPTURE, folder / "capture_5V.mat")
+    shutil.copy(os.path.join(SAMPLE, "capture_7V.h5"), folder)
+    np.savez(folder / "obj_3V.npz", data=np.array([{"a": 1}], dtype=object), fs=1e5)
+    (folder / "bad_4V.sr").write_bytes(b"garbage")
+    (folder / "cut_6V.mat").write_bytes(open(CAPTURE, "rb").read()[:5000])
+    result = encspeed("sweep", folder, "--pul", "160", "--dt", "1ms", "--method", "mt")
+    assert result.returncode == 1, result.stderr
+    assert "Traceback" not in result.stderr
+    failed = [line for line in result.stderr.splitlines() if line.startswith("failed ")]
+    assert len(failed) == 3, result.stderr
+    assert "3 of 5 captures failed" in result.stderr
+    assert " mt " in result.stdout
+
+
+def test_a_sweep_never_reads_its_own_rows(tmp_path):
+    folder = tmp_path / "data"
+    folder.mkdir()
+    shutil.copy(CAPTURE, folder / "capture_5V.mat")
+    rows = folder / "rows.csv"
+    first = encspeed("sweep", folder, "--pul", "160", "--dt", "1ms", "--method", "mt",
+                     "-o", rows)
+    again = encspeed("sweep", folder, "--pul", "160", "--dt", "1ms", "--method", "mt",
+                     "-o", rows, "--resume")
+    assert first.returncode == 0 and again.returncode == 0, again.stderr
+    assert "failed" not in again.stderr and "1 captures resumed" in again.stderr
+
+
+def test_voltage_is_a_trace_when_it_is_an_array(tmp_path):
+    import scipy.io
+
+    x = np.where((np.arange(100_000) // 50) % 2, 5.0, 0.0)
+    csv = tmp_path / "tv.csv"
+    np.savetxt(csv, np.column_stack([np.arange(x.size) / 1e5, x]), delimiter=",",
+               header="time,voltage", comments="", fmt="%.6g")
+    mat = tmp_path / "v.mat"
+    scipy.io.savemat(mat, {"voltage": x, "fs": 1e5})
+    scalar = tmp_path / "s.mat"
+    scipy.io.savemat(scalar, {"data": x, "voltage": 12.0, "fs": 1e5})
+    for path, channel in ((csv, "voltage"), (mat, "voltage"), (scalar, "data")):
+        result = encspeed("estimate", path, "--pul", "10", "--dt", "10ms", "--method", "mt",
+                          "--format", "json")
+        assert result.returncode == 0, result.stderr
+        assert f'"channel": "{channel}"' in result.stdout
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(entry))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_killed_sweep_leaves_no_live_worker(tmp_path):
+    from encspeed_cli import simulate as sim
+
+    folder = tmp_path / "data"
+    folder.mkdir()
+    for i in range(4):
+        sim.write(str(folder / f"c{i}_{5 + i}V.npy"),
+                  sim.Model(profile=f"constant:{8 + i}", duration_s=20.0, seed=i))
+    proc = subprocess.Popen([sys.executable, "-m", "encspeed_cli", "sweep", str(folder),
+                             "--fs", "100000", "--pul", "160", "--dt", "1ms,2ms,5ms,10ms",
+                             "-k", "1,2,4,8", "--jobs", "2"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline, workers = time.time() + 30, []
+    while time.time() < deadline and len(workers) < 2 and proc.poll() is None:
+        workers = _children(proc.pid)
+        time.sleep(0.05)
+    assert len(workers) >= 2, "the sweep never started its workers"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.time() + 5
+    while time.time() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.05)
+    assert not any(_alive(w) for w in workers)
