@@ -15,6 +15,43 @@ from contextlib import contextmanager
 from encspeed_cli.errors import InputError
 
 
+#: Temporary files of a run are named ``TEMP_PREFIX<pid>-...``: a run killed with SIGKILL
+#: cannot remove them, the next run beside them does (:func:`remove_stale`).
+TEMP_PREFIX = ".tmp-encspeed-"
+
+
+def remove_stale(folder: str) -> list[str]:
+    """Remove the temporary files of encspeed runs that are no longer alive in ``folder``
+    (never those of a live process); the paths removed."""
+    removed = []
+    try:
+        names = os.listdir(folder or ".")
+    except OSError:
+        return removed
+    for name in names:
+        if not name.startswith(TEMP_PREFIX):
+            continue
+        pid = name[len(TEMP_PREFIX):].split("-", 1)[0]
+        if not pid.isdigit() or _alive(int(pid)):
+            continue
+        try:
+            os.unlink(os.path.join(folder, name))
+            removed.append(name)
+        except OSError:
+            pass
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # someone else's live process
+    return True
+
+
 @contextmanager
 def atomic_output(path: str, mode: str | None = "wb"):
     """Open a temporary file beside ``path``; rename it onto ``path`` only on success.
@@ -28,7 +65,8 @@ def atomic_output(path: str, mode: str | None = "wb"):
         for libraries that open files themselves (h5py, scipy, matplotlib, npTDMS).
     """
     folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.splitext(path)[1], dir=folder)
+    fd, tmp = tempfile.mkstemp(prefix=f"{TEMP_PREFIX}{os.getpid()}-",
+                               suffix=os.path.splitext(path)[1], dir=folder)
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)
@@ -100,6 +138,7 @@ def check_writable(paths, force: bool) -> None:
     for path in paths:
         if not path:
             continue
+        remove_stale(os.path.dirname(os.path.abspath(path)))
         if os.path.isdir(path):
             raise InputError(f"{path}: is a folder; give a file name")
         if os.path.exists(path) and not force:

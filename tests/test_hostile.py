@@ -249,3 +249,44 @@ def test_a_killed_sweep_leaves_no_live_worker(tmp_path):
     while time.time() < deadline and any(_alive(w) for w in workers):
         time.sleep(0.05)
     assert not any(_alive(w) for w in workers)
+
+
+def test_library_warnings_never_precede_the_error_line(tmp_path):
+    """A header-only CSV (loadtxt's UserWarning) and a trace at +-1e300 (numpy's overflow
+    RuntimeWarning): one error line each, no warning, no source listing."""
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "hdr.csv").write_text("a,b\n")
+    x = np.where((np.arange(100_000) // 50) % 2, 1e300, -1e300)
+    np.save(work / "big.npy", x)
+    for name in ("hdr.csv", "big.npy"):
+        assert_refused(["estimate", name, "--pul", "10", "--dt", "10ms", "--fs", "1e5"],
+                       tmp_path)
+
+
+def test_a_killed_run_s_temporaries_are_removed_by_the_next(tmp_path):
+    """A run killed with SIGKILL cannot remove its temporary files; the next run writing
+    beside them removes those of dead runs, and never one of a live process."""
+    from encspeed_cli.files import TEMP_PREFIX
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    stale = tmp_path / f"{TEMP_PREFIX}{dead}-abc.csv"
+    live = tmp_path / f"{TEMP_PREFIX}{os.getpid()}-abc.csv"
+    stale.write_text("half")
+    live.write_text("in use")
+    result = encspeed(*ESTIMATE, "--format", "json", "-o", tmp_path / "o.json")
+    assert result.returncode == 0, result.stderr
+    assert not stale.exists() and live.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([live.name, "o.json"])
+
+
+def test_the_report_is_written_last(tmp_path):
+    """So that a run killed between two renames never leaves a report without its series,
+    position log or figure."""
+    result = encspeed(*ESTIMATE, "--format", "json", "-o", tmp_path / "o.json", "--series",
+                      tmp_path / "s.csv", "--plot", tmp_path / "f.png")
+    assert result.returncode == 0, result.stderr
+    wrote = [line.split()[1] for line in result.stderr.splitlines()
+             if line.startswith("wrote ")]
+    assert wrote[-1].endswith("o.json") and len(wrote) == 3, result.stderr

@@ -60,13 +60,23 @@ class Cli(click.Group):
                 for long in [[o for o in p.opts if o.startswith("--")]]}
 
     def invoke(self, ctx):
-        try:
-            return super().invoke(ctx)
-        except InputError as exc:
-            raise InputFailure(flag_words(str(exc), self.flags())) from None
-        except OSError as exc:
-            where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
-            raise InputFailure(f"{where}{exc.strerror or exc}") from None
+        """Run the command; bad input is one ``error:`` line. Library warnings (numpy's,
+        scipy's) are held back: after a refusal they are dropped (the error line says what
+        matters), after a run each is one ``warning:`` line, never a source listing."""
+        import warnings
+
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("default")
+            try:
+                result = super().invoke(ctx)
+            except InputError as exc:
+                raise InputFailure(flag_words(str(exc), self.flags())) from None
+            except OSError as exc:
+                where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+                raise InputFailure(f"{where}{exc.strerror or exc}") from None
+        for message in dict.fromkeys(str(w.message) for w in caught):
+            click.echo(f"warning: {message}", err=True)
+        return result
 
 
 class Duration(click.ParamType):

@@ -60,9 +60,10 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
     written = []
     if result.warnings and (output or fmt != "table"):  # the table shows them itself
         say(*(f"warning: {w}" for w in result.warnings))
-    if output or fmt != "table":
-        written += emit_text(estimate_text(result, fmt, units), output, echo)
-    else:
+    report = estimate_text(result, fmt, units) if output or fmt != "table" else None
+    if report is not None and not output:
+        emit_text(report, None, echo)
+    elif report is None:
         print_rich(estimate_table(result, units))
     if series:
         from encspeed_cli.report.rows import write_series
@@ -81,6 +82,8 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
 
         estimate_figure(result, plot, units)
         written.append(plot)
+    if report is not None and output:  # last: a killed run leaves no report without its
+        written += emit_text(report, output, echo)  # series, position log and figure
     return written
 
 
