@@ -30,6 +30,11 @@ _LAZY = {
 __all__ = ["estimate", *_LAZY]
 
 
+def __dir__():
+    """The module's names with the lazily loaded ones (``dir(encspeed_cli)`` shows them)."""
+    return sorted(set(globals()) | set(_LAZY))
+
+
 def __getattr__(name):
     if name in _LAZY:
         import importlib

@@ -45,6 +45,28 @@ def parse_duration(text: str, what: str = "duration") -> float:
     return value
 
 
+_RATE = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*([kMG]?)\s*(Hz|S/s|Sa/s)?\s*$")
+_PREFIX = {"": 1.0, "k": 1e3, "M": 1e6, "G": 1e9}
+
+
+def parse_rate(text: str, what: str = "rate") -> float:
+    """Parse a sample rate such as ``100000``, ``100k``, ``1.5MHz``, ``10 MS/s`` or ``1e5``.
+
+    Returns
+    -------
+    float
+        The rate in Hz (> 0, finite).
+    """
+    m = _RATE.match(str(text))
+    if not m:
+        raise InputError(f"{what} {text!r} is not a rate: write it like 100000, 100k, 1.5MHz "
+                         f"or 10MS/s".lstrip())
+    value = float(m.group(1)) * _PREFIX[m.group(2)]
+    if not math.isfinite(value) or not value > 0:
+        raise InputError(f"{what} must be a positive, finite rate, got {text!r}".lstrip())
+    return value
+
+
 def is_number(text: str) -> bool:
     """Whether ``text`` reads as a float."""
     try:

@@ -290,3 +290,31 @@ def test_the_report_is_written_last(tmp_path):
     wrote = [line.split()[1] for line in result.stderr.splitlines()
              if line.startswith("wrote ")]
     assert wrote[-1].endswith("o.json") and len(wrote) == 3, result.stderr
+
+
+@pytest.mark.parametrize("given,hint", [("sample_data", "encspeed sweep sample_data"),
+                                        ("sample_data/*.mat", "encspeed sweep")])
+def test_a_folder_or_a_pattern_given_to_estimate_points_to_sweep(given, hint, tmp_path):
+    work = tmp_path / "work"
+    work.mkdir()
+    shutil.copytree(SAMPLE, work / "sample_data")
+    line = assert_refused(["estimate", given, "--pul", "160", "--dt", "1ms"], tmp_path)
+    assert hint in line
+
+
+def test_rates_take_si_prefixes():
+    from encspeed_cli.units import parse_rate
+
+    assert [parse_rate(t) for t in ("100000", "100k", "100 kHz", "1.5MHz", "10MS/s",
+                                    "1e5")] == [1e5, 1e5, 1e5, 1.5e6, 1e7, 1e5]
+    for bad in ("10q", "inf", "0", "-5k", "1e400"):
+        with pytest.raises(Exception):
+            parse_rate(bad)
+    result = encspeed(*ESTIMATE, "--fs", "100k", "--method", "mt", "--format", "json")
+    assert result.returncode == 0 and '"fs_hz": 100000.0' in result.stdout
+
+
+def test_the_lazy_names_are_in_dir():
+    import encspeed_cli
+
+    assert {"estimate", "Settings", "read_capture"} <= set(dir(encspeed_cli))

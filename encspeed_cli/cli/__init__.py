@@ -12,7 +12,7 @@ import sys
 import click
 
 from encspeed_cli import __version__
-from encspeed_cli.cli.options import (DURATION, METHOD, POSITIVE, PUL, UNITS, Cli, _duration_item,
+from encspeed_cli.cli.options import (DURATION, METHOD, PUL, RATE, UNITS, Cli, _duration_item,
                                       _list, _positive_int, _reference_value, capture_options,
                                       echo_text, extension_list, options, output_options, say,
                                       say_written)
@@ -96,7 +96,7 @@ def estimate(capture, conditioning, rate, units, fmt, output, force, series, plo
                                    "triangle:W0:W1:HZ or constant:W."),
     click.option("--duration", "duration_s", type=DURATION, default="10s", show_default=True,
                  help="Length of the capture."),
-    click.option("--fs", "fs_hz", type=POSITIVE, default=100_000.0, show_default=True,
+    click.option("--fs", "fs_hz", type=RATE, default=100_000.0, show_default=True,
                  help="Sample rate, Hz."),
     click.option("--pul", type=click.IntRange(min=1), default=160, show_default=True,
                  help="Pulses (slots) per revolution."),
@@ -201,7 +201,7 @@ def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, jobs,
 @click.option("--speeds", default="1:30:0.5", show_default=True,
               help="Speeds, rev/s: start:stop:step or a,b,c.")
 @METHOD
-@click.option("--fs", type=POSITIVE, default=100_000.0, show_default=True,
+@click.option("--fs", type=RATE, default=100_000.0, show_default=True,
               help="Sample rate of the sampled bound, Hz.")
 @click.option("--target", help="Design: the smallest dt (and k) keeping sync-harmonic under "
                                "this error over --speeds, e.g. 1%.")

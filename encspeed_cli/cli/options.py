@@ -96,6 +96,25 @@ class Duration(click.ParamType):
 
 
 DURATION = Duration()
+
+
+class Rate(click.ParamType):
+    """A sample rate such as 100000, 100k, 1.5MHz or 10MS/s (Hz)."""
+
+    name = "RATE"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            return value
+        from encspeed_cli.units import parse_rate
+
+        try:
+            return parse_rate(value, "")
+        except InputError as exc:
+            self.fail(str(exc), param, ctx)
+
+
+RATE = Rate()
 UNITS = click.Choice(list(SPEED_UNITS))
 POSITIVE = click.FloatRange(min=0, min_open=True)
 
@@ -186,7 +205,8 @@ def capture_options(f):
     ``ts``, and the window ``start``, ``stop``)."""
     @options(
         click.option("--channel", help="Channel name or index (default: the most pulse-like)."),
-        click.option("--fs", type=POSITIVE, help="Sample rate, Hz (overrides the file)."),
+        click.option("--fs", type=RATE, help="Sample rate, Hz: 100000, 100k or 1.5MHz "
+                     "(overrides the file)."),
         click.option("--ts", type=DURATION, help="Sample period, e.g. 10us (overrides the file)."),
         click.option("--start", type=click.FloatRange(min=0), default=None,
                      help="Use the capture from this time on, s from its first sample."),

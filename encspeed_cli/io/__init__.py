@@ -180,8 +180,13 @@ def read_capture(path: str, fs: float | None = None, ts: float | None = None):
     InputError
         Missing, empty, truncated or unreadable file; no numeric trace; no sample rate.
     """
+    path = os.fspath(path)
     if os.path.isdir(path):
-        raise InputError(f"{path}: is a folder, not a capture file")
+        raise InputError(f"{path}: is a folder, not a capture file: `encspeed sweep {path}` "
+                         f"reads every capture in it")
+    if not os.path.exists(path) and any(c in path for c in "*?["):
+        raise InputError(f"{path}: a pattern, not a capture file: `encspeed sweep` reads "
+                         f"every capture it matches (let the shell expand it)")
     fmt = format_for(path)
     if not os.path.exists(path):
         raise InputError(f"{path}: no such file")
