@@ -318,3 +318,24 @@ def test_the_lazy_names_are_in_dir():
     import encspeed_cli
 
     assert {"estimate", "Settings", "read_capture"} <= set(dir(encspeed_cli))
+
+
+@pytest.mark.parametrize("ext", [".wav", ".tdms"])
+def test_a_truncated_capture_is_an_error_and_a_sweep_failure(ext, tmp_path):
+    """A WAV or TDMS cut to half its length was read with a library warning: now it is
+    refused, alone or in a sweep (where the whole captures still give rows)."""
+    from encspeed_cli import simulate as sim
+
+    work = tmp_path / "work"
+    work.mkdir()
+    whole = tmp_path / f"whole_5V{ext}"
+    sim.write(str(whole), sim.Model(profile="constant:5", duration_s=1.0, seed=1))
+    blob = whole.read_bytes()
+    (work / f"cut_6V{ext}").write_bytes(blob[:len(blob) // 2])
+    line = assert_refused(["estimate", f"cut_6V{ext}", "--pul", "160", "--dt", "1ms"],
+                          tmp_path)
+    assert "truncated" in line
+    shutil.copy(whole, work)
+    result = encspeed("sweep", work, "--pul", "160", "--dt", "1ms", "--method", "mt")
+    assert result.returncode == 1 and "truncated" in result.stderr, result.stderr
+    assert "1 of 2 captures failed" in result.stderr

@@ -32,9 +32,7 @@ READ = [(f.name, ext) for f in FORMATS for ext in f.extensions]
 NO_SCALARS = {".npy", ".wav"}
 MODEL = sim.Model(profile="constant:7.3", duration_s=0.3, voltage_v=6.0)
 #: Known gaps, kept as strict expected failures until the hostile-input issue closes them.
-TRUNCATED_ACCEPTED = {".tdms": "npTDMS reads a cut last segment with a warning",
-                      ".wav": "scipy reads a cut data chunk with a warning",
-                      ".csv": "a CSV cut inside its last number still parses"}
+TRUNCATED_ACCEPTED = {".csv": "a CSV cut inside its last number still parses"}
 
 
 def edges(cap, channel=None):

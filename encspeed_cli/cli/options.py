@@ -65,8 +65,7 @@ class Cli(click.Group):
         matters), after a run each is one ``warning:`` line, never a source listing."""
         import warnings
 
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("default")
+        with warnings.catch_warnings(record=True) as caught:  # the filters as they are
             try:
                 result = super().invoke(ctx)
             except InputError as exc:

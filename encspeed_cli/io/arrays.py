@@ -64,11 +64,19 @@ def read_wav(path: str):
     """A WAV file (a sound-card DAQ): channels ``ch0``, ``ch1``, ...; full scale is 1.0."""
     import scipy.io.wavfile
 
+    import warnings
+
     try:
-        rate, data = scipy.io.wavfile.read(path, mmap=False)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", scipy.io.wavfile.WavFileWarning)
+            rate, data = scipy.io.wavfile.read(path, mmap=False)
     except (*CORRUPT, ZeroDivisionError, UnboundLocalError) as exc:  # scipy, on a damaged
         # header: a zero block size, or no data chunk at all
         raise InputError(f"{path}: not a readable WAV file ({exc})") from None
+    cut = [str(w.message) for w in caught if "EOF prematurely" in str(w.message)]
+    if cut:
+        raise InputError(f"{path}: the WAV file is truncated ({cut[0].rstrip('.')}): its "
+                         f"header promises more samples than it holds")
     # full scale 1.0: signed PCM over 2^(bits-1); 8-bit PCM is unsigned, offset by half
     gain = 1.0 / 128 if data.dtype == np.uint8 else \
         1.0 / (np.iinfo(data.dtype).max + 1) if data.dtype.kind == "i" else 1.0

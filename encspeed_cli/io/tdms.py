@@ -28,12 +28,48 @@ class TdmsColumn(Column):
         return np.asarray(self.channel[a:b])
 
 
+class _TdmsLog:
+    """npTDMS's log records while a file is opened, kept from the user's terminal; the
+    first that says the file is cut short, in :attr:`truncated`."""
+
+    def __enter__(self):
+        import logging
+
+        self.truncated = None
+        handler = logging.Handler()
+        handler.emit = self._record
+        names = ["nptdms"] + [n for n in logging.Logger.manager.loggerDict
+                              if n.startswith("nptdms.")]  # each module has its own handler
+        self.saved = []
+        for name in names:
+            logger = logging.getLogger(name)
+            self.saved.append((logger, logger.handlers[:], logger.propagate))
+            logger.handlers, logger.propagate = [handler], False
+        return self
+
+    def _record(self, record):
+        text = record.getMessage()
+        if self.truncated is None and ("less data than expected" in text
+                                       or "not a multiple of the chunk size" in text):
+            self.truncated = text.split(",")[0]
+
+    def __exit__(self, *exc):
+        for logger, handlers, propagate in self.saved:
+            logger.handlers, logger.propagate = handlers, propagate
+        return False
+
+
 def read_tdms(path: str):
     """Every numeric channel of a TDMS file (kept open for lazy reading)."""
     try:
         from nptdms import TdmsFile
 
-        f = TdmsFile.open(path)
+        with _TdmsLog() as log:
+            f = TdmsFile.open(path)
+        if log.truncated:
+            f.close()
+            raise InputError(f"{path}: the TDMS file is truncated ({log.truncated}): its last "
+                             f"segment holds less data than its header says")
         arrays, attrs, scalars = {}, {}, {}
         for key, value in f.properties.items():
             if isinstance(value, (int, float)):
