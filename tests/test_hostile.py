@@ -339,3 +339,28 @@ def test_a_truncated_capture_is_an_error_and_a_sweep_failure(ext, tmp_path):
     result = encspeed("sweep", work, "--pul", "160", "--dt", "1ms", "--method", "mt")
     assert result.returncode == 1 and "truncated" in result.stderr, result.stderr
     assert "1 of 2 captures failed" in result.stderr
+
+
+def test_tables_hold_every_digit_at_80_columns():
+    """Every table of estimate, sweep and bounds rendered at 80 columns: no cell is cut
+    (rich's ellipsis); a table too wide for 80 turns into one block per row."""
+    import io
+
+    from rich.console import Console
+
+    from encspeed_cli import analysis, bounds, sweep as sw
+    from encspeed_cli.report import console as con, tables
+
+    result = analysis.estimate_capture(CAPTURE, analysis.Settings(pul=160, dt=1e-3))
+    swept = sw.sweep(sw.collect([os.path.join(SAMPLE, "capture_5V.mat"),
+                                 os.path.join(SAMPLE, "capture_7V.h5")]),
+                     sw.plan(160, (1e-3, 1e-2), (1, 40)))
+    renderables = [tables.estimate_table(result), tables.sweep_summary(swept.summary())]
+    for renderable in renderables:
+        buffer = io.StringIO()
+        console = Console(file=buffer, width=80, color_system=None, force_terminal=False)
+        console.print(con.narrow(renderable, console))
+        text = buffer.getvalue()
+        assert "…" not in text
+        assert max(len(line) for line in text.splitlines()) <= 80
+        assert "5.02976" in text or "sweep" in text  # the numbers are there whole

@@ -16,7 +16,8 @@ def render_text(renderable, width: int = 132) -> str:
     from rich.console import Console
 
     buffer = io.StringIO()
-    Console(file=buffer, width=width, color_system=None, force_terminal=False).print(renderable)
+    console = Console(file=buffer, width=width, color_system=None, force_terminal=False)
+    console.print(narrow(renderable, console))
     return buffer.getvalue()
 
 
@@ -25,9 +26,46 @@ def print_rich(renderable) -> None:
     from rich.console import Console
 
     if sys.stdout.isatty():
-        Console().print(renderable)
+        console = Console()
+        console.print(narrow(renderable, console))
     else:
         sys.stdout.write(render_text(renderable))
+
+
+def narrow(renderable, console):
+    """``renderable`` as it is where its tables fit ``console``'s width; a table that does not
+    fit (rich would cut its numbers with an ellipsis) becomes one block per row, each cell
+    on a line of its own under its header's name. Nested in a Group too."""
+    from rich.console import Group
+    from rich.table import Table
+
+    if isinstance(renderable, Group):
+        return Group(*[narrow(r, console) for r in renderable.renderables])
+    if not isinstance(renderable, Table):
+        return renderable
+    if _whole(renderable, console.width):
+        return renderable
+    columns = renderable.columns
+    grid = Table.grid(padding=(0, 2))
+    grid.add_column(justify="left", style="bold")
+    grid.add_column(justify="left")
+    rows = max((len(c._cells) for c in columns), default=0)
+    for i in range(rows):
+        if i:
+            grid.add_row("", "")
+        for column in columns:
+            grid.add_row(str(column.header), column._cells[i] if i < len(column._cells) else "")
+    return Group(*([renderable.title] if renderable.title else []), grid)
+
+
+def _whole(table, width: int) -> bool:
+    """Whether ``table`` shows every character of its cells at ``width`` columns (rich
+    marks a cut cell with an ellipsis, which no cell of encspeed's holds)."""
+    from rich.console import Console
+
+    buffer = io.StringIO()
+    Console(file=buffer, width=width, color_system=None, force_terminal=False).print(table)
+    return "…" not in buffer.getvalue()
 
 
 class _NoProgress:
