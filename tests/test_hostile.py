@@ -364,3 +364,22 @@ def test_tables_hold_every_digit_at_80_columns():
         assert "…" not in text
         assert max(len(line) for line in text.splitlines()) <= 80
         assert "5.02976" in text or "sweep" in text  # the numbers are there whole
+
+
+def test_decimal_commas_are_read(tmp_path):
+    """A CSV from a European locale: ';' between fields, ',' in the numbers. Read as the
+    same capture written with points, time column and all."""
+    from encspeed_cli.io import read_capture
+
+    x = np.where((np.arange(20_000) // 50) % 2, 4.98, 0.012)
+    lines = [f"{i / 1e5:.5f};{v:.3f}" for i, v in enumerate(x)]
+    points = tmp_path / "points.csv"
+    points.write_text("time;volts\n" + "\n".join(lines) + "\n")
+    commas = tmp_path / "commas.csv"
+    commas.write_text("time;volts\n" + "\n".join(l.replace(".", ",") for l in lines) + "\n")
+    a, b = read_capture(str(points)), read_capture(str(commas))
+    assert b.fs == a.fs == pytest.approx(1e5)
+    assert np.array_equal(np.asarray(b.channels[0].raw), np.asarray(a.channels[0].raw))
+    no_header = tmp_path / "bare.csv"
+    no_header.write_text("\n".join(l.replace(".", ",") for l in lines) + "\n")
+    assert read_capture(str(no_header), fs=1e5).channels[1].name == "ch1"

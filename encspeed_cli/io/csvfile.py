@@ -21,7 +21,7 @@ from encspeed_cli.units import is_number
 EAGER_BYTES = 256 << 20
 BLOCK_BYTES = 16 << 20
 
-_DELIMITERS = (",", ";", "\t", "|")
+_DELIMITERS = (";", "\t", ",", "|")  # ";" first: a ";" file may have decimal commas
 _COMMENT_KV = re.compile(r"^#\s*([A-Za-z_][A-Za-z0-9_]*)\s*[:=]\s*([-+0-9.eE]+)\s*$")
 
 
@@ -56,9 +56,30 @@ def _layout(path: str, lines: list[str]):
         if len(counts) == 1 and counts.pop() > 0:
             delimiter = cand
             break
+    comma = _decimal_commas(sample, delimiter)
     first = _split(body[0], delimiter)
-    header = None if all(is_number(p) for p in first) else first
-    return delimiter, header, scalars
+    header = None if all(is_number(p.replace(",", ".") if comma else p) for p in first) \
+        else first
+    return delimiter, header, scalars, comma
+
+
+_DECIMAL_COMMA = re.compile(r"^[-+]?[0-9]*,[0-9]+(?:[eE][-+]?[0-9]+)?$")
+
+
+def _decimal_commas(sample: list[str], delimiter) -> bool:
+    """Whether the values are written with decimal commas (``1,5;2,25``): a ``;`` or tab
+    delimiter, and a comma inside every field of a data line that has one."""
+    if delimiter not in (";", "\t"):
+        return False
+    rows = [_split(line, delimiter) for line in sample]
+    data = [r for r in rows if all(is_number(p.replace(",", ".")) for p in r)]
+    fields = [p for r in data for p in r if "," in p]
+    return bool(fields) and all(_DECIMAL_COMMA.match(p) for p in fields)
+
+
+def _points(lines):
+    """Lines with their decimal commas turned into points."""
+    return (line.replace(",", ".") for line in lines)
 
 
 def read_csv(path: str):
@@ -68,14 +89,18 @@ def read_csv(path: str):
             head = [f.readline() for _ in range(64)]
     except OSError as exc:
         raise InputError(f"{path}: cannot open ({exc.strerror})") from None
-    delimiter, header, scalars = _layout(path, head)
+    delimiter, header, scalars, comma = _layout(path, head)
     skip = _header_row(head) + 1 if header else 0
     import os
 
     if os.path.getsize(path) > EAGER_BYTES:
-        columns = _spill(path, delimiter, skip)
+        columns = _spill(path, delimiter, skip, comma)
     else:
-        data = _parse(path, path, delimiter, skip)
+        if comma:
+            with open(path, "r", encoding="utf-8-sig", errors="replace") as f:
+                data = _parse(path, _points(f), delimiter, skip)
+        else:
+            data = _parse(path, path, delimiter, skip)
         columns = [data[:, j] for j in range(data.shape[1])]
     if not columns or len(columns[0]) == 0:
         raise InputError(f"{path}: the CSV file has no data rows")
@@ -93,7 +118,7 @@ def _parse(path: str, source, delimiter, skip: int) -> np.ndarray:
                          f"columns ({str(exc).splitlines()[0]}); is the file truncated?") from None
 
 
-def _spill(path: str, delimiter, skip: int) -> list:
+def _spill(path: str, delimiter, skip: int, comma: bool = False) -> list:
     """Parse a large CSV in blocks of lines into one :class:`FileColumn` per column."""
     columns = None
     with open(path, "r", encoding="utf-8-sig", errors="replace") as f:
@@ -103,7 +128,7 @@ def _spill(path: str, delimiter, skip: int) -> list:
             lines = f.readlines(BLOCK_BYTES)
             if not lines:
                 break
-            block = _parse(path, lines, delimiter, 0)
+            block = _parse(path, _points(lines) if comma else lines, delimiter, 0)
             if columns is None:
                 columns = [FileColumn() for _ in range(block.shape[1])]
             if block.shape[1] != len(columns):
