@@ -39,6 +39,8 @@ import time
 
 import numpy as np
 
+from peak import run_peak
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 DATA = os.path.join(HERE, "data")
 PY = sys.executable
@@ -68,31 +70,10 @@ def run(*args):
 
 
 def peak_rss_mb(args):
-    """Run a command; its wall time (s) and peak resident memory (MB).
-
-    The peak is the child's own ``VmHWM`` (/proc), polled while it runs: ``ru_maxrss`` from
-    ``wait4`` would report this process's size instead, because the child starts as a copy
-    of it (fork or vfork) before it executes the command.
-    """
-    import tempfile
-
-    errors = tempfile.TemporaryFile()
-    t = time.perf_counter()
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=errors)
-    peak = 0.0
-    while proc.poll() is None:
-        try:
-            with open(f"/proc/{proc.pid}/status") as f:
-                for line in f:
-                    if line.startswith("VmHWM:"):
-                        peak = max(peak, int(line.split()[1]) / 1024.0)
-        except OSError:
-            pass
-        time.sleep(0.005)
-    wall = time.perf_counter() - t
-    if proc.returncode != 0:
-        errors.seek(0)
-        raise RuntimeError(errors.read().decode())
+    """Run a command; its wall time (s) and peak resident memory (MB) (see peak.run_peak)."""
+    code, wall, peak, errors = run_peak(args)
+    if code != 0:
+        raise RuntimeError(errors)
     return wall, peak
 
 

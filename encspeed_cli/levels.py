@@ -99,8 +99,8 @@ class LevelsTally:
                 self.outliers.append(out.astype(np.float64))
             else:
                 self.outliers = None
-            self.under += int(np.count_nonzero(out < flo))
-            self.over += int(out.size) - int(np.count_nonzero(out < flo))
+            below = int(np.count_nonzero(out < flo))
+            self.under, self.over = self.under + below, self.over + int(out.size) - below
 
     def counts(self):
         """The exact ``bins``-bin histogram over [min, max] when the samples decide it (or

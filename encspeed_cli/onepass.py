@@ -20,6 +20,8 @@ from the whole trace, so the plain way reads it twice. :func:`read_once` reads i
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from encspeed_cli.capture import Channel, Spill, chunks
@@ -112,15 +114,10 @@ def read_once(channel: Channel, threshold: float | None, hysteresis: float | Non
     band = BandRecord(guess.comparator.lo - margin, guess.comparator.hi + margin, raw.dtype,
                       int(RECORD_LIMIT * len(raw)) + 1)
     tally = LevelsTally(raw.dtype, len(raw), name=channel.name)
-    for offset, x in _chain(first, pieces):
+    for offset, x in itertools.chain([first], pieces):
         tally.add(offset, x)
         band.add(offset, x)
     cond = channel_comparator(channel, threshold, hysteresis, min_pulse_samples, chunk,
                               levels=tally.result(raw, chunk))
     covered = band.a <= cond.comparator.lo and cond.comparator.hi <= band.b
     return cond, band.replay() if covered and not band.given_up else None
-
-
-def _chain(first, rest):
-    yield first
-    yield from rest

@@ -19,7 +19,10 @@ import time
 import numpy as np
 import pytest
 
-from cli_run import SAMPLE, encspeed
+from cli_run import ROOT, SAMPLE, encspeed
+
+sys.path.insert(0, os.path.join(ROOT, "bench"))
+from peak import run_peak  # noqa: E402 - the one VmHWM poll, shared with make bench
 
 CAPTURE = os.path.join(SAMPLE, "capture_5V.mat")
 #: Peak resident memory any refusal may take, MB.
@@ -28,21 +31,8 @@ REFUSAL_MB = 200
 
 def run_measured(args, cwd):
     """``encspeed ARGS`` in ``cwd``: (exit code, stderr, peak resident MB from VmHWM)."""
-    with open(os.path.join(cwd, os.pardir, "stderr.txt"), "w+") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "encspeed_cli", *map(str, args)],
-                                cwd=cwd, stdout=subprocess.DEVNULL, stderr=err)
-        peak = 0.0
-        while proc.poll() is None:
-            try:
-                with open(f"/proc/{proc.pid}/status") as f:
-                    for line in f:
-                        if line.startswith("VmHWM:"):
-                            peak = max(peak, int(line.split()[1]) / 1024)
-            except OSError:
-                pass
-            time.sleep(0.005)
-        err.seek(0)
-        return proc.returncode, err.read(), peak
+    code, _, peak, err = run_peak([sys.executable, "-m", "encspeed_cli", *map(str, args)], cwd)
+    return code, err, peak
 
 
 def assert_refused(args, tmp_path):
@@ -303,12 +293,13 @@ def test_a_folder_or_a_pattern_given_to_estimate_points_to_sweep(given, hint, tm
 
 
 def test_rates_take_si_prefixes():
+    from encspeed_cli.errors import InputError
     from encspeed_cli.units import parse_rate
 
     assert [parse_rate(t) for t in ("100000", "100k", "100 kHz", "1.5MHz", "10MS/s",
                                     "1e5")] == [1e5, 1e5, 1e5, 1.5e6, 1e7, 1e5]
     for bad in ("10q", "inf", "0", "-5k", "1e400"):
-        with pytest.raises(Exception):
+        with pytest.raises(InputError):
             parse_rate(bad)
     result = encspeed(*ESTIMATE, "--fs", "100k", "--method", "mt", "--format", "json")
     assert result.returncode == 0 and '"fs_hz": 100000.0' in result.stdout
@@ -355,15 +346,16 @@ def test_tables_hold_every_digit_at_80_columns():
     swept = sw.sweep(sw.collect([os.path.join(SAMPLE, "capture_5V.mat"),
                                  os.path.join(SAMPLE, "capture_7V.h5")]),
                      sw.plan(160, (1e-3, 1e-2), (1, 40)))
-    renderables = [tables.estimate_table(result), tables.sweep_summary(swept.summary())]
-    for renderable in renderables:
+    renderables = {"5.02976": tables.estimate_table(result),  # a mean the table shows
+                   "sweep summary": tables.sweep_summary(swept.summary())}
+    for shown, renderable in renderables.items():
         buffer = io.StringIO()
         console = Console(file=buffer, width=80, color_system=None, force_terminal=False)
         console.print(con.narrow(renderable, console))
         text = buffer.getvalue()
         assert "…" not in text
         assert max(len(line) for line in text.splitlines()) <= 80
-        assert "5.02976" in text or "sweep" in text  # the numbers are there whole
+        assert shown in text
 
 
 def test_decimal_commas_are_read(tmp_path):

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import os
 import struct
 import zipfile
 import zlib
 
 import numpy as np
 
-from encspeed_cli.capture import Capture, Channel, Column, chunks
+from encspeed_cli.capture import Capture, Channel, Column, Spill, chunks
 from encspeed_cli.errors import InputError
 
 #: Names of a scalar sample rate in Hz, and of a scalar sample period in s (docs/method.md §7).
@@ -93,22 +92,21 @@ class LazyColumn(Column):
 
 
 class FileColumn(Column):
-    """A float64 trace spilled to an anonymous temporary file (a large CSV's columns)."""
+    """A float64 trace spilled to an anonymous temporary file (a large CSV's columns), a
+    :class:`~encspeed_cli.capture.Spill` that goes to its file at once."""
 
     def __init__(self):
-        import tempfile
+        self.spill, self.dtype = Spill(np.float64, 0), np.dtype(np.float64)
 
-        self.file = tempfile.TemporaryFile()
-        self.n, self.dtype = 0, np.dtype(np.float64)
+    @property
+    def n(self) -> int:
+        return self.spill.size
 
     def append(self, x: np.ndarray) -> None:
-        self.file.write(np.ascontiguousarray(x, dtype=np.float64).tobytes())
-        self.n += x.size
+        self.spill.append(np.ascontiguousarray(x, dtype=np.float64))
 
     def _read(self, a: int, b: int) -> np.ndarray:
-        self.file.flush()
-        raw = os.pread(self.file.fileno(), (b - a) * 8, a * 8)
-        return np.frombuffer(raw, dtype=np.float64)
+        return self.spill.read(a, b)
 
 
 class _ColumnAsArray:
