@@ -83,7 +83,7 @@ _IO = "encspeed_cli.io."
 #: The formats, in the order help texts list them.
 FORMATS = (
     Format("mat", "MATLAB MAT-file, v5 or v7.3", (".mat",), _IO + "matfile", "is_mat",
-           "read_mat", "write_mat", libraries=("scipy.io", "h5py")),
+           "read_mat", "write_mat"),  # v5 by the standard library; v7.3 imports h5py
     Format("csv", "CSV text", (".csv",), _IO + "csvfile", "is_csv", "read_csv", "write_csv",
            magic=False),
     Format("hdf5", "HDF5", (".h5", ".hdf5"), _IO + "hdf5file", "is_hdf5", "read_hdf5",

@@ -232,7 +232,7 @@ def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = N
     for name, arr in arrays.items():
         if isinstance(arr, Column):  # a lazy vector: one channel
             arr = _ColumnAsArray(arr)
-        lazy = isinstance(arr, (LazyArray, _ColumnAsArray))
+        lazy = hasattr(arr, "column")  # LazyArray, a v5 LazyMatrix, a Column
         arr = arr if lazy else np.asarray(arr)
         base = name.rsplit("/", 1)[-1]
         if arr.dtype.kind not in "biuf" or arr.size < 2 or (

@@ -1,4 +1,5 @@
-"""MATLAB ``.mat`` captures: v5 through scipy.io, v7.3 (HDF5 inside) through h5py."""
+"""MATLAB ``.mat`` captures: v5 by :mod:`~encspeed_cli.io.mat5`, v7.3 (HDF5 inside) through
+h5py; written by scipy.io (v5) and h5py (v7.3)."""
 
 from __future__ import annotations
 
@@ -35,28 +36,22 @@ def read_mat(path: str):
     """Read a v5 or v7.3 MAT-file into a Capture (sample rate from the file if it has one)."""
     if is_v73(path):
         return _read_v73(path)
-    import scipy.io
-    from scipy.io.matlab import MatReadError
+    from encspeed_cli.io import mat5
 
-    try:
-        content = scipy.io.loadmat(path, squeeze_me=False, mat_dtype=False)
-    except (*CORRUPT, MatReadError) as exc:  # scipy raises many types for damaged files
-        raise InputError(f"{path}: not a readable MAT-file ({type(exc).__name__}: "
-                         f"{str(exc).splitlines()[0] if str(exc) else 'damaged'}); "
-                         f"check that it was written completely") from None
     arrays, scalars, truth = {}, {}, {}
-    for name, value in content.items():
-        if name.startswith("__"):
+    for var in mat5.read_variables(path):
+        value = var.value
+        if not var.name or var.name.startswith("__") or value is None:
             continue
-        if name == TRUTH_GROUP and value.dtype.names:
-            truth = {f: np.asarray(value[f][0, 0]).reshape(-1) for f in value.dtype.names}
-            continue
-        if not isinstance(value, np.ndarray) or value.dtype.kind not in "biuf":
-            continue
-        if value.size == 1:
-            scalars[name] = float(value.reshape(-1)[0])
-        else:
-            arrays[name] = value
+        if var.name == TRUTH_GROUP and isinstance(value, dict):
+            truth = {f: v.reshape(-1) for f, v in value.items()}
+        elif isinstance(value, mat5.LazyMatrix):
+            arrays[var.name] = value
+        elif isinstance(value, np.ndarray) and value.dtype.kind in "biuf":
+            if value.size == 1:
+                scalars[var.name] = float(value.reshape(-1)[0])
+            else:
+                arrays[var.name] = value
     return build_capture(path, arrays, scalars,
                          extra={TRUTH_GROUP: truth} if truth else None)
 

@@ -1,0 +1,356 @@
+"""MATLAB v5 MAT-files (v6 uncompressed, v7 compressed) read with the standard library.
+
+scipy.io reads them too, but importing it costs about 0.3 s (scipy.sparse comes with it),
+as much as a whole small estimate, and it inflates every variable whole in memory. This
+reader takes what a capture needs and no more:
+
+* numeric and logical arrays, with the type they are stored in (as scipy's
+  ``mat_dtype=False``: MATLAB may store a double array of small whole numbers as uint8, and
+  a logical one is uint8);
+* one level of struct (the simulator's ``truth``) as a dict of arrays;
+* everything else (char, cell, sparse, complex, objects) skipped by its declared size.
+
+A variable of more than :data:`~encspeed_cli.io.common.EAGER_LIMIT` samples, or one that
+would take the file past :data:`EAGER_BYTES` of eager arrays, is not read here: it becomes
+a lazy column that inflates its stream piece by piece on each pass (like a chunked HDF5
+dataset), so memory stays flat however much a small file claims to hold. Every size a file
+declares is checked against the bytes that really follow; a short stream is a truncated
+file, never garbage.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+
+import numpy as np
+
+from encspeed_cli.capture import Column
+from encspeed_cli.errors import InputError
+from encspeed_cli.io.common import EAGER_LIMIT
+
+#: Data types of a data element (MAT-file format, table 1-1), as numpy type codes.
+_MI = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 9: "f8", 12: "i8",
+       13: "u8"}
+_MI_MATRIX, _MI_COMPRESSED = 14, 15
+#: Array classes read as samples (double, single, int8 .. uint64), and the struct class.
+_NUMERIC = set(range(6, 16))
+_STRUCT = 2
+_COMPLEX = 0x0800
+#: Eager arrays of one file at most (bytes); beyond, variables are lazy columns.
+EAGER_BYTES = 1 << 28
+#: Compressed bytes fed to the inflater at a time.
+_IN = 1 << 16
+#: Nesting of structs followed (deeper ones are skipped).
+_DEPTH = 2
+
+
+class _Damaged(Exception):
+    """The file's structure is broken: turned into one InputError by :func:`read_mat5`."""
+
+
+class _Raw:
+    """Bytes ``start .. start + size`` of an open file, read in order; ``used`` counts them."""
+
+    def __init__(self, f, start: int, size: int):
+        self.f, self.left, self.used = f, size, 0
+        f.seek(start)
+
+    def _take(self, n: int) -> None:
+        if n > self.left:
+            raise _Damaged("an element runs past the end of the file")
+        self.left -= n
+        self.used += n
+
+    def read(self, n: int) -> bytes:
+        self._take(n)
+        data = self.f.read(n)
+        if len(data) < n:
+            raise _Damaged("the file ends inside an element")
+        return data
+
+    def skip(self, n: int) -> None:
+        self._take(n)
+        self.f.seek(n, 1)
+
+    def read_into(self, out: memoryview) -> None:
+        self._take(len(out))
+        if self.f.readinto(out) < len(out):
+            raise _Damaged("the file ends inside an array")
+
+
+class _Inflate:
+    """The zlib stream of a compressed element, inflated in order and never further than
+    asked (a stream that would inflate to gigabytes costs only what is read of it)."""
+
+    def __init__(self, f, start: int, size: int):
+        self.raw, self.z, self.tail, self.used = _Raw(f, start, size), zlib.decompressobj(), b"", 0
+
+    def _some(self, want: int) -> bytes:
+        """Up to ``want`` inflated bytes (at least one)."""
+        while True:
+            if not self.tail:
+                if self.z.eof or not self.raw.left:
+                    raise _Damaged("the compressed stream ends early: is the file truncated?")
+                self.tail = self.raw.read(min(_IN, self.raw.left))
+            try:
+                out = self.z.decompress(self.tail, want)
+            except zlib.error as exc:
+                raise _Damaged(f"the compressed stream is damaged ({exc})") from None
+            self.tail = self.z.unconsumed_tail
+            if out:
+                self.used += len(out)
+                return out
+
+    def read(self, n: int) -> bytes:
+        parts = []
+        while n > 0:
+            parts.append(self._some(n))
+            n -= len(parts[-1])
+        return b"".join(parts)
+
+    def skip(self, n: int) -> None:
+        while n > 0:
+            n -= len(self._some(min(n, 1 << 20)))
+
+    def read_into(self, out: memoryview) -> None:
+        at = 0
+        while at < len(out):
+            part = self._some(len(out) - at)
+            out[at:at + len(part)] = part
+            at += len(part)
+
+
+def _tag(src, order: str) -> tuple[int, int, bytes | None]:
+    """(type, bytes, data of a small element or None) of the next element's tag."""
+    tag = src.read(8)
+    kind, size = struct.unpack(order + "II", tag)
+    if kind >> 16:  # small data element: the size in the upper half, the data in the tag
+        size, kind = kind >> 16, kind & 0xFFFF
+        if size > 4:
+            raise _Damaged("a small data element claims more than 4 bytes")
+        return kind, size, tag[4:4 + size]
+    return kind, size, None
+
+
+def _element(src, order: str, limit: int = 1 << 16) -> tuple[int, bytes]:
+    """A header element's (type, data) of at most ``limit`` bytes (flags, dims, names)."""
+    kind, size, data = _tag(src, order)
+    if data is None:
+        if size > limit:
+            raise _Damaged(f"a header element claims {size} bytes")
+        data = src.read(size)
+        src.skip(-size % 8)
+    return kind, data
+
+
+class Var:
+    """One variable: its name, MATLAB class, dimensions and value (an array, a struct's
+    dict, a :class:`Mat5Column`'s place, or None when skipped)."""
+
+    def __init__(self, name: str, cls: int, flags: int, dims: tuple[int, ...]):
+        self.name, self.cls, self.flags, self.dims = name, cls, flags, dims
+        self.value = None
+
+
+def _header(src, order: str) -> Var:
+    kind, flags = _element(src, order)
+    if kind != 6 or len(flags) < 8:
+        raise _Damaged("a matrix without array flags")
+    word = struct.unpack(order + "I", flags[:4])[0]
+    kind, dims = _element(src, order, limit=4 * 32)
+    if kind != 5 or len(dims) < 8 or len(dims) % 4:
+        raise _Damaged("a matrix without dimensions")
+    dims = struct.unpack(order + f"{len(dims) // 4}i", dims)
+    if min(dims) < 0:
+        raise _Damaged("a matrix with a negative dimension")
+    _, name = _element(src, order, limit=1 << 12)
+    return Var(name.decode("latin-1"), word & 0xFF, word & 0xFF00, tuple(dims))
+
+
+def _matrix(src, order: str, size: int, budget: list, place=None, depth: int = 0) -> Var:
+    """One miMATRIX of ``size`` bytes from ``src``, its end skipped to. Data too large to
+    read now goes to ``place(var, dtype, count)`` (top level), or is skipped (in a struct)."""
+    end = src.used + size
+    var = _header(src, order)
+    count = 1
+    for d in var.dims:
+        count *= d
+    if var.cls in _NUMERIC and not var.flags & _COMPLEX:
+        kind, nbytes, small = _tag(src, order)
+        if kind not in _MI or nbytes != count * np.dtype(_MI[kind]).itemsize:
+            raise _Damaged(f"variable {var.name!r} holds {nbytes} bytes of data for "
+                           f"{'x'.join(map(str, var.dims))} samples")
+        if small is None and nbytes > end - src.used:
+            raise _Damaged(f"variable {var.name!r} runs past its own end")
+        dtype = np.dtype(_MI[kind]).newbyteorder(order)
+        if small is not None or (count <= EAGER_LIMIT and nbytes <= budget[0]):
+            budget[0] -= nbytes
+            value = np.frombuffer(small, dtype).copy() if small is not None else _eager(
+                src, dtype, count)
+            var.value = value.reshape(var.dims, order="F")
+        elif place is not None:
+            place(var, dtype, count)
+            return var
+    elif var.cls == _STRUCT and depth < _DEPTH:
+        var.value = _struct(src, order, budget, var, depth)
+    if src.used > end:
+        raise _Damaged(f"variable {var.name!r} holds more than its size says")
+    src.skip(end - src.used)
+    return var
+
+
+def _eager(src, dtype: np.dtype, count: int) -> np.ndarray:
+    out = np.empty(count, dtype)
+    src.read_into(memoryview(out.reshape(-1).view(np.uint8)))
+    src.skip(-out.nbytes % 8)
+    return out
+
+
+def _struct(src, order: str, budget: list, var: Var, depth: int) -> dict:
+    """A 1 x 1 struct's numeric fields by name (a struct array gives no fields)."""
+    _, width = _element(src, order)
+    width = struct.unpack(order + "i", width[:4].ljust(4, b"\0"))[0]
+    _, names = _element(src, order)
+    if width <= 0 or len(names) % width:
+        raise _Damaged(f"struct {var.name!r} has damaged field names")
+    fields = [names[i:i + width].split(b"\0", 1)[0].decode("latin-1")
+              for i in range(0, len(names), width)]
+    count = int(np.prod(var.dims))
+    if count != 1:
+        return {}
+    out = {}
+    for field in fields:
+        kind, size, _ = _tag(src, order)
+        if kind != _MI_MATRIX:
+            raise _Damaged(f"a field of struct {var.name!r} is not a matrix")
+        if size:
+            value = _matrix(src, order, size, budget, None, depth + 1).value
+            if isinstance(value, np.ndarray):
+                out[field] = value
+    return out
+
+
+class Mat5Column(Column):
+    """One trace of a large v5 variable, read on demand.
+
+    Each pass reads the element again from the file (inflating it for a compressed one),
+    in order; a read behind the last one starts again from the element's beginning.
+
+    Parameters
+    ----------
+    path : str
+    start, size : int
+        The element's data in the file (bytes).
+    compressed : bool
+    offset : int
+        Bytes of the element's (inflated) contents before the array's first sample of
+        column ``j``.
+    n : int
+        Samples.
+    dtype : numpy.dtype
+    """
+
+    _src = None
+
+    def __init__(self, path: str, start: int, size: int, compressed: bool, offset: int,
+                 n: int, dtype: np.dtype):
+        self.path, self.start, self.span, self.compressed = path, start, size, compressed
+        self.offset, self.n, self.dtype = offset, n, dtype
+        self._src, self._at = None, 0
+
+    def _open(self):
+        f = open(self.path, "rb")
+        src = (_Inflate if self.compressed else _Raw)(f, self.start, self.span)
+        src.skip(self.offset)
+        self._src, self._at = src, 0
+
+    def _read(self, a: int, b: int) -> np.ndarray:
+        item = self.dtype.itemsize
+        try:
+            if self._src is None or a < self._at:
+                if self._src is not None:
+                    self._src.raw.f.close() if self.compressed else self._src.f.close()
+                self._open()
+            self._src.skip((a - self._at) * item)
+            out = np.empty(b - a, self.dtype)
+            self._src.read_into(memoryview(out.view(np.uint8)))
+        except _Damaged as exc:
+            raise InputError(f"{self.path}: not a readable MAT-file ({exc})") from None
+        self._at = b
+        return out
+
+    def __del__(self):
+        if self._src is not None:
+            (self._src.raw.f if self.compressed else self._src.f).close()
+
+
+class LazyMatrix:
+    """A large vector or N x C matrix of a v5 file, as :func:`~encspeed_cli.io.common.
+    build_capture` takes lazy arrays: ``shape``, ``dtype`` and ``column(j)``."""
+
+    def __init__(self, columns: list, shape: tuple[int, ...], dtype: np.dtype):
+        self.columns, self.shape, self.dtype = columns, shape, dtype
+        self.ndim, self.size = len(shape), columns[0].n * len(columns)
+
+    @classmethod
+    def at(cls, path: str, where: tuple, dims: tuple[int, ...], dtype: np.dtype):
+        """The columns of an array whose first sample is at ``where`` = (element start,
+        element size, compressed, offset); None for an array of more than two dimensions."""
+        if len(dims) != 2:
+            return None
+        start, size, compressed, offset = where
+        n, width = (dims[0] * dims[1], 1) if 1 in dims else dims
+        return cls([Mat5Column(path, start, size, compressed, offset + j * n * dtype.itemsize,
+                               n, dtype) for j in range(width)], tuple(dims), dtype)
+
+    def column(self, j: int | None) -> "Mat5Column":
+        return self.columns[0 if j is None else j]
+
+
+def read_variables(path: str) -> list[Var]:
+    """The variables of a v5 MAT-file, in file order (see the module's notes).
+
+    Raises
+    ------
+    InputError
+        For a file whose structure is damaged or shorter than it declares.
+    """
+    try:
+        with open(path, "rb") as f:
+            return _variables(path, f)
+    except _Damaged as exc:
+        raise InputError(f"{path}: not a readable MAT-file ({exc}); check that it was "
+                         f"written completely") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read it ({exc.strerror or exc})") from None
+
+
+def _variables(path: str, f) -> list[Var]:
+    head = f.read(128)
+    total = f.seek(0, 2)
+    if len(head) < 128:
+        raise _Damaged("the file is shorter than its header")
+    order = {b"IM": "<", b"MI": ">"}.get(head[126:128])
+    if order is None:
+        raise _Damaged("no byte-order mark in the header")
+    out, budget, at = [], [EAGER_BYTES], 128
+    while total - at >= 8:
+        top = _Raw(f, at, total - at)
+        kind, size, small = _tag(top, order)
+        if small is not None or size > total - at - 8:
+            raise _Damaged(f"an element at byte {at} claims {size} bytes, more than the "
+                           f"file holds")
+        start = at + 8
+        src = _Inflate(f, start, size) if kind == _MI_COMPRESSED else _Raw(f, start, size)
+        if kind == _MI_COMPRESSED:
+            kind, inner, _ = _tag(src, order)
+        else:
+            inner = size
+        if kind == _MI_MATRIX and inner:
+            def place(var, dtype, count, src=src, start=start, size=size):
+                var.value = LazyMatrix.at(path, (start, size, isinstance(src, _Inflate),
+                                                 src.used), var.dims, dtype)
+            out.append(_matrix(src, order, inner, budget, place))
+        at = start + size
+    return out
