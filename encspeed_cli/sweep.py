@@ -37,8 +37,13 @@ class Collection:
     skipped: tuple
 
 
+#: The simulator's truth beside a capture: part of it, never reported as skipped.
+SIDECAR = ".truth.json"
+
+
 def collect(paths) -> Collection:
-    """Expand folders into capture files (by the format registry's extensions).
+    """Expand folders into capture files (by the format registry's extensions); other files
+    are listed as skipped, but for the simulator's ``.truth.json`` sidecars.
 
     Raises
     ------
@@ -52,8 +57,10 @@ def collect(paths) -> Collection:
         if os.path.isdir(path):
             for name in sorted(os.listdir(path)):
                 full = os.path.join(path, name)
-                if os.path.isfile(full):
-                    (captures if is_capture(full) else skipped).append(full)
+                if os.path.isfile(full) and is_capture(full):
+                    captures.append(full)
+                elif os.path.isfile(full) and not name.endswith(SIDECAR):
+                    skipped.append(full)
         elif is_capture(path):
             captures.append(path)
         elif os.path.exists(path):

@@ -20,9 +20,12 @@ def run(todo: list, task, plan, jobs: int, scheduler, finish) -> None:
         for path in todo:
             finish(*task(path, plan))
     else:
+        import numpy.ma  # noqa: F401 - np.median imports it on its first call (15 ms)
+
+        from encspeed_cli import analysis  # noqa: F401 - the per-capture work (40 ms)
         from encspeed_cli.io import preload
 
-        preload(todo)  # the workers fork with the readers imported
+        preload(todo)  # the workers fork with the readers and the work imported
         with ProcessPoolExecutor(max_workers=jobs, initializer=die_with_parent,
                                  initargs=(os.getpid(),)) as pool:  # the largest first
             futures = {pool.submit(task, p, plan): p for p in _largest_first(todo)}
