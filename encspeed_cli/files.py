@@ -78,10 +78,122 @@ def atomic_output(path: str, mode: str | None = "wb"):
             with os.fdopen(fd, mode) as handle:
                 yield handle
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.errno and exc.filename in (None, tmp):
+            raise OSError(exc.errno, exc.strerror, path) from None  # the file the user named
         raise
+
+
+def write_hdf5(path: str, fill, userblock: bytes = b"") -> None:
+    """The one way an HDF5 output is written: ``fill(f)`` fills a new ``h5py.File``, whose
+    user block (512 bytes, when given) then holds ``userblock`` (MATLAB v7.3's header), all
+    atomically.
+
+    The HDF5 library does not survive a failed write: on a full disk or past ``ulimit -f``
+    it prints pages of diagnostics and crashes the process when it next cleans up. So the
+    file is written by a forked child process (Linux; in this process elsewhere); a failure
+    there, whatever it is, comes back here as one OSError naming the file and the cause,
+    and the temporary file is removed.
+    """
+    def write(tmp):
+        import h5py
+
+        with h5py.File(tmp, "w", userblock_size=512 if userblock else 0) as f:
+            fill(f)
+        if userblock:
+            with open(tmp, "r+b") as raw:
+                raw.write(userblock[:512])
+
+    with atomic_output(path, mode=None) as tmp:
+        _in_child(path, write, tmp)
+
+
+def _in_child(path: str, work, *args) -> None:
+    """``work(*args)`` in a forked child whose stderr goes nowhere; its failure (an
+    exception, or a crash) raised here as OSError."""
+    if not hasattr(os, "fork"):
+        work(*args)
+        return
+    import json
+    import sys
+
+    sys.stdout.flush()
+    sys.stderr.flush()
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: never returns
+        code = 1
+        try:
+            os.close(read)
+            _die_with_parent()
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, 2)
+            work(*args)
+            code = 0
+        except BaseException as exc:  # every failure is reported, and the child ends
+            os.write(write, json.dumps([getattr(exc, "errno", None), str(exc)])
+                     .encode()[:4096])
+        finally:
+            os._exit(code)
+    os.close(write)
+    try:
+        with os.fdopen(read, "rb") as pipe:
+            report = pipe.read()
+        _, status = os.waitpid(pid, 0)
+    except BaseException:  # Ctrl-C: the child goes too, before its file is removed
+        _end(pid)
+        raise
+    if status:
+        raise _write_failure(path, report)
+
+
+def _die_with_parent() -> None:
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _end(pid: int) -> None:
+    import signal
+
+    try:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+    except OSError:
+        pass
+
+
+def _write_failure(path: str, report: bytes) -> OSError:
+    """The OSError for a failed HDF5 write: its errno when the child saw one (else the
+    likely one: a full file system, or the file-size limit), and a one-line cause."""
+    import errno
+    import json
+    import re
+    import resource
+
+    code, text = None, ""
+    try:
+        code, text = json.loads(report.decode())
+    except ValueError:
+        pass
+    found = re.search(r"errno = (\d+)", text)
+    code = code or (int(found.group(1)) if found else None)
+    if code is None:
+        stat = os.statvfs(os.path.dirname(os.path.abspath(path)))
+        if stat.f_bavail == 0:
+            code = errno.ENOSPC
+        elif resource.getrlimit(resource.RLIMIT_FSIZE)[0] != resource.RLIM_INFINITY:
+            code = errno.EFBIG
+    if code:
+        return OSError(code, os.strerror(code), path)
+    first = text.splitlines()[0] if text else "the HDF5 library failed"
+    return OSError(errno.EIO, f"could not write the HDF5 file ({first})", path)
 
 
 def write_text(path: str, text: str) -> None:
@@ -100,12 +212,18 @@ def write_json(path: str, doc, indent: int = 1, sort_keys: bool = False) -> None
 def append_record(path: str, text: str) -> None:
     """Append ``text`` to ``path`` (created if missing) in one ``write`` call: a process
     killed at any moment leaves the record whole or absent (a write to a regular file is not
-    interrupted by a signal), and what was there before is never touched."""
+    interrupted by a signal), and what was there before is never touched. A record that does
+    not fit (a full disk, ``ulimit -f``) is cut off again: OSError naming ``path``."""
     fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
     try:
+        before = os.fstat(fd).st_size
         data = text.encode("utf-8")
-        while data:  # a regular file takes it all at once; a full disk would raise
-            data = data[os.write(fd, data):]
+        try:
+            while data:  # a regular file takes it all at once, or fails part way
+                data = data[os.write(fd, data):]
+        except OSError as exc:
+            os.ftruncate(fd, before)
+            raise OSError(exc.errno, exc.strerror, path) from None
     finally:
         os.close(fd)
 

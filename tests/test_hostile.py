@@ -375,3 +375,40 @@ def test_decimal_commas_are_read(tmp_path):
     no_header = tmp_path / "bare.csv"
     no_header.write_text("\n".join(l.replace(".", ",") for l in lines) + "\n")
     assert read_capture(str(no_header), fs=1e5).channels[1].name == "ch1"
+
+
+def _limited(size: int):
+    """For ``preexec_fn``: files of this process may not grow past ``size`` bytes (``ulimit
+    -f``): every write beyond fails as on a full disk."""
+    import resource
+
+    return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (size, size))
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork, rlimit")
+@pytest.mark.parametrize("args,name", [
+    (["simulate", "-o", "x.h5", "--speed", "5"], "x.h5"),
+    (["simulate", "-o", "x.mat", "--mat-version", "7.3", "--speed", "5"], "x.mat"),
+    (["simulate", "-o", "x.mat", "--speed", "5"], "x.mat"),
+    ([*ESTIMATE, "--method", "all", "--series", "s.h5"], "s.h5"),
+    (["sweep", SAMPLE, "--pul", "160", "--dt", "1ms,2ms", "-o", "rows.h5", "--jobs", "1"],
+     "rows.h5"),
+    (["simulate", "-o", "x.tdms", "--speed", "5"], "x.tdms"),
+    (["simulate", "-o", "x.csv", "--speed", "5"], "x.csv"),
+    (["simulate", "-o", "x.npz", "--speed", "5"], "x.npz"),
+    ([*ESTIMATE, "--method", "all", "--series", "s.csv"], "s.csv"),
+], ids=["simulate h5", "simulate v7.3", "simulate v5", "series h5", "sweep rows h5",
+        "simulate tdms", "simulate csv", "simulate npz", "series csv"])
+def test_an_output_on_a_full_disk_is_one_line(args, name, tmp_path):
+    """HDF5 crashed the process on a failed write (exit 139 and pages of diagnostics): each
+    output that does not fit is one error line naming it, and no temporary is left."""
+    limit = 40_000 if args[0] != "sweep" else 3_000
+    run = subprocess.run([sys.executable, "-m", "encspeed_cli", *map(str, args)],
+                         cwd=tmp_path, capture_output=True, text=True,
+                         preexec_fn=_limited(limit))
+    lines = [line for line in run.stderr.splitlines() if line.strip()
+             and not line.startswith("skipped ")]
+    assert run.returncode == 2, run.stderr
+    assert lines == [f"error: {name}: File too large"] or (
+        args[0] == "sweep" and lines == [f"error: {name}.journal: File too large"]), run.stderr
+    assert not [f for f in os.listdir(tmp_path) if f.startswith(".tmp-") or f == name]

@@ -6,7 +6,7 @@ import numpy as np
 
 from encspeed_cli.capture import Blocks
 from encspeed_cli.errors import InputError
-from encspeed_cli.files import atomic_output
+from encspeed_cli.files import write_hdf5 as write_hdf5_file
 from encspeed_cli.io import common
 from encspeed_cli.io.common import (CORRUPT, TRUTH_GROUP, LazyArray, build_capture,
                                     has_hdf5_signature)
@@ -83,20 +83,19 @@ class _closing_unless_lazy:
 
 def write_hdf5(path: str, arrays: dict, scalars: dict, truth: dict | None = None) -> None:
     """Write traces as compressed datasets, scalars as file attributes, truth as a group."""
-    import h5py
+    def fill(f):
+        for name, a in arrays.items():
+            if isinstance(a, Blocks):
+                ds = f.create_dataset(name, shape=a.shape, dtype=a.dtype, compression="gzip",
+                                      shuffle=True, chunks=(min(a.n, 1 << 18),))
+                a.fill(ds)
+            else:
+                f.create_dataset(name, data=a, compression="gzip", shuffle=True, chunks=True)
+        for name, v in scalars.items():
+            f.attrs[name] = float(v)
+        if truth:
+            g = f.create_group(TRUTH_GROUP)
+            for k, v in truth.items():
+                g.create_dataset(k, data=np.asarray(v, dtype=np.float64))
 
-    with atomic_output(path, mode=None) as tmp:
-        with h5py.File(tmp, "w") as f:
-            for name, a in arrays.items():
-                if isinstance(a, Blocks):
-                    ds = f.create_dataset(name, shape=a.shape, dtype=a.dtype, compression="gzip",
-                                          shuffle=True, chunks=(min(a.n, 1 << 18),))
-                    a.fill(ds)
-                else:
-                    f.create_dataset(name, data=a, compression="gzip", shuffle=True, chunks=True)
-            for name, v in scalars.items():
-                f.attrs[name] = float(v)
-            if truth:
-                g = f.create_group(TRUTH_GROUP)
-                for k, v in truth.items():
-                    g.create_dataset(k, data=np.asarray(v, dtype=np.float64))
+    write_hdf5_file(path, fill)

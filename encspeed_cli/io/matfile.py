@@ -10,7 +10,7 @@ import numpy as np
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import common
 from encspeed_cli.capture import Blocks
-from encspeed_cli.files import atomic_output
+from encspeed_cli.files import atomic_output, write_hdf5
 from encspeed_cli.io.common import CORRUPT, TRUTH_GROUP, LazyArray, build_capture
 
 _V73_SKIP = ("#refs#", "#subsystem#")
@@ -121,32 +121,29 @@ def write_mat(path: str, arrays: dict, scalars: dict, truth: dict | None = None,
 
 
 def _write_v73(path, arrays, scalars, truth):
-    import h5py
-
     header = (f"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: "
               f"{datetime.datetime.now():%a %b %d %H:%M:%S %Y} HDF5 schema 1.00 .").encode()
     header = header.ljust(116, b" ") + b"\x00" * 8 + b"\x00\x02" + b"IM"
     classes = {"f8": "double", "f4": "single", "i2": "int16", "u2": "uint16", "i4": "int32"}
-    with atomic_output(path, mode=None) as tmp:
-        with h5py.File(tmp, "w", userblock_size=512) as f:
-            for name, a in arrays.items():
-                if isinstance(a, Blocks):  # an N x 1 column, stored 1 x N
-                    ds = f.create_dataset(name, shape=(1, a.n), dtype=a.dtype, compression="gzip",
-                                          shuffle=True, chunks=(1, min(a.n, 1 << 18)))
-                    a.fill(ds, transposed=True)
-                else:
-                    a = a.reshape(-1, 1) if a.ndim == 1 else a
-                    ds = f.create_dataset(name, data=a.T, compression="gzip", shuffle=True,
-                                          chunks=True)
-                ds.attrs["MATLAB_class"] = np.bytes_(classes.get(a.dtype.str[1:], "double"))
-            for name, v in scalars.items():
-                ds = f.create_dataset(name, data=np.array([[float(v)]]))
+    def fill(f):
+        for name, a in arrays.items():
+            if isinstance(a, Blocks):  # an N x 1 column, stored 1 x N
+                ds = f.create_dataset(name, shape=(1, a.n), dtype=a.dtype, compression="gzip",
+                                      shuffle=True, chunks=(1, min(a.n, 1 << 18)))
+                a.fill(ds, transposed=True)
+            else:
+                a = a.reshape(-1, 1) if a.ndim == 1 else a
+                ds = f.create_dataset(name, data=a.T, compression="gzip", shuffle=True,
+                                      chunks=True)
+            ds.attrs["MATLAB_class"] = np.bytes_(classes.get(a.dtype.str[1:], "double"))
+        for name, v in scalars.items():
+            ds = f.create_dataset(name, data=np.array([[float(v)]]))
+            ds.attrs["MATLAB_class"] = np.bytes_("double")
+        if truth:
+            g = f.create_group(TRUTH_GROUP)
+            g.attrs["MATLAB_class"] = np.bytes_("struct")
+            for k, v in truth.items():
+                ds = g.create_dataset(k, data=np.asarray(v, dtype=np.float64).reshape(1, -1))
                 ds.attrs["MATLAB_class"] = np.bytes_("double")
-            if truth:
-                g = f.create_group(TRUTH_GROUP)
-                g.attrs["MATLAB_class"] = np.bytes_("struct")
-                for k, v in truth.items():
-                    ds = g.create_dataset(k, data=np.asarray(v, dtype=np.float64).reshape(1, -1))
-                    ds.attrs["MATLAB_class"] = np.bytes_("double")
-        with open(tmp, "r+b") as raw:
-            raw.write(header)
+
+    write_hdf5(path, fill, userblock=header)

@@ -15,7 +15,7 @@ import os
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.files import atomic_output, kind_for, write_json
+from encspeed_cli.files import atomic_output, kind_for, write_hdf5, write_json
 from encspeed_cli.report import ROWS_FORMATS, SERIES_FORMATS
 
 SWEEP_SCHEMA = "encspeed.sweep/1"
@@ -48,15 +48,16 @@ def _write_h5_groups(path: str, schema: str, groups: dict) -> None:
     array, or list of str for variable-length strings). Written atomically."""
     import h5py
 
-    with atomic_output(path, mode=None) as tmp:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["schema"] = schema
-            for group, columns in groups.items():
-                g = f.create_group(group)
-                for name, values in columns.items():
-                    if isinstance(values, list):
-                        values = np.array(values, dtype=h5py.string_dtype())
-                    g.create_dataset(name, data=values)
+    def fill(f):
+        f.attrs["schema"] = schema
+        for group, columns in groups.items():
+            g = f.create_group(group)
+            for name, values in columns.items():
+                if isinstance(values, list):
+                    values = np.array(values, dtype=h5py.string_dtype())
+                g.create_dataset(name, data=values)
+
+    write_hdf5(path, fill)
 
 
 def write_rows(path: str, rows: list, failed=(), skipped=()) -> None:
