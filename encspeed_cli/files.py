@@ -52,6 +52,39 @@ def _alive(pid: int) -> bool:
     return True
 
 
+#: The outputs of the current :func:`together` block: (temporary, destination).
+_batch: list | None = None
+
+
+@contextmanager
+def together():
+    """The outputs written inside are one commit: each is written whole to its temporary,
+    and only when all are written are they renamed into place, in the order written (the
+    report, written last, appears last). A failure part way leaves none of them and every
+    file already there as it was; a kill leaves only temporaries, which the next run removes.
+    Nested blocks join the outer one."""
+    global _batch
+    if _batch is not None:
+        yield
+        return
+    _batch = pending = []
+    try:
+        yield
+        _batch = None
+        while pending:
+            tmp, path = pending[0]
+            try:
+                os.replace(tmp, path)
+            except OSError as exc:
+                raise OSError(exc.errno, exc.strerror, path) from None
+            pending.pop(0)
+    finally:
+        _batch = None
+        for tmp, _ in pending:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+
+
 @contextmanager
 def atomic_output(path: str, mode: str | None = "wb"):
     """Open a temporary file beside ``path``; rename it onto ``path`` only on success.
@@ -77,7 +110,10 @@ def atomic_output(path: str, mode: str | None = "wb"):
         else:
             with os.fdopen(fd, mode) as handle:
                 yield handle
-        os.replace(tmp, path)
+        if _batch is not None:
+            _batch.append((tmp, path))  # renamed with the others, by together()
+        else:
+            os.replace(tmp, path)
     except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)

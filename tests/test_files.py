@@ -52,3 +52,26 @@ def test_checks_before_work(tmp_path):
     assert kind_for("A.JSON", {".json": "json"}) == "json"
     with pytest.raises(InputError, match="unknown output extension '.xml'; use .json"):
         kind_for("a.xml", {".json": "json"})
+
+
+def test_outputs_written_together_appear_together(tmp_path):
+    """A failure after some outputs are written leaves none of them, and the files already
+    there as they were; a success renames them all, in the order written."""
+    from encspeed_cli.files import together, write_text
+
+    series, report = tmp_path / "s.csv", tmp_path / "o.json"
+    series.write_text("old series")
+    report.write_text("old report")
+    with pytest.raises(OSError):
+        with together():
+            write_text(str(series), "new series")
+            assert series.read_text() == "old series"  # not yet in place
+            write_text(str(tmp_path / "missing" / "o.json"), "x")  # its folder is gone
+    assert series.read_text() == "old series" and report.read_text() == "old report"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o.json", "s.csv"]
+    with together():
+        write_text(str(series), "new series")
+        write_text(str(report), "new report")
+        assert report.read_text() == "old report"
+    assert series.read_text() == "new series" and report.read_text() == "new report"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o.json", "s.csv"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from encspeed_cli.files import write_text
+from encspeed_cli.files import together, write_text
 from encspeed_cli.report import REPORT_FORMATS, kind_for
 from encspeed_cli.report.console import print_rich
 
@@ -65,25 +65,26 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
         emit_text(report, None, echo)
     elif report is None:
         print_rich(estimate_table(result, units))
-    if series:
-        from encspeed_cli.report.rows import write_series
+    with together():  # renamed into place together, the report last
+        if series:
+            from encspeed_cli.report.rows import write_series
 
-        write_series(series, result.series(), result.capture.fs, result.capture.start_s)
-        written.append(series)
-    if position:
-        from encspeed_cli.report.rows import write_position
+            write_series(series, result.series(), result.capture.fs, result.capture.start_s)
+            written.append(series)
+        if position:
+            from encspeed_cli.report.rows import write_position
 
-        ticks, counts = result.pulses.position
-        write_position(position, ticks, counts, result.capture.fs,
-                       result.settings.edge_angle, result.capture.start_s)
-        written.append(position)
-    if plot:
-        from encspeed_cli.report.speed_figure import estimate_figure
+            ticks, counts = result.pulses.position
+            write_position(position, ticks, counts, result.capture.fs,
+                           result.settings.edge_angle, result.capture.start_s)
+            written.append(position)
+        if plot:
+            from encspeed_cli.report.speed_figure import estimate_figure
 
-        estimate_figure(result, plot, units)
-        written.append(plot)
-    if report is not None and output:  # last: a killed run leaves no report without its
-        written += emit_text(report, output, echo)  # series, position log and figure
+            estimate_figure(result, plot, units)
+            written.append(plot)
+        if report is not None and output:
+            written += emit_text(report, output, echo)
     return written
 
 
@@ -98,10 +99,11 @@ def study_outputs(study, fmt: str, output=None, plot=None, echo=_stdout) -> list
              "AccelStudy": (documents.accel_text, figures.accel_figure)}
     text, figure = texts[type(study).__name__]
     written = []
-    if plot and figure is not None:
-        figure(study, plot)
-        written.append(plot)
-    return written + emit_text(text(study, fmt), output, echo)
+    with together():
+        if plot and figure is not None:
+            figure(study, plot)
+            written.append(plot)
+        return written + emit_text(text(study, fmt), output, echo)
 
 
 def info_outputs(description, fmt: str, plot=None, span=None, echo=_stdout) -> list[str]:
