@@ -18,6 +18,7 @@ The model, stage by stage:
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from dataclasses import asdict, dataclass, replace
@@ -29,8 +30,7 @@ from encspeed_cli.errors import InputError
 from encspeed_cli.files import write_json
 from encspeed_cli.profiles import ANGLE_POINTS, check_model, motor_speed, shaft_angle, speed_profile
 
-ADC_BITS = 12
-ADC_RANGE_V = 10.0
+ADC_BITS, ADC_RANGE_V = 12, 10.0
 #: Volts per ADC code.
 ADC_SCALE = 2 * ADC_RANGE_V / 2 ** ADC_BITS
 TRUTH_RATE_HZ = 1000.0
@@ -331,8 +331,15 @@ def write(path: str, model: Model, mat_version: str = "5") -> dict:
 
 
 def truth_path(path: str) -> str:
-    """The sidecar JSON beside a simulated capture."""
-    return os.path.splitext(path)[0] + ".truth.json"
+    """The sidecar JSON beside a simulated capture: ``sim.truth.json`` for ``sim.h5``, or
+    ``sim.h5.truth.json`` when the former holds another capture's truth (``sim.csv``'s)."""
+    plain = os.path.splitext(path)[0] + ".truth.json"
+    try:
+        with open(plain) as f:
+            owner = json.load(f).get("capture")
+    except (OSError, ValueError, AttributeError):
+        owner = None
+    return plain if owner in (None, os.path.basename(path)) else path + ".truth.json"
 
 
 def sweep_name(voltage: float, ext: str = ".mat") -> str:
@@ -361,10 +368,6 @@ def plan_captures(output: str, speed: float | None = None, voltage: float | None
         Replace existing files; otherwise they are refused before anything is made.
     **model
         Any other :class:`Model` field.
-
-    Returns
-    -------
-    list of (str, Model)
     """
     from encspeed_cli.files import check_writable
     from encspeed_cli.io import format_for

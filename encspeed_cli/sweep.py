@@ -41,35 +41,57 @@ class Collection:
 SIDECAR = ".truth.json"
 
 
-def collect(paths) -> Collection:
-    """Expand folders into capture files (by the format registry's extensions); other files
-    are listed as skipped, but for the simulator's ``.truth.json`` sidecars.
+def collect(paths, recursive: bool = False) -> Collection:
+    """Expand folders (and their subfolders, ``recursive``) and patterns (``data/*.mat``,
+    ``**`` with ``recursive``; a quoted pattern the shell did not expand) into capture files
+    by the format registry's extensions. Other files are listed as skipped, but for the
+    simulator's ``.truth.json`` sidecars; hidden folders are not searched.
 
     Raises
     ------
     InputError
-        A path that does not exist, or no capture at all.
+        A path that does not exist and matches nothing, or no capture at all.
     """
+    import glob
+
     from encspeed_cli.io import extensions, is_capture
 
     captures, skipped = [], []
     for path in paths:
         if os.path.isdir(path):
-            for name in sorted(os.listdir(path)):
-                full = os.path.join(path, name)
-                if os.path.isfile(full) and is_capture(full):
-                    captures.append(full)
-                elif os.path.isfile(full) and not name.endswith(SIDECAR):
-                    skipped.append(full)
-        elif is_capture(path):
-            captures.append(path)
+            found = _files_in(path, recursive)
         elif os.path.exists(path):
-            skipped.append(path)
+            found = [path]
+        elif any(c in path for c in "*?["):
+            found = [p for p in sorted(glob.glob(path, recursive=recursive))
+                     if os.path.isfile(p)]
+            if not found:
+                raise InputError(f"{path}: no file matches this pattern")
         else:
             raise InputError(f"{path}: no such file or folder")
+        for full in found:
+            if is_capture(full):
+                captures.append(full)
+            elif not full.endswith(SIDECAR) or full in paths:
+                skipped.append(full)
     if not captures:
-        raise InputError(f"no captures ({', '.join(extensions())}) in {', '.join(paths)}")
-    return Collection(tuple(captures), tuple(skipped))
+        raise InputError(f"no captures ({', '.join(extensions())}) in {', '.join(paths)}" + (
+            "" if recursive or not any(map(os.path.isdir, paths)) else
+            " (add --recursive to search subfolders)"))
+    return Collection(tuple(dict.fromkeys(captures)), tuple(skipped))
+
+
+def _files_in(folder: str, recursive: bool) -> list[str]:
+    """The files of a folder in name order, and with ``recursive`` those of its subfolders
+    (hidden ones aside), each folder's files before its subfolders'."""
+    if not recursive:
+        return [os.path.join(folder, n) for n in sorted(os.listdir(folder))
+                if os.path.isfile(os.path.join(folder, n))]
+    out = []
+    for root, dirs, files in os.walk(folder):
+        dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+        out += [os.path.join(root, n) for n in sorted(files)]
+    return out
 
 
 @dataclass(frozen=True)

@@ -412,3 +412,81 @@ def test_an_output_on_a_full_disk_is_one_line(args, name, tmp_path):
     assert lines == [f"error: {name}: File too large"] or (
         args[0] == "sweep" and lines == [f"error: {name}.journal: File too large"]), run.stderr
     assert not [f for f in os.listdir(tmp_path) if f.startswith(".tmp-") or f == name]
+
+
+def test_estimate_reads_a_csv_capture_from_standard_input(tmp_path):
+    """``estimate -``: the same numbers as the file, the capture named ``-``; a binary file
+    or nothing piped in is one line."""
+    csv = os.path.join(SAMPLE, "capture_6V5.csv")
+    args = ["estimate", "-", "--pul", "160", "--dt", "1ms", "--format", "json"]
+    with open(csv, "rb") as f:
+        piped = subprocess.run([sys.executable, "-m", "encspeed_cli", *args], stdin=f,
+                               capture_output=True, text=True)
+    named = encspeed("estimate", csv, *args[2:])
+    assert piped.returncode == 0, piped.stderr
+    assert piped.stdout == named.stdout.replace(f'"capture": "{csv}"', '"capture": "-"')
+    for given, says in [(os.path.join(SAMPLE, "capture_5V.mat"), "only CSV"),
+                        (os.devnull, "nothing on standard input")]:
+        with open(given, "rb") as f:
+            run = subprocess.run([sys.executable, "-m", "encspeed_cli", *args], stdin=f,
+                                 capture_output=True, text=True)
+        assert run.returncode == 2 and run.stderr.count("\n") == 1 and says in run.stderr
+
+
+def _tree(tmp_path):
+    """a/capture_5V.mat, a/b/capture_12V.mat and a hidden a/b/.old/capture_24V.mat."""
+    (tmp_path / "a" / "b" / ".old").mkdir(parents=True)
+    for name, where in [("capture_5V.mat", "a"), ("capture_12V.mat", "a/b"),
+                        ("capture_24V.mat", "a/b/.old")]:
+        shutil.copy(os.path.join(SAMPLE, name), tmp_path / where / name)
+    return tmp_path / "a"
+
+
+def _captures(stdout: str) -> list[str]:
+    return [line.split(",")[0] for line in stdout.splitlines()[1:]]
+
+
+def test_sweep_searches_subfolders_and_quoted_patterns(tmp_path):
+    top = _tree(tmp_path)
+    sweep = ["--pul", "160", "--dt", "1ms", "--method", "mt", "--jobs", "1", "-o", "-"]
+    flat = encspeed("sweep", top, *sweep, cwd=tmp_path)
+    deep = encspeed("sweep", top, "--recursive", *sweep, cwd=tmp_path)
+    pattern = encspeed("sweep", "a/**/*.mat", "-r", *sweep, cwd=tmp_path)
+    assert _captures(flat.stdout) == [f"{top}/capture_5V.mat"], flat.stderr
+    assert _captures(deep.stdout) == [f"{top}/capture_5V.mat", f"{top}/b/capture_12V.mat"]
+    assert sorted(_captures(pattern.stdout)) == ["a/b/capture_12V.mat", "a/capture_5V.mat"]
+    none = encspeed("sweep", "a/*.h5", *sweep, cwd=tmp_path)
+    assert none.returncode == 2 and none.stderr == "error: a/*.h5: no file matches this pattern\n"
+    below = encspeed("sweep", top / "b" / ".old" / "..", *sweep[:-2], cwd=tmp_path)
+    assert below.returncode == 0  # a folder named with dots is still a folder
+
+
+def test_sweep_writes_its_rows_to_standard_output(tmp_path):
+    """``-o -`` is the rows file's CSV on stdout, ``--format json`` its JSON; the rows are
+    those of ``-o rows.csv``/``rows.json``."""
+    sweep = ["sweep", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", "160", "--dt", "1ms",
+             "--jobs", "1"]
+    assert encspeed(*sweep, "-o", tmp_path / "rows.csv").returncode == 0
+    assert encspeed(*sweep, "-o", tmp_path / "rows.json").returncode == 0
+    csv = encspeed(*sweep, "-o", "-")
+    js = encspeed(*sweep, "--format", "json")
+    assert csv.returncode == 0 and csv.stdout == (tmp_path / "rows.csv").read_text()
+    assert js.returncode == 0 and js.stdout == (tmp_path / "rows.json").read_text()
+    refused = encspeed(*sweep, "-o", "-", "--resume")
+    assert refused.returncode == 2 and "--resume needs a rows file" in refused.stderr
+
+
+def test_two_formats_of_one_simulated_name_keep_their_truths(tmp_path):
+    for ext, speed in [(".csv", "5"), (".h5", "6")]:
+        run = encspeed("simulate", "-o", f"sim{ext}", "--speed", speed, "--duration", "1",
+                       cwd=tmp_path)
+        assert run.returncode == 0, run.stderr
+    import json
+
+    assert json.loads((tmp_path / "sim.truth.json").read_text())["capture"] == "sim.csv"
+    assert json.loads((tmp_path / "sim.h5.truth.json").read_text())["capture"] == "sim.h5"
+    again = encspeed("simulate", "-o", "sim.h5", "--speed", "7", "--duration", "1", "--force",
+                     cwd=tmp_path)
+    assert again.returncode == 0
+    assert json.loads((tmp_path / "sim.h5.truth.json").read_text())["model"]["profile"] == \
+        "constant:7.0"

@@ -171,25 +171,33 @@ def regress(folder, update):
               help="Run the captures on a Dask cluster: its scheduler's address "
                    "(tcp://host:8786), or local:N for a local cluster of N workers (needs "
                    "pip install 'encspeed[dask]'; --jobs is then unused).")
-@output_options(formats=None, output=f"Rows file: {extension_list(ROWS_FORMATS)}.",
+@click.option("-r", "--recursive", is_flag=True,
+              help="Also search the subfolders of each folder (and ** in a quoted pattern).")
+@click.option("--format", "fmt", type=click.Choice(["table", "csv", "json"]), default="table",
+              show_default=True, help="Standard output: the summary table, or the rows "
+                                      "themselves as CSV or JSON.")
+@output_options(formats=None, output=f"Rows file: {extension_list(ROWS_FORMATS)}, or - for "
+                                     f"standard output (CSV, or JSON with --format json).",
                 plot=f"The error-versus-speed figure ({extension_list(FIGURE_FORMATS)}).",
                 force="Replace an existing -o or --plot.")
 def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, jobs, output, resume,
-          segments, scheduler, force, plot):
-    """One row per capture x dt x k x method over folders or files of captures."""
+          segments, scheduler, recursive, fmt, force, plot):
+    """One row per capture x dt x k x method over folders, files or patterns of captures."""
     from encspeed_cli import report, sweep as sw
     from encspeed_cli.report import outputs
 
     plan = sw.plan(pul, dts, ks, methods, reference_dt, segments=segments, **rate,
                    **conditioning)
-    collection = sw.collect(inputs)
+    collection = sw.collect(inputs, recursive)
+    output, fmt = outputs.sweep_destinations(output, fmt, resume)
     report.check_outputs(rows=output, figure=plot, force=force, replace=(output,) * resume,
                          inputs=tuple(c for c in collection.captures if c != output))
     say(outputs.skipped_line(collection.skipped))
     with report.console.progress_bar(len(collection.captures), "sweep") as advance:
         result = sw.sweep(collection, plan, output, jobs, resume, lambda path, ok: advance(),
                           scheduler)
-    say(*outputs.sweep_outputs(result, len(collection.captures), output, plot))
+    say(*outputs.sweep_outputs(result, len(collection.captures), output, plot, fmt, echo_text,
+                               collection.skipped))
     sys.exit(1 if result.failed else 0)
 
 

@@ -164,7 +164,7 @@ def read_capture(path: str, fs: float | None = None, ts: float | None = None):
     Parameters
     ----------
     path : str
-        The file; its extension picks the reader.
+        The file; its extension picks the reader. ``-``: a CSV capture on standard input.
     fs : float, optional
         Sample rate in Hz, overriding the file's.
     ts : float, optional
@@ -181,6 +181,8 @@ def read_capture(path: str, fs: float | None = None, ts: float | None = None):
         Missing, empty, truncated or unreadable file; no numeric trace; no sample rate.
     """
     path = os.fspath(path)
+    if path == STDIN:
+        return _read_stdin().with_rate(fs=fs, ts=ts)
     if os.path.isdir(path):
         raise InputError(f"{path}: is a folder, not a capture file: `encspeed sweep {path}` "
                          f"reads every capture in it")
@@ -195,6 +197,41 @@ def read_capture(path: str, fs: float | None = None, ts: float | None = None):
     check_contents(path, fmt)
     capture = fmt.read(path)
     return capture.with_rate(fs=fs, ts=ts)
+
+
+#: The path that names standard input.
+STDIN = "-"
+
+
+def _read_stdin():
+    """A CSV capture piped in (``encspeed estimate - ...``): copied as it comes to a
+    temporary file, read as CSV, and the file removed (a large one's columns are spilled, as
+    for any CSV). Messages and outputs name it ``-``."""
+    import dataclasses
+    import shutil
+    import sys
+    import tempfile
+
+    if sys.stdin is None or sys.stdin.isatty():
+        raise InputError("-: standard input is a terminal: pipe a CSV capture in, e.g. "
+                         "`cat capture.csv | encspeed estimate - ...`")
+    with tempfile.NamedTemporaryFile(prefix="encspeed-stdin-", suffix=".csv") as tmp:
+        shutil.copyfileobj(sys.stdin.buffer, tmp, 1 << 20)
+        tmp.flush()
+        if tmp.tell() == 0:
+            raise InputError("-: nothing on standard input (pipe a CSV capture in)")
+        try:
+            fmt = format_for(tmp.name)
+            tmp.seek(0)
+            head = tmp.read(HEAD_BYTES)
+            like = [other for other in FORMATS if other.magic and other.matches(head)]
+            if like:
+                raise InputError(f"-: standard input holds a {like[0].title} file; only CSV is "
+                                 f"read from standard input: give the file's name instead")
+            capture = fmt.read(tmp.name)
+        except InputError as exc:
+            raise InputError(str(exc).replace(tmp.name, STDIN)) from None
+    return dataclasses.replace(capture, path=STDIN)
 
 
 def write_capture(path: str, arrays: dict, scalars: dict, truth: dict | None = None, **kw):

@@ -128,14 +128,32 @@ def info_outputs(description, fmt: str, plot=None, span=None, echo=_stdout) -> l
     return [plot]
 
 
-def sweep_outputs(result, captures: int, output=None, plot=None) -> list[str]:
-    """The summary of a finished sweep on stdout and its figure; returns the lines for
-    stderr: each failure, the files written and, if any failed, how many."""
+def sweep_destinations(output, fmt: str, resume: bool) -> tuple:
+    """(rows file or None, what standard output gets) for ``sweep -o OUTPUT --format FMT``:
+    ``-o -`` is the rows on standard output, as CSV unless FMT says JSON."""
+    if output != "-":
+        return output, fmt
+    if resume:
+        from encspeed_cli.errors import InputError
+
+        raise InputError("--resume needs a rows file to resume from: give -o FILE, not -o -")
+    return None, fmt if fmt != "table" else "csv"
+
+
+def sweep_outputs(result, captures: int, output=None, plot=None, fmt: str = "table",
+                  echo=_stdout, skipped=()) -> list[str]:
+    """The summary table of a finished sweep (or its rows as CSV or JSON, ``fmt``) on
+    stdout and its figure; returns the lines for stderr: each failure, the files written
+    and, if any failed, how many."""
     from encspeed_cli.report.tables import sweep_summary
 
     lines = [f"failed {message}" if message.startswith(f"{path}:") else
              f"failed {path}: {message}" for path, message in result.failed]
-    if result.rows:
+    if fmt != "table":
+        from encspeed_cli.report.rows import rows_text
+
+        echo(rows_text(result.rows, fmt, result.failed, skipped))
+    elif result.rows:
         print_rich(sweep_summary(result.summary()))
     if output:
         lines.append(f"wrote {output} ({len(result.rows)} rows" + (

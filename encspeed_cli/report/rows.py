@@ -15,7 +15,7 @@ import os
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.files import atomic_output, kind_for, write_hdf5, write_json
+from encspeed_cli.files import atomic_output, kind_for, write_hdf5
 from encspeed_cli.report import ROWS_FORMATS, SERIES_FORMATS
 
 SWEEP_SCHEMA = "encspeed.sweep/1"
@@ -60,6 +60,16 @@ def _write_h5_groups(path: str, schema: str, groups: dict) -> None:
     write_hdf5(path, fill)
 
 
+def rows_text(rows: list, fmt: str, failed=(), skipped=()) -> str:
+    """A sweep's rows as the text of a ``.csv`` or ``.json`` rows file (the JSON with its
+    failures and skipped files), for a file or standard output."""
+    if fmt == "csv":
+        return rows_csv(rows, SWEEP_FIELDS)
+    return json.dumps({"schema": SWEEP_SCHEMA, "rows": rows,
+                       "failed": [{"capture": c, "error": e} for c, e in failed],
+                       "skipped": list(skipped)}, indent=1) + "\n"
+
+
 def write_rows(path: str, rows: list, failed=(), skipped=()) -> None:
     """A sweep's rows (and, in JSON, its failures and skipped files) in the format of the
     extension, atomically.
@@ -74,13 +84,9 @@ def write_rows(path: str, rows: list, failed=(), skipped=()) -> None:
     skipped : iterable of str
     """
     fmt = kind_for(path, ROWS_FORMATS)
-    if fmt == "csv":
+    if fmt in ("csv", "json"):
         with atomic_output(path, mode="w") as f:
-            f.write(rows_csv(rows, SWEEP_FIELDS))
-    elif fmt == "json":
-        write_json(path, {"schema": SWEEP_SCHEMA, "rows": rows,
-                          "failed": [{"capture": c, "error": e} for c, e in failed],
-                          "skipped": list(skipped)})
+            f.write(rows_text(rows, fmt, failed, skipped))
     else:
         columns = {}
         for name in SWEEP_FIELDS:
