@@ -326,3 +326,22 @@ class TestWarnings:
     def test_a_normal_run_has_none(self):
         r = encspeed("estimate", FIVE, "--pul", 160, "--dt", "1ms", "--format", "json")
         assert json.loads(r.stdout)["warnings"] == [] and r.stderr == ""
+
+
+def test_shell_completion_knows_the_method_names():
+    """bash completion as the shell asks for it (click's protocol), after a comma too."""
+    import subprocess
+
+    def complete(words: str) -> list[str]:
+        env = {**os.environ, "_ENCSPEED_COMPLETE": "bash_complete", "COMP_WORDS": words,
+               "COMP_CWORD": str(len(words.split()) - 1)}
+        run = subprocess.run([sys.executable, "-m", "encspeed_cli"], env=env,
+                             capture_output=True, text=True)
+        assert run.returncode == 0, run.stderr
+        return [line.split(",", 1)[1] for line in run.stdout.splitlines()]
+
+    assert complete("encspeed estimate x.mat --method sync-h") == ["sync-harmonic"]
+    assert complete("encspeed sweep d --method mt,sync-") == [
+        "mt,sync-upper", "mt,sync-lower", "mt,sync-harmonic"]
+    assert complete("encspeed sw") == ["sweep"]
+    assert "all" in complete("encspeed bounds --method a")

@@ -283,5 +283,17 @@ def echo_text(text: str) -> None:
 
 PUL = click.option("--pul", type=click.IntRange(min=1), required=True,
                    help="Pulses per revolution.")
+def _complete_methods(ctx, param, incomplete: str):
+    """Shell completion of ``--method``: the names (and ``all``) that continue the last
+    comma-separated item, after the items already given."""
+    from click.shell_completion import CompletionItem
+
+    done, _, last = incomplete.rpartition(",")
+    prefix = f"{done}," if done else ""
+    return [CompletionItem(prefix + name) for name in ("all", *METHODS)
+            if name.startswith(last) and name not in done.split(",")]
+
+
 METHOD = click.option("--method", "methods", default="all", show_default=True,
+                      shell_complete=_complete_methods,
                       help=f"Comma-separated method names, or all: {', '.join(METHODS)}.")
