@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from cli_run import ROOT, SAMPLE, encspeed
+from encspeed_cli.estimators import METHODS
 
 sys.path.insert(0, os.path.join(ROOT, "bench"))
 from peak import run_peak  # noqa: E402 - the one VmHWM poll, shared with make bench
@@ -346,8 +347,15 @@ def test_tables_hold_every_digit_at_80_columns():
     swept = sw.sweep(sw.collect([os.path.join(SAMPLE, "capture_5V.mat"),
                                  os.path.join(SAMPLE, "capture_7V.h5")]),
                      sw.plan(160, (1e-3, 1e-2), (1, 40)))
+    from encspeed_cli.report import documents
+
     renderables = {"5.02976": tables.estimate_table(result),  # a mean the table shows
-                   "sweep summary": tables.sweep_summary(swept.summary())}
+                   "sweep summary": tables.sweep_summary(swept.summary()),
+                   "7.692 / 3.846": documents.bounds_text(  # sync-harmonic at 1 rev/s
+                       bounds.bounds_over(160, 1e-3, "1:30:0.5", 1, list(METHODS), 1e5),
+                       "terminal"),
+                   "0.9901": documents.design_text(
+                       bounds.design(160, "2:25", "1%", 1e5, None), "terminal")}
     for shown, renderable in renderables.items():
         buffer = io.StringIO()
         console = Console(file=buffer, width=80, color_system=None, force_terminal=False)
@@ -356,6 +364,40 @@ def test_tables_hold_every_digit_at_80_columns():
         assert "…" not in text
         assert max(len(line) for line in text.splitlines()) <= 80
         assert shown in text
+        if shown in ("5.02976", "7.692 / 3.846"):  # too wide for 80: split into tables
+            assert sum(line.startswith("━") for line in text.splitlines()) == 2, text
+
+
+def test_a_terminal_of_80_columns_gets_tables_that_fit(tmp_path):
+    """Through the command line on a real terminal (a pty): the bounds table of every
+    method is split into tables that fit, each with its speed column; nothing is cut."""
+    import fcntl
+    import pty
+    import struct
+    import termios
+
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 50, 80, 0, 0))
+    run = subprocess.Popen([sys.executable, "-m", "encspeed_cli", "bounds", "--pul", "160",
+                            "--dt", "1ms", "--speeds", "1:3:1"], stdout=slave, stderr=slave,
+                           env={**os.environ, "COLUMNS": "80", "NO_COLOR": "1"})
+    os.close(slave)
+    out = b""
+    while True:
+        try:
+            chunk = os.read(master, 1 << 16)
+        except OSError:  # the terminal closed with the process
+            break
+        if not chunk:
+            break
+        out += chunk
+    os.close(master)
+    assert run.wait() == 0
+    import re
+
+    text = re.sub(r"\x1b\[[0-9;]*m", "", out.decode().replace("\r\n", "\n"))  # styles
+    assert "…" not in text and max(map(len, text.splitlines())) <= 80
+    assert text.count(" rev/s ┃") == 2 and "7.692 / 3.846" in text and "— / 0.319" in text
 
 
 def test_decimal_commas_are_read(tmp_path):

@@ -45,6 +45,9 @@ def narrow(renderable, console):
         return renderable
     if _whole(renderable, console.width):
         return renderable
+    parts = _split(renderable, console.width)
+    if parts:
+        return Group(*[p for i, t in enumerate(parts) for p in ([""] if i else []) + [t]])
     columns = renderable.columns
     grid = Table.grid(padding=(0, 2))
     grid.add_column(justify="left", style="bold")
@@ -54,8 +57,43 @@ def narrow(renderable, console):
         if i:
             grid.add_row("", "")
         for column in columns:
-            grid.add_row(str(column.header), column._cells[i] if i < len(column._cells) else "")
+            grid.add_row(str(column.header).replace("\n", " "),
+                         column._cells[i] if i < len(column._cells) else "")
     return Group(*([renderable.title] if renderable.title else []), grid)
+
+
+def _split(table, width: int) -> list | None:
+    """The table as several narrower ones, each with the first column (what a row is) and
+    as many of the next as fit ``width`` unwrapped, in order; None when one column alone
+    does not fit."""
+    import copy
+
+    first, rest = table.columns[0], table.columns[1:]
+    groups, current = [], []
+    for column in rest:
+        if current and _natural(_with(table, [first, *current, column], copy)) > width:
+            groups.append(current)
+            current = []
+        current.append(column)
+    groups.append(current)
+    parts = [_with(table, [first, *g], copy, title=not i) for i, g in enumerate(groups)]
+    return parts if len(parts) > 1 and all(_whole(p, width) for p in parts) else None
+
+
+def _with(table, columns, copy, title: bool = True):
+    """A copy of ``table`` with only ``columns`` (and its title only if ``title``)."""
+    out = copy.copy(table)
+    out.columns = [copy.copy(c) for c in columns]
+    out.title = table.title if title else None
+    return out
+
+
+def _natural(table) -> int:
+    """The columns ``table`` takes with no cell wrapped."""
+    from rich.console import Console
+
+    console = Console(file=io.StringIO(), width=10_000, color_system=None)
+    return console.measure(table).maximum
 
 
 def _whole(table, width: int) -> bool:

@@ -62,6 +62,13 @@ def bounds_rows(bt) -> list[dict]:
     return rows
 
 
+def _shown(doc, fmt: str, width: int):
+    """A study's table as text ``width`` columns wide, or for ``fmt`` "terminal" as the
+    renderable itself (printed to fit the terminal, see :func:`~encspeed_cli.report.console.
+    narrow`)."""
+    return doc if fmt == "terminal" else render_text(doc, width=width)
+
+
 def bounds_text(bt, fmt: str) -> str:
     """The bounds table of a :class:`~encspeed_cli.bounds.BoundsTable` in ``fmt``."""
     rows = bounds_rows(bt)
@@ -80,7 +87,7 @@ def bounds_text(bt, fmt: str) -> str:
     shown = ", ".join(f"{e:.4g}" for e in edges[:12]) + (" ..." if len(edges) > 12 else "")
     head = (f"pul {bt.pul}, k {bt.k}, dt {bt.dt:g} s: omega_lim {bt.omega_lim:.6g} rev/s\n"
             f"segment edges in range (rev/s): {shown or 'none'}")
-    return render_text(stack(head, "", t), width=60 + 26 * len(bt.table))
+    return _shown(stack(head, "", t), fmt, width=60 + 26 * len(bt.table))
 
 
 def design_text(d, fmt: str) -> str:
@@ -111,7 +118,7 @@ def design_text(d, fmt: str) -> str:
                   f"{quickest['delay_s'] * 1e3:.4g} ms")
     head = (f"sync-harmonic under {d.target * 100:g} % for {d.lo:g}..{d.hi:g} rev/s, pul "
             f"{d.pul}, fs {d.fs:g} Hz (both the paper's and the sampled bound)")
-    return render_text(stack(head, "", t, "", answer), width=140)
+    return _shown(stack(head, "", t, "", answer), fmt, width=140)
 
 
 def accel_text(study, fmt: str) -> str:
@@ -136,4 +143,4 @@ def accel_text(study, fmt: str) -> str:
               f"{say(s.answers['now'])}")
     head = (f"pul {s.pul}, k {s.k}, dt {s.dt * 1e3:g} ms, speed swept {s.lo:g}..{s.hi:g} rev/s "
             f"and back at each acceleration (simulated, no imperfections)")
-    return render_text(stack(head, "", t, "", answer), width=120)
+    return _shown(stack(head, "", t, "", answer), fmt, width=120)

@@ -103,6 +103,9 @@ def study_outputs(study, fmt: str, output=None, plot=None, echo=_stdout) -> list
         if plot and figure is not None:
             figure(study, plot)
             written.append(plot)
+        if fmt == "table" and not output and sys.stdout.isatty():
+            print_rich(text(study, "terminal"))  # fitted to the terminal, no number cut
+            return written
         return written + emit_text(text(study, fmt), output, echo)
 
 
