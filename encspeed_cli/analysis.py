@@ -292,21 +292,24 @@ class EstimateResult:
 
 
 def open_capture(source, fs: float | None = None, ts: float | None = None,
-                 start: float | None = None, stop: float | None = None) -> Capture:
-    """A Capture as given, or read from a path (``fs`` Hz / ``ts`` s override the file's),
-    cut to the window ``start .. stop`` (s) when given."""
+                 start: float | None = None, stop: float | None = None,
+                 allow_truncated: bool = False) -> Capture:
+    """A Capture as given, or read from a path (``fs`` Hz / ``ts`` s override the file's;
+    ``allow_truncated``: a file cut short is read as far as it goes), cut to the window
+    ``start .. stop`` (s) when given."""
     if isinstance(source, Capture):
         capture = source.with_rate(fs=fs, ts=ts) if (fs or ts) else source
     else:
         from encspeed_cli.io import read_capture
 
-        capture = read_capture(str(source), fs=fs, ts=ts)
+        capture = read_capture(str(source), fs=fs, ts=ts, allow_truncated=allow_truncated)
     return capture.window(start, stop)
 
 
 def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | None = None,
                      ts: float | None = None, start: float | None = None,
-                     stop: float | None = None, position: bool = False) -> EstimateResult:
+                     stop: float | None = None, position: bool = False,
+                     allow_truncated: bool = False) -> EstimateResult:
     """The main job: read, condition, reference run, every asked estimator, error statistics.
 
     Parameters
@@ -324,12 +327,14 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
     position : bool
         Log the position at every dt tick (``result.pulses.position``): quadrature or
         step/direction only.
+    allow_truncated : bool
+        Read a file holding fewer samples than its header says, with a warning.
 
     Returns
     -------
     EstimateResult
     """
-    capture = open_capture(source, fs, ts, start, stop)
+    capture = open_capture(source, fs, ts, start, stop, allow_truncated)
     samples_per(settings.dt, capture.ts, "dt")  # refuse a bad dt before any work
     if position and not settings.signed:
         raise InputError("position= needs signed events: quadrature= or step_dir=")

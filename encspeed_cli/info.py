@@ -21,7 +21,7 @@ class Description:
 
 def describe(source, pul: int | None = None, fs: float | None = None, ts: float | None = None,
              start: float | None = None, stop: float | None = None,
-             **conditioning) -> Description:
+             allow_truncated: bool = False, **conditioning) -> Description:
     """Channels, rate, levels, edges and a rough speed of a capture.
 
     Parameters
@@ -33,6 +33,8 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
         Sample rate (Hz) or period (s), overriding the file's.
     start, stop : float, optional
         A time window, s.
+    allow_truncated : bool
+        Read a file holding fewer samples than its header says, with a warning.
     **conditioning
         :class:`Settings` fields: ``channel``, ``min_pulse``, ``quadrature``, ``step_dir``...
 
@@ -45,7 +47,7 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
     from encspeed_cli.errors import InputError
     from encspeed_cli.probes import pairs, survey
 
-    capture = open_capture(source, fs, ts, start, stop)
+    capture = open_capture(source, fs, ts, start, stop, allow_truncated)
     settings = Settings(pul=pul or 1, dt=1.0, reference="mt", **conditioning)
     looks = survey(capture)
     try:

@@ -107,6 +107,7 @@ class Plan:
     ts: float | None = None
     start: float | None = None
     stop: float | None = None
+    allow_truncated: bool = False
 
     @property
     def methods(self) -> tuple:
@@ -115,7 +116,7 @@ class Plan:
 
 def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float | None = None,
          fs: float | None = None, ts: float | None = None, start: float | None = None,
-         stop: float | None = None, **conditioning) -> Plan:
+         stop: float | None = None, allow_truncated: bool = False, **conditioning) -> Plan:
     """A sweep's Plan: every dt (s) and k with the same conditioning and methods.
 
     Parameters
@@ -131,12 +132,14 @@ def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float | None = Non
         Sample rate (Hz) or period (s) overriding the files'.
     start, stop : float, optional
         The same time window of every capture, s.
+    allow_truncated : bool
+        Read captures cut short as far as they go (each with a warning) instead of failing.
     **conditioning
         :class:`~encspeed_cli.settings.Settings` fields (``channel``, ``edge``, ...).
     """
     settings = Settings(pul=pul, dt=dts[0], methods=methods, reference_dt=reference_dt,
                         **conditioning)  # its dt is checked here, and not used
-    return Plan(settings, tuple(dts), tuple(ks), fs, ts, start, stop)
+    return Plan(settings, tuple(dts), tuple(ks), fs, ts, start, stop, allow_truncated)
 
 
 def sweep_capture(path: str, plan: Plan) -> list[dict]:
@@ -144,7 +147,8 @@ def sweep_capture(path: str, plan: Plan) -> list[dict]:
     ``segments``, the rows of each of its plateaus."""
     from encspeed_cli import analysis
 
-    capture = analysis.open_capture(path, plan.fs, plan.ts, plan.start, plan.stop)
+    capture = analysis.open_capture(path, plan.fs, plan.ts, plan.start, plan.stop,
+                                    plan.allow_truncated)
     voltage = voltage_from_name(path)
     if voltage is None and isinstance(capture.metadata.get("voltage"), (int, float)):
         voltage = float(capture.metadata["voltage"])
@@ -189,8 +193,19 @@ def _rows(path: str, voltage, capture, settings: Settings, pairs, segment=None) 
 
 
 def _sweep_one(path: str, plan: Plan):
-    """``(path, rows, None)``, or ``(path, None, message)``: whatever goes wrong with one
-    capture is that capture's failure, and the sweep goes on."""
+    """``(path, rows, None, warnings)``, or ``(path, None, message, warnings)``: whatever
+    goes wrong with one capture is that capture's failure, and the sweep goes on; the
+    warnings raised on the way (a capture read though cut short) come back with it, from
+    whichever process ran it."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        path, rows, error = _attempt(path, plan)
+    return path, rows, error, tuple(dict.fromkeys(str(w.message) for w in caught))
+
+
+def _attempt(path: str, plan: Plan):
     try:
         return path, sweep_capture(path, plan), None
     except InputError as exc:
@@ -206,10 +221,12 @@ def _sweep_one(path: str, plan: Plan):
 
 @dataclass
 class SweepResult:
-    """Rows, failures ``(capture, message)``, skipped files and captures resumed."""
+    """Rows, failures ``(capture, message)``, warnings ``(capture, message)``, skipped
+    files and captures resumed."""
 
     rows: list = field(default_factory=list)
     failed: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
     skipped: list = field(default_factory=list)
     resumed: int = 0
 
@@ -283,7 +300,8 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
     jobs = jobs or os.cpu_count() or 1
     log = RowsLog(output, _ordered(result.rows, captures, plan.methods)) if output else None
 
-    def finish(path, rows, error):
+    def finish(path, rows, error, notes=()):
+        result.warnings.extend((path, note) for note in notes)
         if error is None:
             result.rows.extend(rows)
         else:

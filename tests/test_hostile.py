@@ -312,10 +312,12 @@ def test_the_lazy_names_are_in_dir():
     assert {"estimate", "Settings", "read_capture"} <= set(dir(encspeed_cli))
 
 
-@pytest.mark.parametrize("ext", [".wav", ".tdms"])
+@pytest.mark.parametrize("ext", [".wav", ".tdms", ".mat"])
 def test_a_truncated_capture_is_an_error_and_a_sweep_failure(ext, tmp_path):
     """A WAV or TDMS cut to half its length was read with a library warning: now it is
-    refused, alone or in a sweep (where the whole captures still give rows)."""
+    refused, alone or in a sweep (where the whole captures still give rows); with
+    --allow-truncated it is read as far as it goes, with one warning line, in a sweep
+    whichever process reads it."""
     from encspeed_cli import simulate as sim
 
     work = tmp_path / "work"
@@ -331,6 +333,21 @@ def test_a_truncated_capture_is_an_error_and_a_sweep_failure(ext, tmp_path):
     result = encspeed("sweep", work, "--pul", "160", "--dt", "1ms", "--method", "mt")
     assert result.returncode == 1 and "truncated" in result.stderr, result.stderr
     assert "1 of 2 captures failed" in result.stderr
+    allowed = encspeed("estimate", work / f"cut_6V{ext}", "--pul", "160", "--dt", "1ms",
+                       "--allow-truncated", "--fs", "100k", "--format", "json")
+    assert allowed.returncode == 0, allowed.stderr
+    warned = [line for line in allowed.stderr.splitlines() if "--allow-truncated" in line]
+    assert len(warned) == 1 and warned[0].startswith("warning: "), allowed.stderr
+    import json
+
+    duration = json.loads(allowed.stdout)["duration_s"]
+    assert 0.3 < duration < 0.7  # about half of the 1 s capture
+    for jobs in ("1", "2"):
+        swept = encspeed("sweep", work, "--pul", "160", "--dt", "1ms", "--method", "mt",
+                         "--allow-truncated", "--fs", "100k", "--jobs", jobs, "-o", "-")
+        assert swept.returncode == 0, swept.stderr
+        assert len(swept.stdout.splitlines()) == 3  # a header and a row per capture
+        assert sum("--allow-truncated" in line for line in swept.stderr.splitlines()) == 1
 
 
 def test_tables_hold_every_digit_at_80_columns():

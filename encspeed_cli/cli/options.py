@@ -201,7 +201,7 @@ def _pair(ctx, param, value):
 def capture_options(f):
     """Options shared by every command that reads a capture. The command receives them as
     ``conditioning`` (a dict of Settings fields) and ``rate`` (how to read it: ``fs``,
-    ``ts``, and the window ``start``, ``stop``)."""
+    ``ts``, the window ``start``, ``stop``, and ``allow_truncated``)."""
     @options(
         click.option("--channel", help="Channel name or index (default: the most pulse-like)."),
         click.option("--fs", type=RATE, help="Sample rate, Hz: 100000, 100k or 1.5MHz "
@@ -231,11 +231,14 @@ def capture_options(f):
         click.option("--step-dir", callback=_pair, default=None,
                      help="STEP,DIR channels of a stepper drive (names or indices): a step "
                           "at each rising STEP edge, signed by DIR."),
-        click.option("--dir-invert", is_flag=True, help="With --step-dir: DIR low is forward."))
+        click.option("--dir-invert", is_flag=True, help="With --step-dir: DIR low is forward."),
+        click.option("--allow-truncated", is_flag=True,
+                     help="Read a capture cut short (fewer samples than its header says) as "
+                          "far as it goes, with a warning, instead of refusing it."))
     @functools.wraps(f)
     def command(**kw):
         conditioning = {name: kw.pop(name) for name in CONDITIONING}
-        rate = {name: kw.pop(name) for name in ("fs", "ts", "start", "stop")}
+        rate = {name: kw.pop(name) for name in ("fs", "ts", "start", "stop", "allow_truncated")}
         return f(conditioning=conditioning, rate=rate, **kw)
 
     return command

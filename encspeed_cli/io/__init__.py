@@ -158,7 +158,8 @@ def is_capture(path: str) -> bool:
     return extension(path) in extensions()
 
 
-def read_capture(path: str, fs: float | None = None, ts: float | None = None):
+def read_capture(path: str, fs: float | None = None, ts: float | None = None,
+                 allow_truncated: bool = False):
     """Read a capture of any registered format.
 
     Parameters
@@ -169,6 +170,9 @@ def read_capture(path: str, fs: float | None = None, ts: float | None = None):
         Sample rate in Hz, overriding the file's.
     ts : float, optional
         Sample period in s, overriding the file's (``fs`` wins when both are given).
+    allow_truncated : bool
+        Read a capture that holds fewer samples than its header says (WAV, TDMS, a
+        compressed MAT-file variable) as far as it goes, with a warning, instead of refusing.
 
     Returns
     -------
@@ -180,7 +184,16 @@ def read_capture(path: str, fs: float | None = None, ts: float | None = None):
     InputError
         Missing, empty, truncated or unreadable file; no numeric trace; no sample rate.
     """
-    path = os.fspath(path)
+    from encspeed_cli.io import common
+
+    common.ALLOW_TRUNCATED = allow_truncated
+    try:
+        return _read(os.fspath(path), fs, ts)
+    finally:
+        common.ALLOW_TRUNCATED = False
+
+
+def _read(path: str, fs, ts):
     if path == STDIN:
         return _read_stdin().with_rate(fs=fs, ts=ts)
     if os.path.isdir(path):

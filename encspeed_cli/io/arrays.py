@@ -8,7 +8,7 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.files import atomic_output
-from encspeed_cli.io.common import CORRUPT, ZIP_SIGNATURE, build_capture
+from encspeed_cli.io.common import CORRUPT, ZIP_SIGNATURE, build_capture, cut_short
 
 
 def is_npy(head: bytes) -> bool:
@@ -75,8 +75,8 @@ def read_wav(path: str):
         raise InputError(f"{path}: not a readable WAV file ({exc})") from None
     cut = [str(w.message) for w in caught if "EOF prematurely" in str(w.message)]
     if cut:
-        raise InputError(f"{path}: the WAV file is truncated ({cut[0].rstrip('.')}): its "
-                         f"header promises more samples than it holds")
+        cut_short(path, f"the WAV file is truncated ({cut[0].rstrip('.')}): its header "
+                        f"promises more samples than it holds")
     # full scale 1.0: signed PCM over 2^(bits-1); 8-bit PCM is unsigned, offset by half
     gain = 1.0 / 128 if data.dtype == np.uint8 else \
         1.0 / (np.iinfo(data.dtype).max + 1) if data.dtype.kind == "i" else 1.0

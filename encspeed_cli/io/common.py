@@ -29,6 +29,23 @@ TRUTH_GROUP = "truth"
 CORRUPT = (OSError, EOFError, ValueError, TypeError, IndexError, KeyError, OverflowError,
            NotImplementedError, MemoryError, struct.error, zlib.error, zipfile.BadZipFile)
 
+#: Whether a capture shorter than its header says is read (``--allow-truncated``): set by
+#: :func:`~encspeed_cli.io.read_capture` while it reads.
+ALLOW_TRUNCATED = False
+
+
+def cut_short(path: str, what: str) -> None:
+    """A capture holds fewer samples than its own header says (``what`` says how): an
+    error, or with ``--allow-truncated`` a warning, and the reader keeps what is there."""
+    if not ALLOW_TRUNCATED:
+        raise InputError(f"{path}: {what}; is the copy complete? (--allow-truncated reads "
+                         f"the samples that are there)")
+    import warnings
+
+    warnings.warn(f"{path}: {what}: read the samples that are there (--allow-truncated)",
+                  stacklevel=2)
+
+
 #: The HDF5 signature, found at byte 0 or at a power of two from 512 on (after a user block,
 #: as in a MATLAB v7.3 file).
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"

@@ -21,13 +21,14 @@ file, never garbage.
 from __future__ import annotations
 
 import struct
-import zlib
 
 import numpy as np
 
-from encspeed_cli.capture import Column
 from encspeed_cli.errors import InputError
 from encspeed_cli.io.common import EAGER_LIMIT
+from encspeed_cli.io.mat5_streams import LazyMatrix, Mat5Column, _Damaged, _Inflate, _Raw, _Short
+
+__all__ = ["EAGER_BYTES", "LazyMatrix", "Mat5Column", "Var", "read_variables"]
 
 #: Data types of a data element (MAT-file format, table 1-1), as numpy type codes.
 _MI = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 9: "f8", 12: "i8",
@@ -39,86 +40,15 @@ _STRUCT = 2
 _COMPLEX = 0x0800
 #: Eager arrays of one file at most (bytes); beyond, variables are lazy columns.
 EAGER_BYTES = 1 << 28
-#: Compressed bytes fed to the inflater at a time.
-_IN = 1 << 16
 #: Nesting of structs followed (deeper ones are skipped).
 _DEPTH = 2
 
 
-class _Damaged(Exception):
-    """The file's structure is broken: turned into one InputError by :func:`read_mat5`."""
+class _Cut(Exception):
+    """A vector read as far as a cut file goes (``--allow-truncated``): the last variable."""
 
-
-class _Raw:
-    """Bytes ``start .. start + size`` of an open file, read in order; ``used`` counts them."""
-
-    def __init__(self, f, start: int, size: int):
-        self.f, self.left, self.used = f, size, 0
-        f.seek(start)
-
-    def _take(self, n: int) -> None:
-        if n > self.left:
-            raise _Damaged("an element runs past the end of the file")
-        self.left -= n
-        self.used += n
-
-    def read(self, n: int) -> bytes:
-        self._take(n)
-        data = self.f.read(n)
-        if len(data) < n:
-            raise _Damaged("the file ends inside an element")
-        return data
-
-    def skip(self, n: int) -> None:
-        self._take(n)
-        self.f.seek(n, 1)
-
-    def read_into(self, out: memoryview) -> None:
-        self._take(len(out))
-        if self.f.readinto(out) < len(out):
-            raise _Damaged("the file ends inside an array")
-
-
-class _Inflate:
-    """The zlib stream of a compressed element, inflated in order and never further than
-    asked (a stream that would inflate to gigabytes costs only what is read of it)."""
-
-    def __init__(self, f, start: int, size: int):
-        self.raw, self.z, self.tail, self.used = _Raw(f, start, size), zlib.decompressobj(), b"", 0
-
-    def _some(self, want: int) -> bytes:
-        """Up to ``want`` inflated bytes (at least one)."""
-        while True:
-            if not self.tail:
-                if self.z.eof or not self.raw.left:
-                    raise _Damaged("the compressed stream ends early: is the file truncated?")
-                self.tail = self.raw.read(min(_IN, self.raw.left))
-            try:
-                out = self.z.decompress(self.tail, want)
-            except zlib.error as exc:
-                raise _Damaged(f"the compressed stream is damaged ({exc})") from None
-            self.tail = self.z.unconsumed_tail
-            if out:
-                self.used += len(out)
-                return out
-
-    def read(self, n: int) -> bytes:
-        parts = []
-        while n > 0:
-            parts.append(self._some(n))
-            n -= len(parts[-1])
-        return b"".join(parts)
-
-    def skip(self, n: int) -> None:
-        while n > 0:
-            n -= len(self._some(min(n, 1 << 20)))
-
-    def read_into(self, out: memoryview) -> None:
-        at = 0
-        while at < len(out):
-            part = self._some(len(out) - at)
-            out[at:at + len(part)] = part
-            at += len(part)
+    def __init__(self, var):
+        self.var = var
 
 
 def _tag(src, order: str) -> tuple[int, int, bytes | None]:
@@ -187,7 +117,7 @@ def _matrix(src, order: str, size: int, budget: list, place=None, depth: int = 0
         if small is not None or (count <= EAGER_LIMIT and nbytes <= budget[0]):
             budget[0] -= nbytes
             value = np.frombuffer(small, dtype).copy() if small is not None else _eager(
-                src, dtype, count)
+                src, dtype, count, var)
             var.value = value.reshape(var.dims, order="F")
         elif place is not None:
             place(var, dtype, count)
@@ -200,9 +130,18 @@ def _matrix(src, order: str, size: int, budget: list, place=None, depth: int = 0
     return var
 
 
-def _eager(src, dtype: np.dtype, count: int) -> np.ndarray:
+def _eager(src, dtype: np.dtype, count: int, var: Var) -> np.ndarray:
     out = np.empty(count, dtype)
-    src.read_into(memoryview(out.reshape(-1).view(np.uint8)))
+    try:
+        src.read_into(memoryview(out.reshape(-1).view(np.uint8)))
+    except _Short as exc:
+        from encspeed_cli.io import common
+
+        if not common.ALLOW_TRUNCATED or len(var.dims) != 2 or 1 not in var.dims:
+            raise
+        kept = getattr(exc, "got", 0) // dtype.itemsize  # a vector, as far as it goes
+        var.value = out[:kept].reshape((-1, 1) if var.dims[1] == 1 else (1, -1))
+        raise _Cut(var) from None
     src.skip(-out.nbytes % 8)
     return out
 
@@ -231,83 +170,6 @@ def _struct(src, order: str, budget: list, var: Var, depth: int) -> dict:
     return out
 
 
-class Mat5Column(Column):
-    """One trace of a large v5 variable, read on demand.
-
-    Each pass reads the element again from the file (inflating it for a compressed one),
-    in order; a read behind the last one starts again from the element's beginning.
-
-    Parameters
-    ----------
-    path : str
-    start, size : int
-        The element's data in the file (bytes).
-    compressed : bool
-    offset : int
-        Bytes of the element's (inflated) contents before the array's first sample of
-        column ``j``.
-    n : int
-        Samples.
-    dtype : numpy.dtype
-    """
-
-    _src = None
-
-    def __init__(self, path: str, start: int, size: int, compressed: bool, offset: int,
-                 n: int, dtype: np.dtype):
-        self.path, self.start, self.span, self.compressed = path, start, size, compressed
-        self.offset, self.n, self.dtype = offset, n, dtype
-        self._src, self._at = None, 0
-
-    def _open(self):
-        f = open(self.path, "rb")
-        src = (_Inflate if self.compressed else _Raw)(f, self.start, self.span)
-        src.skip(self.offset)
-        self._src, self._at = src, 0
-
-    def _read(self, a: int, b: int) -> np.ndarray:
-        item = self.dtype.itemsize
-        try:
-            if self._src is None or a < self._at:
-                if self._src is not None:
-                    self._src.raw.f.close() if self.compressed else self._src.f.close()
-                self._open()
-            self._src.skip((a - self._at) * item)
-            out = np.empty(b - a, self.dtype)
-            self._src.read_into(memoryview(out.view(np.uint8)))
-        except _Damaged as exc:
-            raise InputError(f"{self.path}: not a readable MAT-file ({exc})") from None
-        self._at = b
-        return out
-
-    def __del__(self):
-        if self._src is not None:
-            (self._src.raw.f if self.compressed else self._src.f).close()
-
-
-class LazyMatrix:
-    """A large vector or N x C matrix of a v5 file, as :func:`~encspeed_cli.io.common.
-    build_capture` takes lazy arrays: ``shape``, ``dtype`` and ``column(j)``."""
-
-    def __init__(self, columns: list, shape: tuple[int, ...], dtype: np.dtype):
-        self.columns, self.shape, self.dtype = columns, shape, dtype
-        self.ndim, self.size = len(shape), columns[0].n * len(columns)
-
-    @classmethod
-    def at(cls, path: str, where: tuple, dims: tuple[int, ...], dtype: np.dtype):
-        """The columns of an array whose first sample is at ``where`` = (element start,
-        element size, compressed, offset); None for an array of more than two dimensions."""
-        if len(dims) != 2:
-            return None
-        start, size, compressed, offset = where
-        n, width = (dims[0] * dims[1], 1) if 1 in dims else dims
-        return cls([Mat5Column(path, start, size, compressed, offset + j * n * dtype.itemsize,
-                               n, dtype) for j in range(width)], tuple(dims), dtype)
-
-    def column(self, j: int | None) -> "Mat5Column":
-        return self.columns[0 if j is None else j]
-
-
 def read_variables(path: str) -> list[Var]:
     """The variables of a v5 MAT-file, in file order (see the module's notes).
 
@@ -316,9 +178,17 @@ def read_variables(path: str) -> list[Var]:
     InputError
         For a file whose structure is damaged or shorter than it declares.
     """
+    from encspeed_cli.io import common
+
     try:
         with open(path, "rb") as f:
             return _variables(path, f)
+    except _Short as exc:
+        if common.ALLOW_TRUNCATED:
+            raise InputError(f"{path}: the MAT-file is truncated ({exc}) where only a whole "
+                             f"compressed vector can be read") from None
+        common.cut_short(path, f"the MAT-file is truncated ({exc})")
+        raise AssertionError("cut_short raises unless truncation is allowed") from None
     except _Damaged as exc:
         raise InputError(f"{path}: not a readable MAT-file ({exc}); check that it was "
                          f"written completely") from None
@@ -338,9 +208,15 @@ def _variables(path: str, f) -> list[Var]:
     while total - at >= 8:
         top = _Raw(f, at, total - at)
         kind, size, small = _tag(top, order)
-        if small is not None or size > total - at - 8:
-            raise _Damaged(f"an element at byte {at} claims {size} bytes, more than the "
-                           f"file holds")
+        if small is not None:
+            raise _Damaged(f"the element at byte {at} has no size")
+        if size > total - at - 8:
+            from encspeed_cli.io import common
+
+            if kind != _MI_COMPRESSED or not common.ALLOW_TRUNCATED:
+                raise _Short(f"the element at byte {at} claims {size} bytes, more than the "
+                             f"file holds")
+            size = total - at - 8  # inflated as far as it goes
         start = at + 8
         src = _Inflate(f, start, size) if kind == _MI_COMPRESSED else _Raw(f, start, size)
         if kind == _MI_COMPRESSED:
@@ -351,6 +227,14 @@ def _variables(path: str, f) -> list[Var]:
             def place(var, dtype, count, src=src, start=start, size=size):
                 var.value = LazyMatrix.at(path, (start, size, isinstance(src, _Inflate),
                                                  src.used), var.dims, dtype)
-            out.append(_matrix(src, order, inner, budget, place))
+            try:
+                out.append(_matrix(src, order, inner, budget, place))
+            except _Cut as cut:
+                from encspeed_cli.io.common import cut_short
+
+                cut_short(path, f"variable {cut.var.name!r} ends after "
+                                f"{cut.var.value.size} of its {'x'.join(map(str, cut.var.dims))} "
+                                f"samples")
+                return out + [cut.var]
         at = start + size
     return out

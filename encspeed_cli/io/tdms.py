@@ -8,7 +8,7 @@ import numpy as np
 from encspeed_cli.errors import InputError
 from encspeed_cli.capture import Column
 from encspeed_cli.files import atomic_output
-from encspeed_cli.io.common import CORRUPT, build_capture
+from encspeed_cli.io.common import CORRUPT, build_capture, cut_short
 
 
 def is_tdms(head: bytes) -> bool:
@@ -67,9 +67,12 @@ def read_tdms(path: str):
         with _TdmsLog() as log:
             f = TdmsFile.open(path)
         if log.truncated:
-            f.close()
-            raise InputError(f"{path}: the TDMS file is truncated ({log.truncated}): its last "
-                             f"segment holds less data than its header says")
+            try:
+                cut_short(path, f"the TDMS file is truncated ({log.truncated}): its last "
+                                f"segment holds less data than its header says")
+            except InputError:
+                f.close()
+                raise
         arrays, attrs, scalars = {}, {}, {}
         for key, value in f.properties.items():
             if isinstance(value, (int, float)):

@@ -150,8 +150,10 @@ def sweep_outputs(result, captures: int, output=None, plot=None, fmt: str = "tab
     and, if any failed, how many."""
     from encspeed_cli.report.tables import sweep_summary
 
-    lines = [f"failed {message}" if message.startswith(f"{path}:") else
-             f"failed {path}: {message}" for path, message in result.failed]
+    lines = [f"warning: {message}" if message.startswith(f"{path}:") else
+             f"warning: {path}: {message}" for path, message in result.warnings]
+    lines += [f"failed {message}" if message.startswith(f"{path}:") else
+              f"failed {path}: {message}" for path, message in result.failed]
     if fmt != "table":
         from encspeed_cli.report.rows import rows_text
 
