@@ -549,3 +549,61 @@ def test_two_formats_of_one_simulated_name_keep_their_truths(tmp_path):
     assert again.returncode == 0
     assert json.loads((tmp_path / "sim.h5.truth.json").read_text())["model"]["profile"] == \
         "constant:7.0"
+
+
+def _tiny_files(folder):
+    """Small files that declare gigabytes (the issue's class 3): each name -> the words its
+    refusal must hold."""
+    import struct
+    import zlib
+
+    import h5py
+
+    with h5py.File(folder / "unwritten.h5", "w") as f:  # 20 x 128 MB declared, none stored
+        f.attrs["fs"] = 1e5
+        for i in range(20):
+            f.create_dataset(f"d{i}", shape=(1 << 24,), dtype="f8")
+    with h5py.File(folder / "claims.h5", "w") as f:  # 2^40 samples, one chunk written
+        f.attrs["fs"] = 1e5
+        f.create_dataset("d", shape=(1 << 40,), chunks=(1 << 16,), dtype="f8")[:10] = 1.0
+    with h5py.File(folder / "matrix.h5", "w") as f:  # 2^31 x 2^31, one chunk written
+        f.attrs["fs"] = 1e5
+        f.create_dataset("m", shape=(1 << 31, 1 << 31), chunks=(64, 64), dtype="f8")[:64, :64] = 1
+    with h5py.File(folder / "rows.h5", "w") as f:  # traces stored one per row
+        f.attrs["fs"] = 1e5
+        f.create_dataset("m", data=np.zeros((3, 20_000), dtype=np.int8))
+    n = 1 << 26  # a v5 MAT-file whose one variable inflates to 512 MB of zeros
+    body = b"".join([struct.pack("<II", 6, 8), struct.pack("<II", 6, 0),
+                     struct.pack("<II", 5, 8), struct.pack("<ii", n, 1),
+                     struct.pack("<HH4s", 1, 4, b"data"), struct.pack("<II", 9, n * 8)])
+    z = zlib.compressobj(9)
+    packed = z.compress(struct.pack("<II", 14, len(body) + n * 8) + body)
+    zeros = bytes(1 << 24)
+    packed += b"".join(z.compress(zeros) for _ in range(n * 8 // len(zeros))) + z.flush()
+    fs = b"".join([struct.pack("<II", 6, 8), struct.pack("<II", 6, 0),
+                   struct.pack("<II", 5, 8), struct.pack("<ii", 1, 1),
+                   struct.pack("<HH4s", 1, 2, b"fs"), struct.pack("<II", 9, 8),
+                   struct.pack("<d", 1e5)])
+    (folder / "bomb.mat").write_bytes(b"MATLAB 5.0".ljust(124) + b"\x00\x01IM" +
+                                      struct.pack("<II", 15, len(packed)) + packed +
+                                      struct.pack("<II", 14, len(fs)) + fs)
+    return {"unwritten.h5": "never written", "claims.h5": "1 of its 16777216 chunks",
+            "matrix.h5": "chunks written", "rows.h5": "is it transposed",
+            "bomb.mat": "constant"}
+
+
+def test_tiny_files_that_declare_gigabytes_are_refused_in_bounded_memory(tmp_path):
+    """Memory and time bounded by what the file holds: a dataset never written holds no
+    samples, one with most chunks unwritten is cut short, a matrix of more columns than
+    channels is refused, and a compression bomb is read lazily."""
+    work = tmp_path / "work"
+    work.mkdir()
+    cases = _tiny_files(work)
+    for name, says in cases.items():
+        assert (work / name).stat().st_size < 2 << 20
+        started = time.monotonic()
+        line = assert_refused(["estimate", name, "--pul", "160", "--dt", "1ms"], tmp_path)
+        assert says in line and time.monotonic() - started < 30, line
+    swept = encspeed("sweep", work, "--pul", "160", "--dt", "1ms", "--jobs", "1")
+    assert swept.returncode == 1 and f"{len(cases)} of {len(cases)} captures failed" in \
+        swept.stderr and "Traceback" not in swept.stderr, swept.stderr

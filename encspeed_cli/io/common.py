@@ -60,6 +60,10 @@ def has_hdf5_signature(head: bytes) -> bool:
 
 #: Datasets with more samples than this are read lazily, chunk by chunk.
 EAGER_LIMIT = 1 << 24
+#: Bytes of arrays one file may have read eagerly; the datasets past it are read lazily.
+EAGER_BYTES = 1 << 27
+#: Channels (columns of one N x C matrix) a capture may have.
+MAX_CHANNELS = 4096
 
 
 class LazyArray:
@@ -73,9 +77,11 @@ class LazyArray:
         True for MATLAB v7.3, which stores an N x C matrix as C x N.
     """
 
-    def __init__(self, dataset, transposed: bool = False):
+    def __init__(self, dataset, transposed: bool = False, n: int | None = None):
         self.dataset, self.transposed = dataset, transposed
-        shape = dataset.shape[::-1] if transposed else dataset.shape
+        shape = list(dataset.shape[::-1] if transposed else dataset.shape)
+        if n is not None:  # a vector cut short: its first n samples
+            shape[int(np.argmax(shape))] = n
         self.shape, self.dtype = tuple(shape), dataset.dtype
         self.ndim, self.size = len(shape), int(np.prod(shape))
 
@@ -201,7 +207,7 @@ def snap_rate(fs: float) -> float:
     return float(r) if r > 0 and abs(fs - r) <= 1e-6 * fs else fs
 
 
-def _channels(name: str, arr, lazy: bool, own: dict, scalars: dict) -> list[Channel]:
+def _channels(path: str, name: str, arr, lazy: bool, own: dict, scalars: dict) -> list[Channel]:
     """The channels of one array: a vector is one, an N x C matrix C (``name[j]``), with the
     array's own ``scale``/``offset`` or else the file's."""
     gain = _scalar(own.get("scale", scalars.get("scale", 1.0)))
@@ -211,6 +217,10 @@ def _channels(name: str, arr, lazy: bool, own: dict, scalars: dict) -> list[Chan
     if arr.ndim == 1 or (arr.ndim == 2 and 1 in arr.shape):
         return [Channel(name, arr.column(None) if lazy else arr.reshape(-1), gain, offset)]
     if arr.ndim == 2:
+        if arr.shape[1] > MAX_CHANNELS:
+            raise InputError(f"{path}: {name!r} is an N x C matrix of {arr.shape[1]} columns, "
+                             f"more channels than encspeed reads ({MAX_CHANNELS}); is it "
+                             f"transposed (one trace per row)?")
         return [Channel(f"{name}[{j}]", arr.column(j) if lazy else
                         np.ascontiguousarray(arr[:, j]), gain, offset)
                 for j in range(arr.shape[1])]
@@ -263,7 +273,7 @@ def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = N
             fs_own, source_own = rate_from_scalars(own)
             if fs_own is not None:
                 fs, found = fs_own, source_own.replace("in the file", f"on {name}")
-        channels += _channels(name, arr, lazy, own, scalars)
+        channels += _channels(path, name, arr, lazy, own, scalars)
     if fs is None and time_arrays:
         name, t = next(iter(time_arrays.items()))
         fs = rate_from_time(path, name, t)

@@ -36,6 +36,7 @@ def read_hdf5(path: str):
     import h5py
 
     arrays, scalars, attrs, truth = {}, {}, {}, {}
+    budget, unwritten = [common.EAGER_BYTES], []
     try:
         f = h5py.File(path, "r")
         with _closing_unless_lazy(f) as lazy:
@@ -50,20 +51,71 @@ def read_hdf5(path: str):
                     return
                 if obj.size == 1:
                     scalars[name.rsplit("/", 1)[-1]] = float(np.asarray(obj[()]).reshape(-1)[0])
-                elif obj.size > common.EAGER_LIMIT:
-                    arrays[name] = LazyArray(obj)
-                    attrs[name] = _attrs(obj)
-                    lazy.append(name)
+                    return
+                trace = dataset_trace(path, name, obj, budget)
+                if trace is None:
+                    unwritten.append(name)
                 else:
-                    arrays[name] = obj[()]
-                    attrs[name] = _attrs(obj)
+                    arrays[name], attrs[name] = trace, _attrs(obj)
+                    if isinstance(trace, LazyArray):
+                        lazy.append(name)
 
             f.visititems(visit)
+    except InputError:
+        raise
     except (*CORRUPT, RuntimeError) as exc:  # h5py: RuntimeError for broken structures
         raise InputError(f"{path}: not a readable HDF5 file ({exc}); check that it was "
                          f"written completely") from None
+    if unwritten and not arrays:
+        raise InputError(f"{path}: no dataset holds samples: {', '.join(unwritten[:5])}"
+                         f"{' and more' if len(unwritten) > 5 else ''} declared but never "
+                         f"written")
     return build_capture(path, arrays, scalars, attrs,
                          extra={TRUTH_GROUP: truth} if truth else None)
+
+
+def dataset_trace(path: str, name: str, obj, budget: list, transposed: bool = False):
+    """The samples of a numeric dataset (HDF5, or MATLAB v7.3 ``transposed``): an array read
+    now while ``budget`` (bytes of eager arrays left in this file) lasts, else a LazyArray;
+    None for a dataset never written (it holds no samples, only its declared shape).
+
+    A chunked dataset with chunks never written (a recorder stopped before filling what it
+    declared) is cut short: refused, or with ``--allow-truncated`` a vector up to its last
+    written chunk. So a small file that declares gigabytes costs neither the memory nor the
+    hours of reading its fill values.
+    """
+    if obj.id.get_storage_size() == 0:
+        return None
+    n = _written(path, name, obj, transposed)
+    if obj.size > common.EAGER_LIMIT or obj.nbytes > budget[0]:
+        return LazyArray(obj, transposed=transposed, n=n)
+    budget[0] -= obj.nbytes
+    data = obj[()]
+    data = data.T if transposed else data
+    if n is not None:
+        data = data.reshape(-1)[:n]
+    return data
+
+
+def _written(path: str, name: str, obj, transposed: bool) -> int | None:
+    """None for a dataset whose every chunk is written; else (``--allow-truncated``, a
+    vector) the samples up to the end of its last written chunk."""
+    import math
+
+    if obj.chunks is None:
+        return None
+    need = math.prod(-(-s // c) for s, c in zip(obj.shape, obj.chunks))
+    have = obj.id.get_num_chunks()
+    if have >= need:
+        return None
+    what = f"dataset {name!r} has {have} of its {need} chunks written"
+    vector = obj.ndim == 1 or min(obj.shape) == 1
+    if common.ALLOW_TRUNCATED and not vector:
+        raise InputError(f"{path}: {what}, and only a vector can be read cut short")
+    common.cut_short(path, what)
+    axis = int(np.argmax(obj.shape))
+    end = max(obj.id.get_chunk_info(i).chunk_offset[axis] for i in range(have))
+    return min(end + obj.chunks[axis], obj.shape[axis])
 
 
 class _closing_unless_lazy:

@@ -25,7 +25,7 @@ import struct
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.io.common import EAGER_LIMIT
+from encspeed_cli.io.common import EAGER_BYTES, EAGER_LIMIT
 from encspeed_cli.io.mat5_streams import LazyMatrix, Mat5Column, _Damaged, _Inflate, _Raw, _Short
 
 __all__ = ["EAGER_BYTES", "LazyMatrix", "Mat5Column", "Var", "read_variables"]
@@ -38,8 +38,6 @@ _MI_MATRIX, _MI_COMPRESSED = 14, 15
 _NUMERIC = set(range(6, 16))
 _STRUCT = 2
 _COMPLEX = 0x0800
-#: Eager arrays of one file at most (bytes); beyond, variables are lazy columns.
-EAGER_BYTES = 1 << 28
 #: Nesting of structs followed (deeper ones are skipped).
 _DEPTH = 2
 

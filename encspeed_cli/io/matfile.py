@@ -59,9 +59,9 @@ def read_mat(path: str):
 def _read_v73(path: str):
     import h5py
 
-    from encspeed_cli.io.hdf5file import _closing_unless_lazy
+    from encspeed_cli.io.hdf5file import _closing_unless_lazy, dataset_trace
 
-    arrays, scalars, truth = {}, {}, {}
+    arrays, scalars, truth, budget = {}, {}, {}, [common.EAGER_BYTES]
     try:
         f = h5py.File(path, "r")
         with _closing_unless_lazy(f) as lazy:
@@ -79,11 +79,12 @@ def _read_v73(path: str):
                     continue
                 if obj.size == 1:
                     scalars[name] = float(np.asarray(obj[()]).reshape(-1)[0])
-                elif obj.size > common.EAGER_LIMIT:
-                    arrays[name] = LazyArray(obj, transposed=True)  # MATLAB is column-major
-                    lazy.append(name)
-                else:
-                    arrays[name] = np.asarray(obj[()]).T
+                    continue
+                trace = dataset_trace(path, name, obj, budget, transposed=True)  # column-major
+                if trace is not None:
+                    arrays[name] = trace
+                    if isinstance(trace, LazyArray):
+                        lazy.append(name)
     except InputError:
         raise
     except (*CORRUPT, RuntimeError) as exc:  # h5py: RuntimeError for broken structures
