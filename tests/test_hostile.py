@@ -587,7 +587,15 @@ def _tiny_files(folder):
     (folder / "bomb.mat").write_bytes(b"MATLAB 5.0".ljust(124) + b"\x00\x01IM" +
                                       struct.pack("<II", 15, len(packed)) + packed +
                                       struct.pack("<II", 14, len(fs)) + fs)
-    return {"unwritten.h5": "never written", "claims.h5": "1 of its 16777216 chunks",
+    import zipfile
+
+    with zipfile.ZipFile(folder / "bomb.sr", "w", zipfile.ZIP_DEFLATED) as z:  # 256 MB chunk
+        z.writestr("metadata", "[device 1]\ncapturefile=logic-1\nunitsize=1\n"
+                               "samplerate=1 MHz\nprobe1=A\n")
+        with z.open("logic-1-1", "w") as member:
+            for _ in range(16):
+                member.write(bytes(16 << 20))
+    return {"bomb.sr": "constant", "unwritten.h5": "never written", "claims.h5": "1 of its 16777216 chunks",
             "matrix.h5": "chunks written", "rows.h5": "is it transposed",
             "bomb.mat": "constant"}
 

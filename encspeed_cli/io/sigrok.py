@@ -29,9 +29,10 @@ def is_sr(head: bytes) -> bool:
 def parse_samplerate(text: str) -> float:
     """``12 MHz``, ``1 MHz``, ``24 kHz`` or ``48000`` as Hz."""
     m = _RATE.match(text)
-    if not m:
-        raise InputError(f"sigrok samplerate {text!r} is not a rate: give fs=HZ")
-    return float(m.group(1)) * _SCALE[m.group(2).lower()]
+    try:
+        return float(m.group(1)) * _SCALE[m.group(2).lower()]
+    except (AttributeError, ValueError):  # no match, or "1.2.3"
+        raise InputError(f"sigrok samplerate {text!r} is not a rate: give fs=HZ") from None
 
 
 def _metadata(text: str) -> dict:
@@ -47,27 +48,56 @@ def _metadata(text: str) -> dict:
     return device
 
 
+#: A logic chunk larger than this (bytes, inflated) is read piece by piece, not held whole.
+MEMBER_LIMIT = 1 << 26
+_WORDS = {1: np.uint8, 2: np.uint16, 4: np.uint32, 8: np.uint64}
+
+
 class _Chunks:
-    """The logic chunks of a .sr archive, decompressed one at a time."""
+    """The logic chunks of a .sr archive, inflated in order: a chunk of sigrok's own size
+    (a few MB) is held while it is read, a larger one is streamed, so that memory follows
+    what is asked for, not what a member claims to inflate to."""
 
     def __init__(self, path: str, names: list[str], unitsize: int):
-        self.zip = zipfile.ZipFile(path)
-        self.names, self.unitsize = names, unitsize
-        sizes = [self.zip.getinfo(n).file_size // unitsize for n in names]
-        self.starts = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        self.zip, self.path = zipfile.ZipFile(path), path
+        self.names, self.unitsize, self.dtype = names, unitsize, _WORDS[unitsize]
+        sizes = [self.zip.getinfo(n).file_size for n in names]
+        odd = [n for n, size in zip(names, sizes) if size % unitsize]
+        if odd:
+            raise InputError(f"{path}: logic chunk {odd[0]!r} is not a whole number of "
+                             f"{unitsize}-byte samples")
+        self.starts = np.concatenate([[0], np.cumsum(sizes) // unitsize]).astype(np.int64)
         self.n = int(self.starts[-1])
-        self._cached = (None, None)
-        self.dtype = {1: np.uint8, 2: np.uint16, 4: np.uint32, 8: np.uint64}[unitsize]
+        self._cached, self._stream = (None, None), None
 
-    def words(self, i: int) -> np.ndarray:
-        if self._cached[0] != i:
-            try:
-                raw = self.zip.read(self.names[i])
-            except CORRUPT as exc:  # read while scanning: a damaged member shows only now
-                raise InputError(f"{self.zip.filename}: logic chunk {self.names[i]!r} is "
-                                 f"damaged ({exc})") from None
-            self._cached = (i, np.frombuffer(raw, dtype=self.dtype))
-        return self._cached[1]
+    def _damaged(self, i: int, exc) -> InputError:
+        return InputError(f"{self.path}: logic chunk {self.names[i]!r} is damaged ({exc})")
+
+    def words(self, i: int, a: int, b: int) -> np.ndarray:
+        """Samples ``a .. b`` of chunk ``i`` (indices within the chunk)."""
+        try:
+            if int(self.starts[i + 1] - self.starts[i]) * self.unitsize <= MEMBER_LIMIT:
+                if self._cached[0] != i:
+                    self._cached = (i, np.frombuffer(self.zip.read(self.names[i]), self.dtype))
+                return self._cached[1][a:b]
+            return self._streamed(i, a, b)
+        except CORRUPT as exc:  # read while scanning: a damaged member shows only now
+            raise self._damaged(i, exc) from None
+        except RuntimeError as exc:  # zipfile: an encrypted member
+            raise self._damaged(i, exc) from None
+
+    def _streamed(self, i: int, a: int, b: int) -> np.ndarray:
+        size = self.unitsize
+        if self._stream is None or self._stream[0] != i or self._stream[2] > a:
+            self._stream = (i, self.zip.open(self.names[i]), 0)
+        _, member, at = self._stream
+        while at < a:  # skip forward in pieces
+            at += len(member.read(min(a - at, 1 << 20) * size)) // size or a - at
+        data = member.read((b - a) * size)
+        if len(data) < (b - a) * size:
+            raise self._damaged(i, "it ends before its declared size")
+        self._stream = (i, member, b)
+        return np.frombuffer(data, self.dtype)
 
     def read(self, a: int, b: int) -> np.ndarray:
         parts = []
@@ -77,7 +107,7 @@ class _Chunks:
             if s >= b:
                 break
             if e > a:
-                parts.append(self.words(i)[max(a, s) - s:min(b, e) - s])
+                parts.append(self.words(i, max(a, s) - s, min(b, e) - s))
         return np.concatenate(parts) if parts else np.zeros(0, self.dtype)
 
 
@@ -97,19 +127,25 @@ def read_sr(path: str):
     try:
         z = zipfile.ZipFile(path)
         meta = _metadata(z.read("metadata").decode("utf-8", "replace"))
-    except CORRUPT as exc:
+    except KeyError:
+        raise InputError(f"{path}: a zip archive without sigrok's metadata file: not a "
+                         f"sigrok session") from None
+    except (*CORRUPT, RuntimeError) as exc:  # RuntimeError: an encrypted member
         raise InputError(f"{path}: not a readable sigrok .sr file ({exc})") from None
     base = meta.get("capturefile", "logic-1")
-    names = sorted((n for n in z.namelist() if n == base or n.startswith(base + "-")),
-                   key=lambda n: int(n.rsplit("-", 1)[1]) if n != base else 0)
+    names = sorted((n for n in z.namelist() if n == base or re.fullmatch(
+        re.escape(base) + r"-\d+", n)), key=lambda n: int(n.rsplit("-", 1)[1]) if n != base else 0)
     if not names:
         raise InputError(f"{path}: no logic data ({base}) in the archive")
-    unitsize = int(meta.get("unitsize", "1"))
-    try:
-        chunks = _Chunks(path, names, unitsize)
-    except KeyError:
-        raise InputError(f"{path}: unitsize {unitsize} is not 1, 2, 4 or 8 bytes") from None
+    unitsize = meta.get("unitsize", "1")
+    if unitsize not in ("1", "2", "4", "8"):
+        raise InputError(f"{path}: unitsize {unitsize!r} is not 1, 2, 4 or 8 bytes")
+    chunks = _Chunks(path, names, int(unitsize))
     probes = sorted(((int(k[5:]), v) for k, v in meta.items() if re.fullmatch(r"probe\d+", k)))
+    wide = [num for num, _ in probes if not 1 <= num <= 8 * int(unitsize)]
+    if wide:
+        raise InputError(f"{path}: probe{wide[0]} does not fit in unitsize {unitsize} "
+                         f"({8 * int(unitsize)} probes)")
     arrays = {name or str(num): ProbeColumn(chunks, num - 1) for num, name in probes}
     scalars = {}
     if "samplerate" in meta:
