@@ -595,7 +595,15 @@ def _tiny_files(folder):
         with z.open("logic-1-1", "w") as member:
             for _ in range(16):
                 member.write(bytes(16 << 20))
-    return {"bomb.sr": "constant", "unwritten.h5": "never written", "claims.h5": "1 of its 16777216 chunks",
+    with zipfile.ZipFile(folder / "bomb.npz", "w", zipfile.ZIP_DEFLATED) as z:  # 256 MB
+        with z.open("data.npy", "w") as member:
+            np.lib.format.write_array_header_1_0(member, {
+                "descr": "<f8", "fortran_order": False, "shape": (1 << 25,)})
+            for _ in range(16):
+                member.write(bytes(16 << 20))
+        with z.open("fs.npy", "w") as member:
+            np.save(member, np.float64(1e5))
+    return {"bomb.sr": "constant", "bomb.npz": "constant", "unwritten.h5": "never written", "claims.h5": "1 of its 16777216 chunks",
             "matrix.h5": "chunks written", "rows.h5": "is it transposed",
             "bomb.mat": "constant"}
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import tokenize
+import zipfile
 
 import numpy as np
 
@@ -23,30 +24,56 @@ def is_wav(head: bytes) -> bool:
 
 def read_npy(path: str):
     """A ``.npy`` array (a vector or the columns of an N x C matrix; the rate comes from
-    ``fs``), or a ``.npz`` archive whose arrays and scalars are read like a MAT-file's."""
+    ``fs``), or a ``.npz`` archive whose arrays and scalars are read like a MAT-file's.
+    Large arrays are read lazily (:mod:`~encspeed_cli.io.npy_stream`); a pickle (an object
+    array) is never loaded."""
+    from encspeed_cli.io import common
+
+    budget, arrays, scalars = [common.EAGER_BYTES], {}, {}
     try:
-        content = np.load(path, allow_pickle=False)
-        if isinstance(content, np.ndarray):
-            return build_capture(path, {"data": content}, {})
-        with content:
-            arrays, scalars = {}, {}
-            for name in content.files:  # each member is decompressed and checked here
-                value = content[name]
-                if not isinstance(value, np.ndarray):
-                    raise InputError(f"{path}: member {name!r} of the archive is not a NumPy "
-                                     f"array")
-                if value.dtype.kind in "biuf" and value.size == 1:
-                    scalars[name] = float(value.reshape(-1)[0])
-                else:
-                    arrays[name] = value
+        with open(path, "rb") as f:
+            single = f.read(6) == b"\x93NUMPY"
+        if single:
+            return build_capture(path, {"data": _array(path, None, budget)}, {})
+        with zipfile.ZipFile(path) as z:
+            members = z.namelist()
+        for member in members:
+            name = member[:-4] if member.endswith(".npy") else member
+            if not member.endswith(".npy"):
+                raise InputError(f"{path}: member {name!r} of the archive is not a NumPy array")
+            value = _array(path, member, budget)
+            if isinstance(value, np.ndarray) and value.dtype.kind in "biuf" and value.size == 1:
+                scalars[name] = float(value.reshape(-1)[0])
+            elif value is not None:
+                arrays[name] = value
     except InputError:
         raise
     except ValueError as exc:
         raise InputError(f"{path}: not a plain numeric NumPy file ({exc})") from None
-    except (*CORRUPT, SyntaxError, tokenize.TokenError) as exc:  # a damaged .npy header
+    except (*CORRUPT, SyntaxError, tokenize.TokenError, RuntimeError) as exc:  # a damaged
+        # header or archive (RuntimeError: an encrypted member)
         raise InputError(f"{path}: not a readable NumPy file ({exc}); check that it was "
                          f"written completely") from None
     return build_capture(path, arrays, scalars)
+
+
+def _array(path: str, member: str | None, budget: list):
+    """The array of a ``.npy`` file or ``.npz`` member: read now while small and within
+    ``budget`` (bytes left for eager arrays), else lazy; None for one that is not numbers."""
+    from encspeed_cli.io import common, npy_stream
+
+    head = npy_stream.header(path, member)
+    what = f"member {member[:-4]!r}" if member else "the array"
+    if head.dtype.hasobject:
+        raise InputError(f"{path}: {what} holds Python objects (a pickle), which encspeed "
+                         f"never loads: save a NumPy array of numbers")
+    if head.dtype.kind not in "biuf":
+        return None
+    if head.size > common.EAGER_LIMIT or head.nbytes > budget[0]:
+        return npy_stream.LazyNpy(path, member, head)
+    budget[0] -= head.nbytes
+    with npy_stream._open(path, member) as stream:
+        return np.lib.format.read_array(stream, allow_pickle=False)
 
 
 def write_npy(path: str, arrays: dict, scalars: dict, truth: dict | None = None) -> None:
