@@ -311,7 +311,8 @@ def choose_channel(capture: Capture, key: str | int | None = None) -> Channel:
     looks = survey(capture)
     chosen = best(looks)
     if chosen is None:
-        raise InputError(f"{capture.path}: none of its {len(looks)} channels "
-                         f"({', '.join(c.name for c in looks)}) has pulses in blocks spread "
-                         f"over the capture: give channel=NAME")
+        names = ", ".join(c.name for c in looks[:8]) + (
+            f" and {len(looks) - 8} more" if len(looks) > 8 else "")
+        raise InputError(f"{capture.path}: none of its {len(looks)} channels ({names}) has "
+                         f"pulses in blocks spread over the capture: give channel=NAME")
     return capture.channels[chosen]

@@ -603,7 +603,10 @@ def _tiny_files(folder):
                 member.write(bytes(16 << 20))
         with z.open("fs.npy", "w") as member:
             np.save(member, np.float64(1e5))
-    return {"bomb.sr": "constant", "bomb.npz": "constant", "unwritten.h5": "never written", "claims.h5": "1 of its 16777216 chunks",
+    (folder / "line.csv").write_text(",".join(["1.5"] * 400_000))  # 1.6 MB, one line
+    (folder / "wide.csv").write_text("\n".join([",".join(["1"] * 5000)] * 20))
+    return {"line.csv": "longer than", "wide.csv": "more channels",
+            "bomb.sr": "constant", "bomb.npz": "constant", "unwritten.h5": "never written", "claims.h5": "1 of its 16777216 chunks",
             "matrix.h5": "chunks written", "rows.h5": "is it transposed",
             "bomb.mat": "constant"}
 

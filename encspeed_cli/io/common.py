@@ -278,6 +278,9 @@ def build_capture(path: str, arrays: dict, scalars: dict, attrs: dict | None = N
         name, t = next(iter(time_arrays.items()))
         fs = rate_from_time(path, name, t)
         found = f"time vector {name!r}"
+    if len(channels) > MAX_CHANNELS:
+        raise InputError(f"{path}: {len(channels)} traces, more channels than encspeed reads "
+                         f"({MAX_CHANNELS})")
     metadata = {k: v for k, v in scalars.items() if k not in RATE_NAMES + PERIOD_NAMES}
     return Capture(path=path, channels=_same_length(path, channels), fs=fs,
                    fs_source=source if source and fs is not None else found,

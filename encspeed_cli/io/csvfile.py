@@ -21,6 +21,8 @@ from encspeed_cli.units import is_number
 EAGER_BYTES = 256 << 20
 BLOCK_BYTES = 16 << 20
 
+#: The longest line the head of a CSV may have (characters): 4096 columns of long numbers.
+LINE_LIMIT = 1 << 17
 _DELIMITERS = (";", "\t", ",", "|")  # ";" first: a ";" file may have decimal commas
 _COMMENT_KV = re.compile(r"^#\s*([A-Za-z_][A-Za-z0-9_]*)\s*[:=]\s*([-+0-9.eE]+)\s*$")
 
@@ -86,9 +88,14 @@ def read_csv(path: str):
     """Read a CSV capture: every column but the time column is a channel."""
     try:
         with open(path, "r", encoding="utf-8-sig", errors="replace") as f:
-            head = [f.readline() for _ in range(64)]
+            head = [f.readline(LINE_LIMIT + 1) for _ in range(64)]
     except OSError as exc:
         raise InputError(f"{path}: cannot open ({exc.strerror})") from None
+    long = [i for i, line in enumerate(head, 1) if len(line) > LINE_LIMIT]
+    if long:
+        raise InputError(f"{path}: line {long[0]} is longer than {LINE_LIMIT} characters: not "
+                         f"a CSV of samples (one row per sample, at most "
+                         f"{common.MAX_CHANNELS} columns)")
     delimiter, header, scalars, comma = _layout(path, head)
     skip = _header_row(head) + 1 if header else 0
     import os
@@ -114,8 +121,10 @@ def _parse(path: str, source, delimiter, skip: int) -> np.ndarray:
         return np.loadtxt(source, delimiter=delimiter, comments="#", ndmin=2, skiprows=skip,
                           dtype=np.float64, encoding="utf-8-sig")
     except ValueError as exc:
+        reason = str(exc).splitlines()[0]
+        reason = reason if len(reason) <= 200 else reason[:120] + " ... " + reason[-60:]
         raise InputError(f"{path}: the CSV rows are not all numeric with the same number of "
-                         f"columns ({str(exc).splitlines()[0]}); is the file truncated?") from None
+                         f"columns ({reason}); is the file truncated?") from None
 
 
 def _spill(path: str, delimiter, skip: int, comma: bool = False) -> list:
