@@ -223,6 +223,10 @@ class Conditioner:
     to_raw: Callable
 
 
+#: The largest state level, V, a trace may have (a megavolt: far beyond any encoder output).
+VOLT_LIMIT = 1e6
+
+
 def channel_comparator(channel: Channel, threshold: float | None = None,
                        hysteresis: float | None = None, min_pulse_samples: int = 0,
                        chunk: int | None = None, allow_constant: bool = False,
@@ -251,6 +255,9 @@ def channel_comparator(channel: Channel, threshold: float | None = None,
         raw, gain, offset = channel.volts(), 1.0, 0.0
     levels = levels or measure_levels(raw, chunk=chunk, name=channel.name)
     low, high = levels.low * gain + offset, levels.high * gain + offset
+    if max(abs(low), abs(high)) > VOLT_LIMIT:
+        raise InputError(f"channel {channel.name!r} has levels {low:.3g} V and {high:.3g} V, "
+                         f"beyond {VOLT_LIMIT:g} V: not a voltage trace (is its scale right?)")
     swing = high - low
     if not swing > 0 and not allow_constant:
         raise InputError(f"channel {channel.name!r} is constant at {low:g} V: no edges "

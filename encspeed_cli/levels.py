@@ -38,6 +38,11 @@ class Levels:
     sigma: float
 
 
+#: The largest magnitude a float sample may have (raw units): far beyond any ADC code or
+#: voltage, and small enough that spans, squares and histograms of them stay finite.
+RAW_LIMIT = 1e150
+
+
 class LevelsTally:
     """The levels of a trace seen chunk by chunk, in order (see the module).
 
@@ -81,6 +86,9 @@ class LevelsTally:
         if not (np.isfinite(lo) and np.isfinite(hi)):
             raise InputError(f"channel {self.name!r} has NaN or infinite samples: clean or cut "
                              f"the capture first")
+        if not np.isfinite(hi - lo) or max(-lo, hi) > RAW_LIMIT:
+            raise InputError(f"channel {self.name!r} has samples from {lo:.3g} to {hi:.3g}: "
+                             f"beyond any trace of volts or codes (at most {RAW_LIMIT:g})")
         self.lo, self.hi = min(self.lo, lo), max(self.hi, hi)
         if not self.keep_fine:
             return

@@ -45,7 +45,7 @@ def _layout(path: str, lines: list[str]):
             continue
         if stripped.startswith("#"):
             m = _COMMENT_KV.match(stripped)
-            if m:
+            if m and is_number(m.group(2)):  # "# fs = 1e" is a comment, not a rate
                 scalars[m.group(1)] = float(m.group(2))
             continue
         body.append(stripped)
