@@ -227,6 +227,15 @@ class Conditioner:
 VOLT_LIMIT = 1e6
 
 
+def _volts(name: str, levels, gain: float, offset: float) -> tuple[float, float]:
+    """The low and high state levels in volts, refused beyond :data:`VOLT_LIMIT`."""
+    low, high = levels.low * gain + offset, levels.high * gain + offset
+    if max(abs(low), abs(high)) > VOLT_LIMIT:
+        raise InputError(f"channel {name!r} has levels {low:.3g} V and {high:.3g} V, beyond "
+                         f"{VOLT_LIMIT:g} V: not a voltage trace (is its scale right?)")
+    return low, high
+
+
 def channel_comparator(channel: Channel, threshold: float | None = None,
                        hysteresis: float | None = None, min_pulse_samples: int = 0,
                        chunk: int | None = None, allow_constant: bool = False,
@@ -254,10 +263,7 @@ def channel_comparator(channel: Channel, threshold: float | None = None,
     if gain < 0:  # compare in volts; int16 data with a negative gain are rare
         raw, gain, offset = channel.volts(), 1.0, 0.0
     levels = levels or measure_levels(raw, chunk=chunk, name=channel.name)
-    low, high = levels.low * gain + offset, levels.high * gain + offset
-    if max(abs(low), abs(high)) > VOLT_LIMIT:
-        raise InputError(f"channel {channel.name!r} has levels {low:.3g} V and {high:.3g} V, "
-                         f"beyond {VOLT_LIMIT:g} V: not a voltage trace (is its scale right?)")
+    low, high = _volts(channel.name, levels, gain, offset)
     swing = high - low
     if not swing > 0 and not allow_constant:
         raise InputError(f"channel {channel.name!r} is constant at {low:g} V: no edges "
