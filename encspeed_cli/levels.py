@@ -43,6 +43,12 @@ class Levels:
 RAW_LIMIT = 1e150
 
 
+def _wide(x: np.ndarray) -> np.ndarray:
+    """Half floats as single ones (exactly): their own arithmetic overflows at 65504, as a
+    histogram's or a variance's of a +-65504 trace would."""
+    return x.astype(np.float32) if x.dtype == np.float16 else x
+
+
 class LevelsTally:
     """The levels of a trace seen chunk by chunk, in order (see the module).
 
@@ -74,6 +80,7 @@ class LevelsTally:
 
     def add(self, offset: int, x: np.ndarray) -> None:
         """Samples ``offset .. offset + x.size`` (raw units)."""
+        x = _wide(x)
         self.sub.append(x[(-offset) % self.step::self.step].copy())  # not a view of the chunk
         if self.integer:
             c = np.bincount(x.astype(np.int64) - np.iinfo(self.dtype).min,
@@ -178,7 +185,7 @@ class LevelsTally:
         if isinstance(counts, str):
             counts = np.zeros(self.bins)
             for _, x in chunks(raw, chunk):
-                counts += np.histogram(x, bins=self.bins, range=(self.lo, self.hi))[0]
+                counts += np.histogram(_wide(x), bins=self.bins, range=(self.lo, self.hi))[0]
         lo, hi = self.lo, self.hi
         if counts is None:
             return Levels(lo, hi, 0.0)

@@ -36,16 +36,17 @@ def read_npy(path: str):
         if single:
             return build_capture(path, {"data": _array(path, None, budget)}, {})
         with zipfile.ZipFile(path) as z:
-            members = z.namelist()
-        for member in members:
-            name = member[:-4] if member.endswith(".npy") else member
-            if not member.endswith(".npy"):
-                raise InputError(f"{path}: member {name!r} of the archive is not a NumPy array")
-            value = _array(path, member, budget)
-            if isinstance(value, np.ndarray) and value.dtype.kind in "biuf" and value.size == 1:
-                scalars[name] = float(value.reshape(-1)[0])
-            elif value is not None:
-                arrays[name] = value
+            for member in z.namelist():
+                name = member[:-4] if member.endswith(".npy") else member
+                if not member.endswith(".npy"):
+                    raise InputError(f"{path}: member {name!r} of the archive is not a NumPy "
+                                     f"array")
+                value = _array(path, member, budget, z)
+                if isinstance(value, np.ndarray) and value.dtype.kind in "biuf" and \
+                        value.size == 1:
+                    scalars[name] = float(value.reshape(-1)[0])
+                elif value is not None:
+                    arrays[name] = value
     except InputError:
         raise
     except ValueError as exc:
@@ -57,12 +58,12 @@ def read_npy(path: str):
     return build_capture(path, arrays, scalars)
 
 
-def _array(path: str, member: str | None, budget: list):
+def _array(path: str, member: str | None, budget: list, archive=None):
     """The array of a ``.npy`` file or ``.npz`` member: read now while small and within
     ``budget`` (bytes left for eager arrays), else lazy; None for one that is not numbers."""
     from encspeed_cli.io import common, npy_stream
 
-    head = npy_stream.header(path, member)
+    head = npy_stream.header(path, member, archive)
     what = f"member {member[:-4]!r}" if member else "the array"
     if head.dtype.hasobject:
         raise InputError(f"{path}: {what} holds Python objects (a pickle), which encspeed "
@@ -72,7 +73,7 @@ def _array(path: str, member: str | None, budget: list):
     if head.size > common.EAGER_LIMIT or head.nbytes > budget[0]:
         return npy_stream.LazyNpy(path, member, head)
     budget[0] -= head.nbytes
-    with npy_stream._open(path, member) as stream:
+    with npy_stream._open(path, member, archive) as stream:
         return np.lib.format.read_array(stream, allow_pickle=False)
 
 

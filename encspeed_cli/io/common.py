@@ -61,7 +61,11 @@ def has_hdf5_signature(head: bytes) -> bool:
 #: Datasets with more samples than this are read lazily, chunk by chunk.
 EAGER_LIMIT = 1 << 24
 #: Bytes of arrays one file may have read eagerly; the datasets past it are read lazily.
-EAGER_BYTES = 1 << 27
+EAGER_BYTES = 1 << 26
+#: HDF5's chunk cache per open dataset, bytes: set, since the library's default grew large
+#: enough that a file of many datasets held hundreds of MB in caches (reads are of whole
+#: chunks anyway, in CHUNK samples).
+CHUNK_CACHE = 1 << 20
 #: Channels (columns of one N x C matrix) a capture may have.
 MAX_CHANNELS = 4096
 

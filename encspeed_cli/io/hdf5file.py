@@ -8,8 +8,8 @@ from encspeed_cli.capture import Blocks
 from encspeed_cli.errors import InputError
 from encspeed_cli.files import write_hdf5 as write_hdf5_file
 from encspeed_cli.io import common
-from encspeed_cli.io.common import (CORRUPT, TRUTH_GROUP, LazyArray, build_capture,
-                                    has_hdf5_signature)
+from encspeed_cli.io.common import (CHUNK_CACHE, CORRUPT, TRUTH_GROUP, LazyArray,
+                                    build_capture, has_hdf5_signature)
 
 
 def is_hdf5(head: bytes) -> bool:
@@ -38,7 +38,7 @@ def read_hdf5(path: str):
     arrays, scalars, attrs, truth = {}, {}, {}, {}
     budget, unwritten = [common.EAGER_BYTES], []
     try:
-        f = h5py.File(path, "r")
+        f = h5py.File(path, "r", rdcc_nbytes=CHUNK_CACHE)
         with _closing_unless_lazy(f) as lazy:
             scalars.update(_attrs(f))
 

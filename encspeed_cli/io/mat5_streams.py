@@ -93,8 +93,8 @@ class _Inflate:
         filled."""
         at = 0
         while at < len(out):
-            try:
-                part = self._some(len(out) - at)
+            try:  # in pieces: never a second copy of a large array
+                part = self._some(min(len(out) - at, 1 << 20))
             except _Short as exc:
                 exc.got = at
                 raise

@@ -11,7 +11,7 @@ from encspeed_cli.errors import InputError
 from encspeed_cli.io import common
 from encspeed_cli.capture import Blocks
 from encspeed_cli.files import atomic_output, write_hdf5
-from encspeed_cli.io.common import CORRUPT, TRUTH_GROUP, LazyArray, build_capture
+from encspeed_cli.io.common import CHUNK_CACHE, CORRUPT, TRUTH_GROUP, LazyArray, build_capture
 
 _V73_SKIP = ("#refs#", "#subsystem#")
 
@@ -63,7 +63,7 @@ def _read_v73(path: str):
 
     arrays, scalars, truth, budget = {}, {}, {}, [common.EAGER_BYTES]
     try:
-        f = h5py.File(path, "r")
+        f = h5py.File(path, "r", rdcc_nbytes=CHUNK_CACHE)
         with _closing_unless_lazy(f) as lazy:
             for name, obj in f.items():
                 if name in _V73_SKIP or obj is None:  # None: a dangling link

@@ -33,15 +33,17 @@ class Header:
         self.nbytes = self.size * self.dtype.itemsize
 
 
-def _open(path: str, member: str | None):
+def _open(path: str, member: str | None, archive=None):
+    """The stream of a ``.npy`` file, or of ``member`` of the archive (``archive``: the
+    ``.npz`` already open, so that thousands of members do not each read its directory)."""
     if member is None:
         return open(path, "rb")
-    return zipfile.ZipFile(path).open(member)
+    return (archive or zipfile.ZipFile(path)).open(member)
 
 
-def header(path: str, member: str | None = None) -> Header:
+def header(path: str, member: str | None = None, archive=None) -> Header:
     """The header of a ``.npy`` file, or of ``member`` of an ``.npz`` archive."""
-    with _open(path, member) as stream:
+    with _open(path, member, archive) as stream:
         return Header(stream)
 
 

@@ -48,6 +48,8 @@ def _metadata(text: str) -> dict:
     return device
 
 
+#: The largest metadata member read (bytes): sigrok's is a few hundred.
+METADATA_LIMIT = 1 << 20
 #: A logic chunk larger than this (bytes, inflated) is read piece by piece, not held whole.
 MEMBER_LIMIT = 1 << 26
 _WORDS = {1: np.uint8, 2: np.uint16, 4: np.uint32, 8: np.uint64}
@@ -126,15 +128,27 @@ def read_sr(path: str):
     """Read a sigrok session file: one lazy 0/1 channel per probe, named by the probe."""
     try:
         z = zipfile.ZipFile(path)
-        meta = _metadata(z.read("metadata").decode("utf-8", "replace"))
+        with z.open("metadata") as member:  # a few hundred bytes; never more than 1 MB
+            text = member.read(METADATA_LIMIT + 1)
+        if len(text) > METADATA_LIMIT:
+            raise InputError(f"{path}: its metadata is over {METADATA_LIMIT} bytes: not a "
+                             f"sigrok session")
+        meta = _metadata(text.decode("utf-8", "replace"))
+    except InputError:
+        raise
     except KeyError:
         raise InputError(f"{path}: a zip archive without sigrok's metadata file: not a "
                          f"sigrok session") from None
     except (*CORRUPT, RuntimeError) as exc:  # RuntimeError: an encrypted member
         raise InputError(f"{path}: not a readable sigrok .sr file ({exc})") from None
     base = meta.get("capturefile", "logic-1")
-    names = sorted((n for n in z.namelist() if n == base or re.fullmatch(
-        re.escape(base) + r"-\d+", n)), key=lambda n: int(n.rsplit("-", 1)[1]) if n != base else 0)
+    odd = [n for n in z.namelist() if n.startswith(base + "-") and
+           not re.fullmatch(re.escape(base) + r"-\d+", n)]
+    if odd:
+        raise InputError(f"{path}: member {odd[0]!r} is not a logic chunk ({base}-N): a "
+                         f"damaged or foreign archive")
+    names = sorted((n for n in z.namelist() if n == base or n.startswith(base + "-")),
+                   key=lambda n: int(n.rsplit("-", 1)[1]) if n != base else 0)
     if not names:
         raise InputError(f"{path}: no logic data ({base}) in the archive")
     unitsize = meta.get("unitsize", "1")
