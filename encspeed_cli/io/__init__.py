@@ -91,8 +91,7 @@ FORMATS = (
     Format("tdms", "LabVIEW TDMS", (".tdms",), _IO + "tdms", "is_tdms", "read_tdms",
            "write_tdms", libraries=("nptdms",)),
     Format("sigrok", "sigrok session", (".sr",), _IO + "sigrok", "is_sr", "read_sr", None),
-    Format("wav", "WAV audio", (".wav",), _IO + "arrays", "is_wav", "read_wav", "write_wav",
-           libraries=("scipy.io.wavfile",)),
+    Format("wav", "WAV audio", (".wav",), _IO + "wavfile", "is_wav", "read_wav", "write_wav"),
     Format("numpy", "NumPy array or archive", (".npy", ".npz"), _IO + "arrays",
            "is_npy", "read_npy", "write_npy"),
 )

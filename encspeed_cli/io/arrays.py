@@ -1,4 +1,4 @@
-"""NumPy ``.npy``/``.npz`` (``allow_pickle=False``) and WAV captures."""
+"""NumPy ``.npy``/``.npz`` captures (``allow_pickle=False``: a pickle is never loaded)."""
 
 from __future__ import annotations
 
@@ -9,17 +9,12 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.files import atomic_output
-from encspeed_cli.io.common import CORRUPT, ZIP_SIGNATURE, build_capture, cut_short
+from encspeed_cli.io.common import CORRUPT, ZIP_SIGNATURE, build_capture
 
 
 def is_npy(head: bytes) -> bool:
     """The ``.npy`` magic, or a zip archive (``.npz``)."""
     return head[:6] == b"\x93NUMPY" or head[:4] == ZIP_SIGNATURE
-
-
-def is_wav(head: bytes) -> bool:
-    """A RIFF (or RF64) container of WAVE data."""
-    return head[:4] in (b"RIFF", b"RF64") and head[8:12] == b"WAVE"
 
 
 def read_npy(path: str):
@@ -86,40 +81,3 @@ def write_npy(path: str, arrays: dict, scalars: dict, truth: dict | None = None)
         else:
             content = {**arrays, **{k: np.float64(v) for k, v in scalars.items()}}
             np.savez_compressed(f, **content)
-
-
-def read_wav(path: str):
-    """A WAV file (a sound-card DAQ): channels ``ch0``, ``ch1``, ...; full scale is 1.0."""
-    import scipy.io.wavfile
-
-    import warnings
-
-    try:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", scipy.io.wavfile.WavFileWarning)
-            rate, data = scipy.io.wavfile.read(path, mmap=False)
-    except (*CORRUPT, ZeroDivisionError, UnboundLocalError) as exc:  # scipy, on a damaged
-        # header: a zero block size, or no data chunk at all
-        raise InputError(f"{path}: not a readable WAV file ({exc})") from None
-    cut = [str(w.message) for w in caught if "EOF prematurely" in str(w.message)]
-    if cut:
-        cut_short(path, f"the WAV file is truncated ({cut[0].rstrip('.')}): its header "
-                        f"promises more samples than it holds")
-    # full scale 1.0: signed PCM over 2^(bits-1); 8-bit PCM is unsigned, offset by half
-    gain = 1.0 / 128 if data.dtype == np.uint8 else \
-        1.0 / (np.iinfo(data.dtype).max + 1) if data.dtype.kind == "i" else 1.0
-    offset = -1.0 if data.dtype == np.uint8 else 0.0
-    data = data.reshape(data.shape[0], -1)
-    arrays = {f"ch{j}": data[:, j] for j in range(data.shape[1])}
-    return build_capture(path, arrays, {"fs": float(rate), "scale": gain, "offset": offset},
-                         source="the WAV header")
-
-
-def write_wav(path: str, arrays: dict, scalars: dict, truth: dict | None = None) -> None:
-    """int16 traces as they are, float traces scaled by 1/10 V (so +-10 V is full scale)."""
-    import scipy.io.wavfile
-
-    data = np.column_stack([a if a.dtype == np.int16 else np.clip(a / 10.0, -1, 1)
-                            .astype(np.float32) for a in arrays.values()])
-    with atomic_output(path, mode=None) as tmp:
-        scipy.io.wavfile.write(tmp, int(round(scalars["fs"])), data.squeeze())
