@@ -19,7 +19,7 @@ from encspeed_cli.units import is_number
 #: CSV files larger than this are parsed in blocks of about this many bytes and their
 #: columns spilled to temporary files, so memory stays bounded.
 EAGER_BYTES = 256 << 20
-BLOCK_BYTES = 16 << 20
+BLOCK_BYTES = 4 << 20  # of lines: their list of str takes about 12 times that
 
 #: The longest line the head of a CSV may have (characters): 4096 columns of long numbers.
 LINE_LIMIT = 1 << 17
