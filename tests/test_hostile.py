@@ -626,3 +626,41 @@ def test_tiny_files_that_declare_gigabytes_are_refused_in_bounded_memory(tmp_pat
     swept = encspeed("sweep", work, "--pul", "160", "--dt", "1ms", "--jobs", "1")
     assert swept.returncode == 1 and f"{len(cases)} of {len(cases)} captures failed" in \
         swept.stderr and "Traceback" not in swept.stderr, swept.stderr
+
+
+def _damaged(blob: bytes, seed: int) -> bytes:
+    """``blob`` with 8 bytes flipped past its first 64 (headers and data alike)."""
+    rng = np.random.default_rng(seed)
+    out = bytearray(blob)
+    for at in rng.integers(min(64, len(out) - 1), len(out), 8):
+        out[at] ^= 0xFF
+    return bytes(out)
+
+
+def test_every_reader_survives_damaged_files_in_a_subprocess(tmp_path):
+    """Every registered format (the registry decides, so a new reader joins this), written
+    by the simulator and then damaged: each run reads it (exit 0) or refuses it as promised,
+    within the memory budget, and a sweep over all of them goes past every failure."""
+    from encspeed_cli import simulate as sim
+    from encspeed_cli.io import FORMATS
+
+    work = tmp_path / "work"
+    work.mkdir()
+    exts = [ext for f in FORMATS if f.writer for ext in f.extensions]
+    assert len(exts) >= 8
+    for ext in exts:
+        whole = tmp_path / f"whole{ext}"
+        sim.write(str(whole), sim.Model(profile="constant:5", duration_s=0.2, seed=2))
+        for seed in range(3):
+            (work / f"bad{seed}{ext}").write_bytes(_damaged(whole.read_bytes(), seed))
+    for name in sorted(os.listdir(work)):
+        code, err, peak = run_measured(["estimate", name, "--pul", "160", "--dt", "1ms",
+                                        "--fs", "100k"], work)
+        lines = [line for line in err.splitlines() if line.strip()]
+        assert "Traceback" not in err and peak < REFUSAL_MB, (name, err, peak)
+        assert code == 0 or (code == 2 and lines[-1].startswith("error: ") and
+                             len([x for x in lines if not x.startswith("warning: ")]) == 1), \
+            (name, err)
+    swept = encspeed("sweep", work, "--pul", "160", "--dt", "1ms", "--fs", "100k",
+                     "--jobs", "2")
+    assert swept.returncode in (0, 1) and "Traceback" not in swept.stderr, swept.stderr
