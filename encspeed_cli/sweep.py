@@ -200,7 +200,9 @@ def _sweep_one(path: str, plan: Plan):
     import warnings
 
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+        warnings.simplefilter("always")  # each capture's own, however often seen before
+        for quiet in (ResourceWarning, DeprecationWarning, PendingDeprecationWarning):
+            warnings.simplefilter("ignore", quiet)  # ignored by default: not the user's
         path, rows, error = _attempt(path, plan)
     return path, rows, error, tuple(dict.fromkeys(str(w.message) for w in caught))
 
