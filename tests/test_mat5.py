@@ -234,3 +234,17 @@ def test_a_compression_bomb_stays_lazy(tmp_path):
     assert isinstance(var.value, mat5.LazyMatrix) and var.value.size == n
     column = var.value.column(None)
     assert not column[n - 10:n].any()
+
+
+def test_a_scalar_after_the_eager_budget_is_still_read(tmp_path, monkeypatch):
+    """Once large traces have spent the budget of arrays read at once, a rate stored after
+    them is still a scalar (it was handed to the lazy reader and lost)."""
+    from encspeed_cli.io import mat5 as reader
+
+    monkeypatch.setattr(reader, "EAGER_BYTES", 40_000)  # "a" spends it all
+    x = (np.arange(5000) // 50 % 2).astype(np.float64)
+    path = tmp_path / "two.mat"
+    scipy.io.savemat(path, {"a": x, "b": x, "fs": 1e5})
+    capture = read_mat(str(path))
+    assert capture.fs == 1e5 and len(capture.channels) == 2
+    assert not isinstance(capture.channels[1].raw, np.ndarray)  # "b" went lazy

@@ -73,3 +73,12 @@ def test_a_member_that_is_not_an_array(tmp_path):
         z.writestr("notes.txt", "hello")
     with pytest.raises(InputError, match="not a NumPy array"):
         read_npy(str(path))
+
+
+def test_a_scalar_after_the_eager_budget_is_still_read(tmp_path, monkeypatch):
+    monkeypatch.setattr(common, "EAGER_BYTES", 40_000)  # "a" spends it all
+    x = (np.arange(5000) // 50 % 2).astype(np.float64)
+    path = tmp_path / "two.npz"
+    np.savez(path, a=x, b=x, fs=1e5)
+    capture = read_npy(str(path))
+    assert capture.fs == 1e5 and len(capture.channels) == 2

@@ -65,7 +65,8 @@ def _array(path: str, member: str | None, budget: list, archive=None):
                          f"never loads: save a NumPy array of numbers")
     if head.dtype.kind not in "biuf":
         return None
-    if head.size > common.EAGER_LIMIT or head.nbytes > budget[0]:
+    if head.size > common.ALWAYS_EAGER and (head.size > common.EAGER_LIMIT or
+                                            head.nbytes > budget[0]):
         return npy_stream.LazyNpy(path, member, head)
     budget[0] -= head.nbytes
     with npy_stream._open(path, member, archive) as stream:

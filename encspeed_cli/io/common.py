@@ -62,6 +62,9 @@ def has_hdf5_signature(head: bytes) -> bool:
 EAGER_LIMIT = 1 << 24
 #: Bytes of arrays one file may have read eagerly; the datasets past it are read lazily.
 EAGER_BYTES = 1 << 26
+#: Arrays this small (samples) are always read at once, whatever the budget: scalars such as
+#: a rate after large traces, and short vectors.
+ALWAYS_EAGER = 4096
 #: HDF5's chunk cache per open dataset, bytes: set, since the library's default grew large
 #: enough that a file of many datasets held hundreds of MB in caches (reads are of whole
 #: chunks anyway, in CHUNK samples).

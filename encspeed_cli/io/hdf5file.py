@@ -87,7 +87,8 @@ def dataset_trace(path: str, name: str, obj, budget: list, transposed: bool = Fa
     if obj.id.get_storage_size() == 0:
         return None
     n = _written(path, name, obj, transposed)
-    if obj.size > common.EAGER_LIMIT or obj.nbytes > budget[0]:
+    if obj.size > common.ALWAYS_EAGER and (obj.size > common.EAGER_LIMIT or
+                                           obj.nbytes > budget[0]):
         return LazyArray(obj, transposed=transposed, n=n)
     budget[0] -= obj.nbytes
     data = obj[()]

@@ -25,7 +25,7 @@ import struct
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.io.common import EAGER_BYTES, EAGER_LIMIT
+from encspeed_cli.io.common import ALWAYS_EAGER, EAGER_BYTES, EAGER_LIMIT
 from encspeed_cli.io.mat5_streams import LazyMatrix, Mat5Column, _Damaged, _Inflate, _Raw, _Short
 
 __all__ = ["EAGER_BYTES", "LazyMatrix", "Mat5Column", "Var", "read_variables"]
@@ -112,7 +112,8 @@ def _matrix(src, order: str, size: int, budget: list, place=None, depth: int = 0
         if small is None and nbytes > end - src.used:
             raise _Damaged(f"variable {var.name!r} runs past its own end")
         dtype = np.dtype(_MI[kind]).newbyteorder(order)
-        if small is not None or (count <= EAGER_LIMIT and nbytes <= budget[0]):
+        if small is not None or count <= ALWAYS_EAGER or (count <= EAGER_LIMIT and
+                                                        nbytes <= budget[0]):
             budget[0] -= nbytes
             value = np.frombuffer(small, dtype).copy() if small is not None else _eager(
                 src, dtype, count, var)
