@@ -154,9 +154,21 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
                        for dt, k in pairs]
         if direction is not None:  # the whole run at once: its events' signs
             direction.replay(pulses.edges)
-        for est in estimations:
-            est(pulses.edges, capture.n, pulses.fine)
+        _replay(estimations, pulses, capture.n)
     return pulses, reference, estimations, steady
+
+
+def _replay(estimations, pulses: Pulses, n: int) -> None:
+    """The kept edges again through each Estimation, a chunk of samples at a time as in the
+    pass (an hour given at once held every dt tick's estimates of every method: 1.3 GB)."""
+    from encspeed_cli.capture import CHUNK
+
+    edges, fine = pulses.edges, pulses.fine
+    cuts = np.searchsorted(edges, np.arange(CHUNK, n, CHUNK))
+    bounds_ = list(zip([0, *cuts], [*cuts, edges.size], [*range(CHUNK, n, CHUNK), n]))
+    for est in estimations:
+        for a, b, upto in bounds_:
+            est(edges[a:b], upto, None if fine is None else fine[a:b])
 
 
 def window_block(capture: Capture) -> dict | None:
