@@ -664,3 +664,23 @@ def test_every_reader_survives_damaged_files_in_a_subprocess(tmp_path):
     swept = encspeed("sweep", work, "--pul", "160", "--dt", "1ms", "--fs", "100k",
                      "--jobs", "2")
     assert swept.returncode in (0, 1) and "Traceback" not in swept.stderr, swept.stderr
+
+
+def test_a_long_capture_that_stops_is_scored_in_bounded_memory(tmp_path):
+    """Ten minutes at 100 kS/s: a second of pulses, then the shaft at rest. Found moving
+    after its pass, it is scored against its track again; that took 316 MB (every dt tick's
+    estimates at once), now a chunk at a time as in the pass."""
+    import h5py
+
+    n, chunk = 600 * 100_000, 1 << 18
+    with h5py.File(tmp_path / "stops.h5", "w") as f:
+        f.attrs["fs"] = 1e5
+        d = f.create_dataset("d", shape=(n,), dtype="i2", chunks=(chunk,), compression="gzip")
+        pulses = ((np.arange(chunk) // 40) % 2 * 1000).astype(np.int16)
+        for a in range(0, n, chunk):
+            d[a:a + chunk] = pulses[:min(chunk, n - a)] if a < 100_000 else 0
+    code, _, peak, err = run_peak([sys.executable, "-m", "encspeed_cli", "estimate",
+                                   "stops.h5", "--pul", "160", "--dt", "1ms", "--format",
+                                   "json"], tmp_path)
+    assert code == 0 and "Traceback" not in err, err
+    assert peak < REFUSAL_MB, f"{peak:.0f} MB"
