@@ -684,3 +684,85 @@ def test_a_long_capture_that_stops_is_scored_in_bounded_memory(tmp_path):
                                    "json"], tmp_path)
     assert code == 0 and "Traceback" not in err, err
     assert peak < REFUSAL_MB, f"{peak:.0f} MB"
+
+
+def _sr(path, meta="", members=None, method=None, flag=None):
+    """A small sigrok session: 2000 samples of a pulse train on probe A, with ``meta``
+    lines added to its device section, ``members`` replacing its chunks, and the first
+    chunk's compression ``method`` or flag bits patched in both zip headers."""
+    import zipfile
+
+    data = (np.arange(2000) // 20 % 2).astype(np.uint8).tobytes()
+    members = {"logic-1-1": data} if members is None else members
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_STORED) as z:
+        z.writestr("metadata", "[device 1]\ncapturefile=logic-1\nsamplerate=1 MHz\n" +
+                   ("unitsize=1\nprobe1=A\n" if "unitsize" not in meta else "probe1=A\n") +
+                   meta)
+        for name, blob in members.items():
+            z.writestr(name, blob)
+    if method is not None or flag is not None:
+        blob = bytearray(path.read_bytes())
+        for sig, at in ((b"PK\x03\x04", 6), (b"PK\x01\x02", 8)):
+            i = blob.find(sig, blob.find(b"logic-1-1") - 60 if sig == b"PK\x03\x04" else 0)
+            i = blob.find(sig, i)
+            while i >= 0 and b"logic-1-1" not in blob[i:i + 80]:
+                i = blob.find(sig, i + 4)
+            if flag is not None:
+                blob[i + at:i + at + 2] = (flag).to_bytes(2, "little")
+            if method is not None:
+                blob[i + at + 2:i + at + 4] = (method).to_bytes(2, "little")
+        path.write_bytes(bytes(blob))
+
+
+def _reader_cases(folder):
+    """Files that once gave tracebacks from their readers (the issue's class 1): name ->
+    the words of the one line that refuses each."""
+    import struct
+    import zipfile
+
+    cases = {}
+
+    def sr(name, says, **kw):
+        _sr(folder / name, **kw)
+        cases[name] = says
+    sr("unitsize0.sr", "unitsize", meta="unitsize=0\n")
+    sr("unitsize_abc.sr", "unitsize", meta="unitsize=abc\n")
+    sr("odd_chunk.sr", "whole number", meta="unitsize=2\n", members={"logic-1-1": bytes(3)})
+    sr("member_abc.sr", "not a logic chunk", members={
+        "logic-1-1": bytes(100), "logic-1-abc": bytes(100)})
+    sr("rate.sr", "not a rate", meta="samplerate=1.2.3 MHz\n")
+    sr("method99.sr", "damaged", method=99)
+    sr("encrypted.sr", "damaged", flag=1)
+    sr("probe99.sr", "does not fit", meta="probe99=Z\n")
+    with zipfile.ZipFile(folder / "object.npz", "w") as z:
+        with z.open("data.npy", "w") as f:
+            np.lib.format.write_array(f, np.array([{"a": 1}, None], dtype=object),
+                                      allow_pickle=True)
+    cases["object.npz"] = "pickle"
+    with zipfile.ZipFile(folder / "notes.npz", "w") as z:
+        z.writestr("notes.txt", "x")
+    cases["notes.npz"] = "not a NumPy array"
+    np.savez(folder / "crc.npz", data=np.arange(5000.0), fs=1e5)
+    blob = bytearray((folder / "crc.npz").read_bytes())
+    blob[200] ^= 0xFF  # inside the stored data of the first member
+    (folder / "crc.npz").write_bytes(bytes(blob))
+    cases["crc.npz"] = "NumPy"
+    wav = b"RIFF" + struct.pack("<I", 36 + 2000) + b"WAVE" + b"fmt " + struct.pack(
+        "<IHHIIHH", 16, 1, 1, 100000, 200000, 2, 16) + b"data" + struct.pack("<I", 2000)
+    (folder / "header_only.wav").write_bytes(wav)
+    cases["header_only.wav"] = "truncated"
+    (folder / "fs_1e.csv").write_text("# fs = 1e\n" + "\n".join(["0", "5"] * 500))
+    cases["fs_1e.csv"] = "no sample rate"
+    np.save(folder / "huge_values.npy", np.where(np.arange(5000) // 20 % 2, 1e308, -1e308))
+    cases["huge_values.npy"] = "beyond any trace"
+    return cases
+
+
+def test_damaged_reader_inputs_are_one_line(tmp_path):
+    work = tmp_path / "work"
+    work.mkdir()
+    for name, says in _reader_cases(work).items():
+        args = ["estimate", name, "--pul", "160", "--dt", "1ms"]
+        line = assert_refused(args + (["--fs", "1e5"] if name.endswith(".npy") else []),
+                              tmp_path)
+        assert says in line, (name, line)

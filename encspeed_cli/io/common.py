@@ -110,6 +110,14 @@ class LazyColumn(Column):
         self.dtype = array.dtype
 
     def _read(self, a: int, b: int) -> np.ndarray:
+        try:
+            return self._slice(a, b)
+        except (OSError, RuntimeError, ValueError) as exc:  # a chunk damaged in the file
+            ds = self.array.dataset
+            raise InputError(f"{ds.file.filename}: dataset {ds.name!r} is damaged where it is "
+                             f"read ({exc})") from None
+
+    def _slice(self, a: int, b: int) -> np.ndarray:
         ds, shape = self.array.dataset, self.array.shape
         if len(shape) == 1:
             return ds[a:b]

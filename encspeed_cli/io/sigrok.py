@@ -142,6 +142,11 @@ def read_sr(path: str):
     except (*CORRUPT, RuntimeError) as exc:  # RuntimeError: an encrypted member
         raise InputError(f"{path}: not a readable sigrok .sr file ({exc})") from None
     base = meta.get("capturefile", "logic-1")
+    members = z.namelist()
+    if base == "metadata" or len(set(members)) < len(members):
+        raise InputError(f"{path}: " + ("its capturefile is the metadata itself" if
+                                         base == "metadata" else "a member appears twice") +
+                         ": a damaged or foreign archive")
     odd = [n for n in z.namelist() if n.startswith(base + "-") and
            not re.fullmatch(re.escape(base) + r"-\d+", n)]
     if odd:
@@ -160,9 +165,16 @@ def read_sr(path: str):
     if wide:
         raise InputError(f"{path}: probe{wide[0]} does not fit in unitsize {unitsize} "
                          f"({8 * int(unitsize)} probes)")
-    arrays = {name or str(num): ProbeColumn(chunks, num - 1) for num, name in probes}
+    named = [name or str(num) for num, name in probes]
+    twice = sorted({n for n in named if named.count(n) > 1})
+    if twice:
+        raise InputError(f"{path}: probe name {twice[0]!r} is given to two probes")
+    arrays = {name: ProbeColumn(chunks, num - 1) for name, (num, _) in zip(named, probes)}
     scalars = {}
     if "samplerate" in meta:
-        scalars["samplerate"] = parse_samplerate(meta["samplerate"])
+        try:
+            scalars["samplerate"] = parse_samplerate(meta["samplerate"])
+        except InputError as exc:
+            raise InputError(f"{path}: {exc}") from None
     source = f"samplerate = {meta['samplerate']} in the metadata" if scalars else None
     return build_capture(path, arrays, scalars, source=source)
