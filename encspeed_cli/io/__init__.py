@@ -134,6 +134,12 @@ def names(writable: bool = False) -> str:
                      if f.writer or not writable)
 
 
+def looks_like(head: bytes, fmt: Format | None = None) -> list[Format]:
+    """The formats other than ``fmt`` whose magic number ``head`` (a file's first bytes)
+    carries."""
+    return [f for f in FORMATS if f is not fmt and f.magic and f.matches(head)]
+
+
 def check_contents(path: str, fmt: Format) -> None:
     """Refuse a file whose first bytes match another format's signature but not its own.
 
@@ -145,7 +151,7 @@ def check_contents(path: str, fmt: Format) -> None:
         head = f.read(HEAD_BYTES)
     if fmt.matches(head):
         return
-    like = [f for f in FORMATS if f is not fmt and f.magic and f.matches(head)]
+    like = looks_like(head, fmt)
     if like:
         raise InputError(f"{path}: the contents are not {fmt.title} but look like "
                          f"{' or '.join(f.title for f in like)}; the extension decides the "
@@ -236,7 +242,7 @@ def _read_stdin():
             fmt = format_for(tmp.name)
             tmp.seek(0)
             head = tmp.read(HEAD_BYTES)
-            like = [other for other in FORMATS if other.magic and other.matches(head)]
+            like = looks_like(head)
             if like:
                 raise InputError(f"-: standard input holds a {like[0].title} file; only CSV is "
                                  f"read from standard input: give the file's name instead")

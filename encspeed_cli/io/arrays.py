@@ -69,7 +69,7 @@ def _array(path: str, member: str | None, budget: list, archive=None):
                                             head.nbytes > budget[0]):
         return npy_stream.LazyNpy(path, member, head)
     budget[0] -= head.nbytes
-    with npy_stream._open(path, member, archive) as stream:
+    with npy_stream.open_stream(path, member, archive) as stream:
         return np.lib.format.read_array(stream, allow_pickle=False)
 
 

@@ -53,6 +53,18 @@ HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 ZIP_SIGNATURE = b"PK\x03\x04"
 
 
+def skip_forward(stream, n: int) -> int:
+    """Read and drop up to ``n`` bytes of a stream that cannot seek (an archive's member,
+    inflated as it is read), in pieces; the bytes dropped (fewer at its end)."""
+    done = 0
+    while done < n:
+        got = len(stream.read(min(n - done, 1 << 22)))
+        if not got:
+            break
+        done += got
+    return done
+
+
 def has_hdf5_signature(head: bytes) -> bool:
     """Whether the HDF5 signature stands where HDF5 puts it within ``head``."""
     return any(head[at:at + 8] == HDF5_SIGNATURE for at in (0, 512, 1024, 2048))

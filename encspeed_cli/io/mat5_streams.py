@@ -41,7 +41,7 @@ class _Raw:
         self._take(n)
         data = self.f.read(n)
         if len(data) < n:
-            raise _Damaged("the file ends inside an element")
+            raise _Short("the file ends inside an element")
         return data
 
     def skip(self, n: int) -> None:
@@ -52,6 +52,9 @@ class _Raw:
         self._take(len(out))
         if self.f.readinto(out) < len(out):
             raise _Short("the file ends inside an array")
+
+    def close(self) -> None:
+        self.f.close()
 
 
 class _Inflate:
@@ -102,6 +105,9 @@ class _Inflate:
             at += len(part)
         return at
 
+    def close(self) -> None:
+        self.raw.close()
+
 
 class Mat5Column(Column):
     """One trace of a large v5 variable, read on demand.
@@ -141,8 +147,7 @@ class Mat5Column(Column):
         item = self.dtype.itemsize
         try:
             if self._src is None or a < self._at:
-                if self._src is not None:
-                    self._src.raw.f.close() if self.compressed else self._src.f.close()
+                self.close()
                 self._open()
             self._src.skip((a - self._at) * item)
             out = np.empty(b - a, self.dtype)
@@ -152,9 +157,13 @@ class Mat5Column(Column):
         self._at = b
         return out
 
-    def __del__(self):
+    def close(self) -> None:
         if self._src is not None:
-            (self._src.raw.f if self.compressed else self._src.f).close()
+            self._src.close()
+            self._src = None
+
+    def __del__(self):
+        self.close()
 
 
 class LazyMatrix:

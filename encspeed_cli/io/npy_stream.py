@@ -15,7 +15,7 @@ import numpy as np
 
 from encspeed_cli.capture import Column
 from encspeed_cli.errors import InputError
-from encspeed_cli.io.common import CORRUPT
+from encspeed_cli.io.common import CORRUPT, skip_forward
 
 
 class Header:
@@ -33,7 +33,7 @@ class Header:
         self.nbytes = self.size * self.dtype.itemsize
 
 
-def _open(path: str, member: str | None, archive=None):
+def open_stream(path: str, member: str | None, archive=None):
     """The stream of a ``.npy`` file, or of ``member`` of the archive (``archive``: the
     ``.npz`` already open, so that thousands of members do not each read its directory)."""
     if member is None:
@@ -43,7 +43,7 @@ def _open(path: str, member: str | None, archive=None):
 
 def header(path: str, member: str | None = None, archive=None) -> Header:
     """The header of a ``.npy`` file, or of ``member`` of an ``.npz`` archive."""
-    with _open(path, member, archive) as stream:
+    with open_stream(path, member, archive) as stream:
         return Header(stream)
 
 
@@ -78,7 +78,7 @@ class NpyColumn(Column):
         try:
             if self._stream is None or start < self._pos:
                 self.close()
-                self._stream, self._pos = _open(self.path, self.member), 0
+                self._stream, self._pos = open_stream(self.path, self.member), 0
             self._advance(start)
             data = self._stream.read(want)
         except (*CORRUPT, RuntimeError) as exc:
@@ -97,11 +97,7 @@ class NpyColumn(Column):
             self._stream.seek(target)
             self._pos = target
             return
-        while self._pos < target:
-            got = len(self._stream.read(min(target - self._pos, 1 << 22)))
-            if not got:
-                return
-            self._pos += got
+        self._pos += skip_forward(self._stream, target - self._pos)
 
     def close(self) -> None:
         if self._stream is not None:

@@ -15,7 +15,7 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.capture import Column
-from encspeed_cli.io.common import CORRUPT, ZIP_SIGNATURE, build_capture
+from encspeed_cli.io.common import CORRUPT, ZIP_SIGNATURE, build_capture, skip_forward
 
 _RATE = re.compile(r"^\s*([0-9.]+)\s*([kMG]?)(?:Hz)?\s*$", re.IGNORECASE)
 _SCALE = {"": 1.0, "k": 1e3, "m": 1e6, "g": 1e9}
@@ -93,8 +93,7 @@ class _Chunks:
         if self._stream is None or self._stream[0] != i or self._stream[2] > a:
             self._stream = (i, self.zip.open(self.names[i]), 0)
         _, member, at = self._stream
-        while at < a:  # skip forward in pieces
-            at += len(member.read(min(a - at, 1 << 20) * size)) // size or a - at
+        skip_forward(member, (a - at) * size)
         data = member.read((b - a) * size)
         if len(data) < (b - a) * size:
             raise self._damaged(i, "it ends before its declared size")

@@ -66,22 +66,22 @@ def _split(table, width: int) -> list | None:
     """The table as several narrower ones, each with the first column (what a row is) and
     as many of the next as fit ``width`` unwrapped, in order; None when one column alone
     does not fit."""
-    import copy
-
     first, rest = table.columns[0], table.columns[1:]
     groups, current = [], []
     for column in rest:
-        if current and _natural(_with(table, [first, *current, column], copy)) > width:
+        if current and _natural(_with(table, [first, *current, column])) > width:
             groups.append(current)
             current = []
         current.append(column)
     groups.append(current)
-    parts = [_with(table, [first, *g], copy, title=not i) for i, g in enumerate(groups)]
+    parts = [_with(table, [first, *g], title=not i) for i, g in enumerate(groups)]
     return parts if len(parts) > 1 and all(_whole(p, width) for p in parts) else None
 
 
-def _with(table, columns, copy, title: bool = True):
+def _with(table, columns, title: bool = True):
     """A copy of ``table`` with only ``columns`` (and its title only if ``title``)."""
+    import copy
+
     out = copy.copy(table)
     out.columns = [copy.copy(c) for c in columns]
     out.title = table.title if title else None
