@@ -20,17 +20,23 @@ def run(todo: list, task, plan, jobs: int, scheduler, finish) -> None:
         for path in todo:
             finish(*task(path, plan))
     else:
-        import numpy.ma  # noqa: F401 - np.median imports it on its first call (15 ms)
-
-        from encspeed_cli import analysis  # noqa: F401 - the per-capture work (40 ms)
-        from encspeed_cli.io import preload
-
-        preload(todo)  # the workers fork with the readers and the work imported
+        _preload(todo)  # the workers fork with the readers and the work imported
         with ProcessPoolExecutor(max_workers=jobs, initializer=die_with_parent,
                                  initargs=(os.getpid(),)) as pool:  # the largest first
             futures = {pool.submit(task, p, plan): p for p in _largest_first(todo)}
             for future in as_completed(futures):
                 finish(*_outcome(future, futures[future]))
+
+
+def _preload(todo: list) -> None:
+    """Import here what every capture's work needs (the readers of ``todo``'s formats and
+    the analysis), so that workers forked from this process start with it imported."""
+    import numpy.ma  # noqa: F401 - np.median imports it on its first call (15 ms)
+
+    from encspeed_cli import analysis  # noqa: F401 - the per-capture work (40 ms)
+    from encspeed_cli.io import preload
+
+    preload(todo)
 
 
 def die_with_parent(parent: int) -> None:
@@ -104,9 +110,13 @@ def run_on_dask(scheduler: str, todo: list, task, plan, finish) -> None:
             workers = scheduler.split(":", 1)[1]
             if not workers.isdigit() or int(workers) < 1:
                 raise InputError(f"scheduler={scheduler!r}: give local:N with N workers")
-            cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1,
-                                   processes=True, dashboard_address=None,
-                                   silence_logs=logging.ERROR)
+            import dask
+            _preload(todo)
+            with dask.config.set({"distributed.worker.multiprocessing-method": "fork",
+                                  "distributed.worker.profile.enabled": False}):
+                cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1,
+                                       processes=True, dashboard_address=None,
+                                       silence_logs=logging.ERROR)
             client = Client(cluster)
         else:
             client = Client(scheduler, timeout=30)
