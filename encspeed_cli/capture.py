@@ -1,13 +1,15 @@
 """The record every reader returns: a :class:`Capture` of one or more :class:`Channel`.
 
 A channel's samples are a numpy array or a lazy trace (a :class:`Column`, read on demand);
-:func:`chunks` walks either in order, :data:`CHUNK` samples at a time, and a :class:`Blocks`
-is a trace made block by block (the simulator's) for writers that can stream it.
+:func:`chunks` walks either in order, :data:`CHUNK` samples at a time (a lazy trace that
+decompresses reads its next chunk in a thread meanwhile), and a :class:`Blocks` is a trace
+made block by block (the simulator's) for writers that can stream it.
 """
 
 from __future__ import annotations
 
 import os
+import threading
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -16,6 +18,10 @@ from encspeed_cli.errors import InputError
 
 #: Samples per chunk (4 Mi: 8 MB of int16, 32 MB of float64).
 CHUNK = 1 << 22
+
+#: Held around every read of a lazy trace: traces of one file may share one stream (a sigrok
+#: archive's probes), and a read-ahead thread reads while the main thread may read too.
+_READING = threading.RLock()
 
 
 def chunks(raw, size: int | None = None):
@@ -32,12 +38,20 @@ def chunks(raw, size: int | None = None):
 class Column:
     """A 1-D trace read on demand: slicing reads only the samples asked for.
 
-    Subclasses (one per lazy format) give ``n``, ``dtype`` and ``_read(a, b)``.
+    Subclasses (one per lazy format) give ``n``, ``dtype`` and ``_read(a, b)``; those whose
+    reads decompress or wait on the disk outside the GIL set ``read_ahead``, and
+    :meth:`chunks` then reads each next chunk in a thread while the caller works on this one
+    (the samples, their order and any error are the same; one more chunk is in memory).
     """
 
     n: int
     dtype: np.dtype
     ndim = 1
+    read_ahead = False
+    #: A second read costs little beside the work on the samples (a spill file in the page
+    #: cache, not a decompression): the levels then take one rather than keeping a fine
+    #: histogram (:class:`~encspeed_cli.levels.LevelsTally`).
+    reread_cheap = False
 
     @property
     def shape(self):
@@ -53,20 +67,36 @@ class Column:
     def _read(self, a: int, b: int) -> np.ndarray:
         raise NotImplementedError
 
+    def _samples(self, a: int, b: int) -> np.ndarray:
+        with _READING:
+            return np.asarray(self._read(a, b))
+
     def __getitem__(self, key):
         if isinstance(key, slice) and key.step in (None, 1):
             a, b, _ = key.indices(self.n)
-            return np.asarray(self._read(a, max(a, b)))
+            return self._samples(a, max(a, b))
         return np.asarray(self)[key]
 
     def __array__(self, dtype=None, copy=None):
-        out = np.asarray(self._read(0, self.n))
+        out = self._samples(0, self.n)
         return out if dtype is None else out.astype(dtype)
 
     def chunks(self, size: int):
         """(offset, samples) in order, ``size`` samples at a time."""
-        for a in range(0, self.n, size):
-            yield a, np.asarray(self._read(a, min(self.n, a + size)))
+        starts = range(0, self.n, size)
+        if not self.read_ahead or len(starts) < 2:
+            for a in starts:
+                yield a, self._samples(a, min(self.n, a + size))
+            return
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(1, thread_name_prefix="encspeed-read") as reader:
+            ahead = reader.submit(self._samples, 0, min(self.n, size))
+            for a in starts:
+                x = ahead.result()
+                if a + size < self.n:
+                    ahead = reader.submit(self._samples, a + size, min(self.n, a + 2 * size))
+                yield a, x
 
 
 class Window(Column):
@@ -75,6 +105,8 @@ class Window(Column):
     def __init__(self, raw, a: int, b: int):
         self.raw, self.a = raw, a
         self.n, self.dtype = b - a, np.dtype(raw.dtype)
+        self.read_ahead = getattr(raw, "read_ahead", False)
+        self.reread_cheap = getattr(raw, "reread_cheap", True)  # an array's window: yes
 
     def _read(self, a: int, b: int) -> np.ndarray:
         return np.asarray(self.raw[self.a + a:self.a + b])

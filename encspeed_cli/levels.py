@@ -49,6 +49,37 @@ def _wide(x: np.ndarray) -> np.ndarray:
     return x.astype(np.float32) if x.dtype == np.float16 else x
 
 
+#: Samples per block of :func:`histogram` (numpy's own takes 65536).
+HISTOGRAM_BLOCK = 1 << 20
+
+
+def histogram(x: np.ndarray, bins: int, range_: tuple) -> np.ndarray:
+    """``np.histogram(x, bins, range_)[0]``, the same counts, in blocks of
+    :data:`HISTOGRAM_BLOCK` samples: numpy adds a ``bins``-long count per 65536 samples,
+    which for the 2**20 fine bins of a float trace costs far more than the samples do.
+    Each sample is put in its bin by numpy's own arithmetic; a numpy without those helpers
+    gets its own histogram."""
+    try:
+        from numpy.lib._histograms_impl import _get_bin_edges, _unsigned_subtract
+    except ImportError:
+        return np.histogram(x, bins=bins, range=range_)[0]
+    edges, uniform = _get_bin_edges(x, bins, range_, None)
+    first, last, n = uniform
+    counts = np.zeros(n, np.intp)
+    for i in range(0, len(x), HISTOGRAM_BLOCK):
+        a = x[i:i + HISTOGRAM_BLOCK]
+        keep = (a >= first) & (a <= last)
+        if not keep.all():
+            a = a[keep]
+        a = a.astype(edges.dtype, copy=False)
+        at = ((_unsigned_subtract(a, first) / _unsigned_subtract(last, first)) * n).astype(np.intp)
+        at[at == n] -= 1
+        at[a < edges[at]] -= 1
+        at[(a >= edges[at + 1]) & (at != n - 1)] += 1
+        counts += np.bincount(at, minlength=n)
+    return counts
+
+
 class LevelsTally:
     """The levels of a trace seen chunk by chunk, in order (see the module).
 
@@ -107,7 +138,7 @@ class LevelsTally:
         if not fhi > flo:
             self.under += x.size  # a constant first chunk: no fine range
             return
-        self.fine += np.histogram(x, bins=self.fine_bins, range=self.fine_range)[0]
+        self.fine += histogram(x, self.fine_bins, self.fine_range)
         if lo < flo or hi > fhi:
             out = x[(x < flo) | (x > fhi)]
             if self.outliers is not None and self.under + self.over + out.size <= OUTLIERS:

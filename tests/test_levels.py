@@ -2,8 +2,10 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from captures import square
+from encspeed_cli import levels as levels_module
 from oneshot import state_levels
 
 
@@ -14,3 +16,21 @@ class TestStateLevels:
 
     def test_constant(self):
         assert state_levels(np.full(10, 3.0)) == (3.0, 3.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(0, 5000), seed=st.integers(0, 10**6), bins=st.integers(1, 1 << 20),
+       dtype=st.sampled_from([np.float64, np.float32]), block=st.integers(1, 3000),
+       wide=st.booleans())
+def test_block_histogram_counts_as_numpy_does(n, seed, bins, dtype, block, wide):
+    """levels.histogram: numpy's counts exactly, whatever the blocks, with samples outside
+    the range, on bin edges and at both ends."""
+    rng = np.random.default_rng(seed)
+    x = rng.normal(0, 3, n).astype(dtype)
+    lo, hi = (-2.0, 2.5) if not wide else (float(x.min(initial=0)) - 1, float(x.max(initial=0)))
+    on_edges = min(n, 20)
+    x[:on_edges] = rng.choice(np.linspace(lo, hi, bins + 1), on_edges).astype(dtype)
+    want = np.histogram(x, bins=bins, range=(lo, hi))[0]
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(levels_module, "HISTOGRAM_BLOCK", block)
+        assert np.array_equal(levels_module.histogram(x, bins, (lo, hi)), want)

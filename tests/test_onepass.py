@@ -2,13 +2,15 @@
 hysteresis the plain two reads give, whatever the trace, the chunk size or the options;
 and it is really read once (a counting reader), except in the documented fallbacks."""
 
+import threading
+
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
 from encspeed_cli import levels as levels_module
 from encspeed_cli import onepass
-from encspeed_cli.capture import Channel, Column
+from encspeed_cli.capture import Channel, Column, chunks
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import read_capture
 from encspeed_cli.pulses import scan
@@ -138,3 +140,43 @@ def test_user_thresholds_and_a_nan_are_as_before():
     x[30_000] = np.nan
     with pytest.raises(Exception, match="NaN or infinite"):
         scan(Channel("x", Counted(x)), chunk=1 << 12)
+
+
+class Ahead(Counted):
+    """A lazy trace that reads ahead (as the decompressing readers do), noting the threads
+    it is read in, and damaged from sample ``bad`` on."""
+
+    read_ahead = True
+
+    def __init__(self, x, bad=None):
+        super().__init__(x)
+        self.bad, self.threads = bad, set()
+
+    def _read(self, a, b):
+        self.threads.add(threading.current_thread().name)
+        if self.bad is not None and b > self.bad:
+            raise InputError(f"damaged at sample {self.bad}")
+        return super()._read(a, b)
+
+
+def test_read_ahead_gives_the_same_chunks_edges_and_errors():
+    """The next chunk is read in another thread; the chunks, the edges and where an error
+    comes are those of the plain reads, and no reading thread outlives its pass."""
+    x = pulses(50_000, 37.0, 4, 0.1, np.int16)
+    ahead = Ahead(x)
+    got = list(chunks(ahead, 4096))
+    want = list(chunks(Counted(x), 4096))
+    assert [a for a, _ in got] == [a for a, _ in want]
+    assert all(np.array_equal(u, v) for (_, u), (_, v) in zip(got, want))
+    assert ahead.threads and all(t.startswith("encspeed-read") for t in ahead.threads)
+    same(scan(Channel("x", x), keep=True, chunk=4096),
+         scan(Channel("x", Ahead(x)), keep=True, chunk=4096))
+    seen = []
+    with pytest.raises(InputError, match="damaged at sample 10000"):
+        for a, _ in chunks(Ahead(x, bad=10_000), 4096):
+            seen.append(a)
+    assert seen == [0, 4096]  # the chunks before the damage, and then its error
+    walk = chunks(Ahead(x), 4096)
+    next(walk)
+    walk.close()  # a pass given up part way (the first chunk's provisional levels)
+    assert not [t for t in threading.enumerate() if t.name.startswith("encspeed-read")]

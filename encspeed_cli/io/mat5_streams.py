@@ -129,6 +129,8 @@ class Mat5Column(Column):
     dtype : numpy.dtype
     """
 
+    read_ahead = True  # zlib inflates outside the GIL
+
     _src = None
 
     def __init__(self, path: str, start: int, size: int, compressed: bool, offset: int,

@@ -55,6 +55,8 @@ class NpyColumn(Column):
     each column's samples taken from them.
     """
 
+    read_ahead = True  # file reads and zlib release the GIL
+
     _stream = None
 
     def __init__(self, path: str, member: str | None, head: Header, j: int | None):

@@ -115,6 +115,8 @@ class _Chunks:
 class ProbeColumn(Column):
     """One probe of a .sr capture as 0/1 (uint8)."""
 
+    read_ahead = True  # zlib and numpy unpack outside the GIL
+
     def __init__(self, chunks: _Chunks, bit: int):
         self.source, self.bit = chunks, bit
         self.n, self.dtype = chunks.n, np.dtype(np.uint8)

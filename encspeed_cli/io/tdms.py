@@ -19,6 +19,8 @@ def is_tdms(head: bytes) -> bool:
 class TdmsColumn(Column):
     """One TDMS channel, read in slices."""
 
+    read_ahead = True  # npTDMS reads the file with numpy, outside the GIL
+
     def __init__(self, channel):
         self.channel = channel
         self.n = len(channel)

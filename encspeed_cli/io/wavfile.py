@@ -105,6 +105,8 @@ def layout(path: str) -> Layout:
 class WavColumn(Column):
     """Channel ``j`` of a large WAV file, read a block of frames at a time."""
 
+    read_ahead = True  # file reads release the GIL
+
     def __init__(self, path: str, where: Layout, j: int):
         self.path, self.where, self.j = path, where, j
         self.n, self.dtype = where.frames, where.dtype
