@@ -39,7 +39,7 @@ import time
 
 import numpy as np
 
-from peak import run_peak
+from peak import run_peak, run_peaks
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 DATA = os.path.join(HERE, "data")
@@ -75,6 +75,15 @@ def peak_rss_mb(args):
     if code != 0:
         raise RuntimeError(errors)
     return wall, peak
+
+
+def tree_peak_mb(args) -> float:
+    """The peak memory (MB) of a command and the processes it forks together, in a run of
+    its own (the polling of every process costs CPU: it is not a timed run)."""
+    code, _, _, tree, errors = run_peaks(args)
+    if code != 0:
+        raise RuntimeError(errors)
+    return tree
 
 
 def make_data():
@@ -153,6 +162,9 @@ def against_minimal(files: dict) -> dict:
         out[key] = row
     rows = 1e7
     out["csv_bytes_per_row"] = out["csv_1e7"]["encspeed"]["peak_rss_mb"] * 2**20 / rows
+    out["csv_tree_bytes_per_row"] = tree_peak_mb(
+        [*ENCSPEED, "estimate", files["csv_1e7"], "--pul", "160", "--dt", "1ms", "--method",
+         "all", "--format", "json"]) * 2**20 / rows  # with the second parser's memory
     out["minimal_csv_bytes_per_row"] = out["csv_1e7"]["minimal"]["peak_rss_mb"] * 2**20 / rows
     return out
 
@@ -447,7 +459,7 @@ def main():
                 **{f"h_{k}": hi[k]["ratio_fastest"] for k in ("mat_1e7", "mat_1e8", "h5_1e7",
                                                               "h5_1e8", "csv_1e7")},
                 "i_flat": results["d"]["peak_rss_mb"] / hi["h5_1e8"]["encspeed"]["peak_rss_mb"],
-                "i_csv": hi["csv_bytes_per_row"]}
+                "i_csv": max(hi["csv_bytes_per_row"], hi["csv_tree_bytes_per_row"])}
     results["targets"] = {}
     for key, (op, target) in TARGETS.items():
         ok = measured[key] <= target if op == "<=" else measured[key] >= target if op == ">=" \
@@ -512,7 +524,8 @@ def table(r):
                  f"v7.3 1e7 / 1e8: {h['v73_1e7']['encspeed']['peak_rss_mb']:.0f} / "
                  f"{h['v73_1e8']['encspeed']['peak_rss_mb']:.0f} MB", [t["i_flat"]]))
     rows.append(("(i) peak RSS per row, CSV of 1e7 rows", f"{h['csv_bytes_per_row']:.0f} B",
-                 f"the pandas script {h['minimal_csv_bytes_per_row']:.0f} B", [t["i_csv"]]))
+                 f"with the second parser process {h['csv_tree_bytes_per_row']:.0f} B; the "
+                 f"pandas script {h['minimal_csv_bytes_per_row']:.0f} B", [t["i_csv"]]))
     m = r["machine"]
     lines = [f"machine: {m['cpu']}, {m['cores']} cores, load {m.get('load_1min', 0):.2f} before "
              f"and {m.get('load_1min_after', 0):.2f} after, Python {m['python']}, "

@@ -1,5 +1,6 @@
 """A command's wall time and peak memory, for `make bench` and the hostile-input tests."""
 
+import os
 import subprocess
 import tempfile
 import time
@@ -12,19 +13,55 @@ def run_peak(args, cwd=None):
     ``ru_maxrss`` from ``wait4`` would report the caller's size instead, because the child
     starts as a copy of it (fork or vfork) before it executes the command.
     """
+    code, wall, peak, _, errors = run_peaks(args, cwd)
+    return code, wall, peak, errors
+
+
+def run_peaks(args, cwd=None):
+    """As :func:`run_peak`, with also the peak of the memory of the command and every
+    process it forks (a CSV's second parser, sweep workers) together: the largest sum of
+    their proportional set sizes (``Pss``, shared pages split between the processes that
+    share them) seen at one poll. Returns (code, wall s, own peak MB, tree peak MB,
+    stderr)."""
     with tempfile.TemporaryFile("w+") as errors:
         t = time.perf_counter()
         proc = subprocess.Popen(args, cwd=cwd, stdout=subprocess.DEVNULL, stderr=errors)
-        peak = 0.0
+        peak = tree = 0.0
         while proc.poll() is None:
-            try:
-                with open(f"/proc/{proc.pid}/status") as f:
-                    for line in f:
-                        if line.startswith("VmHWM:"):
-                            peak = max(peak, int(line.split()[1]) / 1024.0)
-            except OSError:
-                pass
+            peak = max(peak, _field(f"/proc/{proc.pid}/status", "VmHWM:"))
+            tree = max(tree, sum(_field(f"/proc/{pid}/smaps_rollup", "Pss:")
+                                 for pid in _family(proc.pid)))
             time.sleep(0.005)
         wall = time.perf_counter() - t
         errors.seek(0)
-        return proc.returncode, wall, peak, errors.read()
+        return proc.returncode, wall, peak, max(tree, peak), errors.read()
+
+
+def _field(path: str, name: str) -> float:
+    """The kB field ``name`` of a /proc file, in MB (0 when the process is gone)."""
+    try:
+        with open(path) as f:
+            for line in f:
+                if line.startswith(name):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return 0.0
+
+
+def _family(root: int) -> list:
+    """``root`` and every process descended from it, from each process's parent in /proc."""
+    parents = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    parents[int(entry)] = int(f.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                pass
+    family, grown = {root}, True
+    while grown:
+        more = {pid for pid, parent in parents.items() if parent in family} - family
+        family |= more
+        grown = bool(more)
+    return sorted(family)

@@ -147,77 +147,23 @@ def write_hdf5(path: str, fill, userblock: bytes = b"") -> None:
 
 
 def _in_child(path: str, work, *args) -> None:
-    """``work(*args)`` in a forked child whose stderr goes nowhere; its failure (an
+    """``work(*args)`` in a forked child whose output goes nowhere; its failure (an
     exception, or a crash) raised here as OSError."""
-    if not hasattr(os, "fork"):
-        work(*args)
-        return
-    import json
-    import sys
-
-    sys.stdout.flush()
-    sys.stderr.flush()
-    read, write = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # the child: never returns
-        code = 1
-        try:
-            os.close(read)
-            _die_with_parent()
-            null = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(null, 2)
-            work(*args)
-            code = 0
-        except BaseException as exc:  # every failure is reported, and the child ends
-            os.write(write, json.dumps([getattr(exc, "errno", None), str(exc)])
-                     .encode()[:4096])
-        finally:
-            os._exit(code)
-    os.close(write)
-    try:
-        with os.fdopen(read, "rb") as pipe:
-            report = pipe.read()
-        _, status = os.waitpid(pid, 0)
-    except BaseException:  # Ctrl-C: the child goes too, before its file is removed
-        _end(pid)
-        raise
-    if status:
-        raise _write_failure(path, report)
-
-
-def _die_with_parent() -> None:
-    try:
-        import ctypes
-        import signal
-
-        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-
-
-def _end(pid: int) -> None:
-    import signal
+    from encspeed_cli.forked import ChildFailed, Forked
 
     try:
-        os.kill(pid, signal.SIGKILL)
-        os.waitpid(pid, 0)
-    except OSError:
-        pass
+        Forked(work, *args).wait()
+    except ChildFailed as failed:
+        raise _write_failure(path, failed.errno, failed.text) from None
 
 
-def _write_failure(path: str, report: bytes) -> OSError:
+def _write_failure(path: str, code: int | None, text: str) -> OSError:
     """The OSError for a failed HDF5 write: its errno when the child saw one (else the
     likely one: a full file system, or the file-size limit), and a one-line cause."""
     import errno
-    import json
     import re
     import resource
 
-    code, text = None, ""
-    try:
-        code, text = json.loads(report.decode())
-    except ValueError:
-        pass
     found = re.search(r"errno = (\d+)", text)
     code = code or (int(found.group(1)) if found else None)
     if code is None:

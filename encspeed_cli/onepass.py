@@ -113,7 +113,8 @@ def read_once(channel: Channel, threshold: float | None, hysteresis: float | Non
     margin = BAND_MARGIN * (guess.high - guess.low) / channel.gain
     band = BandRecord(guess.comparator.lo - margin, guess.comparator.hi + margin, raw.dtype,
                       int(RECORD_LIMIT * len(raw)) + 1)
-    tally = LevelsTally(raw.dtype, len(raw), name=channel.name)
+    tally = LevelsTally(raw.dtype, len(raw), name=channel.name,
+                        fine=not getattr(raw, "reread_cheap", False))
     for offset, x in itertools.chain([first], pieces):
         tally.add(offset, x)
         band.add(offset, x)

@@ -18,7 +18,7 @@ PACKAGE = os.path.join(ROOT, "encspeed_cli")
 #: The layer of each module (by the first two name parts); imports go to the same or a
 #: lower layer. The package's own __init__ (lazy names for notebooks) stands outside.
 LAYERS = {
-    "errors": 0, "units": 0, "files": 0, "modes": 0, "limits": 0,
+    "errors": 0, "units": 0, "files": 0, "modes": 0, "limits": 0, "forked": 0,
     "capture": 1,
     "io": 2,
     "levels": 3, "comparator": 3, "onepass": 3, "estimators": 3,

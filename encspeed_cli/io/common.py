@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import struct
 import zipfile
 import zlib
@@ -112,6 +113,8 @@ class LazyArray:
 class LazyColumn(Column):
     """One trace of a :class:`LazyArray` (an HDF5 dataset)."""
 
+    read_ahead = True  # h5py reads and inflates chunks outside the GIL
+
     def __init__(self, array: LazyArray, j: int | None):
         self.array, self.j = array, j
         shape = array.shape
@@ -145,6 +148,8 @@ class FileColumn(Column):
     """A float64 trace spilled to an anonymous temporary file (a large CSV's columns), a
     :class:`~encspeed_cli.capture.Spill` that goes to its file at once."""
 
+    reread_cheap = True  # its file stays in the page cache
+
     def __init__(self):
         self.spill, self.dtype = Spill(np.float64, 0), np.dtype(np.float64)
 
@@ -152,8 +157,43 @@ class FileColumn(Column):
     def n(self) -> int:
         return self.spill.size
 
+    @classmethod
+    def on_file(cls) -> "FileColumn":
+        """An empty column with its file already open (to be shared with a forked child)."""
+        import tempfile
+
+        col = cls()
+        col.spill.file = tempfile.TemporaryFile()
+        return col
+
     def append(self, x: np.ndarray) -> None:
         self.spill.append(np.ascontiguousarray(x, dtype=np.float64))
+
+    def flush(self) -> None:
+        if self.spill.file is not None:
+            self.spill.file.flush()
+
+    def extend(self, other: "FileColumn", rows: int, start: int = 0) -> None:
+        """Append values ``start .. start + rows`` of ``other``'s file (written by another
+        process, so ``other`` need not know how many it holds)."""
+        self.flush()
+        src, dst = other.spill.file, self.spill.file
+        src.flush()
+        dst.seek(0, os.SEEK_END)
+        left, at = rows * 8, start * 8
+        while left > 0:
+            moved = os.copy_file_range(src.fileno(), dst.fileno(), left, offset_src=at)
+            if not moved:
+                raise OSError(f"a spilled CSV column ends {left // 8} values early")
+            left, at = left - moved, at + moved
+        dst.seek(0, os.SEEK_END)
+        self.spill.size += rows
+
+    def close(self) -> None:
+        """Remove its file (the column is then empty)."""
+        if self.spill.file is not None:
+            self.spill.file.close()
+        self.spill = Spill(np.float64, 0)
 
     def _read(self, a: int, b: int) -> np.ndarray:
         return self.spill.read(a, b)

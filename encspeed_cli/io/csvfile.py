@@ -6,12 +6,13 @@ Comment lines ``# name = value`` (or ``# name: value``) before the data carry sc
 
 from __future__ import annotations
 
+import os
 import re
 
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.io import common
+from encspeed_cli.io import common, csvblocks
 from encspeed_cli.files import atomic_output
 from encspeed_cli.io.common import FileColumn, build_capture
 from encspeed_cli.units import is_number
@@ -98,22 +99,29 @@ def read_csv(path: str):
                          f"{common.MAX_CHANNELS} columns)")
     delimiter, header, scalars, comma = _layout(path, head)
     skip = _header_row(head) + 1 if header else 0
-    import os
-
-    if os.path.getsize(path) > EAGER_BYTES:
-        columns = _spill(path, delimiter, skip, comma)
-    else:
-        if comma:
-            with open(path, "r", encoding="utf-8-sig", errors="replace") as f:
-                data = _parse(path, _points(f), delimiter, skip)
-        else:
-            data = _parse(path, path, delimiter, skip)
-        columns = [data[:, j] for j in range(data.shape[1])]
+    columns = None
+    if os.path.getsize(path) >= csvblocks.PARALLEL_BYTES and not comma and csvblocks.usable():
+        columns = csvblocks.parse(path, delimiter, skip, _width(head, delimiter))
+    if columns is None:  # a smaller file, or one the blocks leave to the plain way
+        columns = _plain(path, delimiter, skip, comma)
     if not columns or len(columns[0]) == 0:
         raise InputError(f"{path}: the CSV file has no data rows")
     names = header if header and len(header) == len(columns) else [
         f"ch{j}" for j in range(len(columns))]
     return build_capture(path, dict(zip(names, columns)), scalars)
+
+
+def _plain(path: str, delimiter, skip: int, comma: bool) -> list:
+    """The columns by one ``loadtxt`` of the file, or block by block into spilled columns
+    for a file over :data:`EAGER_BYTES`."""
+    if os.path.getsize(path) > EAGER_BYTES:
+        return _spill(path, delimiter, skip, comma)
+    if comma:
+        with open(path, "r", encoding="utf-8-sig", errors="replace") as f:
+            data = _parse(path, _points(f), delimiter, skip)
+    else:
+        data = _parse(path, path, delimiter, skip)
+    return [data[:, j] for j in range(data.shape[1])]
 
 
 def _parse(path: str, source, delimiter, skip: int) -> np.ndarray:
@@ -146,6 +154,11 @@ def _spill(path: str, delimiter, skip: int, comma: bool = False) -> list:
             for j, col in enumerate(columns):
                 col.append(block[:, j])
     return columns or []
+
+
+def _width(lines: list[str], delimiter) -> int:
+    """Fields in the first line that is neither blank nor a comment (header or data)."""
+    return len(_split(lines[_header_row(lines)].strip(), delimiter))
 
 
 def _header_row(lines: list[str]) -> int:

@@ -1,0 +1,171 @@
+"""A large CSV parsed on two cores, a block of lines at a time, into spilled columns.
+
+numpy's ``loadtxt`` is a fast C parser when it reads a path (a file object it reads line
+by line, 1.4-2.3 times slower), but it holds the GIL and returns the whole array. So the
+rows after the header are cut at line ends into blocks of about :data:`BLOCK_BYTES`; each
+block's bytes are copied into an in-memory file (``memfd``) that ``loadtxt`` reads as a
+path, ``/proc/self/fd/N``. The first half of the blocks is parsed here and the second
+half in a forked child (:mod:`~encspeed_cli.forked`), each appending its rows to anonymous
+temporary files, one per column. The child's files are then copied after this process's,
+and the columns are :class:`FileColumn` traces read on demand, so memory stays a few
+blocks whatever the file's size.
+
+A block is parsed exactly as the same lines in the whole file (cuts fall after a ``\\n``,
+never inside a line or a character), so the values are those of one ``loadtxt`` over the
+file. Anything the blocks cannot take as the whole file would (a row that is not numeric,
+rows of different widths, a block of only comments) gives None, and the caller parses the
+file the plain way, which words its error or warning as it always did.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import warnings
+
+import numpy as np
+
+from encspeed_cli.io.common import FileColumn
+
+#: CSV files at least this large are parsed in blocks on two processes.
+PARALLEL_BYTES = 16 << 20
+#: Bytes of lines per block (more for a file that would have over MAX_BLOCKS).
+BLOCK_BYTES = 4 << 20
+MAX_BLOCKS = 1 << 14
+
+
+def usable() -> bool:
+    """Linux: ``os.fork``, in-memory files (``os.memfd_create``, reopened through
+    ``/proc/self/fd``), ``os.sendfile`` and ``os.copy_file_range``."""
+    return sys.platform.startswith("linux") and all(
+        hasattr(os, name) for name in ("memfd_create", "fork", "sendfile", "copy_file_range"))
+
+
+def parse(path: str, delimiter, skip: int, width: int) -> list[FileColumn] | None:
+    """The ``width`` columns of the CSV ``path`` after its first ``skip`` lines (header,
+    comments), parsed in blocks on two processes; None when the file must be parsed the
+    plain way."""
+    with open(path, "rb") as f:
+        head = f.read(1 << 20)
+        if b"\r" in head.replace(b"\r\n", b""):
+            return None  # lines ended by a lone CR: no b"\n" to cut at
+        f.seek(0)
+        for _ in range(skip):
+            f.readline()
+        start, size = f.tell(), os.fstat(f.fileno()).st_size
+        cuts = _cuts(f, start, size, max(BLOCK_BYTES, -(-(size - start) // MAX_BLOCKS)))
+    blocks = list(zip(cuts[:-1], cuts[1:]))
+    if len(blocks) < 2 or width < 1:
+        return None
+    from encspeed_cli.forked import ChildFailed, Forked
+
+    ours, theirs = ([FileColumn.on_file() for _ in range(width)] for _ in range(2))
+    fd, claims = os.open(path, os.O_RDONLY), _claims(len(blocks))
+    try:
+        child = Forked(_parse_claimed, fd, blocks, claims, delimiter, theirs)
+        try:
+            mine = _parse_claimed(fd, blocks, claims, delimiter, ours)
+            try:
+                done = child.wait()
+            except ChildFailed:
+                done = None
+        finally:
+            child.cancel()
+        if mine is None or done is None:
+            return None
+        return _in_order(blocks, [(i, at, n, ours) for i, at, n in mine] +
+                         [(i, at, n, theirs) for i, at, n in done])
+    finally:
+        os.close(fd)
+        os.close(claims)
+        for col in ours + theirs:
+            col.close()
+
+
+def _cuts(f, start: int, size: int, step: int) -> list[int]:
+    """Offsets of line starts about ``step`` bytes apart from ``start``, and ``size``."""
+    cuts, at = [start], start + step
+    while at < size:
+        f.seek(at)
+        f.readline()
+        at = f.tell()
+        if at >= size:
+            break
+        cuts.append(at)
+        at += step
+    cuts.append(size)
+    return cuts
+
+
+def _claims(count: int) -> int:
+    """A pipe holding the block numbers ``0 .. count - 1`` (4 bytes each, at most
+    :data:`MAX_BLOCKS`: they fit its buffer), its read end returned: each process takes
+    the next block by reading 4 bytes, so neither waits while the other has work."""
+    read, write = os.pipe()
+    os.write(write, b"".join(i.to_bytes(4, "little") for i in range(count)))
+    os.close(write)
+    return read
+
+
+def _parse_claimed(fd: int, blocks, claims: int, delimiter, columns) -> list | None:
+    """Parse the blocks this process claims, in order, onto ``columns`` (written through to
+    their files): ``(block, first value, rows)`` of each, or None at the first block that is
+    not plain rows of as many numbers as there are columns."""
+    done, at = [], 0
+    scratch = os.memfd_create("encspeed-csv-block")
+    try:
+        while True:
+            claim = os.read(claims, 4)
+            if len(claim) < 4:
+                break
+            i = int.from_bytes(claim, "little")
+            rows = _block(fd, *blocks[i], delimiter, scratch)
+            if rows is None or rows.shape[1] != len(columns):
+                return None
+            _append(columns, rows)
+            done.append((i, at, rows.shape[0]))
+            at += rows.shape[0]
+    finally:
+        os.close(scratch)
+    for col in columns:
+        col.flush()
+    return done
+
+
+def _in_order(blocks, pieces) -> list[FileColumn] | None:
+    """The columns of every block in file order, from the pieces ``(block, first value,
+    rows, columns)`` the two processes wrote; None unless each block is there once."""
+    pieces.sort(key=lambda piece: piece[0])
+    if [piece[0] for piece in pieces] != list(range(len(blocks))):
+        return None
+    out = [FileColumn.on_file() for _ in pieces[0][3]]
+    for _, at, n, source in pieces:
+        for col, src in zip(out, source):
+            col.extend(src, n, at)
+    return out
+
+
+def _append(columns, rows: np.ndarray) -> None:
+    for j, col in enumerate(columns):
+        col.append(rows[:, j])
+
+
+def _block(fd: int, a: int, b: int, delimiter, scratch: int) -> np.ndarray | None:
+    """The rows of bytes ``a .. b`` of the open file ``fd``, or None if ``loadtxt`` refuses
+    them or finds no row. The bytes are copied into the in-memory file ``scratch`` first,
+    and ``loadtxt`` reads that as a path."""
+    os.ftruncate(scratch, 0)
+    os.lseek(scratch, 0, os.SEEK_SET)
+    while a < b:  # in the kernel, no copy through this process
+        moved = os.sendfile(scratch, fd, a, b - a)
+        if not moved:
+            return None  # the file shrank under us: the plain way says how
+        a += moved
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # "input contained no data": the plain way says
+            rows = np.loadtxt(f"/proc/self/fd/{scratch}", delimiter=delimiter, comments="#",
+                              ndmin=2, dtype=np.float64, encoding="utf-8-sig")
+    except (ValueError, UserWarning):
+        return None
+    return rows if rows.size else None

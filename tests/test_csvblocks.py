@@ -1,0 +1,146 @@
+"""io/csvblocks.py and forked.py: a large CSV parsed in blocks on two processes gives the
+values one ``loadtxt`` of the whole file gives, whatever its layout; what the blocks cannot
+take (bad rows, comment-only blocks, a child that dies) goes the plain way, with the plain
+way's message; and the forked child reports its value, its error or its death."""
+
+import os
+import signal
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from encspeed_cli import forked
+from encspeed_cli.analysis import Settings, estimate_capture
+from encspeed_cli.errors import InputError
+from encspeed_cli.io import csvblocks, csvfile, read_capture
+
+pytestmark = pytest.mark.skipif(not csvblocks.usable(), reason="Linux only")
+
+
+@pytest.fixture
+def small_blocks(monkeypatch):
+    """Every CSV over 1 kB is parsed in blocks of ~500 bytes."""
+    monkeypatch.setattr(csvblocks, "PARALLEL_BYTES", 1000)
+    monkeypatch.setattr(csvblocks, "BLOCK_BYTES", 500)
+
+
+def plain(path, monkeypatch):
+    with monkeypatch.context() as m:
+        m.setattr(csvblocks, "PARALLEL_BYTES", 1 << 62)
+        return read_capture(path, fs=1000.0)
+
+
+def columns(capture):
+    return {ch.name: np.asarray(ch.raw) for ch in capture.channels}
+
+
+@settings(max_examples=40, deadline=None)
+@given(rows=st.integers(300, 3000), width=st.integers(1, 4), seed=st.integers(0, 10**6),
+       header=st.booleans(), crlf=st.booleans(), bom=st.booleans(),
+       delimiter=st.sampled_from([",", ";", "\t", " "]), comments=st.integers(0, 5),
+       blanks=st.integers(0, 5), last_newline=st.booleans())
+def test_blocks_give_the_values_of_one_loadtxt(tmp_path_factory, rows, width, seed, header,
+                                               crlf, bom, delimiter, comments, blanks,
+                                               last_newline):
+    rng = np.random.default_rng(seed)
+    values = rng.normal(0, 10 ** rng.uniform(-3, 6), (rows, width))
+    lines = [delimiter.join(f"{v:.{rng.integers(1, 17)}g}" for v in row) for row in values]
+    for at in rng.integers(0, rows, comments):  # comment lines inside the data, and after
+        lines.insert(int(at), f"# note {at}")
+    for at in rng.integers(0, rows, blanks):
+        lines.insert(int(at), "")
+    head = ["# fs = 1000", delimiter.join(f"c{j}" for j in range(width))] if header else []
+    end = "\r\n" if crlf else "\n"
+    text = end.join(head + lines) + (end if last_newline else "")
+    path = tmp_path_factory.mktemp("csv") / "c.csv"
+    path.write_bytes((b"\xef\xbb\xbf" if bom else b"") + text.encode())
+    with pytest.MonkeyPatch.context() as mp:
+        want = columns(plain(str(path), mp))
+        mp.setattr(csvblocks, "PARALLEL_BYTES", 1000)
+        mp.setattr(csvblocks, "BLOCK_BYTES", 500)
+        cap = read_capture(str(path), fs=1000.0)
+    got = columns(cap)
+    assert list(got) == list(want)
+    assert all(np.array_equal(got[k], want[k]) for k in want)
+    if path.stat().st_size >= 1000 and not comments and not blanks:
+        assert type(cap.channels[0].raw).__name__ == "FileColumn"
+
+
+def test_a_simulated_capture_estimates_the_same(tmp_path, monkeypatch, small_blocks):
+    from encspeed_cli import simulate as sim
+
+    path = str(tmp_path / "sim.csv")
+    sim.write(path, sim.Model(profile="constant:9", duration_s=1.0, seed=2))
+    settings = Settings(pul=160, dt=1e-3)
+    with monkeypatch.context() as m:
+        m.setattr(csvblocks, "PARALLEL_BYTES", 1 << 62)
+        one = estimate_capture(path, settings)
+    calls = []
+    monkeypatch.setattr(csvblocks, "_in_order", lambda *a: calls.append(1) or
+                        _in_order(*a))
+    two = estimate_capture(path, settings)
+    assert calls and two.rows == one.rows
+
+
+_in_order = csvblocks._in_order
+
+
+def test_what_the_blocks_cannot_take_goes_the_plain_way(tmp_path, monkeypatch, small_blocks):
+    good = "\n".join(f"{i * 1e-3:.3f},{i % 7}" for i in range(2000)) + "\n"
+    bad = tmp_path / "bad.csv"
+    bad.write_text(good.replace("1.500,2", "1.500,x"))
+    with pytest.raises(InputError) as blocks:
+        read_capture(str(bad), fs=1000.0)
+    with pytest.raises(InputError) as whole:
+        plain(str(bad), monkeypatch)
+    assert str(blocks.value) == str(whole.value) and "not all numeric" in str(whole.value)
+    ragged = tmp_path / "ragged.csv"
+    ragged.write_text(good.replace("1.500,2\n", "1.500,2,3\n"))
+    with pytest.raises(InputError, match="same number of columns"):
+        read_capture(str(ragged), fs=1000.0)
+    quiet = tmp_path / "quiet.csv"  # a block of only comments: no "no data" warning
+    lines = good.splitlines()
+    quiet.write_text("\n".join(lines[:900] + ["# pause"] * 400 + lines[900:]) + "\n")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        cap = read_capture(str(quiet), fs=1000.0)
+    assert np.array_equal(columns(cap)["ch1"], columns(plain(str(quiet), monkeypatch))["ch1"])
+
+
+def test_a_child_that_dies_leaves_the_parse_to_this_process(tmp_path, monkeypatch,
+                                                            small_blocks):
+    path = tmp_path / "c.csv"
+    path.write_text("\n".join(f"{i},{i % 5}" for i in range(3000)) + "\n")
+    real = csvblocks._parse_claimed
+    parent = os.getpid()
+
+    def dying(*args):
+        if os.getpid() != parent:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real(*args)
+
+    monkeypatch.setattr(csvblocks, "_parse_claimed", dying)
+    assert csvblocks.parse(str(path), ",", 0, 2) is None
+    cap = read_capture(str(path), fs=10.0)  # the plain way
+    assert np.array_equal(columns(cap)["ch1"], np.arange(3000) % 5)
+
+
+def test_forked_work_returns_its_value_or_its_failure():
+    assert forked.Forked(lambda a, b: {"sum": a + b}, 2, 3).wait() == {"sum": 5}
+    with pytest.raises(forked.ChildFailed) as failed:
+        forked.Forked(lambda: open("/nonexistent/x")).wait()
+    assert failed.value.errno == 2 and "nonexistent" in failed.value.text
+    with pytest.raises(forked.ChildFailed) as died:
+        forked.Forked(lambda: os._exit(3)).wait()
+    assert died.value.status != 0 and died.value.text == ""
+    import time
+
+    slow = forked.Forked(time.sleep, 30)
+    pid, started = slow.pid, time.monotonic()
+    slow.cancel()
+    assert time.monotonic() - started < 5
+    with pytest.raises(ChildProcessError):  # killed and reaped: no zombie left
+        os.waitpid(pid, os.WNOHANG)
