@@ -50,6 +50,7 @@ docs: $(STAMP)
 ## make bench: speed and memory measurements (long; not part of the tests)
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev,bench]'
+	$(BIN)/python -m compileall -q encspeed_cli  # as an installed package has its bytecode
 	$(BIN)/python bench/bench.py
 
 clean:

@@ -98,9 +98,13 @@ def _natural(table) -> int:
 
 def _whole(table, width: int) -> bool:
     """Whether ``table`` shows every character of its cells at ``width`` columns (rich
-    marks a cut cell with an ellipsis, which no cell of encspeed's holds)."""
+    marks a cut cell with an ellipsis, which no cell of encspeed's holds). A table whose
+    natural width fits is whole without being drawn (drawing a sweep's summary to look
+    for an ellipsis cost as much as printing it)."""
     from rich.console import Console
 
+    if _natural(table) <= width:
+        return True
     buffer = io.StringIO()
     Console(file=buffer, width=width, color_system=None, force_terminal=False).print(table)
     return "…" not in buffer.getvalue()
