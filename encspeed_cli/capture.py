@@ -169,10 +169,10 @@ class Spill:
 
                 self.file = tempfile.TemporaryFile()
                 for part in self.parts:
-                    self.file.write(np.ascontiguousarray(part, self.dtype).tobytes())
+                    self.file.write(memoryview(np.ascontiguousarray(part, self.dtype)))
                 self.parts = []
         else:
-            self.file.write(np.ascontiguousarray(x, self.dtype).tobytes())
+            self.file.write(memoryview(np.ascontiguousarray(x, self.dtype)))  # no copy
 
     def __bool__(self) -> bool:
         return self.size > 0

@@ -64,7 +64,7 @@ def test_blocks_give_the_values_of_one_loadtxt(tmp_path_factory, rows, width, se
     assert list(got) == list(want)
     assert all(np.array_equal(got[k], want[k]) for k in want)
     if path.stat().st_size >= 1000 and not comments and not blanks:
-        assert type(cap.channels[0].raw).__name__ == "FileColumn"
+        assert type(cap.channels[0].raw).__name__ == "JoinedColumn"
 
 
 def test_a_simulated_capture_estimates_the_same(tmp_path, monkeypatch, small_blocks):

@@ -149,6 +149,7 @@ class FileColumn(Column):
     :class:`~encspeed_cli.capture.Spill` that goes to its file at once."""
 
     reread_cheap = True  # its file stays in the page cache
+    read_ahead = True  # a pread (a copy out of the page cache) releases the GIL
 
     def __init__(self):
         self.spill, self.dtype = Spill(np.float64, 0), np.dtype(np.float64)
@@ -173,22 +174,6 @@ class FileColumn(Column):
         if self.spill.file is not None:
             self.spill.file.flush()
 
-    def extend(self, other: "FileColumn", rows: int, start: int = 0) -> None:
-        """Append values ``start .. start + rows`` of ``other``'s file (written by another
-        process, so ``other`` need not know how many it holds)."""
-        self.flush()
-        src, dst = other.spill.file, self.spill.file
-        src.flush()
-        dst.seek(0, os.SEEK_END)
-        left, at = rows * 8, start * 8
-        while left > 0:
-            moved = os.copy_file_range(src.fileno(), dst.fileno(), left, offset_src=at)
-            if not moved:
-                raise OSError(f"a spilled CSV column ends {left // 8} values early")
-            left, at = left - moved, at + moved
-        dst.seek(0, os.SEEK_END)
-        self.spill.size += rows
-
     def close(self) -> None:
         """Remove its file (the column is then empty)."""
         if self.spill.file is not None:
@@ -197,6 +182,34 @@ class FileColumn(Column):
 
     def _read(self, a: int, b: int) -> np.ndarray:
         return self.spill.read(a, b)
+
+
+class JoinedColumn(Column):
+    """Pieces of spilled columns one after another, read on demand with nothing copied (a
+    CSV parsed on two processes: each block's values where its process wrote them).
+
+    Parameters
+    ----------
+    pieces : list of (FileColumn, int, int)
+        Each piece's column, its first value there and its count, in order.
+    """
+
+    reread_cheap = read_ahead = True  # as a FileColumn's
+
+    def __init__(self, pieces: list):
+        self.pieces, self.dtype = pieces, np.dtype(np.float64)
+        self.starts = np.cumsum([0] + [n for _, _, n in pieces])
+        self.n = int(self.starts[-1])
+
+    def _read(self, a: int, b: int) -> np.ndarray:
+        i = max(0, int(np.searchsorted(self.starts, a, "right")) - 1)
+        out = []
+        while a < b:
+            col, first, n = self.pieces[i]
+            lo, hi = a - int(self.starts[i]), min(b - int(self.starts[i]), n)
+            out.append(col.spill.read(first + lo, first + hi))
+            a, i = int(self.starts[i]) + hi, i + 1
+        return out[0] if len(out) == 1 else np.concatenate(out) if out else np.zeros(0)
 
 
 class _ColumnAsArray:

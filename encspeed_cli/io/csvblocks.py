@@ -6,9 +6,9 @@ rows after the header are cut at line ends into blocks of about :data:`BLOCK_BYT
 block's bytes are copied into an in-memory file (``memfd``) that ``loadtxt`` reads as a
 path, ``/proc/self/fd/N``. The first half of the blocks is parsed here and the second
 half in a forked child (:mod:`~encspeed_cli.forked`), each appending its rows to anonymous
-temporary files, one per column. The child's files are then copied after this process's,
-and the columns are :class:`FileColumn` traces read on demand, so memory stays a few
-blocks whatever the file's size.
+temporary files, one per column. Each column is then a :class:`JoinedColumn` of the blocks'
+pieces in file order, read on demand, so memory stays a few blocks whatever the file's
+size.
 
 A block is parsed exactly as the same lines in the whole file (cuts fall after a ``\\n``,
 never inside a line or a character), so the values are those of one ``loadtxt`` over the
@@ -25,13 +25,15 @@ import warnings
 
 import numpy as np
 
-from encspeed_cli.io.common import FileColumn
+from encspeed_cli.io.common import FileColumn, JoinedColumn
 
 #: CSV files at least this large are parsed in blocks on two processes.
 PARALLEL_BYTES = 16 << 20
 #: Bytes of lines per block (more for a file that would have over MAX_BLOCKS).
 BLOCK_BYTES = 4 << 20
 MAX_BLOCKS = 1 << 14
+#: Most columns parsed this way (each process keeps a temporary file open per column).
+MAX_WIDTH = 64
 
 
 def usable() -> bool:
@@ -41,7 +43,7 @@ def usable() -> bool:
         hasattr(os, name) for name in ("memfd_create", "fork", "sendfile", "copy_file_range"))
 
 
-def parse(path: str, delimiter, skip: int, width: int) -> list[FileColumn] | None:
+def parse(path: str, delimiter, skip: int, width: int) -> list[JoinedColumn] | None:
     """The ``width`` columns of the CSV ``path`` after its first ``skip`` lines (header,
     comments), parsed in blocks on two processes; None when the file must be parsed the
     plain way."""
@@ -55,12 +57,12 @@ def parse(path: str, delimiter, skip: int, width: int) -> list[FileColumn] | Non
         start, size = f.tell(), os.fstat(f.fileno()).st_size
         cuts = _cuts(f, start, size, max(BLOCK_BYTES, -(-(size - start) // MAX_BLOCKS)))
     blocks = list(zip(cuts[:-1], cuts[1:]))
-    if len(blocks) < 2 or width < 1:
+    if len(blocks) < 2 or not 1 <= width <= MAX_WIDTH:
         return None
     from encspeed_cli.forked import ChildFailed, Forked
 
     ours, theirs = ([FileColumn.on_file() for _ in range(width)] for _ in range(2))
-    fd, claims = os.open(path, os.O_RDONLY), _claims(len(blocks))
+    fd, claims, joined = os.open(path, os.O_RDONLY), _claims(len(blocks)), None
     try:
         child = Forked(_parse_claimed, fd, blocks, claims, delimiter, theirs)
         try:
@@ -71,15 +73,16 @@ def parse(path: str, delimiter, skip: int, width: int) -> list[FileColumn] | Non
                 done = None
         finally:
             child.cancel()
-        if mine is None or done is None:
-            return None
-        return _in_order(blocks, [(i, at, n, ours) for i, at, n in mine] +
-                         [(i, at, n, theirs) for i, at, n in done])
+        if mine is not None and done is not None:
+            joined = _in_order(blocks, [(i, at, n, ours) for i, at, n in mine] +
+                               [(i, at, n, theirs) for i, at, n in done])
+        return joined
     finally:
         os.close(fd)
         os.close(claims)
-        for col in ours + theirs:
-            col.close()
+        if joined is None:
+            for col in ours + theirs:
+                col.close()
 
 
 def _cuts(f, start: int, size: int, step: int) -> list[int]:
@@ -132,17 +135,14 @@ def _parse_claimed(fd: int, blocks, claims: int, delimiter, columns) -> list | N
     return done
 
 
-def _in_order(blocks, pieces) -> list[FileColumn] | None:
+def _in_order(blocks, pieces) -> list[JoinedColumn] | None:
     """The columns of every block in file order, from the pieces ``(block, first value,
     rows, columns)`` the two processes wrote; None unless each block is there once."""
     pieces.sort(key=lambda piece: piece[0])
     if [piece[0] for piece in pieces] != list(range(len(blocks))):
         return None
-    out = [FileColumn.on_file() for _ in pieces[0][3]]
-    for _, at, n, source in pieces:
-        for col, src in zip(out, source):
-            col.extend(src, n, at)
-    return out
+    return [JoinedColumn([(source[j], at, n) for _, at, n, source in pieces])
+            for j in range(len(pieces[0][3]))]
 
 
 def _append(columns, rows: np.ndarray) -> None:
