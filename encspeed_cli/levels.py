@@ -49,6 +49,24 @@ def _wide(x: np.ndarray) -> np.ndarray:
     return x.astype(np.float32) if x.dtype == np.float16 else x
 
 
+#: Samples per block of :func:`code_counts`: its temporaries stay in the cache.
+CODE_BLOCK = 1 << 18
+
+
+def code_counts(x: np.ndarray) -> np.ndarray:
+    """How many samples of the 8- or 16-bit integer codes ``x`` hold each code, from the
+    lowest code of the dtype up (``np.bincount(x - min)``): counted on the codes' unsigned
+    bits, a block at a time, without a widened copy of the trace."""
+    bits = 8 * x.dtype.itemsize
+    unsigned = x.view(x.dtype.str.replace("i", "u"))  # the same bytes, in their byte order
+    counts = np.zeros(1 << bits, np.intp)
+    for i in range(0, x.size, CODE_BLOCK):
+        counts += np.bincount(unsigned[i:i + CODE_BLOCK], minlength=1 << bits)
+    if x.dtype.kind == "i":  # two's complement: the negative codes are the upper half
+        counts = np.concatenate([counts[1 << (bits - 1):], counts[:1 << (bits - 1)]])
+    return counts
+
+
 #: Samples per block of :func:`histogram` (numpy's own takes 65536).
 HISTOGRAM_BLOCK = 1 << 20
 
@@ -114,8 +132,7 @@ class LevelsTally:
         x = _wide(x)
         self.sub.append(x[(-offset) % self.step::self.step].copy())  # not a view of the chunk
         if self.integer:
-            c = np.bincount(x.astype(np.int64) - np.iinfo(self.dtype).min,
-                            minlength=1 << (8 * self.dtype.itemsize))
+            c = code_counts(x)
             self.codes = c if self.codes is None else self.codes + c
             return
         if not x.size:

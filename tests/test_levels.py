@@ -34,3 +34,18 @@ def test_block_histogram_counts_as_numpy_does(n, seed, bins, dtype, block, wide)
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(levels_module, "HISTOGRAM_BLOCK", block)
         assert np.array_equal(levels_module.histogram(x, bins, (lo, hi)), want)
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(0, 3000), seed=st.integers(0, 10**6),
+       dtype=st.sampled_from([np.int8, np.uint8, np.int16, np.uint16, ">i2", "<u2"]),
+       block=st.integers(1, 1000))
+def test_code_counts_are_bincount_from_the_lowest_code(n, seed, dtype, block):
+    dtype = np.dtype(dtype)
+    info = np.iinfo(dtype)
+    x = np.random.default_rng(seed).integers(info.min, info.max, n, endpoint=True).astype(dtype)
+    x[: min(n, 2)] = [info.min, info.max][: min(n, 2)]
+    want = np.bincount(x.astype(np.int64) - info.min, minlength=1 << (8 * dtype.itemsize))
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(levels_module, "CODE_BLOCK", block)
+        assert np.array_equal(levels_module.code_counts(x), want)
