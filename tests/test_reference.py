@@ -333,3 +333,21 @@ def test_kept_edges_spilled_to_disk_give_the_same_track(moving, monkeypatch):
     assert isinstance(spilled.pulses.edges, np.memmap) and spilled.pulses.edges.size > 1000
     assert spilled.rows == result.rows
     assert np.array_equal(spilled.reference.series.w, result.reference.series.w)
+
+
+@pytest.mark.parametrize("name,extra", [("c.h5", {}), ("c.mat", {"mat_version": "7.3"})])
+def test_a_long_stored_truth_is_read_on_demand_and_whole(tmp_path, name, extra):
+    """An hour's true speed is 58 MB: a capture's stored truth over 4096 points is read only
+    when --reference asks for it, and then whole, equal to what the simulator stored."""
+    import h5py
+
+    path = str(tmp_path / name)
+    sim.write(path, sim.Model(profile="ramp:3:9", duration_s=6.0, seed=4), **extra)
+    stored = read_capture(path).metadata["truth"]
+    assert not isinstance(stored["speed_rev_s"], np.ndarray)  # not read yet
+    series = read_series(sim.truth_path(path))
+    with h5py.File(path, "r") as f:
+        want_t = np.ravel(f["truth/t"][()])
+        want_w = np.ravel(f["truth/speed_rev_s"][()])
+    assert want_t.size == 6000
+    assert np.array_equal(series.t, want_t) and np.array_equal(series.w, want_w)

@@ -45,7 +45,7 @@ def read_hdf5(path: str):
             def visit(name, obj):
                 if name == TRUTH_GROUP or name.startswith(TRUTH_GROUP + "/"):
                     if isinstance(obj, h5py.Dataset):
-                        truth[name.split("/", 1)[1]] = np.asarray(obj[()]).reshape(-1)
+                        truth[name.split("/", 1)[1]] = truth_vector(obj, lazy)
                     return
                 if not isinstance(obj, h5py.Dataset) or obj.dtype.kind not in "biuf":
                     return
@@ -96,6 +96,16 @@ def dataset_trace(path: str, name: str, obj, budget: list, transposed: bool = Fa
     if n is not None:
         data = data.reshape(-1)[:n]
     return data
+
+
+def truth_vector(obj, lazy: list, transposed: bool = False):
+    """A dataset of the simulator's truth as a vector: read now when short, else read on
+    demand (an hour's true speed is 58 MB, and only ``--reference`` ever reads it), its
+    name added to ``lazy`` so that its file stays open."""
+    if obj.size <= common.ALWAYS_EAGER or obj.ndim > 2 or (obj.ndim == 2 and min(obj.shape) > 1):
+        return np.asarray(obj[()]).reshape(-1)
+    lazy.append(obj.name)
+    return LazyArray(obj, transposed=transposed).column(None)
 
 
 def _written(path: str, name: str, obj, transposed: bool) -> int | None:

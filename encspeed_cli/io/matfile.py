@@ -59,7 +59,7 @@ def read_mat(path: str):
 def _read_v73(path: str):
     import h5py
 
-    from encspeed_cli.io.hdf5file import _closing_unless_lazy, dataset_trace
+    from encspeed_cli.io.hdf5file import _closing_unless_lazy, dataset_trace, truth_vector
 
     arrays, scalars, truth, budget = {}, {}, {}, [common.EAGER_BYTES]
     try:
@@ -70,8 +70,8 @@ def _read_v73(path: str):
                     continue
                 if isinstance(obj, h5py.Group):
                     if name == TRUTH_GROUP:
-                        truth = {k: np.asarray(v[()]).reshape(-1) for k, v in obj.items()
-                                 if isinstance(v, h5py.Dataset)}
+                        truth = {k: truth_vector(v, lazy, transposed=True)
+                                 for k, v in obj.items() if isinstance(v, h5py.Dataset)}
                     continue
                 cls = obj.attrs.get("MATLAB_class", b"double")
                 cls = cls.decode() if isinstance(cls, bytes) else str(cls)
