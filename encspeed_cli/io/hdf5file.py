@@ -91,7 +91,10 @@ def dataset_trace(path: str, name: str, obj, budget: list, transposed: bool = Fa
                                            obj.nbytes > budget[0]):
         return LazyArray(obj, transposed=transposed, n=n)
     budget[0] -= obj.nbytes
-    data = obj[()]
+    from encspeed_cli.io.hdf5inflate import read_vector
+
+    fast = read_vector(obj) if n is None else None  # a deflated vector, on two cores
+    data = obj[()] if fast is None else fast.reshape(obj.shape)
     data = data.T if transposed else data
     if n is not None:
         data = data.reshape(-1)[:n]

@@ -1,0 +1,95 @@
+"""A deflated HDF5 vector read on two cores: its chunks inflated by threads.
+
+h5py reads a dataset under one lock, so its chunks are inflated one after another on one
+core. A chunk's stored bytes can be read as they are (``read_direct_chunk``, in the calling
+thread, which may hold h5py's lock) and inflated by Python's zlib, which runs outside the
+GIL: two threads then inflate two chunks at a time.
+Only the layout HDF5 writers use for traces is taken (a chunked vector, every chunk
+written, filtered by deflate alone or by shuffle then deflate); anything else (other
+filters, a chunk stored unfiltered, unwritten chunks, a matrix) returns None, and h5py
+reads it as before. Every sample is the one h5py gives: the filters are undone exactly.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+
+import numpy as np
+
+#: HDF5's filter identifiers for the two filters undone here.
+SHUFFLE, DEFLATE = 2, 1
+#: Threads inflating chunks.
+THREADS = 2
+
+
+def read_vector(obj) -> np.ndarray | None:
+    """Every sample of the h5py dataset ``obj`` (a vector: N, 1 x N or N x 1) as a 1-D array
+    of its dtype, inflated on :data:`THREADS` threads; None when h5py must read it."""
+    axis, chunks = _layout(obj)
+    if chunks is None:
+        return None
+    dtype = obj.dtype  # every h5py call here, in this thread: the threads touch no h5py
+    out = np.empty(obj.shape[axis], dtype)
+    shuffled = _filters(obj) == [SHUFFLE, DEFLATE]
+    width = obj.chunks[axis]
+
+    def inflate(offset, stored):
+        raw = zlib.decompress(stored)
+        if len(raw) != width * dtype.itemsize:
+            raise _Unfiltered
+        values = _unshuffle(raw, dtype) if shuffled else np.frombuffer(raw, dtype)
+        start = offset[axis]
+        stop = min(start + width, out.size)
+        out[start:stop] = values[:stop - start]
+
+    from concurrent.futures import ThreadPoolExecutor
+
+    try:
+        with ThreadPoolExecutor(THREADS, thread_name_prefix="encspeed-inflate") as pool:
+            pending = []
+            for offset in chunks:  # read here: h5py's lock may be held by this thread
+                mask, stored = obj.id.read_direct_chunk(offset)
+                if mask:
+                    raise _Unfiltered
+                pending.append(pool.submit(inflate, offset, stored))
+            for done in pending:
+                done.result()
+    except (_Unfiltered, zlib.error):
+        return None
+    return out
+
+
+class _Unfiltered(Exception):
+    """A chunk this module does not undo (a filter skipped, an unexpected size)."""
+
+
+def _layout(obj):
+    """(the vector's axis, every chunk's offset) of a chunked vector whose chunks are all
+    written and filtered as taken here; (None, None) otherwise."""
+    shape = obj.shape
+    if obj.chunks is None or len(shape) not in (1, 2) or (len(shape) == 2 and min(shape) != 1):
+        return None, None
+    if _filters(obj) not in ([DEFLATE], [SHUFFLE, DEFLATE]):
+        return None, None
+    axis = int(np.argmax(shape)) if len(shape) == 2 else 0
+    width = obj.chunks[axis]
+    count = math.ceil(shape[axis] / width)
+    if obj.id.get_num_chunks() != count:
+        return None, None
+    offsets = [tuple(0 if d != axis else i * width for d in range(len(shape)))
+               for i in range(count)]
+    return axis, offsets
+
+
+def _filters(obj) -> list[int]:
+    plist = obj.id.get_create_plist()
+    return [plist.get_filter(i)[0] for i in range(plist.get_nfilters())]
+
+
+def _unshuffle(raw: bytes, dtype) -> np.ndarray:
+    """HDF5's shuffle undone: the chunk holds every value's first byte, then every second
+    byte, and so on."""
+    size = dtype.itemsize
+    planes = np.frombuffer(raw, np.uint8).reshape(size, -1)
+    return np.ascontiguousarray(planes.T).view(dtype).reshape(-1)

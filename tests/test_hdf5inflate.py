@@ -1,0 +1,76 @@
+"""io/hdf5inflate.py: a deflated HDF5 vector inflated by threads gives h5py's samples exactly,
+whatever its shape, chunking, dtype, byte order or shuffle; any other layout is left to h5py
+(None), and a capture read through it estimates the same."""
+
+import threading
+
+import h5py
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from encspeed_cli.io import hdf5inflate, read_capture
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(1, 20_000), chunk=st.integers(1, 5000), shuffle=st.booleans(),
+       level=st.integers(0, 9), shape=st.sampled_from(["n", "1xn", "nx1"]),
+       dtype=st.sampled_from(["<i2", ">i2", "<f4", ">f8", "u1", "<u2", "<i4"]),
+       seed=st.integers(0, 10**6))
+def test_threads_inflate_what_h5py_reads(tmp_path_factory, n, chunk, shuffle, level, shape,
+                                         dtype, seed):
+    rng = np.random.default_rng(seed)
+    x = rng.normal(0, 50, n).astype(dtype)
+    chunk = min(chunk, n)  # HDF5 wants chunks no larger than the data
+    dims = {"n": (n,), "1xn": (1, n), "nx1": (n, 1)}[shape]
+    chunks = {"n": (chunk,), "1xn": (1, chunk), "nx1": (chunk, 1)}[shape]
+    path = tmp_path_factory.mktemp("h5") / "v.h5"
+    with h5py.File(path, "w") as f:
+        f.create_dataset("v", data=x.reshape(dims), chunks=chunks, compression="gzip",
+                         compression_opts=level, shuffle=shuffle)
+    with h5py.File(path, "r") as f:
+        got = hdf5inflate.read_vector(f["v"])
+        want = f["v"][()].reshape(-1)
+    assert got is not None and got.dtype == want.dtype and np.array_equal(got, want)
+
+
+def test_other_layouts_are_left_to_h5py(tmp_path):
+    x = np.arange(10_000, dtype=np.int16)
+    path = tmp_path / "o.h5"
+    with h5py.File(path, "w") as f:
+        f.create_dataset("lzf", data=x, chunks=(1000,), compression="lzf")
+        f.create_dataset("checked", data=x, chunks=(1000,), compression="gzip", fletcher32=True)
+        f.create_dataset("plain", data=x)  # contiguous, no chunks
+        f.create_dataset("matrix", data=x.reshape(100, 100), chunks=(10, 10), compression="gzip")
+        part = f.create_dataset("part", shape=(10_000,), dtype=np.int16, chunks=(1000,),
+                                compression="gzip")
+        part[:3000] = x[:3000]  # chunks never written after these
+        odd = f.create_dataset("odd", data=x, chunks=(1000,), compression="gzip")
+        odd.id.write_direct_chunk((2000,), x[2000:3000].tobytes(), filter_mask=1)  # raw
+    with h5py.File(path, "r") as f:
+        for name in ("lzf", "checked", "plain", "matrix", "part", "odd"):
+            assert hdf5inflate.read_vector(f[name]) is None, name
+        assert np.array_equal(f["odd"][()], x)  # h5py still reads the unfiltered chunk
+
+
+def test_inflated_while_visiting_and_the_same_capture(tmp_path, monkeypatch):
+    """Read during h5py's visititems (which holds its lock in this thread) without a
+    deadlock, in other threads, and the capture is the one h5py's read gives."""
+    from encspeed_cli import simulate as sim
+
+    path = str(tmp_path / "c.h5")
+    sim.write(path, sim.Model(profile="constant:11", duration_s=3.0, seed=8))
+    names = set()
+    real = hdf5inflate.zlib.decompress
+
+    def noted(data):
+        names.add(threading.current_thread().name)
+        return real(data)
+
+    monkeypatch.setattr(hdf5inflate.zlib, "decompress", noted)
+    fast = read_capture(path).channels[0].raw
+    assert names and all(n.startswith("encspeed-inflate") for n in names)
+    monkeypatch.setattr(hdf5inflate, "read_vector", lambda obj: None)
+    plain = read_capture(path).channels[0].raw
+    assert fast.shape == plain.shape and fast.dtype == plain.dtype
+    assert np.array_equal(fast, plain)
