@@ -103,11 +103,32 @@ def _whole(table, width: int) -> bool:
     for an ellipsis cost as much as printing it)."""
     from rich.console import Console
 
-    if _natural(table) <= width:
+    if _fits(table, width) or _natural(table) <= width:
         return True
     buffer = io.StringIO()
     Console(file=buffer, width=width, color_system=None, force_terminal=False).print(table)
     return "…" not in buffer.getvalue()
+
+
+def _fits(table, width: int) -> bool:
+    """Whether a bound on the width ``table`` takes unwrapped is within ``width``: every
+    cell, header and the title counted as written (markup only shortens them), with the
+    padding on both sides of every column and a rule between and around them all."""
+    from rich.cells import cell_len
+
+    if not isinstance(table.padding, tuple) or len(table.padding) != 4:
+        return False
+    pad = table.padding[1] + table.padding[3]
+    total = len(table.columns) + 1
+    for column in table.columns:
+        texts = [column.header, *column._cells]
+        if not all(isinstance(t, str) for t in texts):
+            return False
+        total += pad + max(max(cell_len(line) for text in texts for line in text.split("\n")),
+                           column.width or 0, column.min_width or 0)
+    title = table.title
+    return isinstance(title, (str, type(None))) and cell_len(title or "") <= width and \
+        total <= width and (table.min_width or 0) <= width
 
 
 class _NoProgress:
