@@ -42,25 +42,23 @@ def read_hdf5(path: str):
         with _closing_unless_lazy(f) as lazy:
             scalars.update(_attrs(f))
 
-            def visit(name, obj):
+            found = []  # read after the visit, which holds h5py's lock (hdf5inflate's threads)
+            f.visititems(lambda name, obj: found.append((name, obj)) if isinstance(
+                obj, h5py.Dataset) else None)
+            for name, obj in found:
                 if name == TRUTH_GROUP or name.startswith(TRUTH_GROUP + "/"):
-                    if isinstance(obj, h5py.Dataset):
+                    if name != TRUTH_GROUP:
                         truth[name.split("/", 1)[1]] = truth_vector(obj, lazy)
-                    return
-                if not isinstance(obj, h5py.Dataset) or obj.dtype.kind not in "biuf":
-                    return
-                if obj.size == 1:
+                elif obj.dtype.kind in "biuf" and obj.size == 1:
                     scalars[name.rsplit("/", 1)[-1]] = float(np.asarray(obj[()]).reshape(-1)[0])
-                    return
-                trace = dataset_trace(path, name, obj, budget)
-                if trace is None:
-                    unwritten.append(name)
-                else:
-                    arrays[name], attrs[name] = trace, _attrs(obj)
-                    if isinstance(trace, LazyArray):
-                        lazy.append(name)
-
-            f.visititems(visit)
+                elif obj.dtype.kind in "biuf":
+                    trace = dataset_trace(path, name, obj, budget)
+                    if trace is None:
+                        unwritten.append(name)
+                    else:
+                        arrays[name], attrs[name] = trace, _attrs(obj)
+                        if isinstance(trace, LazyArray):
+                            lazy.append(name)
     except InputError:
         raise
     except (*CORRUPT, RuntimeError) as exc:  # h5py: RuntimeError for broken structures

@@ -8,6 +8,10 @@ Only the layout HDF5 writers use for traces is taken (a chunked vector, every ch
 written, filtered by deflate alone or by shuffle then deflate); anything else (other
 filters, a chunk stored unfiltered, unwritten chunks, a matrix) returns None, and h5py
 reads it as before. Every sample is the one h5py gives: the filters are undone exactly.
+
+The threads touch nothing of h5py, and no collection of Python's garbage runs while they
+work: one in a thread could free an h5py object, which needs the lock h5py's iterations hold
+in the calling thread, and wait for it forever. Callers do not read while iterating a file.
 """
 
 from __future__ import annotations
@@ -43,8 +47,11 @@ def read_vector(obj) -> np.ndarray | None:
         stop = min(start + width, out.size)
         out[start:stop] = values[:stop - start]
 
+    import gc
     from concurrent.futures import ThreadPoolExecutor
 
+    collecting = gc.isenabled()
+    gc.disable()  # a collection in a thread may free an h5py object, which takes h5py's lock
     try:
         with ThreadPoolExecutor(THREADS, thread_name_prefix="encspeed-inflate") as pool:
             pending = []
@@ -57,6 +64,9 @@ def read_vector(obj) -> np.ndarray | None:
                 done.result()
     except (_Unfiltered, zlib.error):
         return None
+    finally:
+        if collecting:
+            gc.enable()
     return out
 
 

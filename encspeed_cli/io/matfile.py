@@ -65,13 +65,13 @@ def _read_v73(path: str):
     try:
         f = h5py.File(path, "r", rdcc_nbytes=CHUNK_CACHE)
         with _closing_unless_lazy(f) as lazy:
-            for name, obj in f.items():
+            for name, obj in list(f.items()):  # iterating holds h5py's lock: not while reading
                 if name in _V73_SKIP or obj is None:  # None: a dangling link
                     continue
                 if isinstance(obj, h5py.Group):
                     if name == TRUTH_GROUP:
                         truth = {k: truth_vector(v, lazy, transposed=True)
-                                 for k, v in obj.items() if isinstance(v, h5py.Dataset)}
+                                 for k, v in list(obj.items()) if isinstance(v, h5py.Dataset)}
                     continue
                 cls = obj.attrs.get("MATLAB_class", b"double")
                 cls = cls.decode() if isinstance(cls, bytes) else str(cls)
