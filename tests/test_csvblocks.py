@@ -144,3 +144,30 @@ def test_forked_work_returns_its_value_or_its_failure():
     assert time.monotonic() - started < 5
     with pytest.raises(ChildProcessError):  # killed and reaped: no zombie left
         os.waitpid(pid, os.WNOHANG)
+
+
+def test_what_the_plain_parse_refuses_or_needs_goes_the_plain_way(tmp_path, monkeypatch,
+                                                                 small_blocks):
+    """A header that is not UTF-8 and a BOM inside the file are refused as the plain parse
+    refuses them; with no room for temporary files the plain parse (which needs none) reads
+    the file."""
+    rows = "".join(f"{i},{i % 5}\n" for i in range(2000)).encode()
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes(b"time,Temp (\xb0C)\n" + rows)
+    bom = tmp_path / "bom.csv"
+    bom.write_bytes(rows[:4000] + b"\xef\xbb\xbf" + rows[4000:])
+    for path in (latin, bom):
+        with pytest.raises(InputError) as blocks:
+            read_capture(str(path), fs=10.0)
+        with pytest.raises(InputError) as whole:
+            plain(str(path), monkeypatch)
+        assert str(blocks.value) == str(whole.value)
+    good = tmp_path / "good.csv"
+    good.write_bytes(rows)
+
+    def full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(csvblocks.FileColumn, "append", full)
+    cap = read_capture(str(good), fs=10.0)
+    assert np.array_equal(columns(cap)["ch1"], np.arange(2000) % 5)

@@ -61,16 +61,48 @@ def test_inflated_while_visiting_and_the_same_capture(tmp_path, monkeypatch):
     path = str(tmp_path / "c.h5")
     sim.write(path, sim.Model(profile="constant:11", duration_s=3.0, seed=8))
     names = set()
-    real = hdf5inflate.zlib.decompress
+    real = hdf5inflate.zlib.decompressobj
 
-    def noted(data):
+    def noted(*args):
         names.add(threading.current_thread().name)
-        return real(data)
+        return real(*args)
 
-    monkeypatch.setattr(hdf5inflate.zlib, "decompress", noted)
+    monkeypatch.setattr(hdf5inflate.zlib, "decompressobj", noted)
     fast = read_capture(path).channels[0].raw
     assert names and all(n.startswith("encspeed-inflate") for n in names)
     monkeypatch.setattr(hdf5inflate, "read_vector", lambda obj: None)
     plain = read_capture(path).channels[0].raw
     assert fast.shape == plain.shape and fast.dtype == plain.dtype
     assert np.array_equal(fast, plain)
+
+
+def test_types_h5py_converts_and_damaged_chunks(tmp_path):
+    """A type stored with fewer bits is left to h5py; a chunk that inflates to another size
+    (short, or a bomb that would fill gigabytes) is a damaged file: one error, bounded."""
+    import zlib
+
+    from encspeed_cli.errors import InputError
+
+    x = (np.arange(20_000) % 200 - 100).astype(np.int32)
+    path = tmp_path / "prec.h5"
+    with h5py.File(path, "w") as f:
+        narrow = h5py.h5t.STD_I32LE.copy()
+        narrow.set_precision(16)
+        space = h5py.h5s.create_simple((x.size,))
+        plist = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+        plist.set_chunk((4096,))
+        plist.set_deflate(4)
+        dset = h5py.Dataset(h5py.h5d.create(f.id, b"v", narrow, space, plist))
+        dset[...] = x
+    with h5py.File(path, "r") as f:
+        assert hdf5inflate.read_vector(f["v"]) is None
+        assert np.array_equal(f["v"][()], x)
+    for name, stored in (("short", zlib.compress(b"\0" * 200)),
+                         ("bomb", zlib.compress(b"\0" * (64 << 20)))):
+        path = tmp_path / f"{name}.h5"
+        with h5py.File(path, "w") as f:
+            d = f.create_dataset("v", data=np.zeros(20_000, np.int16), chunks=(4096,),
+                                 compression="gzip")
+            d.id.write_direct_chunk((8192,), stored)
+        with pytest.raises(InputError, match="inflates to"):
+            read_capture(str(path), fs=1e5)

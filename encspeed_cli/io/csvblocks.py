@@ -55,6 +55,11 @@ def parse(path: str, delimiter, skip: int, width: int) -> list[JoinedColumn] | N
         for _ in range(skip):
             f.readline()
         start, size = f.tell(), os.fstat(f.fileno()).st_size
+        f.seek(0)
+        try:  # the plain parse decodes the lines it skips: so must they decode here
+            f.read(start).decode("utf-8-sig")
+        except UnicodeDecodeError:
+            return None
         cuts = _cuts(f, start, size, max(BLOCK_BYTES, -(-(size - start) // MAX_BLOCKS)))
     blocks = list(zip(cuts[:-1], cuts[1:]))
     if len(blocks) < 2 or not 1 <= width <= MAX_WIDTH:
@@ -66,7 +71,10 @@ def parse(path: str, delimiter, skip: int, width: int) -> list[JoinedColumn] | N
     try:
         child = Forked(_parse_claimed, fd, blocks, claims, delimiter, theirs)
         try:
-            mine = _parse_claimed(fd, blocks, claims, delimiter, ours)
+            try:
+                mine = _parse_claimed(fd, blocks, claims, delimiter, ours)
+            except OSError:  # no room for the spilled columns: the plain parse needs none
+                mine = None
             try:
                 done = child.wait()
             except ChildFailed:
@@ -154,6 +162,8 @@ def _block(fd: int, a: int, b: int, delimiter, scratch: int) -> np.ndarray | Non
     """The rows of bytes ``a .. b`` of the open file ``fd``, or None if ``loadtxt`` refuses
     them or finds no row. The bytes are copied into the in-memory file ``scratch`` first,
     and ``loadtxt`` reads that as a path."""
+    if a and os.pread(fd, 3, a) == b"\xef\xbb\xbf":
+        return None  # a BOM inside the file: utf-8-sig would drop it at a block's start
     os.ftruncate(scratch, 0)
     os.lseek(scratch, 0, os.SEEK_SET)
     while a < b:  # in the kernel, no copy through this process

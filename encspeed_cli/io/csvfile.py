@@ -101,7 +101,10 @@ def read_csv(path: str):
     skip = _header_row(head) + 1 if header else 0
     columns = None
     if os.path.getsize(path) >= csvblocks.PARALLEL_BYTES and not comma and csvblocks.usable():
-        columns = csvblocks.parse(path, delimiter, skip, _width(head, delimiter))
+        try:
+            columns = csvblocks.parse(path, delimiter, skip, _width(head, delimiter))
+        except OSError:  # no temporary files to be had: the plain parse needs none
+            columns = None
     if columns is None:  # a smaller file, or one the blocks leave to the plain way
         columns = _plain(path, delimiter, skip, comma)
     if not columns or len(columns[0]) == 0:

@@ -7,7 +7,10 @@ GIL: two threads then inflate two chunks at a time.
 Only the layout HDF5 writers use for traces is taken (a chunked vector, every chunk
 written, filtered by deflate alone or by shuffle then deflate); anything else (other
 filters, a chunk stored unfiltered, unwritten chunks, a matrix) returns None, and h5py
-reads it as before. Every sample is the one h5py gives: the filters are undone exactly.
+reads it as before, and so does a type stored other than as its dtype (fewer bits, a bit
+offset, padding). Every sample is the one h5py gives: the filters are undone exactly. A
+chunk that inflates to another size than its chunk's is damage: RuntimeError, which the
+reader reports as an unreadable file (h5py would fill the rest with whatever memory held).
 
 The threads touch nothing of h5py, and no collection of Python's garbage runs while they
 work: one in a thread could free an h5py object, which needs the lock h5py's iterations hold
@@ -38,10 +41,14 @@ def read_vector(obj) -> np.ndarray | None:
     shuffled = _filters(obj) == [SHUFFLE, DEFLATE]
     width = obj.chunks[axis]
 
+    size = width * dtype.itemsize
+
     def inflate(offset, stored):
-        raw = zlib.decompress(stored)
-        if len(raw) != width * dtype.itemsize:
-            raise _Unfiltered
+        unzip = zlib.decompressobj()
+        raw = unzip.decompress(stored, size + 1)  # a bomb stops at one byte too many
+        if len(raw) != size:
+            raise RuntimeError(f"a chunk at sample {offset[axis]} inflates to "
+                               f"{'more' if len(raw) > size else len(raw)} bytes, not {size}")
         values = _unshuffle(raw, dtype) if shuffled else np.frombuffer(raw, dtype)
         start = offset[axis]
         stop = min(start + width, out.size)
@@ -82,6 +89,10 @@ def _layout(obj):
         return None, None
     if _filters(obj) not in ([DEFLATE], [SHUFFLE, DEFLATE]):
         return None, None
+    from h5py import h5t
+
+    if obj.id.get_type() != h5t.py_create(obj.dtype):
+        return None, None  # stored with fewer bits, an offset or padding: h5py converts
     axis = int(np.argmax(shape)) if len(shape) == 2 else 0
     width = obj.chunks[axis]
     count = math.ceil(shape[axis] / width)
