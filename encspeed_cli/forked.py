@@ -102,7 +102,7 @@ def _child(read: int, write: int, work, args) -> None:
     code = 1
     try:
         os.close(read)
-        _die_with_parent()
+        ask_to_die_with_parent()
         null = os.open(os.devnull, os.O_WRONLY)
         os.dup2(null, 1)
         os.dup2(null, 2)
@@ -118,8 +118,9 @@ def _child(read: int, write: int, work, args) -> None:
         os._exit(code)
 
 
-def _die_with_parent() -> None:
-    """Ask Linux to kill this process with SIGKILL when its parent ends."""
+def ask_to_die_with_parent() -> None:
+    """Ask Linux to kill this process with SIGKILL when its parent ends (elsewhere:
+    nothing)."""
     try:
         import ctypes
         import signal

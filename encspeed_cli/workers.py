@@ -43,15 +43,11 @@ def die_with_parent(parent: int) -> None:
     """In a worker: end when the sweep that started it is gone, even killed with SIGKILL
     (which lets it clean up nothing). Linux is asked to kill the worker with its parent; a
     thread also watches the parent, everywhere, every quarter of a second."""
-    import signal
     import threading
 
-    try:
-        import ctypes
+    from encspeed_cli.forked import ask_to_die_with_parent
 
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass  # not Linux: the thread below does it
+    ask_to_die_with_parent()  # not Linux: the thread below does it
 
     def watch():
         import time
