@@ -1,4 +1,6 @@
-"""Rendering for the terminal and for files: rich renderables as text, progress bars."""
+"""Rendering for the terminal and for files: tables and text as plain text (drawn without
+rich where rich would draw them plainly, :mod:`~encspeed_cli.report.plain`), styled on a
+terminal, fitted to its width; progress bars."""
 
 from __future__ import annotations
 
@@ -12,7 +14,12 @@ def fmt_value(value, spec: str, scale: float = 1.0) -> str:
 
 
 def render_text(renderable, width: int = 132) -> str:
-    """A rich renderable as plain text (no colour), for files and pipes."""
+    """A table, stack or rich renderable as plain text (no colour), for files and pipes."""
+    from encspeed_cli.report.plain import draw
+
+    text = draw(renderable, width)
+    if text is not None:  # what rich would print, without importing or running it
+        return text
     from rich.console import Console
 
     buffer = io.StringIO()
@@ -23,9 +30,9 @@ def render_text(renderable, width: int = 132) -> str:
 
 def print_rich(renderable) -> None:
     """Print to stdout: styled on a terminal, plain and wide in a pipe."""
-    from rich.console import Console
-
     if sys.stdout.isatty():
+        from rich.console import Console
+
         console = Console()
         console.print(narrow(renderable, console))
     else:
@@ -33,12 +40,15 @@ def print_rich(renderable) -> None:
 
 
 def narrow(renderable, console):
-    """``renderable`` as it is where its tables fit ``console``'s width; a table that does not
-    fit (rich would cut its numbers with an ellipsis) becomes one block per row, each cell
-    on a line of its own under its header's name. Nested in a Group too."""
+    """``renderable`` (made a rich one) as it is where its tables fit ``console``'s width; a
+    table that does not fit (rich would cut its numbers with an ellipsis) becomes one block
+    per row, each cell on a line of its own under its header's name. Nested in a Group too."""
     from rich.console import Group
     from rich.table import Table
 
+    from encspeed_cli.report.plain import to_rich
+
+    renderable = to_rich(renderable)
     if isinstance(renderable, Group):
         return Group(*[narrow(r, console) for r in renderable.renderables])
     if not isinstance(renderable, Table):

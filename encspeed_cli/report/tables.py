@@ -1,17 +1,16 @@
-"""The rich tables and one-line summaries of each command (nothing here computes)."""
+"""The tables and one-line summaries of each command (nothing here computes)."""
 
 from __future__ import annotations
 
 from encspeed_cli.report.console import fmt_value as _fmt
+from encspeed_cli.report.plain import Stack, Table
 from encspeed_cli.units import to_unit
 
 
-def new_table(columns, title: str | None = None, justify: str = "right", **kw):
-    """A plain rich table (no outer edge, bold header) with ``columns``: names, or
-    ``(name, justify)`` pairs."""
-    from rich.table import Table
-
-    table = Table(title=title, show_edge=False, header_style="bold", **kw)
+def new_table(columns, title: str | None = None, justify: str = "right", pad_edge: bool = True):
+    """A table (no outer edge, bold header; :mod:`~encspeed_cli.report.plain`) with
+    ``columns``: names, or ``(name, justify)`` pairs."""
+    table = Table(title=title, pad_edge=pad_edge)
     for column in columns:
         name, how = (column, justify) if isinstance(column, str) else column
         table.add_column(name, justify=how)
@@ -19,15 +18,12 @@ def new_table(columns, title: str | None = None, justify: str = "right", **kw):
 
 
 def stack(*parts):
-    """Lines of text and renderables, one under the other."""
-    from rich.console import Group
-    from rich.text import Text
-
-    return Group(*[Text(p) if isinstance(p, str) else p for p in parts])
+    """Lines of text and tables, one under the other."""
+    return Stack(*parts)
 
 
 def estimate_table(result, units: str = "rev/s"):
-    """A rich renderable (header and per-method table) for an EstimateResult. Against a
+    """A Stack (header and per-method table) for an EstimateResult. Against a
     moving reference the bound columns (no single bound applies) give way to the rms error,
     the error against the speed when each estimate is known, and the mean delay."""
     doc = result.as_json()
@@ -168,7 +164,7 @@ def quality_line(q: dict) -> str:
 
 
 def info_table(doc: dict):
-    """A rich renderable for ``encspeed info``: every channel as its sampled blocks show it,
+    """A Stack for ``encspeed info``: every channel as its sampled blocks show it,
     the one analysed (marked *), the suggested pairs, and the analysed channel's figures."""
     ch = new_table(["channel", "dtype", "gain V", "offset V", "samples", "rising/s", "duty"],
                    title=f"channels (rising/s and duty over {doc['sampled']['blocks']} "
@@ -219,9 +215,7 @@ def _analysed(doc: dict) -> list[str]:
 def sweep_summary(summary: list):
     """The table of :func:`encspeed_cli.sweep.summary`: per dt x k x method the captures, the
     worst and the median max |err|, and how many exceed their sampled bound."""
-    from rich.table import Table
-
-    table = Table(title="sweep summary", show_edge=False, header_style="bold")
+    table = Table(title="sweep summary")
     for name in ("dt ms", "k", "method", "captures", "worst max |err| %", "median max |err| %",
                  "over sampled bound"):
         table.add_column(name, justify="left" if name == "method" else "right",
