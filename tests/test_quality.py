@@ -6,6 +6,7 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from encspeed_cli import simulate as sim
 from encspeed_cli.analysis import Settings, estimate_capture
@@ -175,3 +176,39 @@ def test_a_stop_does_not_pollute_the_pitch_error():
     assert report["stops"]["count"] == 1 and report["missed_pulses"] == 0
     got = np.array(report["pitch_error"]["per_slot"])
     assert np.abs(got - pitch).max() < 1e-3, np.abs(got - pitch).max()
+
+
+def test_the_sorting_network_sorts_every_input_of_zeros_and_ones():
+    """The 0-1 principle: a network that sorts all 2^8 inputs of 0s and 1s sorts any 8
+    values."""
+    import itertools
+
+    from encspeed_cli.quality import NETWORK_8
+
+    for bits in itertools.product((0, 1), repeat=8):
+        v = list(bits)
+        for a, b in NETWORK_8:
+            v[a], v[b] = min(v[a], v[b]), max(v[a], v[b])
+        assert v == sorted(bits)
+
+
+@settings(max_examples=200, deadline=None)
+@given(x=st.lists(st.one_of(st.integers(1, 40).map(float),
+                            st.floats(-1e6, 1e6, allow_nan=False, allow_subnormal=True)),
+                  min_size=8, max_size=300),
+       block=st.integers(1, 70))
+def test_the_sliding_median_is_numpy_s_bit_for_bit(x, block):
+    """Against np.median of every window of 8, in blocks of any size (the last one short)."""
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    from encspeed_cli import quality
+
+    x = np.array(x)
+    saved = quality.MEDIAN_BLOCK
+    quality.MEDIAN_BLOCK = block
+    try:
+        got = quality.sliding_median(x)
+    finally:
+        quality.MEDIAN_BLOCK = saved
+    want = np.median(sliding_window_view(x, 8), axis=1)
+    assert got.tobytes() == want.tobytes()
