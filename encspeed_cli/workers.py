@@ -20,12 +20,18 @@ def run(todo: list, task, plan, jobs: int, scheduler, finish) -> None:
         for path in todo:
             finish(*task(path, plan))
     else:
+        import gc
+
         _preload(todo)  # the workers fork with the readers and the work imported
-        with ProcessPoolExecutor(max_workers=jobs, initializer=die_with_parent,
-                                 initargs=(os.getpid(),)) as pool:  # the largest first
-            futures = {pool.submit(task, p, plan): p for p in _largest_first(todo)}
-            for future in as_completed(futures):
-                finish(*_outcome(future, futures[future]))
+        gc.freeze()  # and their collections leave what they inherit alone: no page copied
+        try:
+            with ProcessPoolExecutor(max_workers=jobs, initializer=die_with_parent,
+                                     initargs=(os.getpid(),)) as pool:  # the largest first
+                futures = {pool.submit(task, p, plan): p for p in _largest_first(todo)}
+                for future in as_completed(futures):
+                    finish(*_outcome(future, futures[future]))
+        finally:
+            gc.unfreeze()
 
 
 def _preload(todo: list) -> None:
@@ -91,6 +97,16 @@ def run_on_dask(scheduler: str, todo: list, task, plan, finish) -> None:
         dask.distributed is not installed, ``local:N`` is malformed, or the scheduler cannot
         be reached.
     """
+    import gc
+
+    try:
+        _on_dask(scheduler, todo, task, plan, finish)
+    finally:
+        gc.unfreeze()  # a local cluster's workers were forked from a frozen heap
+
+
+def _on_dask(scheduler: str, todo: list, task, plan, finish) -> None:
+    import gc
     import logging
 
     try:
@@ -108,6 +124,7 @@ def run_on_dask(scheduler: str, todo: list, task, plan, finish) -> None:
                 raise InputError(f"scheduler={scheduler!r}: give local:N with N workers")
             import dask
             _preload(todo)
+            gc.freeze()  # as for the pool's workers
             with dask.config.set({"distributed.worker.multiprocessing-method": "fork",
                                   "distributed.worker.profile.enabled": False}):
                 cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1,
