@@ -178,8 +178,8 @@ class Quality:
         if n is not None and fs and self.opening.size and self.history.size:
             last = int(self.pending[-1])
             first = self.first_edge
-            rest_before = first >= STOP_RATIO * float(np.median(self.opening))
-            rest_after = n - 1 - last >= STOP_RATIO * float(np.median(self.history))
+            rest_before = first >= STOP_RATIO * median(self.opening)
+            rest_after = n - 1 - last >= STOP_RATIO * median(self.history)
             out["before_first_s"] = first / fs if rest_before else 0.0
             out["after_last_s"] = (n - 1 - last) / fs if rest_after else 0.0
         return out
@@ -234,7 +234,7 @@ def _paces(context: np.ndarray, h: int, count: int, final: bool):
     after = np.where(after_ok, med[np.clip(i + 1, 0, med.size - 1)], np.nan)
     if final:  # the last intervals: the ones after them there are, at least 3
         for k in np.flatnonzero(~after_ok & (context.size - i - 1 >= 3)).tolist():
-            after[k] = np.median(context[i[k] + 1:])
+            after[k] = median(context[i[k] + 1:])
     with np.errstate(invalid="ignore"):
         agree = np.maximum(before, after) <= AGREE_RATIO * np.minimum(before, after)
         pred = np.where(agree, np.sqrt(before * after), np.nan)
@@ -245,6 +245,18 @@ def _paces(context: np.ndarray, h: int, count: int, final: bool):
         at_pace = lambda r: np.abs(np.log(r)) <= np.log(AGREE_RATIO)  # noqa: E731
         alone = ((i >= 1) & at_pace(prev)) | ((i + 1 < context.size) & at_pace(nxt))
     return pred, slow, alone
+
+
+def median(values: np.ndarray) -> float:
+    """``np.median`` of a 1-D array of float64, the same number, without the import of
+    numpy.ma that np.median's NaN check makes on its first call (10-15 ms of a process): the
+    middle value in order, or the mean of the two middle ones; NaN when one is NaN."""
+    v = np.sort(values)
+    if not v.size or np.isnan(v[-1]):
+        return float("nan")
+    h = v.size // 2
+    middle = v[h] if v.size % 2 else v[h - 1] + v[h]
+    return float((middle + 0.0) / (1 if v.size % 2 else 2))  # numpy's mean: +0.0 for -0.0
 
 
 #: A sorting network for 8 values (19 compare-exchanges, checked on every 0/1 input in

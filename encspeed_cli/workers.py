@@ -37,8 +37,6 @@ def run(todo: list, task, plan, jobs: int, scheduler, finish) -> None:
 def _preload(todo: list) -> None:
     """Import here what every capture's work needs (the readers of ``todo``'s formats and
     the analysis), so that workers forked from this process start with it imported."""
-    import numpy.ma  # noqa: F401 - np.median imports it on its first call (15 ms)
-
     from encspeed_cli import analysis  # noqa: F401 - the per-capture work (40 ms)
     from encspeed_cli.io import preload
 

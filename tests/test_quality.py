@@ -212,3 +212,17 @@ def test_the_sliding_median_is_numpy_s_bit_for_bit(x, block):
         quality.MEDIAN_BLOCK = saved
     want = np.median(sliding_window_view(x, 8), axis=1)
     assert got.tobytes() == want.tobytes()
+
+
+@settings(max_examples=300, deadline=None)
+@given(x=st.lists(st.floats(allow_infinity=True, allow_subnormal=True), min_size=1,
+                  max_size=40))
+def test_the_median_is_numpy_s(x):
+    """quality.median against np.median, NaN and infinities included."""
+    from encspeed_cli.quality import median
+
+    x = np.array(x, dtype=np.float64)
+    want = float(np.median(x))
+    got = median(x)
+    assert (np.isnan(want) and np.isnan(got)) or np.float64(got).tobytes() == \
+        np.float64(want).tobytes()
