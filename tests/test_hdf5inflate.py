@@ -61,13 +61,13 @@ def test_inflated_while_visiting_and_the_same_capture(tmp_path, monkeypatch):
     path = str(tmp_path / "c.h5")
     sim.write(path, sim.Model(profile="constant:11", duration_s=3.0, seed=8))
     names = set()
-    real = hdf5inflate.zlib.decompressobj
+    real = hdf5inflate._inflate.decompressobj
 
     def noted(*args):
         names.add(threading.current_thread().name)
         return real(*args)
 
-    monkeypatch.setattr(hdf5inflate.zlib, "decompressobj", noted)
+    monkeypatch.setattr(hdf5inflate._inflate, "decompressobj", noted)
     fast = read_capture(path).channels[0].raw
     assert names and all(n.startswith("encspeed-inflate") for n in names)
     monkeypatch.setattr(hdf5inflate, "read_vector", lambda obj: None)

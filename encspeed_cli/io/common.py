@@ -5,12 +5,12 @@ from __future__ import annotations
 import os
 import struct
 import zipfile
-import zlib
 
 import numpy as np
 
 from encspeed_cli.capture import Capture, Channel, Column, Spill, chunks
 from encspeed_cli.errors import InputError
+from encspeed_cli.io import inflate
 
 #: Names of a scalar sample rate in Hz, and of a scalar sample period in s (docs/method.md §7).
 RATE_NAMES = ("fs", "Fs", "sample_rate", "sampling_rate", "samplerate")
@@ -28,7 +28,7 @@ TRUTH_GROUP = "truth"
 #: claims more memory than there is): caught and turned into one InputError by each reader.
 #: Anything else is a defect of encspeed and shows as one.
 CORRUPT = (OSError, EOFError, ValueError, TypeError, IndexError, KeyError, OverflowError,
-           NotImplementedError, MemoryError, struct.error, zlib.error, zipfile.BadZipFile)
+           NotImplementedError, MemoryError, struct.error, zipfile.BadZipFile, *inflate.ERRORS)
 
 #: Whether a capture shorter than its header says is read (``--allow-truncated``): set by
 #: :func:`~encspeed_cli.io.read_capture` while it reads.

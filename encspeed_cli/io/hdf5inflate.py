@@ -2,8 +2,8 @@
 
 h5py reads a dataset under one lock, so its chunks are inflated one after another on one
 core. A chunk's stored bytes can be read as they are (``read_direct_chunk``, in the calling
-thread, which may hold h5py's lock) and inflated by Python's zlib, which runs outside the
-GIL: two threads then inflate two chunks at a time.
+thread, which may hold h5py's lock) and inflated by :mod:`~encspeed_cli.io.inflate` (ISA-L or
+zlib), which runs outside the GIL: two threads then inflate two chunks at a time.
 Only the layout HDF5 writers use for traces is taken (a chunked vector, every chunk
 written, filtered by deflate alone or by shuffle then deflate); anything else (other
 filters, a chunk stored unfiltered, unwritten chunks, a matrix) returns None, and h5py
@@ -20,9 +20,10 @@ in the calling thread, and wait for it forever. Callers do not read while iterat
 from __future__ import annotations
 
 import math
-import zlib
 
 import numpy as np
+
+from encspeed_cli.io import inflate as _inflate
 
 #: HDF5's filter identifiers for the two filters undone here.
 SHUFFLE, DEFLATE = 2, 1
@@ -44,7 +45,7 @@ def read_vector(obj) -> np.ndarray | None:
     size = width * dtype.itemsize
 
     def inflate(offset, stored):
-        unzip = zlib.decompressobj()
+        unzip = _inflate.decompressobj()
         raw = unzip.decompress(stored, size + 1)  # a bomb stops at one byte too many
         if len(raw) != size:
             raise RuntimeError(f"a chunk at sample {offset[axis]} inflates to "
@@ -69,7 +70,7 @@ def read_vector(obj) -> np.ndarray | None:
                 pending.append(pool.submit(inflate, offset, stored))
             for done in pending:
                 done.result()
-    except (_Unfiltered, zlib.error):
+    except (_Unfiltered, *_inflate.ERRORS):
         return None
     finally:
         if collecting:

@@ -5,12 +5,11 @@ large variable's samples from them on each pass (:class:`Mat5Column`, :class:`La
 
 from __future__ import annotations
 
-import zlib
-
 import numpy as np
 
 from encspeed_cli.capture import Column
 from encspeed_cli.errors import InputError
+from encspeed_cli.io import inflate
 
 #: Compressed bytes fed to the inflater at a time.
 _IN = 1 << 16
@@ -62,23 +61,30 @@ class _Inflate:
     asked (a stream that would inflate to gigabytes costs only what is read of it)."""
 
     def __init__(self, f, start: int, size: int):
-        self.raw, self.z, self.tail, self.used = _Raw(f, start, size), zlib.decompressobj(), b"", 0
+        self.raw, self.z, self.tail, self.used = _Raw(f, start, size), inflate.decompressobj(), \
+            b"", 0
 
     def _some(self, want: int) -> bytes:
         """Up to ``want`` inflated bytes (at least one)."""
         while True:
+            drained = False
             if not self.tail:
-                if self.z.eof or not self.raw.left:
+                if self.z.eof:
                     raise _Short("the compressed stream ends early: is the file truncated?")
-                self.tail = self.raw.read(min(_IN, self.raw.left))
+                if self.raw.left:
+                    self.tail = self.raw.read(min(_IN, self.raw.left))
+                else:  # all fed: what the inflater still holds (ISA-L keeps some inside)
+                    drained = True
             try:
                 out = self.z.decompress(self.tail, want)
-            except zlib.error as exc:
+            except inflate.ERRORS as exc:
                 raise _Damaged(f"the compressed stream is damaged ({exc})") from None
             self.tail = self.z.unconsumed_tail
             if out:
                 self.used += len(out)
                 return out
+            if drained:
+                raise _Short("the compressed stream ends early: is the file truncated?")
 
     def read(self, n: int) -> bytes:
         parts = []
@@ -129,7 +135,7 @@ class Mat5Column(Column):
     dtype : numpy.dtype
     """
 
-    read_ahead = True  # zlib inflates outside the GIL
+    read_ahead = True  # ISA-L and zlib inflate outside the GIL
 
     _src = None
 
