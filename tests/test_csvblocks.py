@@ -171,3 +171,94 @@ def test_what_the_plain_parse_refuses_or_needs_goes_the_plain_way(tmp_path, monk
     monkeypatch.setattr(csvblocks.FileColumn, "append", full)
     cap = read_capture(str(good), fs=10.0)
     assert np.array_equal(columns(cap)["ch1"], np.arange(2000) % 5)
+
+
+# Blocks of lines from the bytes pyarrow may take, and a few it may not.
+_FIELD = st.one_of(
+    st.floats(allow_nan=False, allow_infinity=False).map(repr),
+    st.integers(-10**20, 10**20).map(str),
+    st.text(alphabet="0123456789+-.eE", min_size=1, max_size=8),
+    st.sampled_from(["-0", "+0", ".5", "5.", "1e5", "1E-5", "00012", " 7", "7 ", "1 2", "",
+                     "\t3", "1e400", "4.9e-324", "0.1000000000000000055511151231257827"]))
+
+
+@settings(max_examples=300, deadline=None)
+@given(rows=st.lists(st.lists(_FIELD, min_size=1, max_size=4), min_size=1, max_size=12),
+       delimiter=st.sampled_from([",", ";", "\t", "|"]), ending=st.sampled_from(["\n", "\r\n"]),
+       blank=st.booleans())
+def test_a_block_pyarrow_takes_has_loadtxt_s_values(rows, delimiter, ending, blank):
+    """Whatever pyarrow parses, loadtxt parses too, to the same float64 bits; anything else
+    is left to loadtxt (None)."""
+    import io
+    import warnings
+
+    if csvblocks._arrow() is None:
+        pytest.skip("pyarrow is not installed")
+    lines = [delimiter.join(r) for r in rows]
+    if blank:
+        lines.insert(len(lines) // 2, "")
+    data = (ending.join(lines) + ending).encode()
+    width = len(rows[0])
+    got = csvblocks._by_arrow(data, delimiter, width)
+    if got is None:
+        return
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        want = np.loadtxt(io.StringIO(data.decode()), delimiter=delimiter, comments="#",
+                          ndmin=2, dtype=np.float64)
+    assert got.shape == want.shape and got.tobytes() == want.tobytes()
+
+
+def test_pyarrow_parses_the_blocks_of_a_capture_and_without_it_the_values_are_the_same(
+        tmp_path, monkeypatch, small_blocks):
+    """A simulated capture's CSV: its blocks go through pyarrow (counted), and with pyarrow
+    missing every block is loadtxt's, with the same values."""
+    from encspeed_cli import simulate as sim
+
+    if csvblocks._arrow() is None:
+        pytest.skip("pyarrow is not installed")
+    path = str(tmp_path / "c.csv")
+    sim.write(path, sim.Model(profile="constant:7", duration_s=0.5, seed=2))
+    taken = []
+    real = csvblocks._by_arrow
+
+    def counted(*args):
+        rows = real(*args)
+        taken.append(rows is not None)
+        return rows
+
+    monkeypatch.setattr(csvblocks, "_by_arrow", counted)
+    fast = columns(read_capture(path))
+    assert taken and all(taken)  # the blocks this process parsed (the child's are not seen)
+    monkeypatch.setattr(csvblocks, "_arrow", lambda: None)
+    slow = columns(read_capture(path))
+    assert fast.keys() == slow.keys()
+    for name in fast:
+        assert fast[name].tobytes() == slow[name].tobytes()
+
+
+def test_pyarrow_takes_plain_numbers_and_leaves_the_rest_without_importing_pandas():
+    """In a fresh process: a block of plain numbers is pyarrow's, one with a comment, a
+    nan, a quote or a leading space is left to loadtxt, and pandas (which pyarrow's
+    to_numpy imports, 0.25 s) stays out."""
+    import subprocess
+    import sys
+
+    code = """
+import sys
+from encspeed_cli.io import csvblocks as cb
+if cb._arrow() is None:
+    print("skip"); sys.exit()
+ok = cb._by_arrow(b"0.5,1\\n-0,2e-3\\r\\n+7,.25\\n", ",", 2)
+assert ok is not None and ok.tolist() == [[0.5, 1.0], [-0.0, 0.002], [7.0, 0.25]], ok
+assert str(ok[1, 0]) == "-0.0"
+for bad in (b"1,2\\n# c\\n", b"1,nan\\n", b'"1",2\\n', b" 1,2\\n", b"1,2\\n3\\n",
+            b"1,2\\r3,4\\n", b"1,,\\n"):
+    assert cb._by_arrow(bad, ",", 2) is None, bad
+print("pandas" in sys.modules)
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    if done.stdout.strip() == "skip":
+        pytest.skip("pyarrow is not installed")
+    assert done.stdout.strip() == "False"

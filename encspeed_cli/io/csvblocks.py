@@ -19,6 +19,7 @@ file the plain way, which words its error or warning as it always did.
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import warnings
@@ -65,6 +66,8 @@ def parse(path: str, delimiter, skip: int, width: int) -> list[JoinedColumn] | N
     if len(blocks) < 2 or not 1 <= width <= MAX_WIDTH:
         return None
     from encspeed_cli.forked import ChildFailed, Forked
+
+    _arrow()  # imported here, before the fork, so that the forked parser has it too
 
     ours, theirs = ([FileColumn.on_file() for _ in range(width)] for _ in range(2))
     fd, claims, joined = os.open(path, os.O_RDONLY), _claims(len(blocks)), None
@@ -130,7 +133,7 @@ def _parse_claimed(fd: int, blocks, claims: int, delimiter, columns) -> list | N
             if len(claim) < 4:
                 break
             i = int.from_bytes(claim, "little")
-            rows = _block(fd, *blocks[i], delimiter, scratch)
+            rows = _block(fd, *blocks[i], delimiter, scratch, len(columns))
             if rows is None or rows.shape[1] != len(columns):
                 return None
             _append(columns, rows)
@@ -158,12 +161,17 @@ def _append(columns, rows: np.ndarray) -> None:
         col.append(rows[:, j])
 
 
-def _block(fd: int, a: int, b: int, delimiter, scratch: int) -> np.ndarray | None:
+def _block(fd: int, a: int, b: int, delimiter, scratch: int,
+           width: int = 0) -> np.ndarray | None:
     """The rows of bytes ``a .. b`` of the open file ``fd``, or None if ``loadtxt`` refuses
-    them or finds no row. The bytes are copied into the in-memory file ``scratch`` first,
-    and ``loadtxt`` reads that as a path."""
+    them or finds no row: parsed by pyarrow where it takes them (:func:`_by_arrow`), else
+    by ``loadtxt``, the bytes copied into the in-memory file ``scratch`` first, which
+    ``loadtxt`` reads as a path."""
     if a and os.pread(fd, 3, a) == b"\xef\xbb\xbf":
         return None  # a BOM inside the file: utf-8-sig would drop it at a block's start
+    rows = _by_arrow(os.pread(fd, b - a, a), delimiter, width) if _arrow() else None
+    if rows is not None:
+        return rows
     os.ftruncate(scratch, 0)
     os.lseek(scratch, 0, os.SEEK_SET)
     while a < b:  # in the kernel, no copy through this process
@@ -179,3 +187,66 @@ def _block(fd: int, a: int, b: int, delimiter, scratch: int) -> np.ndarray | Non
     except (ValueError, UserWarning):
         return None
     return rows if rows.size else None
+
+
+@functools.cache
+def _arrow():
+    """pyarrow with its CSV reader, or None where pyarrow is not installed (every block then
+    goes to ``loadtxt``)."""
+    try:
+        import pyarrow
+        import pyarrow.csv
+    except ImportError:
+        return None
+    return pyarrow
+
+
+#: The bytes a block parsed by pyarrow may hold besides its delimiter: digits, signs,
+#: points, exponents, spaces, tabs and line ends. Anything else (a comment, ``nan``, ``inf``,
+#: a quote, a letter) goes to ``loadtxt``, whose reading is the reference.
+ARROW_BYTES = b"0123456789+-.eE \t\r\n"
+
+
+def _by_arrow(data: bytes, delimiter, width: int) -> np.ndarray | None:
+    """The rows of a block of CSV lines (``width`` numbers each) by pyarrow's C++ reader on
+    this thread (3-5 times as fast as ``loadtxt`` on this project's machine), or None where
+    ``loadtxt`` must decide: a whitespace-delimited file, a byte other than
+    :data:`ARROW_BYTES`, a lone carriage return, a line that starts with a space or a tab (a
+    line of them alone may not be skipped alike), or rows pyarrow
+    refuses (ragged, a field that is not a number). The values of a block it takes are
+    ``loadtxt``'s: both round each decimal number correctly to the nearest float64
+    (tests/test_csvblocks.py compares them)."""
+    pa = _arrow()
+    if delimiter is None or len(delimiter) != 1 or delimiter in "\r\n" or \
+            data.translate(None, ARROW_BYTES + delimiter.encode()):
+        return None
+    if b"\r" in data and b"\r" in data.replace(b"\r\n", b""):
+        return None
+    if data[:1] in (b" ", b"\t") or b"\n " in data or b"\n\t" in data:
+        return None  # a line that starts with a space (a line of spaces alone, maybe)
+    csv = pa.csv
+    try:
+        table = csv.read_csv(
+            pa.BufferReader(data),
+            read_options=csv.ReadOptions(autogenerate_column_names=True, use_threads=False,
+                                         block_size=len(data) + 1),
+            parse_options=csv.ParseOptions(delimiter=delimiter, quote_char=False,
+                                           double_quote=False, escape_char=False,
+                                           newlines_in_values=False, ignore_empty_lines=True),
+            convert_options=csv.ConvertOptions(
+                column_types={f"f{j}": pa.float64() for j in range(width)}, null_values=[],
+                strings_can_be_null=False, quoted_strings_can_be_null=False,
+                check_utf8=False))
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError, ValueError):
+        return None
+    if not table.num_rows or table.num_columns != width or \
+            any(c.type != pa.float64() or c.null_count for c in table.columns):
+        return None
+    rows = np.empty((table.num_rows, width))
+    for j, column in enumerate(table.columns):
+        at = 0
+        for chunk in column.chunks:  # from the buffer: to_numpy would import pandas (0.25 s)
+            values = np.frombuffer(chunk.buffers()[1], np.float64, len(chunk), chunk.offset * 8)
+            rows[at:at + len(chunk), j] = values
+            at += len(chunk)
+    return rows
