@@ -1,7 +1,8 @@
 """Output of results: every kind of output the tool writes, and the checks made before work.
 
+* :mod:`~encspeed_cli.report.plain`: what a table holds, drawn as rich draws it, without rich;
 * :mod:`~encspeed_cli.report.console`: rich rendering, plain text for pipes, progress bars;
-* :mod:`~encspeed_cli.report.tables`: the rich tables and one-line summaries;
+* :mod:`~encspeed_cli.report.tables`: each command's tables and one-line summaries;
 * :mod:`~encspeed_cli.report.documents`: each command's report as table, CSV or JSON text;
 * :mod:`~encspeed_cli.report.rows`: rows, series and tables written to and read back from
   CSV, JSON and HDF5 (the one HDF5 table writer);

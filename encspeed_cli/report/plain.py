@@ -85,6 +85,8 @@ def draw(item, width: int) -> str | None:
         return None if None in out else "".join(out)
     if isinstance(item, str):
         lines = item.split("\n")
+        if len(lines) > 1 and not all(lines):
+            return None  # empty lines among several: rich's to count
         return "\n".join(lines) + "\n" if all(_plain(line, width) for line in lines) else None
     if isinstance(item, Table):
         return _table(item, width)
@@ -99,10 +101,11 @@ def _plain(text: str, width: int) -> bool:
 
 def _literal(text: str) -> bool:
     """Whether rich's markup and emoji codes leave ``text`` alone (it has no "[" and no
-    two colons), and no line starts or ends with a space (which rich's justification
-    strips)."""
+    two colons), no line starts or ends with a space (which rich's justification strips),
+    and a text of several lines has no empty one (rich drops a last one, not a first)."""
+    lines = text.split("\n")
     return "[" not in text and text.count(":") < 2 and \
-        all(line == line.strip(" ") for line in text.split("\n"))
+        all(line == line.strip(" ") for line in lines) and (len(lines) == 1 or all(lines))
 
 
 def _table(table: Table, width: int) -> str | None:
