@@ -25,7 +25,7 @@ def run(todo: list, task, plan, jobs: int, scheduler, finish) -> None:
         _preload(todo)  # the workers fork with the readers and the work imported
         gc.freeze()  # and their collections leave what they inherit alone: no page copied
         try:
-            with ProcessPoolExecutor(max_workers=jobs, initializer=die_with_parent,
+            with ProcessPoolExecutor(max_workers=jobs, initializer=start_worker,
                                      initargs=(os.getpid(),)) as pool:  # the largest first
                 futures = {pool.submit(task, p, plan): p for p in _largest_first(todo)}
                 for future in as_completed(futures):
@@ -41,6 +41,30 @@ def _preload(todo: list) -> None:
     from encspeed_cli.io import preload
 
     preload(todo)
+
+
+def start_worker(parent: int) -> None:
+    """A pool worker's start: it ends with its parent, and keeps the memory a capture frees
+    for the next one."""
+    die_with_parent(parent)
+    keep_freed_memory()
+
+
+def keep_freed_memory() -> None:
+    """In a worker: ask glibc's malloc to keep what a capture frees for the next capture
+    (arrays up to 32 MiB, the most it allows, come from its heap rather than a mapping of
+    their own, and the heap is never trimmed), so that every capture after the first reuses
+    pages instead of faulting in fresh ones (about 6 µs each on this project's machine).
+    The worker's memory stays at its largest capture's peak. Not glibc: nothing."""
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return
+    trim_threshold, mmap_threshold = -1, -3  # M_TRIM_THRESHOLD, M_MMAP_THRESHOLD
+    mallopt(mmap_threshold, 32 << 20)
+    mallopt(trim_threshold, 1 << 30)
 
 
 def die_with_parent(parent: int) -> None:
@@ -129,6 +153,7 @@ def _on_dask(scheduler: str, todo: list, task, plan, finish) -> None:
                                        processes=True, dashboard_address=None,
                                        silence_logs=logging.ERROR)
             client = Client(cluster)
+            client.run(keep_freed_memory)  # its workers are this sweep's own, as a pool's
         else:
             client = Client(scheduler, timeout=30)
     except OSError as exc:

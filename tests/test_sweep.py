@@ -277,3 +277,36 @@ def test_a_scheduler_without_dask_says_how_to_install_it(folder, monkeypatch):
         pytest.importorskip("dask")
         monkeypatch.delitem(sys.modules, "distributed")
         sw.sweep(sw.collect([str(folder / "capture_4V.mat")]), plan, scheduler="local:x")
+
+
+def test_a_worker_keeps_the_memory_a_capture_frees():
+    """After keep_freed_memory (a pool worker's start), a freed 20 MB array stays in
+    malloc's heap for the next capture (glibc's mallinfo2 counts it free there); by
+    default glibc maps such an array apart and gives it back at once."""
+    import subprocess
+    import sys
+
+    code = """
+import ctypes, sys
+class Info(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_size_t) for n in ("arena", "ordblks", "smblks", "hblks",
+                "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]
+libc = ctypes.CDLL(None)
+if not hasattr(libc, "mallinfo2"):
+    print("skip"); sys.exit()
+libc.mallinfo2.restype = Info
+libc.malloc.restype, libc.free.argtypes = ctypes.c_void_p, [ctypes.c_void_p]
+if sys.argv[1] == "kept":
+    from encspeed_cli.workers import keep_freed_memory
+    keep_freed_memory()
+block = libc.malloc(20 << 20)
+ctypes.memset(block, 1, 20 << 20)
+libc.free(block)
+print(libc.mallinfo2().fordblks >= 20 << 20)
+"""
+    out = {how: subprocess.run([sys.executable, "-c", code, how], capture_output=True,
+                               text=True, check=True).stdout.strip()
+           for how in ("kept", "default")}
+    if "skip" in out.values():
+        pytest.skip("not glibc")
+    assert out == {"kept": "True", "default": "False"}
