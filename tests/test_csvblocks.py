@@ -211,25 +211,27 @@ def test_a_block_pyarrow_takes_has_loadtxt_s_values(rows, delimiter, ending, bla
 
 def test_pyarrow_parses_the_blocks_of_a_capture_and_without_it_the_values_are_the_same(
         tmp_path, monkeypatch, small_blocks):
-    """A simulated capture's CSV: its blocks go through pyarrow (counted), and with pyarrow
-    missing every block is loadtxt's, with the same values."""
+    """A simulated capture's CSV: its blocks go through pyarrow (counted) in the parser
+    processes, and with pyarrow missing every block is loadtxt's, with the same values."""
     from encspeed_cli import simulate as sim
 
     if csvblocks._arrow() is None:
         pytest.skip("pyarrow is not installed")
     path = str(tmp_path / "c.csv")
     sim.write(path, sim.Model(profile="constant:7", duration_s=0.5, seed=2))
-    taken = []
+    noted = tmp_path / "taken"
     real = csvblocks._by_arrow
 
-    def counted(*args):
+    def counted(*args):  # in the parser processes: noted in a file
         rows = real(*args)
-        taken.append(rows is not None)
+        with open(noted, "a") as f:
+            f.write("arrow\n" if rows is not None else "loadtxt\n")
         return rows
 
     monkeypatch.setattr(csvblocks, "_by_arrow", counted)
     fast = columns(read_capture(path))
-    assert taken and all(taken)  # the blocks this process parsed (the child's are not seen)
+    taken = noted.read_text().split()
+    assert len(taken) > 2 and set(taken) == {"arrow"}
     monkeypatch.setattr(csvblocks, "_arrow", lambda: None)
     slow = columns(read_capture(path))
     assert fast.keys() == slow.keys()
@@ -237,10 +239,11 @@ def test_pyarrow_parses_the_blocks_of_a_capture_and_without_it_the_values_are_th
         assert fast[name].tobytes() == slow[name].tobytes()
 
 
-def test_pyarrow_takes_plain_numbers_and_leaves_the_rest_without_importing_pandas():
+def test_pyarrow_takes_plain_numbers_and_leaves_the_rest_without_importing_pandas(tmp_path):
     """In a fresh process: a block of plain numbers is pyarrow's, one with a comment, a
     nan, a quote or a leading space is left to loadtxt, and pandas (which pyarrow's
-    to_numpy imports, 0.25 s) stays out."""
+    to_numpy imports, 0.25 s) stays out; a CSV read in blocks leaves pyarrow out of the
+    reading process (its parsers import it)."""
     import subprocess
     import sys
 
@@ -257,8 +260,21 @@ for bad in (b"1,2\\n# c\\n", b"1,nan\\n", b'"1",2\\n', b" 1,2\\n", b"1,2\\n3\\n"
     assert cb._by_arrow(bad, ",", 2) is None, bad
 print("pandas" in sys.modules)
 """
+    parent = """
+import sys
+from encspeed_cli.io import csvblocks, read_capture
+csvblocks.PARALLEL_BYTES, csvblocks.BLOCK_BYTES = 1000, 500
+with open(sys.argv[1], "w") as f:
+    f.write("".join(f"{i},{i % 7}.25\\n" for i in range(3000)))
+assert read_capture(sys.argv[1], fs=10.0).n == 3000
+print("pyarrow" in sys.modules)
+"""
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     if done.stdout.strip() == "skip":
         pytest.skip("pyarrow is not installed")
     assert done.stdout.strip() == "False"
+    here = subprocess.run([sys.executable, "-c", parent, str(tmp_path / "c.csv")],
+                          capture_output=True, text=True)
+    assert here.returncode == 0, here.stderr
+    assert here.stdout.strip() == "False"  # the parsers import pyarrow, never this process

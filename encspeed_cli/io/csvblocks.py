@@ -1,20 +1,21 @@
 """A large CSV parsed on two cores, a block of lines at a time, into spilled columns.
 
-numpy's ``loadtxt`` is a fast C parser when it reads a path (a file object it reads line
-by line, 1.4-2.3 times slower), but it holds the GIL and returns the whole array. So the
-rows after the header are cut at line ends into blocks of about :data:`BLOCK_BYTES`; each
-block's bytes are copied into an in-memory file (``memfd``) that ``loadtxt`` reads as a
-path, ``/proc/self/fd/N``. The first half of the blocks is parsed here and the second
-half in a forked child (:mod:`~encspeed_cli.forked`), each appending its rows to anonymous
-temporary files, one per column. Each column is then a :class:`JoinedColumn` of the blocks'
-pieces in file order, read on demand, so memory stays a few blocks whatever the file's
-size.
+The rows after the header are cut at line ends into blocks of about :data:`BLOCK_BYTES`.
+Two forked processes (:mod:`~encspeed_cli.forked`) each take the next block from a pipe
+of block numbers until none is left, parse it and append its rows to anonymous temporary
+files, one per column; this process waits. A block of plain numbers is parsed by pyarrow's
+reader (:func:`_by_arrow`); any other is copied into an in-memory file (``memfd``) that
+numpy's ``loadtxt`` reads as a path, ``/proc/self/fd/N`` (its fast way: a file object it
+reads line by line, 1.4-2.3 times slower). Each column is then a :class:`JoinedColumn` of
+the blocks' pieces in file order, read on demand, so memory stays a few blocks whatever the
+file's size, and pyarrow is never imported here.
 
-A block is parsed exactly as the same lines in the whole file (cuts fall after a ``\\n``,
+A block is parsed exactly as the same lines in the whole file (cuts fall after a ``\n``,
 never inside a line or a character), so the values are those of one ``loadtxt`` over the
 file. Anything the blocks cannot take as the whole file would (a row that is not numeric,
-rows of different widths, a block of only comments) gives None, and the caller parses the
-file the plain way, which words its error or warning as it always did.
+rows of different widths, a block of only comments, a parser that dies) gives None, and
+the caller parses the file the plain way, which words its error or warning as it always
+did.
 """
 
 from __future__ import annotations
@@ -35,6 +36,9 @@ BLOCK_BYTES = 4 << 20
 MAX_BLOCKS = 1 << 14
 #: Most columns parsed this way (each process keeps a temporary file open per column).
 MAX_WIDTH = 64
+#: Forked processes parsing the blocks. This one only waits: pyarrow (28 MB of library
+#: once imported) and the parse's memory end with them, before the estimate's peak.
+PARSERS = 2
 
 
 def usable() -> bool:
@@ -67,32 +71,30 @@ def parse(path: str, delimiter, skip: int, width: int) -> list[JoinedColumn] | N
         return None
     from encspeed_cli.forked import ChildFailed, Forked
 
-    _arrow()  # imported here, before the fork, so that the forked parser has it too
-
-    ours, theirs = ([FileColumn.on_file() for _ in range(width)] for _ in range(2))
+    sets = [[FileColumn.on_file() for _ in range(width)] for _ in range(PARSERS)]
     fd, claims, joined = os.open(path, os.O_RDONLY), _claims(len(blocks)), None
     try:
-        child = Forked(_parse_claimed, fd, blocks, claims, delimiter, theirs)
+        children = [Forked(_parse_claimed, fd, blocks, claims, delimiter, columns)
+                    for columns in sets]
+        done = []
         try:
-            try:
-                mine = _parse_claimed(fd, blocks, claims, delimiter, ours)
-            except OSError:  # no room for the spilled columns: the plain parse needs none
-                mine = None
-            try:
-                done = child.wait()
-            except ChildFailed:
-                done = None
+            for child in children:
+                try:
+                    done.append(child.wait())
+                except ChildFailed:  # it died, or found no room for its spilled columns
+                    done.append(None)
         finally:
-            child.cancel()
-        if mine is not None and done is not None:
-            joined = _in_order(blocks, [(i, at, n, ours) for i, at, n in mine] +
-                               [(i, at, n, theirs) for i, at, n in done])
+            for child in children:
+                child.cancel()
+        if all(d is not None for d in done):
+            joined = _in_order(blocks, [(i, at, n, columns) for d, columns in zip(done, sets)
+                                        for i, at, n in d])
         return joined
     finally:
         os.close(fd)
         os.close(claims)
         if joined is None:
-            for col in ours + theirs:
+            for col in (c for columns in sets for c in columns):
                 col.close()
 
 
@@ -191,8 +193,8 @@ def _block(fd: int, a: int, b: int, delimiter, scratch: int,
 
 @functools.cache
 def _arrow():
-    """pyarrow with its CSV reader, or None where pyarrow is not installed (every block then
-    goes to ``loadtxt``)."""
+    """pyarrow with its CSV reader (imported by each parser process), or None where pyarrow
+    is not installed (every block then goes to ``loadtxt``)."""
     try:
         import pyarrow
         import pyarrow.csv
