@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 
 from encspeed_cli.errors import InputError
 
@@ -20,27 +21,31 @@ def run(todo: list, task, plan, jobs: int, scheduler, finish) -> None:
         for path in todo:
             finish(*task(path, plan))
     else:
-        import gc
-
-        _preload(todo)  # the workers fork with the readers and the work imported
-        gc.freeze()  # and their collections leave what they inherit alone: no page copied
-        try:
-            with ProcessPoolExecutor(max_workers=jobs, initializer=start_worker,
-                                     initargs=(os.getpid(),)) as pool:  # the largest first
-                futures = {pool.submit(task, p, plan): p for p in _largest_first(todo)}
-                for future in as_completed(futures):
-                    finish(*_outcome(future, futures[future]))
-        finally:
-            gc.unfreeze()
+        with _forking(todo), ProcessPoolExecutor(
+                max_workers=jobs, initializer=start_worker,
+                initargs=(os.getpid(),)) as pool:  # the largest first
+            futures = {pool.submit(task, p, plan): p for p in _largest_first(todo)}
+            for future in as_completed(futures):
+                finish(*_outcome(future, futures[future]))
 
 
-def _preload(todo: list) -> None:
-    """Import here what every capture's work needs (the readers of ``todo``'s formats and
-    the analysis), so that workers forked from this process start with it imported."""
+@contextmanager
+def _forking(todo: list):
+    """While workers are forked from this process: what every capture's work needs is
+    imported here first (the readers of ``todo``'s formats and the analysis), so they start
+    with it, and the heap is frozen (``gc.freeze``), so that their collections leave what
+    they inherit alone and copy no page of it; unfrozen after."""
+    import gc
+
     from encspeed_cli import analysis  # noqa: F401 - the per-capture work (40 ms)
     from encspeed_cli.io import preload
 
     preload(todo)
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 def start_worker(parent: int) -> None:
@@ -119,16 +124,6 @@ def run_on_dask(scheduler: str, todo: list, task, plan, finish) -> None:
         dask.distributed is not installed, ``local:N`` is malformed, or the scheduler cannot
         be reached.
     """
-    import gc
-
-    try:
-        _on_dask(scheduler, todo, task, plan, finish)
-    finally:
-        gc.unfreeze()  # a local cluster's workers were forked from a frozen heap
-
-
-def _on_dask(scheduler: str, todo: list, task, plan, finish) -> None:
-    import gc
     import logging
 
     try:
@@ -145,10 +140,9 @@ def _on_dask(scheduler: str, todo: list, task, plan, finish) -> None:
             if not workers.isdigit() or int(workers) < 1:
                 raise InputError(f"scheduler={scheduler!r}: give local:N with N workers")
             import dask
-            _preload(todo)
-            gc.freeze()  # as for the pool's workers
-            with dask.config.set({"distributed.worker.multiprocessing-method": "fork",
-                                  "distributed.worker.profile.enabled": False}):
+            with _forking(todo), dask.config.set(
+                    {"distributed.worker.multiprocessing-method": "fork",
+                     "distributed.worker.profile.enabled": False}):
                 cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1,
                                        processes=True, dashboard_address=None,
                                        silence_logs=logging.ERROR)

@@ -46,8 +46,7 @@ def test_a_table_drawn_plain_is_what_rich_prints(table, width):
     drawn = plain.draw(table, width)
     if drawn is not None:
         assert drawn == by_rich(table, width)
-    assert console.render_text(table, width) == by_rich(
-        table, width) if drawn is not None else True
+        assert console.render_text(table, width) == drawn
 
 
 @settings(max_examples=200, deadline=None)

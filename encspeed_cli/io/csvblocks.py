@@ -163,17 +163,20 @@ def _append(columns, rows: np.ndarray) -> None:
         col.append(rows[:, j])
 
 
-def _block(fd: int, a: int, b: int, delimiter, scratch: int,
-           width: int = 0) -> np.ndarray | None:
+def _block(fd: int, a: int, b: int, delimiter, scratch: int, width: int) -> np.ndarray | None:
     """The rows of bytes ``a .. b`` of the open file ``fd``, or None if ``loadtxt`` refuses
     them or finds no row: parsed by pyarrow where it takes them (:func:`_by_arrow`), else
     by ``loadtxt``, the bytes copied into the in-memory file ``scratch`` first, which
     ``loadtxt`` reads as a path."""
     if a and os.pread(fd, 3, a) == b"\xef\xbb\xbf":
         return None  # a BOM inside the file: utf-8-sig would drop it at a block's start
-    rows = _by_arrow(os.pread(fd, b - a, a), delimiter, width) if _arrow() else None
-    if rows is not None:
-        return rows
+    if _arrow():
+        data = os.pread(fd, b - a, a)
+        if len(data) != b - a:
+            return None  # the file shrank under us: the plain way says how
+        rows = _by_arrow(data, delimiter, width)
+        if rows is not None:
+            return rows
     os.ftruncate(scratch, 0)
     os.lseek(scratch, 0, os.SEEK_SET)
     while a < b:  # in the kernel, no copy through this process
@@ -211,11 +214,11 @@ ARROW_BYTES = b"0123456789+-.eE \t\r\n"
 
 def _by_arrow(data: bytes, delimiter, width: int) -> np.ndarray | None:
     """The rows of a block of CSV lines (``width`` numbers each) by pyarrow's C++ reader on
-    this thread (3-5 times as fast as ``loadtxt`` on this project's machine), or None where
+    this thread (2-3 times as fast as ``loadtxt`` on this project's machine), or None where
     ``loadtxt`` must decide: a whitespace-delimited file, a byte other than
     :data:`ARROW_BYTES`, a lone carriage return, a line that starts with a space or a tab (a
-    line of them alone may not be skipped alike), or rows pyarrow
-    refuses (ragged, a field that is not a number). The values of a block it takes are
+    line of them alone may not be skipped alike), or rows pyarrow refuses (ragged, a field
+    that is not a number). The values of a block it takes are
     ``loadtxt``'s: both round each decimal number correctly to the nearest float64
     (tests/test_csvblocks.py compares them)."""
     pa = _arrow()

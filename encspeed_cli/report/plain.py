@@ -8,7 +8,7 @@ more than measuring and padding: every cell fits its column unwrapped, the table
 width, and no text holds what rich would interpret (markup, emoji codes, tabs, characters
 wider than one column). Anything else it leaves to rich (:func:`to_rich`), which wraps,
 splits and styles. Drawing a sweep's summary of 200 rows this way takes milliseconds; rich
-took 0.15-0.2 s, and its import 0.05 s more, in the sweep's parent, where nothing else runs.
+took 0.14-0.22 s, and its import 0.05 s more, in the sweep's parent, where nothing else runs.
 """
 
 from __future__ import annotations
@@ -123,9 +123,8 @@ def _table(table: Table, width: int) -> str | None:
             return None
         left = 0 if i == 0 and not table.pad_edge else 1
         right = 0 if i == len(columns) - 1 and not table.pad_edge else 1
-        w = max(max(len(line) for line in lines) + left + right,
-                (column.min_width or 0) + left + right if column.min_width else 0)
-        widths.append(w or 1)
+        widths.append(max(max(len(line) for line in lines), column.min_width or 0) + left +
+                      right or 1)
         pads.append((left, right))
     total = sum(widths) + len(columns) - 1
     title = table.title
@@ -137,11 +136,11 @@ def _table(table: Table, width: int) -> str | None:
     if title:
         left = (total - len(title)) // 2
         out.append(" " * left + title + " " * (total - len(title) - left))
+    blank = [" " * w for w in widths]
     for r in range(n + 1):
         cells = [_cell(grid[i][r], columns[i].justify, widths[i], pads[i]) for i in
                  range(len(columns))]
         height = max(len(c) for c in cells)
-        blank = [" " * w for w in widths]
         cells = [([blank[i]] * (height - len(c)) + c) if r == 0 else  # headers: bottom
                  (c + [blank[i]] * (height - len(c))) for i, c in enumerate(cells)]
         divider = "┃" if r == 0 else "│"
