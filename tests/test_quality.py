@@ -222,7 +222,8 @@ def test_the_median_is_numpy_s(x):
     from encspeed_cli.quality import median
 
     x = np.array(x, dtype=np.float64)
-    want = float(np.median(x))
-    got = median(x)
+    with np.errstate(over="ignore"):  # two huge middle values overflow in both, alike
+        want = float(np.median(x))
+        got = median(x)
     assert (np.isnan(want) and np.isnan(got)) or np.float64(got).tobytes() == \
         np.float64(want).tobytes()
