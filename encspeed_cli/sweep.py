@@ -237,12 +237,13 @@ class SweepResult:
         return summary(self.rows)
 
 
-def _ordered(rows: list, order, methods) -> list:
+def _row_order(order, methods):
+    """The key that puts rows in the order of a rows file: by capture (in ``order``, the
+    collection's), plateau, dt, k and method (in ``methods``, the plan's)."""
     rank = {p: i for i, p in enumerate(order)}
     mrank = {m: i for i, m in enumerate(methods)}
-    return sorted(rows, key=lambda r: (rank.get(r["capture"], len(rank)), r["capture"],
-                                       r.get("segment") or 0, r["dt_s"], r["k"],
-                                       mrank.get(r["method"], 99)))
+    return lambda r: (rank.get(r["capture"], len(rank)), r["capture"], r.get("segment") or 0,
+                      r["dt_s"], r["k"], mrank.get(r["method"], 99))
 
 
 def _resumed(output: str, captures, plan: Plan) -> dict:
@@ -300,23 +301,25 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
     result.resumed = len(complete)
     todo = [c for c in captures if c not in complete]
     jobs = jobs or os.cpu_count() or 1
-    log = RowsLog(output, _ordered(result.rows, captures, plan.methods)) if output else None
+    order = _row_order(captures, plan.methods)
+    log = RowsLog(output, sorted(result.rows, key=order)) if output else None
 
     def finish(path, rows, error, notes=()):
         result.warnings.extend((path, note) for note in notes)
+        rows = sorted(rows or [], key=order)  # as in the output: its text is made once
         if error is None:
             result.rows.extend(rows)
         else:
             result.failed.append((path, error))
         if log is not None:  # a constant cost per capture, whatever the rows so far
-            log.add(rows or [], None if error is None else (path, error))
+            log.add(rows, None if error is None else (path, error))
         if progress:
             progress(path, error is None)
 
     from encspeed_cli.workers import run
 
     run(todo, _sweep_one, plan, jobs, scheduler, finish)
-    result.rows = _ordered(result.rows, captures, plan.methods)
+    result.rows = sorted(result.rows, key=order)
     if log is not None:
         log.close(result.rows, result.failed, result.skipped)
     return result

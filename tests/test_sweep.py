@@ -310,3 +310,47 @@ print(libc.mallinfo2().fordblks >= 20 << 20)
     if "skip" in out.values():
         pytest.skip("not glibc")
     assert out == {"kept": "True", "default": "False"}
+
+
+@pytest.mark.parametrize("ext", ["csv", "json"])
+def test_rows_log_encodes_each_capture_once_to_the_text_of_the_stdlib(tmp_path, ext):
+    """The rows file put together from the text of each capture's rows, encoded as they
+    finished (out of order, after resumed rows, beside a failure), is the file csv.DictWriter
+    or json.dumps(indent=1) writes of the ordered rows; the JSON journal's lines read back as
+    the rows; a capture given other rows than it recorded is encoded again."""
+    from encspeed_cli.report.rows import RowsLog, journal_path, read_journal
+
+    def rows_of(capture, n):
+        return [{**{f: None for f in SWEEP_FIELDS}, "capture": capture, "dt_s": 1e-3 * (i + 1),
+                 "k": 1, "method": "mt", "mean_rev_s": 0.1 * i + 1 / 3, "count": i,
+                 "max_abs_rel_error": float("nan") if i == 1 else float("inf"),
+                 "channel": 'a "b", c}\n{'} for i in range(n)]
+
+    names = ["c/0.mat", 'c/1 "x",y.mat', "c/2}.mat", "c/3\u00e9.mat"]
+    kept = rows_of(names[2], 2)
+    path = str(tmp_path / f"rows.{ext}")
+    log = RowsLog(path, kept)
+    done = {names[3]: rows_of(names[3], 3), names[0]: rows_of(names[0], 4)}
+    for name, rows in done.items():
+        log.add(rows)
+    log.add([], failed=(names[1], "broken"))
+    if ext == "json":
+        assert json.dumps(read_journal(path)) == json.dumps(
+            [*kept, *done[names[3]], *done[names[0]]])  # NaN != NaN: compared as text
+    done[names[0]][1] = {**done[names[0]][1], "count": 99}  # other rows: encoded again
+    ordered = [*done[names[0]], *kept, *done[names[3]]]
+    log.close(ordered, failed=[(names[1], "broken")], skipped=["notes.txt"])
+    text = open(path, encoding="utf-8").read()
+    if ext == "csv":
+        import io
+
+        want = io.StringIO()
+        w = csv.DictWriter(want, SWEEP_FIELDS, lineterminator="\n")
+        w.writeheader()
+        w.writerows({k: "" if v is None else v for k, v in r.items()} for r in ordered)
+        assert text == want.getvalue()
+    else:
+        assert text == json.dumps({"schema": "encspeed.sweep/1", "rows": ordered,
+                                   "failed": [{"capture": names[1], "error": "broken"}],
+                                   "skipped": ["notes.txt"]}, indent=1) + "\n"
+        assert not os.path.exists(journal_path(path))

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import json
-
+from encspeed_cli.report import jsontext
 from encspeed_cli.report.console import fmt_value as _fmt
 from encspeed_cli.report.console import render_text
 from encspeed_cli.report.rows import rows_csv
@@ -11,8 +10,8 @@ from encspeed_cli.report.tables import estimate_table, new_table, stack
 
 
 def json_text(doc: dict, indent: int = 1) -> str:
-    """A JSON document as text with a final newline."""
-    return json.dumps(doc, indent=indent) + "\n"
+    """A JSON document as text with a final newline (``json.dumps``'s text)."""
+    return jsontext.dumps(doc, indent) + "\n"
 
 
 def estimate_csv(result) -> str:

@@ -16,7 +16,7 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.files import atomic_output, kind_for, write_hdf5
-from encspeed_cli.report import ROWS_FORMATS, SERIES_FORMATS
+from encspeed_cli.report import ROWS_FORMATS, SERIES_FORMATS, jsontext
 
 SWEEP_SCHEMA = "encspeed.sweep/1"
 SERIES_SCHEMA = "encspeed.series/1"
@@ -31,15 +31,14 @@ _INTS = ("k", "count", "edges", "edges_used", "segment")
 _STRS = ("capture", "method", "reference_method", "channel")
 
 
-def rows_csv(rows: list[dict], fields=None) -> str:
-    """Rows of dicts as CSV text; None becomes an empty cell."""
+def rows_csv(rows: list[dict], fields=None, header: bool = True) -> str:
+    """Rows of dicts as CSV text (with its ``header`` line); None becomes an empty cell."""
     fields = list(fields or (rows[0].keys() if rows else []))
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=fields, lineterminator="\n",
-                            extrasaction="ignore")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in fields})
+    writer = csv.writer(buffer, lineterminator="\n")
+    if header:
+        writer.writerow(fields)
+    writer.writerows([["" if (v := row.get(k)) is None else v for k in fields] for row in rows])
     return buffer.getvalue()
 
 
@@ -63,14 +62,62 @@ def _write_h5_groups(path: str, schema: str, groups: dict) -> None:
 def rows_text(rows: list, fmt: str, failed=(), skipped=()) -> str:
     """A sweep's rows as the text of a ``.csv`` or ``.json`` rows file (the JSON with its
     failures and skipped files), for a file or standard output."""
+    return "".join(_pieces(rows, fmt, failed, skipped, {}))
+
+
+def _pieces(rows: list, fmt: str, failed, skipped, blocks: dict):
+    """The text of a ``.csv`` or ``.json`` rows file in pieces, each capture's rows taken
+    from ``blocks`` (capture -> (its rows, their text), :func:`_block_text`) when they are the
+    very rows given, in the same order, else encoded here."""
     if fmt == "csv":
-        return rows_csv(rows, SWEEP_FIELDS)
-    return json.dumps({"schema": SWEEP_SCHEMA, "rows": rows,
-                       "failed": [{"capture": c, "error": e} for c, e in failed],
-                       "skipped": list(skipped)}, indent=1) + "\n"
+        yield rows_csv([], SWEEP_FIELDS)
+        for _, _, text in _capture_texts(rows, fmt, blocks):
+            yield text
+        return
+    doc = jsontext.dumps({"schema": SWEEP_SCHEMA, "rows": jsontext.Raw("\0"),
+                          "failed": [{"capture": c, "error": e} for c, e in failed],
+                          "skipped": list(skipped)})
+    head, tail = doc.split("\0")  # a string's NUL is written \u0000: only the mark is raw
+    yield head
+    if not rows:
+        yield "[]"
+    else:
+        yield "[\n  "  # the rows list is one level deep, its items two (indent 1)
+        between = jsontext.joiner(1)
+        for i, (_, _, text) in enumerate(_capture_texts(rows, fmt, blocks)):
+            yield between + text if i else text
+        yield "\n ]"
+    yield tail + "\n"
 
 
-def write_rows(path: str, rows: list, failed=(), skipped=()) -> None:
+def _capture_texts(rows: list, fmt: str, blocks: dict):
+    """``(capture, its rows, their text)`` for each run of consecutive rows of one capture:
+    the text from ``blocks`` when it holds those very rows (the same objects, in the same
+    order), else encoded here."""
+    i, n = 0, len(rows)
+    while i < n:
+        capture, j = rows[i]["capture"], i + 1
+        while j < n and rows[j]["capture"] == capture:
+            j += 1
+        group = rows[i:j]
+        kept = blocks.get(capture)
+        if kept is not None and len(kept[0]) == len(group) and all(
+                a is b for a, b in zip(kept[0], group)):
+            yield capture, group, kept[1]
+        else:
+            yield capture, group, _block_text(group, fmt)
+        i = j
+
+
+def _block_text(rows: list, fmt: str) -> str:
+    """The rows of one capture as they stand in a rows file: CSV lines, or the JSON texts
+    of the rows list's items, joined as in the list."""
+    if fmt == "csv":
+        return rows_csv(rows, SWEEP_FIELDS, header=False)
+    return jsontext.items_text(rows, 1)
+
+
+def write_rows(path: str, rows: list, failed=(), skipped=(), blocks=None) -> None:
     """A sweep's rows (and, in JSON, its failures and skipped files) in the format of the
     extension, atomically.
 
@@ -82,17 +129,21 @@ def write_rows(path: str, rows: list, failed=(), skipped=()) -> None:
         Rows with :data:`SWEEP_FIELDS`.
     failed : iterable of (capture, message)
     skipped : iterable of str
+    blocks : dict, optional
+        Text already encoded for some captures' rows (:class:`RowsLog`).
     """
     fmt = kind_for(path, ROWS_FORMATS)
     if fmt in ("csv", "json"):
         with atomic_output(path, mode="w") as f:
-            f.write(rows_text(rows, fmt, failed, skipped))
+            for piece in _pieces(rows, fmt, failed, skipped, blocks or {}):
+                f.write(piece)
     else:
+        table = zip(*[list(map(r.get, SWEEP_FIELDS)) for r in rows]) if rows else \
+            [()] * len(SWEEP_FIELDS)
         columns = {}
-        for name in SWEEP_FIELDS:
-            values = [r.get(name) for r in rows]
+        for name, values in zip(SWEEP_FIELDS, table):  # None is NaN in a float array
             columns[name] = [str(v) for v in values] if name in _STRS else np.array(
-                [np.nan if v is None else v for v in values], dtype=np.float64)
+                values, dtype=np.float64)
         _write_h5_groups(path, SWEEP_SCHEMA, {"rows": columns})
 
 
@@ -105,6 +156,11 @@ class RowsLog:
     beside the output (``FILE.journal``, a JSON object per line), which a killed sweep leaves
     behind. :meth:`close` writes the output once, rows in order, and removes the journal;
     ``--resume`` reads the journal when there is one, else the output.
+
+    Each capture's rows are encoded once, when they are added (CSV and JSON): :meth:`close`
+    puts the texts together (0.25 s of each format's 19 200 rows of 600 captures, encoded
+    again at the end before). Rows added are final: the same row objects, unchanged, or
+    other ones, which :meth:`close` encodes again.
 
     Parameters
     ----------
@@ -119,25 +175,44 @@ class RowsLog:
 
         self.path, self.kind = path, kind_for(path, ROWS_FORMATS)
         self.journal = journal_path(path)
+        #: capture -> (its rows, their text in the output's format): encoded once, here
+        #: while the sweep runs, and put together by :meth:`close` (CSV and JSON).
+        self.blocks: dict = {}
         if self.kind == "csv":
-            write_text(path, rows_csv(rows, SWEEP_FIELDS))
+            write_text(path, rows_csv([], SWEEP_FIELDS) + self._keep(rows))
         else:
             write_text(self.journal, json.dumps({"rows": rows}) + "\n" if rows else "")
+            if self.kind == "json":
+                self._keep(rows)
 
     def add(self, rows: list, failed=None) -> None:
-        """One finished capture: its ``rows``, or its failure ``(capture, message)``."""
+        """One finished capture: its ``rows`` (in their order in the output), or its failure
+        ``(capture, message)``."""
         from encspeed_cli.files import append_record
 
         if self.kind == "csv":
             if rows:
-                append_record(self.path, rows_csv(rows, SWEEP_FIELDS).split("\n", 1)[1])
+                append_record(self.path, self._keep(rows))
             return
-        record = {"rows": rows} if failed is None else {"failed": list(failed)}
-        append_record(self.journal, json.dumps(record) + "\n")
+        if failed is not None:
+            record = json.dumps({"failed": list(failed)})
+        elif self.kind == "json":  # the rows' text in the output, on one line
+            record = '{"rows": [' + self._keep(rows, jsontext.joiner(1)).replace("\n", "") + "]}"
+        else:
+            record = json.dumps({"rows": rows})
+        append_record(self.journal, record + "\n")
+
+    def _keep(self, rows: list, between: str = "") -> str:
+        """The text of ``rows``, encoded capture by capture and kept in :attr:`blocks`."""
+        texts = []
+        for capture, group, text in _capture_texts(rows, self.kind, {}):
+            self.blocks[capture] = (group, text)
+            texts.append(text)
+        return between.join(texts)
 
     def close(self, rows: list, failed=(), skipped=()) -> None:
         """The finished output, rows in order, written once; the journal removed."""
-        write_rows(self.path, rows, failed, skipped)
+        write_rows(self.path, rows, failed, skipped, self.blocks)
         if os.path.exists(self.journal):
             os.remove(self.journal)
 

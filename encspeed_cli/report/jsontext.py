@@ -1,0 +1,153 @@
+"""Indented JSON text, character for character ``json.dumps(obj, indent=N)``, faster.
+
+Python's ``json`` module encodes in C only without an indent; with one (every document
+encspeed writes is indented, one space per level), it walks the whole object in Python:
+0.75 s for the 19 200 rows of a sweep of 600 small captures. Here every dict or list of
+plain scalars (``str``, ``int``, ``float``, ``bool``, None, exactly those types) is encoded by
+the C encoder in one call: its items separated by the comma, the newline and the indent
+they would have, which the C encoder writes as given. That is the same text, because a
+string's escapes never hold a raw newline (``ensure_ascii``), and a scalar is written by the
+same functions (``float.__repr__``, ``NaN``, ``Infinity``) either way. Anything else is walked
+here as ``json`` walks it; an object ``json`` cannot encode is handed to ``json.dumps``, which
+raises its own error.
+
+:class:`Raw` puts text already encoded (by :func:`dumps_at`) in its place, so that a sweep's
+rows, encoded capture by capture while it runs, are not encoded again at the end.
+"""
+
+from __future__ import annotations
+
+import json
+from itertools import chain
+
+#: The types a flat container may hold to go to the C encoder in one call.
+_PLAIN = frozenset((str, int, float, bool, type(None)))
+_encode_str = json.encoder.encode_basestring_ascii
+_INF = float("inf")
+
+
+class Raw:
+    """Text already encoded at its place in the document (see :func:`dumps_at`)."""
+
+    __slots__ = ("text",)
+
+    def __init__(self, text: str):
+        self.text = text
+
+
+class _Unsupported(Exception):
+    """An object this module leaves to ``json.dumps``."""
+
+
+def dumps(obj, indent: int = 1) -> str:
+    """``json.dumps(obj, indent=indent)``, the same text (:class:`Raw` aside)."""
+    return dumps_at(obj, 0, indent)
+
+
+def dumps_at(obj, level: int, indent: int = 1) -> str:
+    """The text of ``obj`` as ``json.dumps(..., indent=indent)`` writes it ``level`` levels
+    deep (the level of the container holding it, plus one; 0 for the document itself)."""
+    try:
+        return _text(obj, level, " " * indent)
+    except (_Unsupported, RecursionError):
+        return json.dumps(obj, indent=indent)  # raises what json raises
+
+
+def list_of(texts: list, level: int, indent: int = 1) -> str:
+    """A list ``level`` deep from its items' texts (each from :func:`dumps_at` at
+    ``level + 1``), as ``json`` writes it."""
+    if not texts:
+        return "[]"
+    inner = "\n" + " " * (indent * (level + 1))
+    return "[" + inner + ("," + inner).join(texts) + "\n" + " " * (indent * level) + "]"
+
+
+def joiner(level: int, indent: int = 1) -> str:
+    """What separates the items of a list ``level`` deep (:func:`list_of`)."""
+    return ",\n" + " " * (indent * (level + 1))
+
+
+def items_text(items: list, level: int, indent: int = 1) -> str:
+    """``joiner(level).join(dumps_at(item, level + 1) for item in items)``: the items of a
+    list ``level`` deep as they stand between its brackets, in one call to the C encoder
+    when they are dicts of plain scalars (a sweep's rows).
+
+    Their C text, every separator a comma, newline and the items' indent, is cut at
+    ``},<newline>`` between them: in a dict of scalars only the end of the dict is written
+    ``}`` and then a separator (a string ends at its quote, and holds no raw newline).
+    """
+    items = list(items)
+    if not (items and set(map(type, items)) == {dict} and all(items)
+            and set(map(type, chain.from_iterable(items))) == {str}
+            and set(map(type, chain.from_iterable(map(dict.values, items)))) <= _PLAIN):
+        return joiner(level, indent).join([dumps_at(v, level + 1, indent) for v in items])
+    outer, inner = " " * (indent * (level + 1)), " " * (indent * (level + 2))
+    text = json.dumps(items, separators=(",\n" + inner, ": "))[2:-2]
+    return "{\n" + inner + text.replace("},\n" + inner + "{",
+                                          "\n" + outer + "},\n" + outer + "{\n" + inner) + \
+        "\n" + outer + "}"
+
+
+def _text(obj, level: int, ind: str) -> str:
+    t = type(obj)
+    if t is Raw:
+        return obj.text
+    if isinstance(obj, str):
+        return _encode_str(obj)
+    if obj is None:
+        return "null"
+    if obj is True:
+        return "true"
+    if obj is False:
+        return "false"
+    if isinstance(obj, int):
+        return int.__repr__(obj)
+    if isinstance(obj, float):
+        return _float(obj)
+    if isinstance(obj, (list, tuple)):
+        if not obj:
+            return "[]"
+        inner = "\n" + ind * (level + 1)
+        if t is list and set(map(type, obj)) <= _PLAIN:
+            return "[" + inner + json.dumps(obj, separators=("," + inner, ": "))[1:-1] + \
+                "\n" + ind * level + "]"
+        return "[" + inner + ("," + inner).join([_text(v, level + 1, ind) for v in obj]) + \
+            "\n" + ind * level + "]"
+    if isinstance(obj, dict):
+        if not obj:
+            return "{}"
+        inner = "\n" + ind * (level + 1)
+        if t is dict and set(map(type, obj)) == {str} and \
+                set(map(type, obj.values())) <= _PLAIN:
+            return "{" + inner + json.dumps(obj, separators=("," + inner, ": "))[1:-1] + \
+                "\n" + ind * level + "}"
+        items = [_key(k) + ": " + _text(v, level + 1, ind) for k, v in obj.items()]
+        return "{" + inner + ("," + inner).join(items) + "\n" + ind * level + "}"
+    raise _Unsupported
+
+
+def _key(key) -> str:
+    """A dict key as ``json`` writes it (a string; numbers, booleans and None converted)."""
+    if isinstance(key, str):
+        return _encode_str(key)
+    if isinstance(key, float):
+        return _encode_str(_float(key))
+    if key is True:
+        return '"true"'
+    if key is False:
+        return '"false"'
+    if key is None:
+        return '"null"'
+    if isinstance(key, int):
+        return _encode_str(int.__repr__(key))
+    raise _Unsupported
+
+
+def _float(value: float) -> str:
+    if value != value:
+        return "NaN"
+    if value == _INF:
+        return "Infinity"
+    if value == -_INF:
+        return "-Infinity"
+    return float.__repr__(value)
