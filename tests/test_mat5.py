@@ -248,3 +248,54 @@ def test_a_scalar_after_the_eager_budget_is_still_read(tmp_path, monkeypatch):
     capture = read_mat(str(path))
     assert capture.fs == 1e5 and len(capture.channels) == 2
     assert not isinstance(capture.channels[1].raw, np.ndarray)  # "b" went lazy
+
+
+def _flip_that_still_inflates(data: bytes, stream_at: int, stream_len: int) -> int:
+    """A bit (as ``byte * 8 + bit``) of the zlib stream ``data[stream_at:][:stream_len]``
+    whose flip still inflates to as many bytes, other ones: only its checksum tells."""
+    stream = data[stream_at:stream_at + stream_len]
+    want = zlib.decompress(stream)
+    for byte in range(len(stream) // 2, len(stream) - 4):
+        for bit in range(8):
+            bad = bytearray(stream)
+            bad[byte] ^= 1 << bit
+            try:
+                got = zlib.decompressobj(-15).decompress(bytes(bad[2:]))
+            except zlib.error:
+                continue
+            if len(got) >= len(want) and got[:len(want)] != want:
+                return (stream_at + byte) * 8 + bit
+    raise AssertionError("no flip inflates to as many bytes")
+
+
+@pytest.mark.parametrize("engine", ["isal", "zlib"])
+@pytest.mark.parametrize("lazy", [False, True])
+def test_a_flip_that_still_inflates_is_damage_not_other_samples(small_files, monkeypatch,
+                                                                  engine, lazy):
+    """zlib's checksum of a compressed variable is checked once its samples are read (at
+    once, or by the pass reaching a lazy column's end): a flipped bit that inflates to other
+    samples is one error line, never a capture with those samples."""
+    from encspeed_cli.io import inflate
+
+    if engine == "zlib":
+        monkeypatch.setattr(inflate, "ENGINE", zlib)
+    monkeypatch.setattr(mat5, "EAGER_LIMIT", 100 if lazy else 1 << 24)
+    d, files = small_files
+    whole = files[True]
+    at, elements = 128, []
+    while at + 8 <= len(whole):  # each variable, a compressed element: its zlib stream
+        size = struct.unpack("<I", whole[at + 4:at + 8])[0]
+        elements.append((at + 8, size))
+        at += 8 + size
+    first = elements[0]  # scipy writes "data" first
+    assert b"data" in zlib.decompress(whole[first[0]:first[0] + first[1]])[:64]
+    flip = _flip_that_still_inflates(whole, *first)
+    damaged = bytearray(whole)
+    damaged[flip // 8] ^= 1 << (flip % 8)
+    path = d / f"inflates_{lazy}_{engine}.mat"
+    path.write_bytes(bytes(damaged))
+    with pytest.raises(InputError, match="damaged"):
+        for c in read_mat(str(path)).channels:
+            np.asarray(c.raw)
+    path.write_bytes(whole)  # the same file unflipped reads
+    assert [np.asarray(c.raw).size for c in read_mat(str(path)).channels] == [3000]

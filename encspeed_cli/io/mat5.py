@@ -209,7 +209,8 @@ def _variables(path: str, f) -> list[Var]:
         kind, size, small = _tag(top, order)
         if small is not None:
             raise _Damaged(f"the element at byte {at} has no size")
-        if size > total - at - 8:
+        whole = size <= total - at - 8
+        if not whole:
             from encspeed_cli.io import common
 
             if kind != _MI_COMPRESSED or not common.ALLOW_TRUNCATED:
@@ -217,17 +218,20 @@ def _variables(path: str, f) -> list[Var]:
                              f"file holds")
             size = total - at - 8  # inflated as far as it goes
         start = at + 8
-        src = _Inflate(f, start, size) if kind == _MI_COMPRESSED else _Raw(f, start, size)
+        src = _Inflate(f, start, size, whole) if kind == _MI_COMPRESSED else \
+            _Raw(f, start, size)
         if kind == _MI_COMPRESSED:
             kind, inner, _ = _tag(src, order)
         else:
             inner = size
         if kind == _MI_MATRIX and inner:
-            def place(var, dtype, count, src=src, start=start, size=size):
+            def place(var, dtype, count, src=src, start=start, size=size, whole=whole):
                 var.value = LazyMatrix.at(path, (start, size, isinstance(src, _Inflate),
-                                                 src.used), var.dims, dtype)
+                                                 src.used, whole), var.dims, dtype)
             try:
                 out.append(_matrix(src, order, inner, budget, place))
+                if not isinstance(out[-1].value, LazyMatrix):
+                    src.check()  # what was read of a compressed variable: its checksum
             except _Cut as cut:
                 from encspeed_cli.io.common import cut_short
 

@@ -13,6 +13,8 @@ from encspeed_cli.io import inflate
 
 #: Compressed bytes fed to the inflater at a time.
 _IN = 1 << 16
+#: Inflated bytes read past what is used to reach a stream's end and its checksum.
+CHECK_LIMIT = 1 << 20
 
 
 class _Damaged(Exception):
@@ -52,6 +54,9 @@ class _Raw:
         if self.f.readinto(out) < len(out):
             raise _Short("the file ends inside an array")
 
+    def check(self, limit: int = 0) -> None:
+        """Nothing: an element stored as it is has no checksum (see :meth:`_Inflate.check`)."""
+
     def close(self) -> None:
         self.f.close()
 
@@ -60,9 +65,10 @@ class _Inflate:
     """The zlib stream of a compressed element, inflated in order and never further than
     asked (a stream that would inflate to gigabytes costs only what is read of it)."""
 
-    def __init__(self, f, start: int, size: int):
+    def __init__(self, f, start: int, size: int, whole: bool = True):
         self.raw, self.z, self.tail, self.used = _Raw(f, start, size), inflate.decompressobj(), \
             b"", 0
+        self.whole = whole  # False: the element is cut short by the file's end
 
     def _some(self, want: int) -> bytes:
         """Up to ``want`` inflated bytes (at least one)."""
@@ -111,6 +117,27 @@ class _Inflate:
             at += len(part)
         return at
 
+    def check(self, limit: int = CHECK_LIMIT) -> None:
+        """Inflate the rest of the stream, when it ends within ``limit`` more bytes, so that
+        zlib's checksum of everything inflated is verified: a flipped bit that still
+        inflates is damage (_Damaged), not other samples. A stream that goes on further (a
+        variable not read, a column before others) is left unchecked, unread."""
+        while not self.z.eof and limit > 0:
+            fed = not self.tail and not self.raw.left
+            if not self.tail and self.raw.left:
+                self.tail = self.raw.read(min(_IN, self.raw.left))
+            try:
+                out = self.z.decompress(self.tail, min(limit, 1 << 20))
+            except inflate.ERRORS as exc:
+                raise _Damaged(f"the compressed stream is damaged ({exc})") from None
+            self.tail = self.z.unconsumed_tail
+            self.used += len(out)
+            limit -= len(out)
+            if fed and not out and not self.z.eof:
+                if self.whole:  # inside the bytes the element declares: damage
+                    raise _Damaged("the compressed stream ends before its checksum")
+                return  # a file cut short (--allow-truncated): no checksum to check
+
     def close(self) -> None:
         self.raw.close()
 
@@ -140,14 +167,15 @@ class Mat5Column(Column):
     _src = None
 
     def __init__(self, path: str, start: int, size: int, compressed: bool, offset: int,
-                 n: int, dtype: np.dtype):
+                 n: int, dtype: np.dtype, whole: bool = True):
         self.path, self.start, self.span, self.compressed = path, start, size, compressed
-        self.offset, self.n, self.dtype = offset, n, dtype
+        self.offset, self.n, self.dtype, self.whole = offset, n, dtype, whole
         self._src, self._at = None, 0
 
     def _open(self):
         f = open(self.path, "rb")
-        src = (_Inflate if self.compressed else _Raw)(f, self.start, self.span)
+        src = _Inflate(f, self.start, self.span, self.whole) if self.compressed else \
+            _Raw(f, self.start, self.span)
         src.skip(self.offset)
         self._src, self._at = src, 0
 
@@ -160,6 +188,8 @@ class Mat5Column(Column):
             self._src.skip((a - self._at) * item)
             out = np.empty(b - a, self.dtype)
             self._src.read_into(memoryview(out.view(np.uint8)))
+            if b == self.n:
+                self._src.check()  # the last column ends the stream: its checksum
         except _Damaged as exc:
             raise InputError(f"{self.path}: not a readable MAT-file ({exc})") from None
         self._at = b
@@ -185,13 +215,14 @@ class LazyMatrix:
     @classmethod
     def at(cls, path: str, where: tuple, dims: tuple[int, ...], dtype: np.dtype):
         """The columns of an array whose first sample is at ``where`` = (element start,
-        element size, compressed, offset); None for an array of more than two dimensions."""
+        element size, compressed, offset, whole: False for an element the file's end cuts
+        short); None for an array of more than two dimensions."""
         if len(dims) != 2:
             return None
-        start, size, compressed, offset = where
+        start, size, compressed, offset, whole = where
         n, width = (dims[0] * dims[1], 1) if 1 in dims else dims
         return cls([Mat5Column(path, start, size, compressed, offset + j * n * dtype.itemsize,
-                               n, dtype) for j in range(width)], tuple(dims), dtype)
+                               n, dtype, whole) for j in range(width)], tuple(dims), dtype)
 
     def column(self, j: int | None) -> "Mat5Column":
         return self.columns[0 if j is None else j]
