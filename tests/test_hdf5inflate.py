@@ -78,7 +78,8 @@ def test_inflated_while_visiting_and_the_same_capture(tmp_path, monkeypatch):
 
 def test_types_h5py_converts_and_damaged_chunks(tmp_path):
     """A type stored with fewer bits is left to h5py; a chunk that inflates to another size
-    (short, or a bomb that would fill gigabytes) is a damaged file: one error, bounded."""
+    (short, or a bomb that would fill gigabytes), or whose checksum is missing, is a damaged
+    file: one error, bounded."""
     import zlib
 
     from encspeed_cli.errors import InputError
@@ -106,3 +107,10 @@ def test_types_h5py_converts_and_damaged_chunks(tmp_path):
             d.id.write_direct_chunk((8192,), stored)
         with pytest.raises(InputError, match="inflates to"):
             read_capture(str(path), fs=1e5)
+    path = tmp_path / "unchecked.h5"  # every byte, but the zlib checksum cut off
+    with h5py.File(path, "w") as f:
+        d = f.create_dataset("v", data=np.zeros(20_000, np.int16), chunks=(4096,),
+                             compression="gzip")
+        d.id.write_direct_chunk((8192,), zlib.compress(np.ones(4096, np.int16).tobytes())[:-4])
+    with pytest.raises(InputError, match="before its checksum"):
+        read_capture(str(path), fs=1e5)

@@ -50,6 +50,8 @@ def read_vector(obj) -> np.ndarray | None:
         if len(raw) != size:
             raise RuntimeError(f"a chunk at sample {offset[axis]} inflates to "
                                f"{'more' if len(raw) > size else len(raw)} bytes, not {size}")
+        if not unzip.eof:  # its zlib checksum missing: nothing vouches for these bytes
+            raise RuntimeError(f"a chunk at sample {offset[axis]} ends before its checksum")
         values = _unshuffle(raw, dtype) if shuffled else np.frombuffer(raw, dtype)
         start = offset[axis]
         stop = min(start + width, out.size)
