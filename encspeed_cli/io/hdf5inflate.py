@@ -52,10 +52,12 @@ def read_vector(obj) -> np.ndarray | None:
                                f"{'more' if len(raw) > size else len(raw)} bytes, not {size}")
         if not unzip.eof:  # its zlib checksum missing: nothing vouches for these bytes
             raise RuntimeError(f"a chunk at sample {offset[axis]} ends before its checksum")
-        values = _unshuffle(raw, dtype) if shuffled else np.frombuffer(raw, dtype)
         start = offset[axis]
         stop = min(start + width, out.size)
-        out[start:stop] = values[:stop - start]
+        if shuffled:
+            _unshuffle_into(raw, dtype, out[start:stop])
+        else:
+            out[start:stop] = np.frombuffer(raw, dtype)[:stop - start]
 
     import gc
     from concurrent.futures import ThreadPoolExecutor
@@ -111,9 +113,13 @@ def _filters(obj) -> list[int]:
     return [plist.get_filter(i)[0] for i in range(plist.get_nfilters())]
 
 
-def _unshuffle(raw: bytes, dtype) -> np.ndarray:
-    """HDF5's shuffle undone: the chunk holds every value's first byte, then every second
-    byte, and so on."""
+def _unshuffle_into(raw: bytes, dtype, dst: np.ndarray) -> None:
+    """HDF5's shuffle undone into ``dst`` (contiguous, of ``dtype``): the chunk ``raw``
+    holds every value's first byte, then every second byte, and so on; each byte plane is
+    copied to its place in every value, one strided copy per byte (a transposed copy of
+    the planes, numpy's way, takes 8-10 times as long, 0.10 s for 1e7 int16)."""
     size = dtype.itemsize
     planes = np.frombuffer(raw, np.uint8).reshape(size, -1)
-    return np.ascontiguousarray(planes.T).view(dtype).reshape(-1)
+    values = dst.view(np.uint8).reshape(-1, size)
+    for j in range(size):
+        values[:, j] = planes[j, :values.shape[0]]
