@@ -114,3 +114,60 @@ def test_types_h5py_converts_and_damaged_chunks(tmp_path):
         d.id.write_direct_chunk((8192,), zlib.compress(np.ones(4096, np.int16).tobytes())[:-4])
     with pytest.raises(InputError, match="before its checksum"):
         read_capture(str(path), fs=1e5)
+
+
+@settings(max_examples=30, deadline=None)
+@given(n=st.integers(2, 30_000), chunk=st.integers(1, 4000), shuffle=st.booleans(),
+       dtype=st.sampled_from(["<i2", ">i2", "<f8", "u1"]), shape=st.sampled_from(["n", "1xn"]),
+       cuts=st.lists(st.floats(0, 1), min_size=1, max_size=6), seed=st.integers(0, 10**6))
+def test_any_range_of_a_lazy_vector_is_what_h5py_reads(tmp_path_factory, n, chunk, shuffle,
+                                                       dtype, shape, cuts, seed):
+    """Chunks.read(a, b), the lazy column's read on two threads, for ranges in order and
+    not, inside a chunk, across chunks, to the last partial one."""
+    x = np.random.default_rng(seed).normal(0, 50, n).astype(dtype)
+    chunk = min(chunk, n)
+    path = tmp_path_factory.mktemp("h5") / "v.h5"
+    dims, chunks = ((n,), (chunk,)) if shape == "n" else ((1, n), (1, chunk))
+    with h5py.File(path, "w") as f:
+        f.create_dataset("v", data=x.reshape(dims), chunks=chunks, compression="gzip",
+                         shuffle=shuffle)
+    bounds = sorted({0, n, *(int(c * n) for c in cuts)})
+    with h5py.File(path, "r") as f:
+        reader = hdf5inflate.Chunks.of(f["v"])
+        try:
+            for a, b in [*zip(bounds[:-1], bounds[1:]), (bounds[-2], n), (0, bounds[1])]:
+                got = reader.read(a, b)
+                assert got.dtype == x.dtype and np.array_equal(got, x[a:b]), (a, b)
+        finally:
+            reader.close()
+
+
+def test_a_lazy_capture_reads_unfiltered_and_damaged_chunks_as_h5py_would(tmp_path,
+                                                                          monkeypatch):
+    """Read lazily (chunk by chunk, as a long capture is): a chunk stored unfiltered hands
+    the dataset back to h5py, with the same samples; a chunk whose stream is damaged is one
+    error line naming the dataset."""
+    from encspeed_cli.errors import InputError
+    from encspeed_cli.io import common
+
+    monkeypatch.setattr(common, "EAGER_LIMIT", 5000)
+    x = (np.arange(60_000) % 700).astype(np.int16)
+    for name in ("odd", "bad"):
+        path = tmp_path / f"{name}.h5"
+        with h5py.File(path, "w") as f:
+            d = f.create_dataset("v", data=x, chunks=(4000,), compression="gzip",
+                                 shuffle=True)
+            if name == "odd":
+                d.id.write_direct_chunk((40_000,), x[40_000:44_000].tobytes(), filter_mask=3)
+            else:
+                mask, stored = d.id.read_direct_chunk((40_000,))
+                d.id.write_direct_chunk((40_000,), stored[:10] + bytes(len(stored) - 10))
+            f.attrs["fs"] = 1e5
+        raw = read_capture(str(path)).channels[0].raw
+        assert isinstance(raw, common.LazyColumn) and raw.array.chunks is not None
+        if name == "odd":
+            got = np.concatenate([piece for _, piece in raw.chunks(7000)])
+            assert np.array_equal(got, x) and raw.array.chunks is None  # h5py's from there
+        else:
+            with pytest.raises(InputError, match="damaged where it is read"):
+                np.asarray(raw)

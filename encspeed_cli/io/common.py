@@ -95,10 +95,15 @@ class LazyArray:
         Kept open with its file.
     transposed : bool
         True for MATLAB v7.3, which stores an N x C matrix as C x N.
+    n : int, optional
+        The samples of a vector cut short (its first ``n``).
+    chunks : hdf5inflate.Chunks, optional
+        A deflated vector's chunks, read on two threads (else h5py reads).
     """
 
-    def __init__(self, dataset, transposed: bool = False, n: int | None = None):
-        self.dataset, self.transposed = dataset, transposed
+    def __init__(self, dataset, transposed: bool = False, n: int | None = None,
+                 chunks=None):
+        self.dataset, self.transposed, self.chunks = dataset, transposed, chunks
         shape = list(dataset.shape[::-1] if transposed else dataset.shape)
         if n is not None:  # a vector cut short: its first n samples
             shape[int(np.argmax(shape))] = n
@@ -113,7 +118,7 @@ class LazyArray:
 class LazyColumn(Column):
     """One trace of a :class:`LazyArray` (an HDF5 dataset)."""
 
-    read_ahead = True  # h5py reads and inflates chunks outside the GIL
+    read_ahead = True  # ISA-L, zlib and h5py inflate chunks outside the GIL
 
     def __init__(self, array: LazyArray, j: int | None):
         self.array, self.j = array, j
@@ -125,15 +130,24 @@ class LazyColumn(Column):
         self.dtype = array.dtype
 
     def _read(self, a: int, b: int) -> np.ndarray:
+        from encspeed_cli.io import inflate
+
         try:
             return self._slice(a, b)
-        except (OSError, RuntimeError, ValueError) as exc:  # a chunk damaged in the file
+        except (OSError, RuntimeError, ValueError, *inflate.ERRORS) as exc:  # a chunk damaged
             ds = self.array.dataset
             raise InputError(f"{ds.file.filename}: dataset {ds.name!r} is damaged where it is "
                              f"read ({exc})") from None
 
     def _slice(self, a: int, b: int) -> np.ndarray:
         ds, shape = self.array.dataset, self.array.shape
+        if self.array.chunks is not None and self.j is None:  # a deflated vector
+            from encspeed_cli.io.hdf5inflate import Unfiltered
+
+            try:
+                return self.array.chunks.read(a, b)
+            except Unfiltered:  # a chunk stored as it is: h5py reads this dataset from now
+                self.array.chunks = None
         if len(shape) == 1:
             return ds[a:b]
         j = self.j

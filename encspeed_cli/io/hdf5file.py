@@ -85,11 +85,13 @@ def dataset_trace(path: str, name: str, obj, budget: list, transposed: bool = Fa
     if obj.id.get_storage_size() == 0:
         return None
     n = _written(path, name, obj, transposed)
+    from encspeed_cli.io.hdf5inflate import Chunks, read_vector
+
     if obj.size > common.ALWAYS_EAGER and (obj.size > common.EAGER_LIMIT or
                                            obj.nbytes > budget[0]):
-        return LazyArray(obj, transposed=transposed, n=n)
+        return LazyArray(obj, transposed=transposed, n=n,
+                         chunks=Chunks.of(obj) if n is None else None)
     budget[0] -= obj.nbytes
-    from encspeed_cli.io.hdf5inflate import read_vector
 
     fast = read_vector(obj) if n is None else None  # a deflated vector, on two cores
     data = obj[()] if fast is None else fast.reshape(obj.shape)

@@ -1,4 +1,6 @@
-"""A deflated HDF5 vector read on two cores: its chunks inflated by threads.
+"""A deflated HDF5 vector read on two cores: its chunks inflated by threads, all of them
+(:func:`read_vector`, a trace read at once) or a range at a time (:class:`Chunks`, the
+reads of a long trace's lazy column).
 
 h5py reads a dataset under one lock, so its chunks are inflated one after another on one
 core. A chunk's stored bytes can be read as they are (``read_direct_chunk``, in the calling
@@ -12,9 +14,10 @@ offset, padding). Every sample is the one h5py gives: the filters are undone exa
 chunk that inflates to another size than its chunk's is damage: RuntimeError, which the
 reader reports as an unreadable file (h5py would fill the rest with whatever memory held).
 
-The threads touch nothing of h5py, and no collection of Python's garbage runs while they
-work: one in a thread could free an h5py object, which needs the lock h5py's iterations hold
-in the calling thread, and wait for it forever. Callers do not read while iterating a file.
+The threads touch nothing of h5py, and no collection of Python's garbage runs while
+:func:`read_vector`'s work: one in a thread could free an h5py object, which needs the lock
+h5py's iterations hold in the calling thread, and wait for it forever. Callers do not read
+while iterating a file (a lazy column reads once the file is open, outside any iteration).
 """
 
 from __future__ import annotations
@@ -34,60 +37,106 @@ THREADS = 2
 def read_vector(obj) -> np.ndarray | None:
     """Every sample of the h5py dataset ``obj`` (a vector: N, 1 x N or N x 1) as a 1-D array
     of its dtype, inflated on :data:`THREADS` threads; None when h5py must read it."""
-    axis, chunks = _layout(obj)
+    chunks = Chunks.of(obj)
     if chunks is None:
         return None
-    dtype = obj.dtype  # every h5py call here, in this thread: the threads touch no h5py
-    out = np.empty(obj.shape[axis], dtype)
-    shuffled = _filters(obj) == [SHUFFLE, DEFLATE]
-    width = obj.chunks[axis]
-
-    size = width * dtype.itemsize
-
-    def inflate(offset, stored):
-        unzip = _inflate.decompressobj()
-        raw = unzip.decompress(stored, size + 1)  # a bomb stops at one byte too many
-        if len(raw) != size:
-            raise RuntimeError(f"a chunk at sample {offset[axis]} inflates to "
-                               f"{'more' if len(raw) > size else len(raw)} bytes, not {size}")
-        if not unzip.eof:  # its zlib checksum missing: nothing vouches for these bytes
-            raise RuntimeError(f"a chunk at sample {offset[axis]} ends before its checksum")
-        start = offset[axis]
-        stop = min(start + width, out.size)
-        if shuffled:
-            _unshuffle_into(raw, dtype, out[start:stop])
-        else:
-            out[start:stop] = np.frombuffer(raw, dtype)[:stop - start]
-
     import gc
-    from concurrent.futures import ThreadPoolExecutor
 
     collecting = gc.isenabled()
     gc.disable()  # a collection in a thread may free an h5py object, which takes h5py's lock
     try:
-        with ThreadPoolExecutor(THREADS, thread_name_prefix="encspeed-inflate") as pool:
-            pending = []
-            for offset in chunks:  # read here: h5py's lock may be held by this thread
-                mask, stored = obj.id.read_direct_chunk(offset)
-                if mask:
-                    raise _Unfiltered
-                pending.append(pool.submit(inflate, offset, stored))
-            for done in pending:
-                done.result()
-    except (_Unfiltered, *_inflate.ERRORS):
+        return chunks.read(0, chunks.n)
+    except (Unfiltered, *_inflate.ERRORS):
         return None
     finally:
+        chunks.close()
         if collecting:
             gc.enable()
-    return out
 
 
-class _Unfiltered(Exception):
+class Chunks:
+    """The chunks of a deflated h5py vector (see :func:`_layout`), any range of its samples
+    inflated on :data:`THREADS` threads: :func:`read_vector` reads them all, a lazy
+    column (:class:`~encspeed_cli.io.common.LazyColumn`) a range per read, with ISA-L
+    where h5py's own read would inflate by zlib on one core.
+
+    A range is read whole chunks at a time: a chunk it shares with the next range is
+    inflated again for it (once per range and chunk, 1 in 16 of a 4 Mi-sample range of
+    256 Ki-sample chunks).
+    """
+
+    def __init__(self, obj, axis: int, count: int):
+        self.obj, self.axis, self.count = obj, axis, count
+        self.dtype = obj.dtype
+        self.n, self.width = obj.shape[axis], obj.chunks[axis]
+        self.shuffled = _filters(obj) == [SHUFFLE, DEFLATE]
+        self.ndim = len(obj.shape)
+        self._pool = None  # THREADS threads, started at the first read, kept for the next
+
+    @classmethod
+    def of(cls, obj) -> "Chunks | None":
+        """The chunks of ``obj`` if it is a vector laid out as taken here, else None."""
+        axis, count = _layout(obj)
+        return None if count is None else cls(obj, axis, count)
+
+    def read(self, a: int, b: int) -> np.ndarray:
+        """Samples ``a .. b`` (a 1-D array of the dtype). Raises ``Unfiltered`` at a chunk
+        stored unfiltered (h5py reads it), one of ``inflate.ERRORS`` for a damaged stream,
+        RuntimeError for a chunk of the wrong size or without its checksum."""
+        from concurrent.futures import ThreadPoolExecutor
+
+        width, dtype, axis = self.width, self.dtype, self.axis
+        first, last = a // width, -(-b // width)
+        base = first * width
+        out = np.empty(min(self.n, last * width) - base, dtype)
+        size = width * dtype.itemsize
+
+        def inflate(i, stored):
+            unzip = _inflate.decompressobj()
+            raw = unzip.decompress(stored, size + 1)  # a bomb stops at one byte too many
+            if len(raw) != size:
+                raise RuntimeError(f"a chunk at sample {i * width} inflates to "
+                                   f"{'more' if len(raw) > size else len(raw)} bytes, not "
+                                   f"{size}")
+            if not unzip.eof:  # its zlib checksum missing: nothing vouches for these bytes
+                raise RuntimeError(f"a chunk at sample {i * width} ends before its checksum")
+            start = i * width - base
+            stop = min(start + width, out.size)
+            if self.shuffled:
+                _unshuffle_into(raw, dtype, out[start:stop])
+            else:
+                out[start:stop] = np.frombuffer(raw, dtype)[:stop - start]
+
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(THREADS, thread_name_prefix="encspeed-inflate")
+        pending = []
+        try:
+            for i in range(first, last):  # h5py only here, in the calling thread
+                offset = tuple(i * width if d == axis else 0 for d in range(self.ndim))
+                mask, stored = self.obj.id.read_direct_chunk(offset)
+                if mask:
+                    raise Unfiltered
+                pending.append(self._pool.submit(inflate, i, stored))
+        finally:
+            for done in pending:  # every thread done with ``out`` before it is handed out
+                done.exception()
+        for done in pending:
+            done.result()
+        return out[a - base:b - base]
+
+    def close(self) -> None:
+        """Stop the threads (they stop by themselves when the process ends)."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+
+class Unfiltered(Exception):
     """A chunk this module does not undo (a filter skipped, an unexpected size)."""
 
 
 def _layout(obj):
-    """(the vector's axis, every chunk's offset) of a chunked vector whose chunks are all
+    """(the vector's axis, its number of chunks) of a chunked vector whose chunks are all
     written and filtered as taken here; (None, None) otherwise."""
     shape = obj.shape
     if obj.chunks is None or len(shape) not in (1, 2) or (len(shape) == 2 and min(shape) != 1):
@@ -99,13 +148,10 @@ def _layout(obj):
     if obj.id.get_type() != h5t.py_create(obj.dtype):
         return None, None  # stored with fewer bits, an offset or padding: h5py converts
     axis = int(np.argmax(shape)) if len(shape) == 2 else 0
-    width = obj.chunks[axis]
-    count = math.ceil(shape[axis] / width)
+    count = math.ceil(shape[axis] / obj.chunks[axis])
     if obj.id.get_num_chunks() != count:
         return None, None
-    offsets = [tuple(0 if d != axis else i * width for d in range(len(shape)))
-               for i in range(count)]
-    return axis, offsets
+    return axis, count
 
 
 def _filters(obj) -> list[int]:
