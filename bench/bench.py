@@ -182,7 +182,7 @@ def sweeps(folders: dict) -> dict:
         base = [*ENCSPEED, "sweep", folder, "--pul", "160", "--dt", dts, "-k", "1,40",
                 "--method", "all"]
         runs = paired({"jobs1": [*base, "--jobs", "1"], "jobs2": [*base, "--jobs", "2"]},
-                      max(2, REPEAT // 2))
+                      REPEAT if key == "1e6" else max(3, REPEAT // 2))  # 1e7: 6-8 s a run
         row = {name: spread(r) for name, r in runs.items()}
         row["speedup_median"] = row["jobs1"]["median_s"] / row["jobs2"]["median_s"]
         row["speedup_fastest"] = row["jobs1"]["min_s"] / row["jobs2"]["min_s"]
@@ -197,7 +197,8 @@ def sweeps(folders: dict) -> dict:
             estimate_capture(read_capture(path), settings, keep=False)
 
     times = {"sweep": [], "singles": []}
-    for _ in range(max(2, REPEAT // 2)):  # interleaved
+    for _ in range(2 * REPEAT):  # interleaved; 0.4-0.5 s each, and the machine's noise is
+        # as large as what is measured: median of ten
         for name, fn in (("sweep", lambda: sw.sweep(collection, plan, jobs=1)),
                          ("singles", singles)):
             t = time.perf_counter()

@@ -89,9 +89,35 @@ def items_text(items: list, level: int, indent: int = 1) -> str:
 
 
 def _text(obj, level: int, ind: str) -> str:
-    t = type(obj)
-    if t is Raw:
+    if type(obj) is Raw:
         return obj.text
+    text = _scalar(obj)
+    if text is not None:
+        return text
+    inner = "\n" + ind * (level + 1)
+    if isinstance(obj, (list, tuple)):
+        if not obj:
+            return "[]"
+        if type(obj) is list and set(map(type, obj)) <= _PLAIN:
+            body = json.dumps(obj, separators=("," + inner, ": "))[1:-1]
+        else:
+            body = ("," + inner).join([_text(v, level + 1, ind) for v in obj])
+        return "[" + inner + body + "\n" + ind * level + "]"
+    if isinstance(obj, dict):
+        if not obj:
+            return "{}"
+        if type(obj) is dict and set(map(type, obj)) == {str} and \
+                set(map(type, obj.values())) <= _PLAIN:
+            body = json.dumps(obj, separators=("," + inner, ": "))[1:-1]
+        else:
+            body = ("," + inner).join([_key(k) + ": " + _text(v, level + 1, ind)
+                                       for k, v in obj.items()])
+        return "{" + inner + body + "\n" + ind * level + "}"
+    raise _Unsupported
+
+
+def _scalar(obj) -> str | None:
+    """A string, number, boolean or None as ``json`` writes it; None for anything else."""
     if isinstance(obj, str):
         return _encode_str(obj)
     if obj is None:
@@ -104,43 +130,18 @@ def _text(obj, level: int, ind: str) -> str:
         return int.__repr__(obj)
     if isinstance(obj, float):
         return _float(obj)
-    if isinstance(obj, (list, tuple)):
-        if not obj:
-            return "[]"
-        inner = "\n" + ind * (level + 1)
-        if t is list and set(map(type, obj)) <= _PLAIN:
-            return "[" + inner + json.dumps(obj, separators=("," + inner, ": "))[1:-1] + \
-                "\n" + ind * level + "]"
-        return "[" + inner + ("," + inner).join([_text(v, level + 1, ind) for v in obj]) + \
-            "\n" + ind * level + "]"
-    if isinstance(obj, dict):
-        if not obj:
-            return "{}"
-        inner = "\n" + ind * (level + 1)
-        if t is dict and set(map(type, obj)) == {str} and \
-                set(map(type, obj.values())) <= _PLAIN:
-            return "{" + inner + json.dumps(obj, separators=("," + inner, ": "))[1:-1] + \
-                "\n" + ind * level + "}"
-        items = [_key(k) + ": " + _text(v, level + 1, ind) for k, v in obj.items()]
-        return "{" + inner + ("," + inner).join(items) + "\n" + ind * level + "}"
-    raise _Unsupported
+    return None
 
 
 def _key(key) -> str:
-    """A dict key as ``json`` writes it (a string; numbers, booleans and None converted)."""
+    """A dict key as ``json`` writes it: a string, or a number, boolean or None written as
+    a value and quoted."""
     if isinstance(key, str):
         return _encode_str(key)
-    if isinstance(key, float):
-        return _encode_str(_float(key))
-    if key is True:
-        return '"true"'
-    if key is False:
-        return '"false"'
-    if key is None:
-        return '"null"'
-    if isinstance(key, int):
-        return _encode_str(int.__repr__(key))
-    raise _Unsupported
+    text = _scalar(key)
+    if text is None:
+        raise _Unsupported
+    return _encode_str(text)
 
 
 def _float(value: float) -> str:
