@@ -197,8 +197,8 @@ def sweeps(folders: dict) -> dict:
             estimate_capture(read_capture(path), settings, keep=False)
 
     times = {"sweep": [], "singles": []}
-    for _ in range(2 * REPEAT):  # interleaved; 0.4-0.5 s each, and the machine's noise is
-        # as large as what is measured: median of ten
+    for _ in range(2 * REPEAT):  # interleaved, 0.4-0.5 s each: the median of 2 x REPEAT
+        # pairs, as the machine's noise is as large as what is measured
         for name, fn in (("sweep", lambda: sw.sweep(collection, plan, jobs=1)),
                          ("singles", singles)):
             t = time.perf_counter()

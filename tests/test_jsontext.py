@@ -82,3 +82,8 @@ def test_items_text_is_the_items_joined(items, level, indent):
 def test_items_text_of_rows_whose_strings_look_like_their_ends():
     rows = [{"a": "},\n  {", "b": '"}'}, {"a": "x}", "b": None}, {"c": 1.5}]
     assert "[\n " + jsontext.items_text(rows, 0) + "\n]" == json.dumps(rows, indent=1)
+
+
+def test_a_document_with_raw_text_refuses_what_json_refuses_in_json_words():
+    with pytest.raises(TypeError, match="^Object of type set is not JSON serializable$"):
+        jsontext.dumps({"rows": jsontext.Raw("[]"), "failed": [{1, 2}]})

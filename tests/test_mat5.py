@@ -299,3 +299,19 @@ def test_a_flip_that_still_inflates_is_damage_not_other_samples(small_files, mon
             np.asarray(c.raw)
     path.write_bytes(whole)  # the same file unflipped reads
     assert [np.asarray(c.raw).size for c in read_mat(str(path)).channels] == [3000]
+
+
+def test_only_the_column_that_ends_a_lazy_matrix_checks_its_stream(tmp_path, monkeypatch):
+    """A lazy N x 3 variable: the last column's last sample ends the zlib stream and checks
+    it; the columns before it do not inflate the next ones to look for its end."""
+    monkeypatch.setattr(mat5, "EAGER_LIMIT", 100)
+    x = np.arange(18_000, dtype=np.int16).reshape(6000, 3)
+    path = tmp_path / "m.mat"
+    scipy.io.savemat(path, {"data": x, "fs": 1e4}, do_compression=True)
+    (var,) = [v for v in mat5.read_variables(str(path)) if v.name == "data"]
+    assert [c.last for c in var.value.columns] == [False, False, True]
+    checked = []
+    monkeypatch.setattr(mat5._Inflate, "check", lambda self, limit=0: checked.append(limit))
+    for j, column in enumerate(var.value.columns):
+        assert np.array_equal(column[0:6000], x[:, j])
+    assert len(checked) == 1

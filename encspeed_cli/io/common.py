@@ -147,6 +147,7 @@ class LazyColumn(Column):
             try:
                 return self.array.chunks.read(a, b)
             except Unfiltered:  # a chunk stored as it is: h5py reads this dataset from now
+                self.array.chunks.close()
                 self.array.chunks = None
         if len(shape) == 1:
             return ds[a:b]

@@ -32,6 +32,8 @@ from encspeed_cli.io import inflate as _inflate
 SHUFFLE, DEFLATE = 2, 1
 #: Threads inflating chunks.
 THREADS = 2
+#: Stored chunks of a read waiting for a thread, at most (each 0.3-0.5 MB of a trace).
+IN_FLIGHT = 4 * THREADS
 
 
 def read_vector(obj) -> np.ndarray | None:
@@ -82,10 +84,13 @@ class Chunks:
     def read(self, a: int, b: int) -> np.ndarray:
         """Samples ``a .. b`` (a 1-D array of the dtype). Raises ``Unfiltered`` at a chunk
         stored unfiltered (h5py reads it), one of ``inflate.ERRORS`` for a damaged stream,
-        RuntimeError for a chunk of the wrong size or without its checksum."""
-        from concurrent.futures import ThreadPoolExecutor
+        RuntimeError for a chunk of the wrong size or without its checksum.
 
-        width, dtype, axis = self.width, self.dtype, self.axis
+        h5py is called only here, in the calling thread, and never while an iteration of
+        the file holds h5py's lock (see the module); the threads get bytes and arrays, no
+        h5py object. At most :data:`IN_FLIGHT` stored chunks wait for a thread at a time.
+        """
+        width, dtype, axis, shuffled = self.width, self.dtype, self.axis, self.shuffled
         first, last = a // width, -(-b // width)
         base = first * width
         out = np.empty(min(self.n, last * width) - base, dtype)
@@ -102,37 +107,52 @@ class Chunks:
                 raise RuntimeError(f"a chunk at sample {i * width} ends before its checksum")
             start = i * width - base
             stop = min(start + width, out.size)
-            if self.shuffled:
+            if shuffled:
                 _unshuffle_into(raw, dtype, out[start:stop])
             else:
                 out[start:stop] = np.frombuffer(raw, dtype)[:stop - start]
 
-        if self._pool is None:
-            self._pool = ThreadPoolExecutor(THREADS, thread_name_prefix="encspeed-inflate")
-        pending = []
+        pool, pending = self._threads(), []
         try:
-            for i in range(first, last):  # h5py only here, in the calling thread
+            for i in range(first, last):
+                if len(pending) >= IN_FLIGHT:
+                    pending.pop(0).result()
                 offset = tuple(i * width if d == axis else 0 for d in range(self.ndim))
                 mask, stored = self.obj.id.read_direct_chunk(offset)
                 if mask:
                     raise Unfiltered
-                pending.append(self._pool.submit(inflate, i, stored))
+                pending.append(pool.submit(inflate, i, stored))
+            while pending:
+                pending.pop(0).result()
         finally:
-            for done in pending:  # every thread done with ``out`` before it is handed out
-                done.exception()
-        for done in pending:
-            done.result()
+            if pending:  # a failure: no thread left writing ``out``
+                from concurrent.futures import wait
+
+                for done in pending:
+                    done.cancel()
+                wait(pending)
         return out[a - base:b - base]
 
+    def _threads(self):
+        """The pool of :data:`THREADS` threads, started at the first read and kept for the
+        next; shut down by :meth:`close`, or when this object goes."""
+        if self._pool is None:
+            import weakref
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(THREADS, thread_name_prefix="encspeed-inflate")
+            weakref.finalize(self, self._pool.shutdown, wait=False)
+        return self._pool
+
     def close(self) -> None:
-        """Stop the threads (they stop by themselves when the process ends)."""
+        """Stop the threads."""
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
 
 
 class Unfiltered(Exception):
-    """A chunk this module does not undo (a filter skipped, an unexpected size)."""
+    """A chunk stored with a filter skipped (its filter mask set): h5py reads it."""
 
 
 def _layout(obj):

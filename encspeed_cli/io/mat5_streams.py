@@ -120,8 +120,8 @@ class _Inflate:
     def check(self, limit: int = CHECK_LIMIT) -> None:
         """Inflate the rest of the stream, when it ends within ``limit`` more bytes, so that
         zlib's checksum of everything inflated is verified: a flipped bit that still
-        inflates is damage (_Damaged), not other samples. A stream that goes on further (a
-        variable not read, a column before others) is left unchecked, unread."""
+        inflates is damage (_Damaged), not other samples. A stream that goes on further is
+        left unchecked after those ``limit`` bytes."""
         while not self.z.eof and limit > 0:
             fed = not self.tail and not self.raw.left
             if not self.tail and self.raw.left:
@@ -160,6 +160,12 @@ class Mat5Column(Column):
     n : int
         Samples.
     dtype : numpy.dtype
+    whole : bool
+        False for an element the file's end cuts short (``--allow-truncated``).
+    last : bool
+        The column ends the element's stream (a vector, or a matrix's last column): a read
+        of its last sample checks the stream's zlib checksum. A read that stops before it
+        (a time window) or a column before it checks nothing.
     """
 
     read_ahead = True  # ISA-L and zlib inflate outside the GIL
@@ -167,9 +173,10 @@ class Mat5Column(Column):
     _src = None
 
     def __init__(self, path: str, start: int, size: int, compressed: bool, offset: int,
-                 n: int, dtype: np.dtype, whole: bool = True):
+                 n: int, dtype: np.dtype, whole: bool = True, last: bool = True):
         self.path, self.start, self.span, self.compressed = path, start, size, compressed
         self.offset, self.n, self.dtype, self.whole = offset, n, dtype, whole
+        self.last = last
         self._src, self._at = None, 0
 
     def _open(self):
@@ -188,9 +195,10 @@ class Mat5Column(Column):
             self._src.skip((a - self._at) * item)
             out = np.empty(b - a, self.dtype)
             self._src.read_into(memoryview(out.view(np.uint8)))
-            if b == self.n:
-                self._src.check()  # the last column ends the stream: its checksum
+            if b == self.n and self.last:
+                self._src.check()  # the end of the stream: its checksum
         except _Damaged as exc:
+            self.close()  # where the stream stands is unknown: a next read starts again
             raise InputError(f"{self.path}: not a readable MAT-file ({exc})") from None
         self._at = b
         return out
@@ -222,7 +230,8 @@ class LazyMatrix:
         start, size, compressed, offset, whole = where
         n, width = (dims[0] * dims[1], 1) if 1 in dims else dims
         return cls([Mat5Column(path, start, size, compressed, offset + j * n * dtype.itemsize,
-                               n, dtype, whole) for j in range(width)], tuple(dims), dtype)
+                               n, dtype, whole, last=j == width - 1) for j in range(width)],
+                   tuple(dims), dtype)
 
     def column(self, j: int | None) -> "Mat5Column":
         return self.columns[0 if j is None else j]

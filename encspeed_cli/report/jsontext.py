@@ -8,8 +8,8 @@ the C encoder in one call: its items separated by the comma, the newline and the
 they would have, which the C encoder writes as given. That is the same text, because a
 string's escapes never hold a raw newline (``ensure_ascii``), and a scalar is written by the
 same functions (``float.__repr__``, ``NaN``, ``Infinity``) either way. Anything else is walked
-here as ``json`` walks it; an object ``json`` cannot encode is handed to ``json.dumps``, which
-raises its own error.
+here as ``json`` walks it; an object ``json`` cannot encode raises the TypeError ``json`` would,
+in its words.
 
 :class:`Raw` puts text already encoded (by :func:`dumps_at`) in its place, so that a sweep's
 rows, encoded capture by capture while it runs, are not encoded again at the end.
@@ -36,7 +36,7 @@ class Raw:
 
 
 class _Unsupported(Exception):
-    """An object this module leaves to ``json.dumps``."""
+    """An object ``json`` cannot encode either: its TypeError's message."""
 
 
 def dumps(obj, indent: int = 1) -> str:
@@ -49,8 +49,10 @@ def dumps_at(obj, level: int, indent: int = 1) -> str:
     deep (the level of the container holding it, plus one; 0 for the document itself)."""
     try:
         return _text(obj, level, " " * indent)
-    except (_Unsupported, RecursionError):
-        return json.dumps(obj, indent=indent)  # raises what json raises
+    except _Unsupported as exc:
+        raise TypeError(str(exc)) from None  # json's own words
+    except RecursionError:  # a cycle (json: ValueError) or a nesting too deep (json too)
+        return json.dumps(obj, indent=indent)
 
 
 def list_of(texts: list, level: int, indent: int = 1) -> str:
@@ -113,7 +115,7 @@ def _text(obj, level: int, ind: str) -> str:
             body = ("," + inner).join([_key(k) + ": " + _text(v, level + 1, ind)
                                        for k, v in obj.items()])
         return "{" + inner + body + "\n" + ind * level + "}"
-    raise _Unsupported
+    raise _Unsupported(f"Object of type {obj.__class__.__name__} is not JSON serializable")
 
 
 def _scalar(obj) -> str | None:
@@ -140,7 +142,8 @@ def _key(key) -> str:
         return _encode_str(key)
     text = _scalar(key)
     if text is None:
-        raise _Unsupported
+        raise _Unsupported(f"keys must be str, int, float, bool or None, not "
+                           f"{key.__class__.__name__}")
     return _encode_str(text)
 
 
