@@ -13,7 +13,7 @@ import os
 import re
 from dataclasses import dataclass, field
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Interrupted
 from encspeed_cli.settings import Settings
 
 _VOLTAGE = re.compile(r"(?<![0-9.])(\d+(?:\.\d+)?)[vV](\d+)?(?![a-zA-Z])")
@@ -247,10 +247,13 @@ def _row_order(order, methods):
 
 
 def _resumed(output: str, captures, plan: Plan) -> dict:
-    """The captures of ``output`` that have every row of the plan (with segments: every row
-    of each of their plateaus, and rows of plateaus only): capture -> rows."""
+    """The captures of ``output`` (or of its journal) that have every row of the plan (with
+    segments: every row of each of their plateaus, and rows of plateaus only): capture ->
+    rows; none when neither exists."""
     from encspeed_cli.report.rows import journal_path, read_journal, read_rows
 
+    if not (os.path.exists(output) or os.path.exists(journal_path(output))):
+        return {}
     want = len(plan.dts) * len(plan.ks) * len(plan.methods)
     done: dict = {}  # a killed JSON or HDF5 sweep's journal holds every row it finished
     for row in read_journal(output) if os.path.exists(journal_path(output)) else \
@@ -275,34 +278,34 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
         From :func:`collect`.
     plan : Plan
     output : str, optional
-        Rows file (.csv, .json, .h5): every finished capture is recorded at a constant cost
-        (:class:`~encspeed_cli.report.rows.RowsLog`), and the file is written in order at the
-        end.
+        Rows file (.csv, .json, .h5): each capture recorded as it ends, at a constant cost
+        (:class:`~encspeed_cli.report.rows.RowsLog`), the file written in order at the end.
     jobs : int or None
         Worker processes (1: in this process; None: one per core).
     resume : bool
         Keep the rows of ``output`` and skip the captures that have all of theirs.
     progress : callable, optional
-        Called as ``progress(path, ok)`` after each capture.
+        ``progress(path, ok)`` after each capture.
     scheduler : str, optional
-        Run the captures on a Dask distributed cluster instead of ``jobs`` processes: the
-        address of its scheduler (``tcp://host:8786``), or ``local:N`` for a local cluster of
-        N worker processes (:func:`~encspeed_cli.workers.run_on_dask`). The rows, ``resume``
-        and the failures are the same as with ``jobs``.
+        A Dask distributed scheduler's address (``tcp://host:8786``) or ``local:N`` to run
+        the captures on, with the same rows (:func:`~encspeed_cli.workers.run_on_dask`).
+
+    Raises
+    ------
+    Interrupted
+        On Ctrl-C: its message says how many captures are recorded where.
     """
-    from encspeed_cli.report.rows import RowsLog, journal_path
+    from encspeed_cli.report.rows import RowsLog
 
     captures = [c for c in collection.captures if not _is_output(c, output)]
     result = SweepResult(skipped=list(collection.skipped))
-    found = resume and output and (os.path.exists(output) or
-                                   os.path.exists(journal_path(output)))
-    complete = _resumed(output, captures, plan) if found else {}
+    complete = _resumed(output, captures, plan) if resume and output else {}
     result.rows = [r for c in complete for r in complete[c]]
     result.resumed = len(complete)
     todo = [c for c in captures if c not in complete]
-    jobs = jobs or os.cpu_count() or 1
     order = _row_order(captures, plan.methods)
     log = RowsLog(output, sorted(result.rows, key=order)) if output else None
+    done = [0]  # captures finished and recorded in this run
 
     def finish(path, rows, error, notes=()):
         result.warnings.extend((path, note) for note in notes)
@@ -313,16 +316,43 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
             result.failed.append((path, error))
         if log is not None:  # a constant cost per capture, whatever the rows so far
             log.add(rows, None if error is None else (path, error))
+        done[0] += 1  # recorded
         if progress:
             progress(path, error is None)
 
-    from encspeed_cli.workers import run
-
-    run(todo, _sweep_one, plan, jobs, scheduler, finish)
+    _run(todo, plan, jobs, scheduler, finish,
+         lambda: _kept(output, len(captures), len(todo), done[0]))
     result.rows = sorted(result.rows, key=order)
     if log is not None:
         log.close(result.rows, result.failed, result.skipped)
     return result
+
+
+def _run(todo: list, plan: Plan, jobs, scheduler, finish, kept) -> None:
+    """The captures ``todo`` on ``jobs`` processes (None: one per core) or a Dask
+    ``scheduler``; an interrupt becomes :class:`~encspeed_cli.errors.Interrupted` saying
+    ``kept()``."""
+    from encspeed_cli.workers import run
+
+    try:
+        run(todo, _sweep_one, plan, jobs or os.cpu_count() or 1, scheduler, finish)
+    except KeyboardInterrupt:
+        raise Interrupted(kept()) from None
+
+
+def _kept(output: str | None, total: int, todo: int, done: int) -> str:
+    """What an interrupted sweep of ``total`` captures leaves (``todo`` of them to do in this
+    run, ``done`` of those finished), and how to finish it."""
+    before = total - todo  # kept by a resume
+    if not output:
+        return f"{done} of {total} captures were done, and nothing was written"
+    from encspeed_cli.files import extension
+    from encspeed_cli.report.rows import journal_path
+
+    where = output if extension(output) == ".csv" else journal_path(output)
+    return (f"{before + done} of {total} captures are recorded in {where}; the same sweep "
+            f"with resume=True does the other {total - before - done}"
+            f"{'' if where == output else f' and writes {output}'}")
 
 
 def _is_output(path: str, output: str | None) -> bool:

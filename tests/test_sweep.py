@@ -114,6 +114,53 @@ def test_resume_after_sigkill_matches_uninterrupted(tmp_path, ext):
     assert not os.path.exists(journal_path(str(out)))
 
 
+@pytest.mark.parametrize("ext", [".csv", ".h5"])
+def test_ctrl_c_says_what_was_kept_and_resume_finishes_it(tmp_path, ext):
+    """Ctrl-C (SIGINT to the sweep's process group, its workers too) halfway: status 130,
+    one ``interrupted:`` line naming how many captures are recorded where and how to
+    finish, no traceback; the record holds those whole captures, and --resume ends with the
+    file one clean run writes."""
+    import re
+
+    from encspeed_cli.report.rows import journal_path, read_journal
+
+    d = tmp_path / "caps"
+    assert encspeed("simulate", "-o", d, "--voltages", "3:24:1.5", "--duration",
+                    "3s").returncode == 0  # 15 captures: the interrupt lands far from the end
+    args = [d, "--pul", 160, "--dt", "1ms,2ms,5ms", "-k", "1,40", "--method", "all",
+            "--jobs", 2]
+    clean, out = tmp_path / f"clean{ext}", tmp_path / f"stopped{ext}"
+    assert encspeed("sweep", *args, "-o", clean).returncode == 0
+    record = str(out) if ext == ".csv" else journal_path(str(out))
+
+    def recorded():
+        if ext == ".csv":
+            return read_rows(str(out)) if out.exists() else []
+        return read_journal(str(out))
+
+    proc = subprocess.Popen([sys.executable, "-m", "encspeed_cli", "sweep", *map(str, args),
+                             "-o", str(out)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and len(recorded()) < 2 * 48:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    err = err.decode()
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    line = err.strip().splitlines()
+    assert len(line) == 1 and line[0].startswith("interrupted: "), err
+    kept = re.match(r"interrupted: (\d+) of 15 captures are recorded in (\S+); the same sweep "
+                    r"with --resume does the other (\d+)", line[0])
+    assert kept and kept.group(2) == record, line
+    n = int(kept.group(1))
+    assert 2 <= n < 15 and int(kept.group(3)) == 15 - n and len(recorded()) == 48 * n
+    r = encspeed("sweep", *args, "-o", out, "--resume")
+    assert r.returncode == 0 and "resumed" in r.stderr, r.stderr
+    assert read_rows(str(out)) == read_rows(str(clean)) if ext == ".h5" else \
+        out.read_text() == clean.read_text()
+
+
 def test_existing_output_without_resume_or_force(folder, tmp_path):
     out = tmp_path / "x.csv"
     out.write_text("old")

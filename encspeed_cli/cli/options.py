@@ -12,7 +12,7 @@ import re
 
 import click
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Interrupted
 from encspeed_cli.estimators import METHODS
 from encspeed_cli.modes import EDGE_MODES, QUADRATURE_MODES
 from encspeed_cli.units import SPEED_UNITS
@@ -60,7 +60,9 @@ class Cli(click.Group):
                 for long in [[o for o in p.opts if o.startswith("--")]]}
 
     def invoke(self, ctx):
-        """Run the command; bad input is one ``error:`` line. Library warnings (numpy's,
+        """Run the command; bad input is one ``error:`` line, an interrupt (Ctrl-C) one
+        ``interrupted:`` line and status 130 (outputs are written whole or not at all, so
+        the line says only what a sweep kept). Library warnings (numpy's,
         scipy's) are held back: after a refusal they are dropped (the error line says what
         matters), after a run each is one ``warning:`` line, never a source listing."""
         import warnings
@@ -73,6 +75,11 @@ class Cli(click.Group):
             except OSError as exc:
                 where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
                 raise InputFailure(f"{where}{exc.strerror or exc}") from None
+            except KeyboardInterrupt as exc:  # Ctrl-C: one line, the shell's status
+                said = flag_words(str(exc), self.flags()) if isinstance(exc, Interrupted) \
+                    else "stopped; every output file is whole or absent"
+                click.echo(f"\ninterrupted: {said}", err=True)
+                raise click.exceptions.Exit(130) from None
         for message in dict.fromkeys(str(w.message) for w in caught):
             click.echo(f"warning: {message}", err=True)
         return result
