@@ -345,3 +345,21 @@ def test_shell_completion_knows_the_method_names():
         "mt,sync-upper", "mt,sync-lower", "mt,sync-harmonic"]
     assert complete("encspeed sw") == ["sweep"]
     assert "all" in complete("encspeed bounds --method a")
+
+
+def test_ctrl_c_in_an_estimate_is_one_line_and_status_130(tmp_path, monkeypatch):
+    """An interrupt (what Python makes of SIGINT) in the middle of an estimate's work: one
+    ``interrupted:`` line, status 130, no output file. (A sweep's, by a real SIGINT to its
+    process group, is in test_sweep.py.)"""
+    from encspeed_cli import analysis
+
+    def stopped(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(analysis, "scan_capture", stopped)
+    out = tmp_path / "result.json"
+    r = invoke("estimate", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", 160, "--dt", "1ms",
+               "-o", out)
+    assert r.exit_code == 130
+    assert r.stderr.strip() == "interrupted: every output file is whole or absent"
+    assert not out.exists() and not list(tmp_path.iterdir())

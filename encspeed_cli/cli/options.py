@@ -77,7 +77,7 @@ class Cli(click.Group):
                 raise InputFailure(f"{where}{exc.strerror or exc}") from None
             except KeyboardInterrupt as exc:  # Ctrl-C: one line, the shell's status
                 said = flag_words(str(exc), self.flags()) if isinstance(exc, Interrupted) \
-                    else "stopped; every output file is whole or absent"
+                    else "every output file is whole or absent"
                 click.echo(f"\ninterrupted: {said}", err=True)
                 raise click.exceptions.Exit(130) from None
         for message in dict.fromkeys(str(w.message) for w in caught):
