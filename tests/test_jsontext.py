@@ -25,18 +25,24 @@ def test_same_text_as_json(doc, indent):
     assert jsontext.dumps(doc, indent) == json.dumps(doc, indent=indent)
 
 
+def listed(texts, level, indent=1):
+    """A list from its items' texts, by jsontext's brackets and joiner."""
+    opening, closing = jsontext.brackets(level, indent)
+    return opening + jsontext.joiner(level, indent).join(texts) + closing if texts else "[]"
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.lists(st.dictionaries(st.text(max_size=6), scalars, max_size=6), max_size=6))
 def test_raw_texts_stand_for_their_objects(rows):
-    """Rows encoded one by one at their depth and put in a list by list_of, inside a document,
-    give the text of the whole document encoded at once."""
+    """Rows encoded one by one at their depth and put in a list by brackets and joiner,
+    inside a document, give the text of the whole document encoded at once."""
     texts = [jsontext.dumps_at(r, 2) for r in rows]
-    assert jsontext.list_of(texts, 1) == jsontext.dumps_at(rows, 1)
-    doc = {"schema": "x", "rows": jsontext.Raw(jsontext.list_of(texts, 1)), "failed": []}
+    assert listed(texts, 1) == jsontext.dumps_at(rows, 1)
+    doc = {"schema": "x", "rows": jsontext.Raw(listed(texts, 1)), "failed": []}
     assert jsontext.dumps(doc) == json.dumps({"schema": "x", "rows": rows, "failed": []},
                                              indent=1)
     if rows:
-        assert jsontext.list_of(texts, 1) == "[\n  " + jsontext.joiner(1).join(texts) + "\n ]"
+        assert listed(texts, 1) == "[\n  " + jsontext.joiner(1).join(texts) + "\n ]"
 
 
 def test_subclasses_and_numpy_floats_are_walked_as_json_walks_them():
@@ -75,7 +81,7 @@ def test_items_text_is_the_items_joined(items, level, indent):
         [jsontext.dumps_at(v, level + 1, indent) for v in items])
     assert jsontext.items_text(items, level, indent) == want
     if items:
-        assert jsontext.list_of([want], level, indent) == \
+        assert listed([want], level, indent) == \
             json.dumps(items, indent=indent).replace("\n", "\n" + " " * (indent * level))
 
 

@@ -130,8 +130,6 @@ class LazyColumn(Column):
         self.dtype = array.dtype
 
     def _read(self, a: int, b: int) -> np.ndarray:
-        from encspeed_cli.io import inflate
-
         try:
             return self._slice(a, b)
         except (OSError, RuntimeError, ValueError, *inflate.ERRORS) as exc:  # a chunk damaged

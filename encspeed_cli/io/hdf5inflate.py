@@ -67,9 +67,8 @@ class Chunks:
     256 Ki-sample chunks).
     """
 
-    def __init__(self, obj, axis: int, count: int):
-        self.obj, self.axis, self.count = obj, axis, count
-        self.dtype = obj.dtype
+    def __init__(self, obj, axis: int):
+        self.obj, self.axis, self.dtype = obj, axis, obj.dtype
         self.n, self.width = obj.shape[axis], obj.chunks[axis]
         self.shuffled = _filters(obj) == [SHUFFLE, DEFLATE]
         self.ndim = len(obj.shape)
@@ -78,8 +77,8 @@ class Chunks:
     @classmethod
     def of(cls, obj) -> "Chunks | None":
         """The chunks of ``obj`` if it is a vector laid out as taken here, else None."""
-        axis, count = _layout(obj)
-        return None if count is None else cls(obj, axis, count)
+        axis = _layout(obj)
+        return None if axis is None else cls(obj, axis)
 
     def read(self, a: int, b: int) -> np.ndarray:
         """Samples ``a .. b`` (a 1-D array of the dtype). Raises ``Unfiltered`` at a chunk
@@ -156,22 +155,22 @@ class Unfiltered(Exception):
 
 
 def _layout(obj):
-    """(the vector's axis, its number of chunks) of a chunked vector whose chunks are all
-    written and filtered as taken here; (None, None) otherwise."""
+    """The axis of a chunked vector whose chunks are all written and filtered as taken here;
+    None otherwise."""
     shape = obj.shape
     if obj.chunks is None or len(shape) not in (1, 2) or (len(shape) == 2 and min(shape) != 1):
-        return None, None
+        return None
     if _filters(obj) not in ([DEFLATE], [SHUFFLE, DEFLATE]):
-        return None, None
+        return None
     from h5py import h5t
 
     if obj.id.get_type() != h5t.py_create(obj.dtype):
-        return None, None  # stored with fewer bits, an offset or padding: h5py converts
+        return None  # stored with fewer bits, an offset or padding: h5py converts
     axis = int(np.argmax(shape)) if len(shape) == 2 else 0
     count = math.ceil(shape[axis] / obj.chunks[axis])
     if obj.id.get_num_chunks() != count:
-        return None, None
-    return axis, count
+        return None
+    return axis
 
 
 def _filters(obj) -> list[int]:

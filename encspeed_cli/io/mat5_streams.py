@@ -71,7 +71,8 @@ class _Inflate:
         self.whole = whole  # False: the element is cut short by the file's end
 
     def _some(self, want: int) -> bytes:
-        """Up to ``want`` inflated bytes (at least one)."""
+        """Up to ``want`` inflated bytes: at least one, or none once the stream has ended
+        (a call after that raises _Short)."""
         while True:
             drained = False
             if not self.tail:
@@ -86,7 +87,7 @@ class _Inflate:
             except inflate.ERRORS as exc:
                 raise _Damaged(f"the compressed stream is damaged ({exc})") from None
             self.tail = self.z.unconsumed_tail
-            if out:
+            if out or self.z.eof:  # at the stream's end: nothing (the next call is _Short)
                 self.used += len(out)
                 return out
             if drained:
@@ -122,21 +123,13 @@ class _Inflate:
         zlib's checksum of everything inflated is verified: a flipped bit that still
         inflates is damage (_Damaged), not other samples. A stream that goes on further is
         left unchecked after those ``limit`` bytes."""
-        while not self.z.eof and limit > 0:
-            fed = not self.tail and not self.raw.left
-            if not self.tail and self.raw.left:
-                self.tail = self.raw.read(min(_IN, self.raw.left))
-            try:
-                out = self.z.decompress(self.tail, min(limit, 1 << 20))
-            except inflate.ERRORS as exc:
-                raise _Damaged(f"the compressed stream is damaged ({exc})") from None
-            self.tail = self.z.unconsumed_tail
-            self.used += len(out)
-            limit -= len(out)
-            if fed and not out and not self.z.eof:
-                if self.whole:  # inside the bytes the element declares: damage
-                    raise _Damaged("the compressed stream ends before its checksum")
-                return  # a file cut short (--allow-truncated): no checksum to check
+        try:
+            while not self.z.eof and limit > 0:
+                limit -= len(self._some(min(limit, 1 << 20)))
+        except _Short:
+            if self.whole:  # inside the bytes the element declares: damage
+                raise _Damaged("the compressed stream ends before its checksum") from None
+            # a file cut short (--allow-truncated): no checksum to check
 
     def close(self) -> None:
         self.raw.close()

@@ -55,17 +55,14 @@ def dumps_at(obj, level: int, indent: int = 1) -> str:
         return json.dumps(obj, indent=indent)
 
 
-def list_of(texts: list, level: int, indent: int = 1) -> str:
-    """A list ``level`` deep from its items' texts (each from :func:`dumps_at` at
-    ``level + 1``), as ``json`` writes it."""
-    if not texts:
-        return "[]"
-    inner = "\n" + " " * (indent * (level + 1))
-    return "[" + inner + ("," + inner).join(texts) + "\n" + " " * (indent * level) + "]"
+def brackets(level: int, indent: int = 1) -> tuple[str, str]:
+    """What opens and what closes a list ``level`` deep holding items, as ``json`` writes
+    it (an empty list is ``[]``): the items, joined by :func:`joiner`, go between."""
+    return "[\n" + " " * (indent * (level + 1)), "\n" + " " * (indent * level) + "]"
 
 
 def joiner(level: int, indent: int = 1) -> str:
-    """What separates the items of a list ``level`` deep (:func:`list_of`)."""
+    """What separates the items of a list ``level`` deep (see :func:`brackets`)."""
     return ",\n" + " " * (indent * (level + 1))
 
 

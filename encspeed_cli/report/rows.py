@@ -82,11 +82,12 @@ def _pieces(rows: list, fmt: str, failed, skipped, blocks: dict):
     if not rows:
         yield "[]"
     else:
-        yield "[\n  "  # the rows list is one level deep, its items two (indent 1)
+        opening, closing = jsontext.brackets(1)  # the rows list is one level deep
+        yield opening
         between = jsontext.joiner(1)
         for i, (_, _, text) in enumerate(_capture_texts(rows, fmt, blocks)):
             yield between + text if i else text
-        yield "\n ]"
+        yield closing
     yield tail + "\n"
 
 
