@@ -138,7 +138,8 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
     direction = Direction() if settings.signed else None
     log = Position(samples_per(position, 1.0 / fs, "dt"), direction) \
         if direction is not None and position else None
-    plan = ReferencePlan(settings, fs, angle, capture.n, direction, capture.start_s)
+    plan = ReferencePlan(settings, fs, angle, capture.n, direction, capture.start_s,
+                         capture.path)
     estimations = [make_estimation(fs, settings, dt, k, keep, direction, plan.observer())
                    for dt, k in pairs]
     pulses = _scan_pulses(capture, settings, estimations + plan.sinks() + ([log] if log else []),

@@ -14,6 +14,7 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.moving import MovingErrors, SpeedSeries, read_series, track
+from encspeed_cli.truth import TRUTH_REFERENCES, read_truth
 
 __all__ = ["MovingErrors", "Reference", "ReferencePlan", "SpeedSeries", "Steadiness",
            "mt_whole", "read_series", "track"]
@@ -49,6 +50,11 @@ class Reference:
     own_track : SpeedSeries or None
         The capture's own track (signed for a quadrature pair), made when the reference is the
         track or plateaus are asked for (settings ``segments``).
+    error_rel : float
+        The reference's own largest relative error, as far as it is known: the sync-harmonic
+        run's bound (the larger of its paper and sampled bounds at its dt and speed), one
+        sample over mt's span, a given speed's stated error, 0 for the simulator's truth
+        (docs/method.md §4.7).
     """
 
     method: str
@@ -58,6 +64,7 @@ class Reference:
     file: str | None = None
     series: SpeedSeries | None = None
     own_track: SpeedSeries | None = None
+    error_rel: float = 0.0
 
     @property
     def moving(self) -> bool:
@@ -65,7 +72,7 @@ class Reference:
 
     def as_dict(self) -> dict:
         out = {"method": self.method, "dt_s": self.dt_s, "speed_rev_s": self.speed_rev_s,
-               "chosen_because": self.chosen_because}
+               "chosen_because": self.chosen_because, "error_rel": self.error_rel}
         if self.file:
             out["file"] = self.file
         if self.series is not None:
@@ -149,6 +156,8 @@ def _kind(given, reference_dt) -> str:
         return "auto" if reference_dt is None else "window"
     if isinstance(given, (int, float)):
         return "given"
+    if given in TRUTH_REFERENCES:
+        return "truth"
     return given if given in ("mt", "track") else "file"
 
 
@@ -156,13 +165,13 @@ class ReferencePlan:
     """How the reference of one scan is found: what it needs during the scan (sinks, kept
     edges, errors against a known series) and, after it, :meth:`decide`.
 
-    The rule (docs/method.md §4): an explicit ``reference`` (a speed, ``mt``, ``track`` or a
-    file) or an explicit ``reference_dt`` is obeyed; with neither, a steady capture gets the
+    The rule (docs/method.md §4): an explicit ``reference`` (a speed, ``mt``, ``track``, a
+    file, or ``truth``: the capture's own truth file, named by ``capture``) or an explicit ``reference_dt`` is obeyed; with neither, a steady capture gets the
     paper's sync-harmonic run at 2 s and one whose speed changes gets the track.
     """
 
     def __init__(self, settings, fs: float, angle: float, n: int, direction=None,
-                 origin_s: float = 0.0):
+                 origin_s: float = 0.0, capture: str | None = None):
         from encspeed_cli.estimators.bank import Bank
         from encspeed_cli.units import samples_per
 
@@ -170,14 +179,34 @@ class ReferencePlan:
         self.direction = direction  # a quadrature pair's: the track is signed
         given = settings.reference
         self.kind = _kind(given, settings.reference_dt)
-        self.series = read_series(given, settings.reference_units).shifted(-origin_s) \
-            if self.kind == "file" else None  # on the capture's clock (a window starts at 0)
+        self.truth = None
+        if self.kind == "truth":
+            self.kind, self.truth = self._truth(given, capture)
+        self.series = None  # on the capture's clock (a window starts at 0)
+        if self.kind == "file":
+            self.series = read_series(given, settings.reference_units).shifted(-origin_s)
+        elif self.truth is not None and not self.truth.constant:
+            self.series = self.truth.series().shifted(-origin_s)
         dt_ref = settings.reference_dt or DEFAULT_REFERENCE_DT
-        D_ref = samples_per(dt_ref, 1.0 / fs, "reference_dt")
+        self.D_ref = D_ref = samples_per(dt_ref, 1.0 / fs, "reference_dt")
         self.bank = Bank(["sync-harmonic"], D_ref, angle * fs / D_ref, keep=False,
                          direction=direction) if self.kind in ("auto", "window") else None
         self.steadiness = Steadiness(D_ref, n)
         self.keep_edges = self.kind in ("auto", "track") or bool(settings.segments)
+
+    @staticmethod
+    def _truth(given: str, capture: str | None):
+        """``("truth", Truth)``, or where the capture has none and ``given`` names a fallback
+        (``truth,mt``), ``(fallback, None)``."""
+        from encspeed_cli.truth import find_truth
+
+        fallback = given.partition(",")[2]
+        if fallback and (capture is None or find_truth(capture) is None):
+            return fallback, None
+        if capture is None:
+            raise InputError("reference=truth needs a capture read from a file, beside its "
+                             ".truth.json")
+        return "truth", read_truth(capture)
 
     def sinks(self) -> list:
         out = [self.steadiness]
@@ -207,7 +236,10 @@ class ReferencePlan:
         reversals = (pulses.quadrature or pulses.step_dir or {}).get("reversals", 0)
         steady = self.steadiness.report(fs, angle, reversals)
         if self.kind == "given":
-            return Reference("given", None, float(s.reference), "given"), steady
+            return Reference("given", None, float(s.reference), "given",
+                             error_rel=s.reference_rel_error or 0.0), steady
+        if self.kind == "truth":
+            return self._truth_reference(), steady
         if self.kind == "file":
             lo, hi = max(self.series.t[0], 0.0), min(self.series.t[-1], self.n / fs)
             mean = float(self.series.mean_over(lo, hi)) if hi > lo else self.series.mean()
@@ -218,16 +250,45 @@ class ReferencePlan:
                 f"the speed is not steady: {unsteady_reason(steady)}")
             series = self.track(pulses)
             return Reference("track", None, _mean_with_rest(series, pulses), because,
-                             series=series), steady
+                             series=series, error_rel=series.uncertainty_rel or 0.0), steady
         if self.kind == "mt":
-            return Reference("mt-whole", None, self._mt_whole(pulses), "given"), steady
+            return self._mt_reference(pulses, "given"), steady
         stats = self.bank.stats["sync-harmonic"]
         because = "reference_dt given" if self.kind == "window" else "the speed is steady"
         if stats.count and stats.mean != 0:
             return Reference("sync-harmonic", s.reference_dt or DEFAULT_REFERENCE_DT,
-                             stats.mean, because), steady
-        return Reference("mt-whole", None, self._mt_whole(pulses),
-                         "the capture is shorter than one reference window"), steady
+                             stats.mean, because,
+                             error_rel=self._run_error(abs(stats.mean))), steady
+        return self._mt_reference(pulses, "the capture is shorter than one reference "
+                                          "window"), steady
+
+    def _truth_reference(self) -> Reference:
+        """The simulator's truth: its mean for a constant profile, else its series."""
+        t = self.truth
+        if t.constant:
+            return Reference("truth", None, t.mean_rev_s, "the simulator's true mean speed "
+                             "(a constant profile)", t.path)
+        lo, hi = max(self.series.t[0], 0.0), min(self.series.t[-1], self.n / self.fs)
+        mean = float(self.series.mean_over(lo, hi)) if hi > lo else self.series.mean()
+        return Reference("truth", None, mean, "the simulator's true speed against time",
+                         t.path, self.series)
+
+    def _run_error(self, speed: float) -> float:
+        """The sync-harmonic reference run's own largest error at ``speed`` (rev/s): the
+        larger of its paper and sampled bounds at its dt."""
+        from encspeed_cli.bounds import paper_bound, sampled_bound
+
+        omega_lim = self.angle * self.fs / self.D_ref
+        found = [b for b in (paper_bound("sync-harmonic", speed, omega_lim),
+                             sampled_bound("sync-harmonic", speed, omega_lim, self.D_ref))
+                 if b is not None]
+        return max(found, default=0.0)
+
+    def _mt_reference(self, pulses, because: str) -> Reference:
+        """mt over the whole capture; its own error is one sample over its span."""
+        span = pulses.last - pulses.first
+        return Reference("mt-whole", None, self._mt_whole(pulses), because,
+                         error_rel=1.0 / (span - 1) if span > 1 else 1.0)
 
     def track(self, pulses) -> SpeedSeries:
         """The track of the kept edges, signed for a quadrature pair."""

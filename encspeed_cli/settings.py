@@ -8,6 +8,7 @@ from encspeed_cli.errors import InputError
 from encspeed_cli.estimators import METHODS, parse_methods
 from encspeed_cli.limits import check
 from encspeed_cli.modes import EDGE_MODES, EDGES_PER_PULSE, QUADRATURE_MODES, ZERO_SPEED_MODES
+from encspeed_cli.truth import TRUTH_REFERENCES
 from encspeed_cli.units import SPEED_UNITS
 
 
@@ -36,11 +37,15 @@ class Settings:
     reference_dt : float or None
         dt of the long reference run, s (docs/method.md §4); None: 2 s, and the reference is
         chosen by the capture (below).
-    reference : None, "mt", "track", a file path or float
+    reference : None, "mt", "track", "truth", a file path or float
         None: sync-harmonic at ``reference_dt`` when the capture is steady or ``reference_dt``
         is given, else the track; ``"mt"``: mt over the whole capture; ``"track"``: the speed of
         the capture's own edges against time; a path: a ``.truth.json`` or a CSV of (time,
         speed); a number: that speed in rev/s.
+        ``"truth"``: the capture's own ``.truth.json`` (``"truth,mt"``, ``"truth,track"``: that
+        reference where a capture has none).
+    reference_rel_error : float or None
+        The stated largest relative error of a given speed ``reference`` (None: 0).
     reference_units : {"rev/s", "rpm", "rad/s"} or None
         The speed unit of a CSV reference, when its header does not say.
     subsample : bool
@@ -78,6 +83,7 @@ class Settings:
     min_pulse: float = 0.0
     reference_dt: float | None = None
     reference: object = None
+    reference_rel_error: float | None = None
     reference_units: str | None = None
     subsample: bool = False
     repair_missing: bool = False
@@ -127,6 +133,15 @@ class Settings:
                              f"rev/s, got {given!r}")
         if isinstance(given, (int, float)):
             check("speed", given, "reference=", open_low=True)
+        if isinstance(given, str) and given.startswith("truth") and \
+                given not in TRUTH_REFERENCES:
+            raise InputError(f"reference={given!r}: use truth, or truth,mt or truth,track to "
+                             f"fall back where a capture has no truth")
+        eps = self.reference_rel_error
+        if eps is not None and (isinstance(eps, bool) or not isinstance(eps, (int, float))
+                                or not 0 <= eps < 1):
+            raise InputError(f"reference_rel_error= must be a fraction from 0 to 1, got "
+                             f"{eps!r}")
         if self.segments not in (None, "auto"):
             raise InputError(f"segments= must be auto, got {self.segments!r}")
         if self.reference_units is not None and self.reference_units not in SPEED_UNITS:

@@ -10,88 +10,11 @@ captures already done; the output is written in order once, at the end.
 from __future__ import annotations
 
 import os
-import re
 from dataclasses import dataclass, field
 
+from encspeed_cli.collection import SIDECAR, Collection, collect, voltage_from_name  # noqa: F401
 from encspeed_cli.errors import InputError, Interrupted
 from encspeed_cli.settings import Settings
-
-_VOLTAGE = re.compile(r"(?<![0-9.])(\d+(?:\.\d+)?)[vV](\d+)?(?![a-zA-Z])")
-
-
-def voltage_from_name(path: str) -> float | None:
-    """The supply voltage in a file name: ``capture_5.5V.mat``, ``5V5.h5``, ``7V.csv``."""
-    m = _VOLTAGE.search(os.path.splitext(os.path.basename(path))[0])
-    if not m:
-        return None
-    whole, frac = m.groups()
-    return float(f"{whole}.{frac}") if frac and "." not in whole else float(whole)
-
-
-@dataclass(frozen=True)
-class Collection:
-    """The captures of a sweep's inputs (folders expanded, not recursively), and the files
-    there that are not captures (``skipped``)."""
-
-    captures: tuple
-    skipped: tuple
-
-
-#: The simulator's truth beside a capture: part of it, never reported as skipped.
-SIDECAR = ".truth.json"
-
-
-def collect(paths, recursive: bool = False) -> Collection:
-    """Expand folders (and their subfolders, ``recursive``) and patterns (``data/*.mat``,
-    ``**`` with ``recursive``; a quoted pattern the shell did not expand) into capture files
-    by the format registry's extensions. Other files are listed as skipped, but for the
-    simulator's ``.truth.json`` sidecars; hidden folders are not searched.
-
-    Raises
-    ------
-    InputError
-        A path that does not exist and matches nothing, or no capture at all.
-    """
-    import glob
-
-    from encspeed_cli.io import extensions, is_capture
-
-    captures, skipped = [], []
-    for path in paths:
-        if os.path.isdir(path):
-            found = _files_in(path, recursive)
-        elif os.path.exists(path):
-            found = [path]
-        elif any(c in path for c in "*?["):
-            found = [p for p in sorted(glob.glob(path, recursive=recursive))
-                     if os.path.isfile(p)]
-            if not found:
-                raise InputError(f"{path}: no file matches this pattern")
-        else:
-            raise InputError(f"{path}: no such file or folder")
-        for full in found:
-            if is_capture(full):
-                captures.append(full)
-            elif not full.endswith(SIDECAR) or full in paths:
-                skipped.append(full)
-    if not captures:
-        raise InputError(f"no captures ({', '.join(extensions())}) in {', '.join(paths)}" + (
-            "" if recursive or not any(map(os.path.isdir, paths)) else
-            " (add --recursive to search subfolders)"))
-    return Collection(tuple(dict.fromkeys(captures)), tuple(skipped))
-
-
-def _files_in(folder: str, recursive: bool) -> list[str]:
-    """The files of a folder in name order, and with ``recursive`` those of its subfolders
-    (hidden ones aside), each folder's files before its subfolders'."""
-    if not recursive:
-        return [os.path.join(folder, n) for n in sorted(os.listdir(folder))
-                if os.path.isfile(os.path.join(folder, n))]
-    out = []
-    for root, dirs, files in os.walk(folder):
-        dirs[:] = sorted(d for d in dirs if not d.startswith("."))
-        out += [os.path.join(root, n) for n in sorted(files)]
-    return out
 
 
 @dataclass(frozen=True)
@@ -108,15 +31,45 @@ class Plan:
     start: float | None = None
     stop: float | None = None
     allow_truncated: bool = False
+    table: object = None  # a ReferenceTable: each capture's reference speed
+    identify: bool = False  # record each capture's file identity (a rows file is written)
 
     @property
     def methods(self) -> tuple:
         return tuple(self.settings.methods)
 
+    def recorded(self) -> dict:
+        """Every setting that changes a number, as a rows file's sidecar records it."""
+        from encspeed_cli import __version__
+
+        s = self.settings
+        return {"pul": s.pul, "dt_s": list(self.dts), "k": list(self.ks),
+                "methods": list(s.methods),
+                "reference": self.table.path if self.table else s.reference,
+                "reference_sha256": self.table.sha256 if self.table else None,
+                "reference_dt_s": s.reference_dt, "reference_units": s.reference_units,
+                "channel": s.channel, "threshold_v": s.threshold, "hysteresis_v": s.hysteresis,
+                "edge": s.edge, "min_pulse_s": s.min_pulse, "subsample": s.subsample,
+                "repair_missing": s.repair_missing, "zero_speed": s.zero_speed,
+                "min_speed_rev_s": s.min_speed, "quadrature": s.quadrature,
+                "channel_a": s.channel_a, "channel_b": s.channel_b, "channel_z": s.channel_z,
+                "step_dir": list(s.step_dir) if s.step_dir else None,
+                "dir_invert": s.dir_invert, "segments": s.segments, "fs_hz": self.fs,
+                "ts_s": self.ts, "start_s": self.start, "stop_s": self.stop,
+                "allow_truncated": self.allow_truncated, "encspeed": __version__}
+
+    def settings_for(self, path: str) -> Settings:
+        """The settings of one capture: with a reference table, its own reference."""
+        if self.table is None:
+            return self.settings
+        speed, eps = self.table.lookup(path)
+        return self.settings.replace(reference=speed, reference_rel_error=eps)
+
 
 def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float | None = None,
          fs: float | None = None, ts: float | None = None, start: float | None = None,
-         stop: float | None = None, allow_truncated: bool = False, **conditioning) -> Plan:
+         stop: float | None = None, allow_truncated: bool = False, reference=None,
+         **conditioning) -> Plan:
     """A sweep's Plan: every dt (s) and k with the same conditioning and methods.
 
     Parameters
@@ -128,6 +81,9 @@ def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float | None = Non
     methods : str or sequence of str
     reference_dt : float or None
         s (None: 2 s, or the track for a capture whose speed is not steady).
+    reference : None, "mt", "track", "truth", "truth,mt", "truth,track", float or str
+        As :class:`~encspeed_cli.settings.Settings` has it, or the path of a reference table
+        (:mod:`~encspeed_cli.reference_table`: a CSV of ``capture,reference_rev_s``).
     fs, ts : float, optional
         Sample rate (Hz) or period (s) overriding the files'.
     start, stop : float, optional
@@ -137,14 +93,25 @@ def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float | None = Non
     **conditioning
         :class:`~encspeed_cli.settings.Settings` fields (``channel``, ``edge``, ...).
     """
+    table = None
+    if isinstance(reference, str) and reference not in ("mt", "track") and \
+            not reference.startswith("truth"):
+        from encspeed_cli.reference_table import read_table
+
+        if not os.path.isfile(reference):
+            raise InputError(f"{reference}: no such reference table (a CSV of capture,"
+                             f"reference_rev_s), nor mt, track, truth or a speed")
+        table, reference = read_table(reference), None
     settings = Settings(pul=pul, dt=dts[0], methods=methods, reference_dt=reference_dt,
-                        **conditioning)  # its dt is checked here, and not used
-    return Plan(settings, tuple(dts), tuple(ks), fs, ts, start, stop, allow_truncated)
+                        reference=reference, **conditioning)  # its dt is not used
+    return Plan(settings, tuple(dts), tuple(ks), fs, ts, start, stop, allow_truncated, table)
 
 
-def sweep_capture(path: str, plan: Plan) -> list[dict]:
+def sweep_capture(path: str, plan: Plan) -> tuple[list[dict], dict]:
     """The rows of one capture (raises InputError for a bad capture); with settings
-    ``segments``, the rows of each of its plateaus."""
+    ``segments``, the rows of each of its plateaus. And what its record keeps beside them:
+    ``reference_rel_error`` (segment, or "", -> the reference's own error) and
+    ``pitch_error`` (``rms``, ``max_abs``: the diagnostics', or None)."""
     from encspeed_cli import analysis
 
     capture = analysis.open_capture(path, plan.fs, plan.ts, plan.start, plan.stop,
@@ -153,16 +120,28 @@ def sweep_capture(path: str, plan: Plan) -> list[dict]:
     if voltage is None and isinstance(capture.metadata.get("voltage"), (int, float)):
         voltage = float(capture.metadata["voltage"])
     pairs = [(dt, k) for dt in plan.dts for k in plan.ks]
-    if not plan.settings.segments:
-        return _rows(path, voltage, capture, plan.settings, pairs)
-    _, reference, _, _ = analysis.scan_capture(capture, plan.settings, [])
+    settings = plan.settings_for(path)
+    if not settings.segments:
+        rows, reference, pulses = _rows(path, voltage, capture, settings, pairs)
+        return rows, _record(pulses, {"": reference.error_rel})
+    pulses, reference, _, _ = analysis.scan_capture(capture, settings, [])
     windows = analysis.plateau_windows(reference, max(plan.dts))
     if not windows:
         raise InputError(f"{path}: no plateau (a steady stretch of at least "
                          f"{_shortest(plan):g} s) in this capture")
-    inner = analysis.plateau_settings(plan.settings)
-    return [row for i, (a, b) in enumerate(windows, 1)
-            for row in _rows(path, voltage, capture.window(a, b), inner, pairs, i)]
+    inner = analysis.plateau_settings(settings)
+    rows, errors = [], {}
+    for i, (a, b) in enumerate(windows, 1):
+        part, ref, _ = _rows(path, voltage, capture.window(a, b), inner, pairs, i)
+        rows += part
+        errors[str(i)] = ref.error_rel
+    return rows, _record(pulses, errors)
+
+
+def _record(pulses, errors: dict) -> dict:
+    pitch = (pulses.quality or {}).get("pitch_error")
+    return {"reference_rel_error": errors,
+            "pitch_error": {"rms": pitch["rms"], "max_abs": pitch["max_abs"]} if pitch else None}
 
 
 def _shortest(plan: Plan) -> float:
@@ -171,8 +150,9 @@ def _shortest(plan: Plan) -> float:
     return max(PLATEAU_MIN_S, PLATEAU_MIN_DT * max(plan.dts))
 
 
-def _rows(path: str, voltage, capture, settings: Settings, pairs, segment=None) -> list[dict]:
-    """The rows of one capture (or of its plateau number ``segment``, a window of it)."""
+def _rows(path: str, voltage, capture, settings: Settings, pairs, segment=None):
+    """The rows of one capture (or of its plateau number ``segment``, a window of it), its
+    Reference and its Pulses."""
     from encspeed_cli import analysis
 
     pulses, reference, estimations, _ = analysis.scan_capture(capture, settings, pairs)
@@ -189,36 +169,45 @@ def _rows(path: str, voltage, capture, settings: Settings, pairs, segment=None) 
                          "omega_lim_rev_s": est.omega_lim, "fs_hz": capture.fs,
                          "channel": pulses.channel, "edges": pulses.count,
                          "edges_used": est.edges_used, **where})
-    return rows
+    return rows, reference, pulses
 
 
 def _sweep_one(path: str, plan: Plan):
-    """``(path, rows, None, warnings)``, or ``(path, None, message, warnings)``: whatever
-    goes wrong with one capture is that capture's failure, and the sweep goes on; the
-    warnings raised on the way (a capture read though cut short) come back with it, from
-    whichever process ran it."""
+    """``(path, rows, None, warnings, record)``, or ``(path, None, message, warnings,
+    None)``: whatever goes wrong with one capture is that capture's failure, and the sweep
+    goes on; the warnings raised on the way (a capture read though cut short) come back with
+    it, from whichever process ran it. The record is what the rows file's sidecar keeps of
+    the capture: with ``plan.identify``, its file's identity, hashed on a thread while the
+    capture is read (:class:`~encspeed_cli.report.rows_settings.Identity`)."""
     import warnings
 
+    from encspeed_cli.report.rows_settings import Identity
+
+    identity = Identity(path) if plan.identify else None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")  # each capture's own, however often seen before
         for quiet in (ResourceWarning, DeprecationWarning, PendingDeprecationWarning):
             warnings.simplefilter("ignore", quiet)  # ignored by default: not the user's
-        path, rows, error = _attempt(path, plan)
-    return path, rows, error, tuple(dict.fromkeys(str(w.message) for w in caught))
+        path, rows, error, record = _attempt(path, plan)
+    if identity is not None and record is not None:
+        found = identity.result()
+        record = {**found, **record} if found else None  # unhashed: done again on resume
+    return path, rows, error, tuple(dict.fromkeys(str(w.message) for w in caught)), record
 
 
 def _attempt(path: str, plan: Plan):
     try:
-        return path, sweep_capture(path, plan), None
+        rows, record = sweep_capture(path, plan)
+        return path, rows, None, record
     except InputError as exc:
-        return path, None, str(exc)
+        return path, None, str(exc), None
     except OSError as exc:  # unreadable (permissions, a disk error)
-        return path, None, f"{path}: cannot read it ({exc.strerror or exc})"
+        return path, None, f"{path}: cannot read it ({exc.strerror or exc})", None
     except MemoryError:
-        return path, None, f"{path}: not enough memory for this capture"
+        return path, None, f"{path}: not enough memory for this capture", None
     except Exception as exc:  # noqa: BLE001 - a defect of encspeed, shown as one
         return path, None, (f"{path}: encspeed failed on this capture ({type(exc).__name__}: "
-                            f"{exc}); this is a bug, please report it with the file")
+                            f"{exc}); this is a bug, please report it with the file"), None
 
 
 @dataclass
@@ -231,10 +220,23 @@ class SweepResult:
     warnings: list = field(default_factory=list)
     skipped: list = field(default_factory=list)
     resumed: int = 0
+    #: capture -> its record (the rows file's sidecar entry): the reference's own error,
+    #: the disc's pitch error and, with a rows file, the file's identity.
+    records: dict = field(default_factory=dict)
+    #: Captures a resume did again because their file changed.
+    changed: list = field(default_factory=list)
 
     def summary(self) -> list[dict]:
-        """Per (dt, k, method): see :func:`summary`."""
-        return summary(self.rows)
+        """Per (dt, k, method): see :func:`~encspeed_cli.sweep_summary.summary`."""
+        from encspeed_cli.sweep_summary import summary
+
+        return summary(self.rows, self.records)
+
+    def why_over(self) -> list[str]:
+        """Why a method is over its bound on nearly every capture, in numbers."""
+        from encspeed_cli.sweep_summary import why_over
+
+        return why_over(self.summary(), self.records)
 
 
 def _row_order(order, methods):
@@ -244,27 +246,6 @@ def _row_order(order, methods):
     mrank = {m: i for i, m in enumerate(methods)}
     return lambda r: (rank.get(r["capture"], len(rank)), r["capture"], r.get("segment") or 0,
                       r["dt_s"], r["k"], mrank.get(r["method"], 99))
-
-
-def _resumed(output: str, captures, plan: Plan) -> dict:
-    """The captures of ``output`` (or of its journal) that have every row of the plan (with
-    segments: every row of each of their plateaus, and rows of plateaus only): capture ->
-    rows; none when neither exists."""
-    from encspeed_cli.report.rows import journal_path, read_journal, read_rows
-
-    if not (os.path.exists(output) or os.path.exists(journal_path(output))):
-        return {}
-    want = len(plan.dts) * len(plan.ks) * len(plan.methods)
-    done: dict = {}  # a killed JSON or HDF5 sweep's journal holds every row it finished
-    for row in read_journal(output) if os.path.exists(journal_path(output)) else \
-            read_rows(output):
-        if row["capture"] in captures and row["method"] in plan.methods and \
-                row["dt_s"] in plan.dts and row["k"] in plan.ks:
-            done.setdefault(row["capture"], {}).setdefault(row.get("segment"), []).append(row)
-    segmented = bool(plan.settings.segments)
-    return {c: [r for part in parts.values() for r in part] for c, parts in done.items()
-            if all(len(part) == want for part in parts.values())
-            and all((s is not None) == segmented for s in parts)}
 
 
 def sweep(collection: Collection, plan: Plan, output: str | None = None,
@@ -283,7 +264,8 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
     jobs : int or None
         Worker processes (1: in this process; None: one per core).
     resume : bool
-        Keep the rows of ``output`` and skip the captures that have all of theirs.
+        Keep the rows of ``output`` and skip the captures that have all of theirs, made with
+        the same settings (else InputError) from the same files (else done again).
     progress : callable, optional
         ``progress(path, ok)`` after each capture.
     scheduler : str, optional
@@ -295,27 +277,37 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
     Interrupted
         On Ctrl-C: its message says how many captures are recorded where.
     """
+    from dataclasses import replace
+
     from encspeed_cli.report.rows import RowsLog
+    from encspeed_cli.report.rows_settings import SettingsLog
+    from encspeed_cli.resume import Kept, kept
 
     captures = [c for c in collection.captures if not _is_output(c, output)]
     result = SweepResult(skipped=list(collection.skipped))
-    complete = _resumed(output, captures, plan) if resume and output else {}
-    result.rows = [r for c in complete for r in complete[c]]
-    result.resumed = len(complete)
-    todo = [c for c in captures if c not in complete]
+    plan = replace(plan, identify=bool(output))
+    keep = kept(output, captures, plan, plan.recorded()) if resume and output else Kept()
+    result.rows = [r for c in keep.rows for r in keep.rows[c]]
+    result.resumed, result.changed = len(keep.rows), keep.changed
+    result.records = dict(keep.records)
+    todo = [c for c in captures if c not in keep.rows]
     order = _row_order(captures, plan.methods)
     log = RowsLog(output, sorted(result.rows, key=order)) if output else None
+    record_log = SettingsLog(output, plan.recorded(), keep.records) if output else None
     done = [0]  # captures finished and recorded in this run
 
-    def finish(path, rows, error, notes=()):
+    def finish(path, rows, error, notes=(), record=None):
         result.warnings.extend((path, note) for note in notes)
         rows = sorted(rows or [], key=order)  # as in the output: its text is made once
         if error is None:
             result.rows.extend(rows)
+            result.records[path] = record
         else:
             result.failed.append((path, error))
         if log is not None:  # a constant cost per capture, whatever the rows so far
             log.add(rows, None if error is None else (path, error))
+            if error is None and record is not None:  # after its rows: a record vouches
+                record_log.add(path, record)
         done[0] += 1  # recorded
         if progress:
             progress(path, error is None)
@@ -325,6 +317,7 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
     result.rows = sorted(result.rows, key=order)
     if log is not None:
         log.close(result.rows, result.failed, result.skipped)
+        record_log.close()
     return result
 
 
@@ -363,26 +356,3 @@ def _is_output(path: str, output: str | None) -> bool:
 
     mine = {os.path.abspath(output), os.path.abspath(journal_path(output))}
     return os.path.abspath(path) in mine
-
-
-def summary(rows: list) -> list[dict]:
-    """Per (dt, k, method), in the rows' order: ``captures``, the ``worst`` and the ``median``
-    max |relative error| (None when no capture had an estimate), and ``over_sampled_bound``,
-    the captures whose error exceeds their sampled bound (by more than 1e-9 of it: an error
-    the constant-speed model does not explain)."""
-    import statistics
-
-    groups: dict = {}
-    for r in rows:
-        groups.setdefault((r["dt_s"], r["k"], r["method"]), []).append(r)
-    out = []
-    for (dt, k, method), group in groups.items():
-        errs = [r["max_abs_rel_error"] for r in group if r["max_abs_rel_error"] is not None]
-        over = sum(1 for r in group if r["max_abs_rel_error"] is not None
-                   and r["bound_sampled_rel_error"] is not None
-                   and r["max_abs_rel_error"] > r["bound_sampled_rel_error"] * (1 + 1e-9))
-        out.append({"dt_s": dt, "k": k, "method": method, "captures": len(group),
-                    "worst": max(errs) if errs else None,
-                    "median": statistics.median(errs) if errs else None,
-                    "over_sampled_bound": over})
-    return out

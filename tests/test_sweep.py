@@ -206,15 +206,23 @@ def test_progress_bar_on_a_terminal_quiet_otherwise(folder):
 
 
 def test_summary_worst_median_and_over():
-    rows = [{"dt_s": 1e-3, "k": 1, "method": "mt", "max_abs_rel_error": e,
+    from encspeed_cli.sweep_summary import summary
+
+    common = {"capture": "c.mat", "fs_hz": 1e5, "omega_lim_rev_s": 6.25,
+              "reference_rev_s": 5.0, "bound_rel_error": None}
+    rows = [{**common, "dt_s": 1e-3, "k": 1, "method": "mt", "max_abs_rel_error": e,
              "bound_sampled_rel_error": 0.25} for e in (0.1, 0.4, 0.2, 0.3)]
-    rows.append({"dt_s": 1e-3, "k": 1, "method": "period", "max_abs_rel_error": None,
-                 "bound_sampled_rel_error": None})
-    mt, period = sw.summary(rows)
+    rows.append({**common, "dt_s": 1e-3, "k": 1, "method": "period",
+                 "max_abs_rel_error": None, "bound_sampled_rel_error": None})
+    mt, period = summary(rows)
     assert (mt["captures"], mt["worst"], mt["over_sampled_bound"]) == (4, 0.4, 2)
     assert mt["median"] == pytest.approx(0.25)  # the mean of the middle two, not the upper one
     assert period == {"dt_s": 1e-3, "k": 1, "method": "period", "captures": 1, "worst": None,
-                      "median": None, "over_sampled_bound": 0}
+                      "median": None, "over_sampled_bound": 0, "over_paper_bound": 0,
+                      "reference_share": None}
+    # the reference's own error widens the bound: 0.3 is within (0.25 + 0.05) / 0.95
+    mt, _ = summary(rows, {"c.mat": {"reference_rel_error": {"": 0.05}}})
+    assert (mt["over_sampled_bound"], mt["reference_share"]) == (1, pytest.approx(0.2))
 
 
 def test_sweep_segments_rows_per_plateau_and_resume(tmp_path):

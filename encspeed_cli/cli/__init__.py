@@ -55,7 +55,8 @@ def cli():
                       "even when the speed is not steady)."),
     click.option("--reference", default=None, callback=_reference_value,
                  help="mt (whole-capture M/T), track (the capture's own speed against time), "
-                      "a .truth.json or (time, speed) CSV file, or a speed in rev/s (whatever "
+                      "truth (the capture's .truth.json, as encspeed simulate writes; truth,mt "
+                      "falls back to mt), a .truth.json or (time, speed) CSV file, or a speed in rev/s (whatever "
                       "--units says). Default: "
                       "the reference run when the speed is steady, else track."),
     click.option("--reference-units", type=UNITS, default=None,
@@ -164,6 +165,11 @@ def regress(folder, update):
 @click.option("--reference-dt", type=DURATION, default=None,
               help="dt of the sync-harmonic reference run (default 2s, or the track for a "
                    "capture whose speed is not steady).")
+@click.option("--reference", default=None, callback=_reference_value,
+              help="mt, track, truth (each capture's .truth.json; truth,mt falls back to mt "
+                   "where there is none), a speed in rev/s, or a CSV table of capture,"
+                   "reference_rev_s[,reference_rel_error]. Default: the reference run when "
+                   "the speed is steady, else track.")
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes (default: the cores).")
 @click.option("--resume", is_flag=True, help="Keep the rows in -o and skip finished captures.")
@@ -178,20 +184,29 @@ def regress(folder, update):
 @click.option("--format", "fmt", type=click.Choice(["table", "csv", "json"]), default="table",
               show_default=True, help="Standard output: the summary table, or the rows "
                                       "themselves as CSV or JSON.")
+@options(
+    click.option("--plot-dt", "plot_dts", default=None, callback=_list(_duration_item, "--plot-dt"),
+                 help="With --plot: the dt drawn (default every dt of the sweep), e.g. 1ms."),
+    click.option("--plot-k", "plot_ks", default=None, callback=_list(_positive_int, "--plot-k"),
+                 help="With --plot: the k drawn (default every k)."),
+    click.option("--plot-layout", type=click.Choice(["dt", "methods"]), default="dt",
+                 show_default=True, help="With --plot: a panel per dt and k with the methods "
+                                         "overlaid, or a panel per method and k with the dt "
+                                         "overlaid."))
 @output_options(formats=None, output=f"Rows file: {extension_list(ROWS_FORMATS)}, or - for "
                                      f"standard output (CSV, or JSON with --format json).",
                 plot=f"The error-versus-speed figure ({extension_list(FIGURE_FORMATS)}).",
                 force="Replace an existing -o or --plot.")
-def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, jobs, output, resume,
-          segments, scheduler, recursive, fmt, force, plot):
+def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, reference, jobs,
+          output, resume, segments, scheduler, recursive, fmt, force, plot, **figure):
     """One row per capture x dt x k x method over folders, files or patterns of captures."""
     from encspeed_cli import report, sweep as sw
     from encspeed_cli.report import outputs
 
-    plan = sw.plan(pul, dts, ks, methods, reference_dt, segments=segments, **rate,
-                   **conditioning)
+    plan = sw.plan(pul, dts, ks, methods, reference_dt, reference=reference,
+                   segments=segments, **rate, **conditioning)
     collection = sw.collect(inputs, recursive)
-    output, fmt = outputs.sweep_destinations(output, fmt, resume)
+    output, fmt = outputs.sweep_destinations(output, fmt, resume, plan, figure)
     report.check_outputs(rows=output, figure=plot, force=force, replace=(output,) * resume,
                          inputs=tuple(c for c in collection.captures if c != output))
     say(outputs.skipped_line(collection.skipped))
@@ -199,7 +214,7 @@ def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, jobs,
         result = sw.sweep(collection, plan, output, jobs, resume, lambda path, ok: advance(),
                           scheduler)
     say(*outputs.sweep_outputs(result, len(collection.captures), output, plot, fmt, echo_text,
-                               collection.skipped))
+                               collection.skipped, figure))
     sys.exit(1 if result.failed else 0)
 
 

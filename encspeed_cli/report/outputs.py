@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 from encspeed_cli.files import together, write_text
@@ -131,9 +132,14 @@ def info_outputs(description, fmt: str, plot=None, span=None, echo=_stdout) -> l
     return [plot]
 
 
-def sweep_destinations(output, fmt: str, resume: bool) -> tuple:
+def sweep_destinations(output, fmt: str, resume: bool, plan=None, figure=None) -> tuple:
     """(rows file or None, what standard output gets) for ``sweep -o OUTPUT --format FMT``:
-    ``-o -`` is the rows on standard output, as CSV unless FMT says JSON."""
+    ``-o -`` is the rows on standard output, as CSV unless FMT says JSON. The figure's
+    chosen dt and k (``figure``) are checked against the ``plan``'s first."""
+    if plan is not None and figure:
+        from encspeed_cli.report.fig11 import check_choices
+
+        check_choices(plan.dts, plan.ks, figure.get("plot_dts"), figure.get("plot_ks"))
     if output != "-":
         return output, fmt
     if resume:
@@ -144,10 +150,12 @@ def sweep_destinations(output, fmt: str, resume: bool) -> tuple:
 
 
 def sweep_outputs(result, captures: int, output=None, plot=None, fmt: str = "table",
-                  echo=_stdout, skipped=()) -> list[str]:
+                  echo=_stdout, skipped=(), figure=None) -> list[str]:
     """The summary table of a finished sweep (or its rows as CSV or JSON, ``fmt``) on
-    stdout and its figure; returns the lines for stderr: each failure, the files written
-    and, if any failed, how many."""
+    stdout, with why a method is over its bound nearly everywhere, and its figure
+    (``figure``: :func:`~encspeed_cli.report.fig11.sweep_figure`'s choices); returns the
+    lines for stderr: each failure, the captures a resume did again, the files written and,
+    if any failed, how many."""
     from encspeed_cli.report.tables import sweep_summary
 
     lines = [f"warning: {message}" if message.startswith(f"{path}:") else
@@ -160,13 +168,18 @@ def sweep_outputs(result, captures: int, output=None, plot=None, fmt: str = "tab
         echo(rows_text(result.rows, fmt, result.failed, skipped))
     elif result.rows:
         print_rich(sweep_summary(result.summary()))
+        echo("".join(f"note: {line}\n" for line in result.why_over()))
+    if result.changed:
+        names = ", ".join(os.path.basename(c) for c in result.changed)
+        lines.append(f"resume: {len(result.changed)} capture(s) changed since their rows "
+                     f"were written, done again and their old rows replaced: {names}")
     if output:
         lines.append(f"wrote {output} ({len(result.rows)} rows" + (
             f", {result.resumed} captures resumed" if result.resumed else "") + ")")
     if plot and result.rows:
-        from encspeed_cli.report.figures import sweep_figure
+        from encspeed_cli.report.fig11 import sweep_figure
 
-        sweep_figure(result.rows, plot)
+        sweep_figure(result.rows, plot, records=result.records, **(figure or {}))
         lines.append(f"wrote {plot}")
     if result.failed:
         lines.append(f"sweep: {len(result.failed)} of {captures} captures failed")

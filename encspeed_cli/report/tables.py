@@ -89,7 +89,10 @@ def _estimate_header(result, doc, units) -> list[str]:
                          if series.uncertainty_rel is not None else ")"))
     else:
         lines.append(f"reference {to_unit(ref['speed_rev_s'], units):.6g} {units} "
-                     f"({ref['method']}" + (f", dt {ref['dt_s']:g} s)" if ref["dt_s"] else ")"))
+                     f"({ref['method']}" + (f", dt {ref['dt_s']:g} s" if ref["dt_s"] else "")
+                     + (f", {ref['file']}" if ref.get("file") else "")
+                     + (f"; its own error up to {ref['error_rel'] * 100:.2g} %"
+                        if ref.get("error_rel") else "") + ")")
     if steady and not steady["steady"]:
         from encspeed_cli.reference import unsteady_reason
 
@@ -213,17 +216,24 @@ def _analysed(doc: dict) -> list[str]:
 
 
 def sweep_summary(summary: list):
-    """The table of :func:`encspeed_cli.sweep.summary`: per dt x k x method the captures, the
-    worst and the median max |err|, and how many exceed their sampled bound."""
+    """The table of :func:`encspeed_cli.sweep_summary.summary`: per dt x k x method the
+    captures, the worst and the median max |err|, how many exceed their sampled bound (the
+    reference's own error counted in) and, where it is at least 10 % of the bound it checks,
+    the reference's own error as a share of that bound."""
+    shares = any(g.get("reference_share") is not None for g in summary)
     table = Table(title="sweep summary")
-    for name in ("dt ms", "k", "method", "captures", "worst max |err| %", "median max |err| %",
-                 "over sampled bound"):
+    names = ["dt ms", "k", "method", "captures", "worst max |err| %", "median max |err| %",
+             "over sampled bound"] + (["ref error / bound"] if shares else [])
+    for name in names:
         table.add_column(name, justify="left" if name == "method" else "right",
                          no_wrap=name == "method", min_width=13 if name == "method" else None)
     for g in summary:
+        share = g.get("reference_share")
         table.add_row(f"{g['dt_s'] * 1e3:g}", str(g["k"]), g["method"], str(g["captures"]),
                       _fmt(g["worst"], ".4f", 100), _fmt(g["median"], ".4f", 100),
-                      str(g["over_sampled_bound"]))
+                      str(g["over_sampled_bound"]),
+                      *([f"up to {share * 100:.0f} %" if share is not None else ""]
+                        if shares else []))
     return table
 
 

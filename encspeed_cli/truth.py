@@ -1,0 +1,94 @@
+"""A capture's own truth: the ``.truth.json`` that ``encspeed simulate`` writes beside it.
+
+``reference="truth"`` measures every estimate against what the simulator made: a capture of
+constant speed against its true mean (a constant reference, with both bounds), one whose
+speed moves against its true speed in time (a moving reference).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+
+from encspeed_cli.errors import InputError
+from encspeed_cli.moving import SpeedSeries, read_series
+
+SCHEMA = "encspeed.truth/1"
+#: ``reference=`` values that ask for the truth: alone, or with the reference used for a
+#: capture that has none.
+TRUTH_REFERENCES = ("truth", "truth,mt", "truth,track")
+
+
+@dataclass(frozen=True)
+class Truth:
+    """What a truth file says of its capture.
+
+    Attributes
+    ----------
+    path : str
+        The ``.truth.json``.
+    constant : bool
+        The simulated speed profile is constant (``constant:W``, or a supply voltage):
+        ripple and pitch error are the rig's imperfections, not a change of speed.
+    mean_rev_s : float
+        The true mean speed over the capture, rev/s.
+    """
+
+    path: str
+    constant: bool
+    mean_rev_s: float
+
+    def series(self) -> SpeedSeries:
+        """The true speed against time (s from the capture's first sample, rev/s)."""
+        return read_series(self.path)
+
+
+def truth_candidates(capture: str) -> list[str]:
+    """Where the simulator puts a capture's truth: ``sim.truth.json`` for ``sim.h5``, or
+    ``sim.h5.truth.json`` when the former belongs to another capture of the same stem."""
+    return [os.path.splitext(capture)[0] + ".truth.json", capture + ".truth.json"]
+
+
+def find_truth(capture: str) -> str | None:
+    """The truth file of ``capture`` (one whose ``capture`` names it), or None."""
+    for path in truth_candidates(capture):
+        if not os.path.isfile(path):
+            continue
+        try:
+            with open(path) as f:
+                owner = json.load(f).get("capture")
+        except (OSError, ValueError, AttributeError):
+            continue
+        if owner in (None, os.path.basename(capture)):
+            return path
+    return None
+
+
+def read_truth(capture: str) -> Truth:
+    """The truth of ``capture``.
+
+    Raises
+    ------
+    InputError
+        No truth file beside it, or one that is not a simulator's truth.
+    """
+    path = find_truth(capture)
+    if path is None:
+        raise InputError(f"{capture}: no truth beside it ({os.path.basename(truth_candidates(capture)[0])}, "
+                         f"as encspeed simulate writes): use reference truth,mt to fall back "
+                         f"to mt where there is none")
+    try:
+        with open(path) as f:
+            doc = json.load(f)
+        if doc.get("schema") != SCHEMA:
+            raise ValueError(f"schema {doc.get('schema')!r}, not {SCHEMA}")
+        mean = float(doc["mean_speed_rev_s"])
+        model = doc.get("model") or {}
+        profile = str(model.get("profile") or "")
+        constant = profile.startswith("constant:")
+        if constant and not model.get("ripple"):  # exactly constant: the profile's own
+            mean = float(profile.partition(":")[2])  # number, not a sum's rounding
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise InputError(f"{path}: not a simulator's truth file ({exc})") from None
+    return Truth(path, constant, mean)
