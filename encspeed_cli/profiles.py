@@ -10,6 +10,7 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.limits import check
+from encspeed_cli.seeds import check as check_seed
 
 #: DC-motor curve w(V) = c0 + c1 V + c2 V^2 rev/s, through 2.0 rev/s at 3 V, 5.03 at 5 V
 #: (the paper's 5 V bench capture) and 25.0 at 24 V: a friction dead band below 1.75 V and the
@@ -123,7 +124,8 @@ def peak_speed(profile: str) -> float:
 
 def check_model(model) -> None:
     """Every number of a simulator model (:class:`~encspeed_cli.simulate.Model`) in its
-    physical range, and pulses its sample rate can show."""
+    physical range, pulses its sample rate can show, and its seed and seed scheme."""
+    check_seed(model)
     for field_name, limit in (("pul", "pul"), ("fs_hz", "fs"), ("duration_s", "duration"),
                               ("voltage_v", "voltage"), ("noise_v", "noise"),
                               ("spike_v", "amplitude"), ("spikes_per_s", "rate"),

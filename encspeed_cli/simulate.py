@@ -25,6 +25,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
+from encspeed_cli import seeds
 from encspeed_cli.capture import Blocks
 from encspeed_cli.errors import InputError
 from encspeed_cli.files import write_json
@@ -59,6 +60,7 @@ class Model:
     seed: int = 0
     quadrature: bool = False
     bounce: bool = False
+    seed_scheme: str = "index"  # or "params" (encspeed simulate's): see encspeed_cli.seeds
 
     def ideal(self) -> "Model":
         """The same capture with every imperfection off."""
@@ -134,13 +136,12 @@ class _Disc:
     """The shaft and the disc of one capture: angle, pitch errors and the switch times."""
 
     def __init__(self, model: Model):
-        rng = np.random.default_rng([model.seed, 0])
         n = _samples(model)
+        rng = seeds.stream(model, seeds.SHAFT)
         self.grid, angle = shaft_angle(model.profile, model.duration_s, min(4 * n, ANGLE_POINTS))
         self.ideal = rng.random() + angle
         self.theta = self.ideal + model.ripple / (2 * np.pi) * np.sin(2 * np.pi * self.ideal)
-        self.pitch = rng.normal(0.0, model.pitch_error, size=(model.pul, 2)) \
-            if model.pitch_error else np.zeros((model.pul, 2))
+        self.pitch = seeds.disc_pitch(model, rng, (model.pul, 2))
         theta_at = lambda t: float(np.interp(t, self.grid, self.theta))  # noqa: E731
         angles, level, dropped = _transitions(model, theta_at, rng, self.pitch)
         first, last = self.theta[0], self.theta[-1]
@@ -163,7 +164,7 @@ class _Disc:
 
 def _block_maker(model: Model, disc: _Disc):
     """``block(offset, count)``: the samples of the front end, from the disc's switches."""
-    spike_at, spike_v = _spikes(np.random.default_rng([model.seed, 2]), _samples(model), model)
+    spike_at, spike_v = _spikes(seeds.stream(model, seeds.SPIKES), _samples(model), model)
     spike_at = np.sort(spike_at)
     ts, lo, hi = 1.0 / model.fs_hz, model.low_v, model.high_v
 
@@ -178,8 +179,7 @@ def _block_maker(model: Model, disc: _Disc):
             since = np.where(last >= 0, t - disc.t_switch[np.maximum(last, 0)], np.inf)
             v -= np.where(high, hi - lo, lo - hi) * np.exp(-since / tau)
         if model.noise_v:  # one stream per block, keyed by the seed and the block's index
-            v += np.random.default_rng([model.seed, 1, offset // BLOCK]).normal(
-                0.0, model.noise_v, count)
+            v += seeds.stream(model, seeds.NOISE, offset // BLOCK).normal(0, model.noise_v, count)
         a, b = np.searchsorted(spike_at, [offset, offset + count])
         np.add.at(v, spike_at[a:b] - offset, spike_v[a:b])
         return _adc(v) if model.adc else v
@@ -204,9 +204,9 @@ def simulate_blocks(model: Model):
 
     Notes
     -----
-    The disc, the spikes and each block's noise draw from their own streams, keyed by
-    ``[seed, stream, block]``: the samples are the same whether the capture is made at once
-    or written block by block.
+    The shaft, the spikes and each block's noise draw from their own streams, keyed by the
+    seed, the stream and the block (:mod:`encspeed_cli.seeds`): the samples are the same
+    whether the capture is made at once or written block by block.
     """
     n = _samples(model)
     disc = _Disc(model)
@@ -225,14 +225,13 @@ def simulate_quadrature(model: Model) -> tuple[dict, dict, dict]:
     Returns ``({"A", "B", "Z"}, scalars, truth)``; the truth has ``t``, ``speed_rev_s``
     (signed) and ``position_rev`` at 1 kHz.
     """
-    rng = np.random.default_rng([model.seed, 3])
     n = _samples(model)
+    rng = seeds.stream(model, seeds.QUADRATURE)
     t = np.arange(n) / model.fs_hz
     grid, angle = shaft_angle(model.profile, model.duration_s, min(4 * n, ANGLE_POINTS),
                               signed=True)
     theta = rng.random() + angle
-    pitch = rng.normal(0.0, model.pitch_error, model.pul) if model.pitch_error else \
-        np.zeros(model.pul)
+    pitch = seeds.disc_pitch(model, rng, model.pul)
     th = np.interp(t, grid, theta)
     x = th * model.pul  # in pitches; the disc's error warps it continuously (periodic)
     warp = np.interp(np.mod(x, model.pul), np.arange(model.pul + 1), np.append(pitch, pitch[0]))
@@ -241,12 +240,11 @@ def simulate_quadrature(model: Model) -> tuple[dict, dict, dict]:
               "Z": (np.mod(th, 1.0) * model.pul) < 0.25}
     if model.bounce:  # a mechanical encoder's contacts: bursts at every switch of A and B
         for i, name in enumerate("AB"):
-            levels[name] = _bounce(levels[name], model.fs_hz,
-                                   np.random.default_rng([model.seed, 5, i]))
+            levels[name] = _bounce(levels[name], model.fs_hz, seeds.stream(model, seeds.BOUNCE, i))
     arrays = {}
     for i, (name, high) in enumerate(levels.items()):
         v = np.where(high, model.high_v, model.low_v).astype(np.float64)
-        arrays[name] = _front_end(v, model, np.random.default_rng([model.seed, 4, i]))
+        arrays[name] = _front_end(v, model, seeds.stream(model, seeds.FRONT_END, i))
     t_truth = np.arange(0.0, model.duration_s, 1.0 / TRUTH_RATE_HZ)
     truth = {"t": t_truth, "speed_rev_s": speed_profile(model.profile, t_truth,
                                                         model.duration_s, signed=True),
@@ -318,8 +316,8 @@ def write(path: str, model: Model, mat_version: str = "5") -> dict:
         arrays = {("volts" if k == "data" else k): v * scale for k, v in arrays.items()}
     write_capture(path, arrays, scalars, truth, **extra)
     sidecar = {"schema": "encspeed.truth/1", "capture": os.path.basename(path),
-               "model": {k: v for k, v in asdict(model).items()
-                         if k != "bounce" or v},  # the field is new: only said when on
+               "model": {k: v for k, v in asdict(model).items()  # new fields: said when set
+                         if (k, v) not in (("bounce", False), ("seed_scheme", "index"))},
                "mean_speed_rev_s": float(truth["mean_speed_rev_s"][0]),
                "profile_rate_hz": TRUTH_RATE_HZ,
                "speed_rev_s_min": float(truth["speed_rev_s"].min()),
@@ -358,8 +356,8 @@ def plan_captures(output: str, speed: float | None = None, voltage: float | None
         The capture file, or with ``voltages`` the folder (made if missing).
     speed, voltage, voltages, profile
         Exactly one: a constant speed (rev/s), a supply voltage (V, through the motor
-        curve), a range of voltages (``3:24:0.5`` or ``5,12``: one capture each, seeds
-        ``seed``, ``seed + 1``, ...) or a profile string (:func:`speed_profile`).
+        curve), a range of voltages (``3:24:0.5`` or ``5,12``: one capture each) or a
+        profile string (:func:`speed_profile`).
     ext : str
         Extension of the files of a ``voltages`` folder.
     ideal : bool
@@ -367,22 +365,24 @@ def plan_captures(output: str, speed: float | None = None, voltage: float | None
     force : bool
         Replace existing files; otherwise they are refused before anything is made.
     **model
-        Any other :class:`Model` field.
+        Any other :class:`Model` field; ``seed_scheme`` is ``"params"`` unless given (a
+        capture the same in any folder: :mod:`encspeed_cli.seeds`).
     """
     from encspeed_cli.files import check_writable
     from encspeed_cli.io import format_for
     from encspeed_cli.units import parse_range
 
+    model.setdefault("seed_scheme", "params")
     if sum(x is not None for x in (speed, voltage, voltages, profile)) != 1:
         raise InputError("give exactly one of speed=, voltage=, voltages= or profile=")
     jobs = []
     if voltages is not None:
         if os.path.exists(output) and not os.path.isdir(output):
             raise InputError(f"{output} is a file: voltages= writes a folder")
-        seed = model.pop("seed", 0)
-        for i, v in enumerate(parse_range(voltages, "voltages")):
+        for v, seed in seeds.folder_seeds(parse_range(voltages, "voltages"),
+                                          model.pop("seed", 0), model["seed_scheme"]):
             jobs.append((os.path.join(output, sweep_name(v, ext)),
-                         Model(**model, seed=seed + i, voltage_v=v,
+                         Model(**model, seed=seed, voltage_v=v,
                                profile=f"constant:{motor_speed(v)!r}")))
     else:
         if voltage is not None:

@@ -11,6 +11,7 @@ import pytest
 
 from encspeed_cli import simulate as sim
 from encspeed_cli.analysis import Settings, estimate_capture, scan_capture
+from encspeed_cli.errors import InputError
 from encspeed_cli.io import read_capture
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -53,6 +54,97 @@ def test_readme_commands_reproduce_sample_data(tmp_path):
         truth_a = json.load(open(sim.truth_path(os.path.join(tmp_path, name))))
         truth_b = json.load(open(sim.truth_path(os.path.join(SAMPLE, name))))
         assert truth_a["model"] == truth_b["model"]
+
+
+def test_sample_data_is_made_by_the_index_scheme():
+    """Each README line names the scheme the bundled files were made with (the default,
+    params, makes other captures)."""
+    commands = readme_commands()
+    assert commands and all(c[c.index("--seed-scheme") + 1] == "index" for c in commands)
+
+
+def simulate_cli(tmp_path, name, *args):
+    """Run ``encspeed simulate -o tmp_path/name ARGS``: the paths it wrote."""
+    r = subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o",
+                        str(tmp_path / name), *args], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return [line.split()[1] for line in r.stderr.splitlines() if line.startswith("wrote")]
+
+
+def raw(path):
+    return read_capture(str(path)).channels[0].raw
+
+
+def test_index_scheme_reproduces_a_bundled_capture_alone(tmp_path):
+    """The bundled 5 V capture (10 s, seed 1 + its place 1 in its folder) made alone under
+    the index scheme, sample for sample; the default scheme makes another capture."""
+    bundled = raw(os.path.join(SAMPLE, "capture_5V.mat"))
+    simulate_cli(tmp_path, "index.mat", "--voltage", "5", "--seed", "2", "--seed-scheme", "index")
+    simulate_cli(tmp_path, "params.mat", "--voltage", "5", "--seed", "2")
+    np.testing.assert_array_equal(raw(tmp_path / "index.mat"), bundled)
+    assert raw(tmp_path / "params.mat").shape == bundled.shape
+    assert not np.array_equal(raw(tmp_path / "params.mat"), bundled)
+
+
+def test_params_scheme_capture_is_the_same_in_any_folder(tmp_path):
+    """The 5 V capture of a 43-capture folder is the one made alone (samples and truth), the
+    folder's captures share one disc; under the index scheme the folder changes it."""
+    short = ("--duration", "0.2s", "--seed", "1")
+    assert len(simulate_cli(tmp_path, "sw", "--voltages", "3:24:0.5", *short)) == 43
+    simulate_cli(tmp_path, "alone.mat", "--voltage", "5", *short)
+    simulate_cli(tmp_path, "old", "--voltages", "3,5", "--seed-scheme", "index", *short)
+    simulate_cli(tmp_path, "old_alone.mat", "--voltage", "5", "--seed-scheme", "index", *short)
+    in_folder, alone = raw(tmp_path / "sw" / "capture_5V.mat"), raw(tmp_path / "alone.mat")
+    np.testing.assert_array_equal(in_folder, alone)
+    truths = [json.load(open(tmp_path / p)) for p in ("sw/capture_5V.truth.json",
+                                                      "alone.truth.json")]
+    assert [t.pop("capture") for t in truths] == ["capture_5V.mat", "alone.mat"]
+    assert truths[0] == truths[1] and truths[0]["model"]["seed_scheme"] == "params"
+    assert truths[0]["model"]["seed"] == 1
+    assert not np.array_equal(raw(tmp_path / "old" / "capture_5V.mat"),
+                              raw(tmp_path / "old_alone.mat"))
+    discs = [read_capture(str(tmp_path / "sw" / f)).metadata["truth"]["rise_pitch_error"]
+             for f in ("capture_5V.mat", "capture_12V.mat")]
+    assert discs[0].size == 160 and np.std(discs[0]) > 0.003
+    np.testing.assert_array_equal(discs[0], discs[1])
+    assert not np.array_equal(in_folder, raw(tmp_path / "sw" / "capture_5.5V.mat")[:in_folder.size])
+
+
+def params(**kw):
+    return sim.Model(duration_s=0.05, seed_scheme="params", **kw)
+
+
+def test_params_scheme_disc_from_the_seed_alone():
+    """One seed, one disc (any voltage, the quadrature encoder's its rising edges); another
+    seed, another disc; the other streams follow the capture's own parameters."""
+    disc = {seed: sim.simulate(params(seed=seed, voltage_v=5.0, profile="constant:5.03"))[2]
+            ["rise_pitch_error"] for seed in (1, 2)}
+    assert not np.allclose(disc[1], disc[2])
+    np.testing.assert_array_equal(disc[1], sim.simulate(params(seed=1, profile="ramp:2:20"))[2]
+                                  ["rise_pitch_error"])
+    quad = params(seed=1, profile="constant:5", quadrature=True)
+    from encspeed_cli import seeds
+    np.testing.assert_array_equal(seeds.disc_pitch(quad, None, quad.pul), disc[1])
+    a, b = (sim.simulate(params(seed=1, profile=p))[0]["data"] for p in ("ramp:2:20",
+                                                                         "ramp:2.0:20.0"))
+    np.testing.assert_array_equal(a, b)  # the profile's numbers, not their spelling
+    c = sim.simulate(params(seed=1, profile="ramp:2:21"))[0]["data"]
+    assert not np.array_equal(a, c)
+
+
+def test_params_key_is_stable():
+    """SHA-256 of the parameters, not hash(): the same in every process and Python."""
+    from encspeed_cli import seeds
+
+    assert seeds.params_key(sim.Model(profile="constant:5.0")) == (
+        633850737, 544387731, 848708389, 2635315957, 1208180537, 863104991, 4276237429,
+        3266889711)
+    code = ("from encspeed_cli import simulate as sim; import hashlib; m = sim.Model("
+            "duration_s=0.02, seed_scheme='params', voltage_v=7.0, profile='constant:9.5'); "
+            "print(hashlib.sha256(sim.simulate(m)[0]['data'].tobytes()).hexdigest())")
+    out = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONHASHSEED=h)).stdout for h in ("1", "2")}
+    assert len(out) == 1 and len(out.pop().strip()) == 64
 
 
 @pytest.mark.parametrize("ext", [".mat", ".h5", ".csv", ".hdf5"])
@@ -152,3 +244,9 @@ def test_bad_options():
     r = subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o", "x.mat",
                         "--profile", "sine:1:5:1"], capture_output=True, text=True)
     assert r.returncode == 2 and "below 0" in r.stderr
+    for bad in (["--seed", "-1"], ["--seed-scheme", "folder"]):
+        r = subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o", "x.mat",
+                            "--speed", "5", *bad], capture_output=True, text=True)
+        assert r.returncode == 2 and bad[0] in r.stderr, r.stderr
+    with pytest.raises(InputError, match="seed_scheme"):
+        sim.simulate(sim.Model(duration_s=0.01, seed_scheme="folder"))

@@ -102,8 +102,14 @@ def estimate(capture, conditioning, rate, units, fmt, output, force, series, plo
                  help="Sample rate, Hz."),
     click.option("--pul", type=click.IntRange(min=1), default=160, show_default=True,
                  help="Pulses (slots) per revolution."),
-    click.option("--seed", type=int, default=0, show_default=True,
+    click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
                  help="Random seed (noise, spikes, disc)."),
+    click.option("--seed-scheme", type=click.Choice(["params", "index"]), default="params",
+                 show_default=True,
+                 help="params: each capture's noise from the seed and its own voltage or "
+                      "profile, the disc from the seed alone (one encoder; a capture the same "
+                      "in any folder); index: from the seed plus its place in a --voltages "
+                      "folder (seed, seed + 1, ...), as sample_data/ was made."),
     click.option("--ideal", is_flag=True, help="Turn every imperfection off."),
     click.option("--pitch-error", type=click.FloatRange(min=0), default=0.005, show_default=True,
                  help="Slot-edge position error, fraction of a pitch (s.d.)."),
