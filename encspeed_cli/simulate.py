@@ -29,6 +29,7 @@ from encspeed_cli import seeds
 from encspeed_cli.capture import Blocks
 from encspeed_cli.errors import InputError
 from encspeed_cli.files import write_json
+from encspeed_cli.truth import truth_document
 from encspeed_cli.profiles import ANGLE_POINTS, check_model, motor_speed, shaft_angle, speed_profile
 
 ADC_BITS, ADC_RANGE_V = 12, 10.0
@@ -315,15 +316,10 @@ def write(path: str, model: Model, mat_version: str = "5") -> dict:
         scale = scalars.pop("scale")
         arrays = {("volts" if k == "data" else k): v * scale for k, v in arrays.items()}
     write_capture(path, arrays, scalars, truth, **extra)
-    sidecar = {"schema": "encspeed.truth/1", "capture": os.path.basename(path),
-               "model": {k: v for k, v in asdict(model).items()  # new fields: said when set
-                         if (k, v) not in (("bounce", False), ("seed_scheme", "index"))},
-               "mean_speed_rev_s": float(truth["mean_speed_rev_s"][0]),
-               "profile_rate_hz": TRUTH_RATE_HZ,
-               "speed_rev_s_min": float(truth["speed_rev_s"].min()),
-               "speed_rev_s_max": float(truth["speed_rev_s"].max()),
-               **({"missed_pulses": int(truth["missed_pulses"][0])} if "missed_pulses" in truth
-                  else {})}
+    model_doc = {k: v for k, v in asdict(model).items()  # new fields: said when set
+                 if (k, v) not in (("bounce", False), ("seed_scheme", "index"))}
+    sidecar = truth_document(os.path.basename(path), model_doc, truth, TRUTH_RATE_HZ,
+                             fmt.name in ("mat", "hdf5"))
     write_json(truth_path(path), sidecar, indent=2)
     return sidecar
 

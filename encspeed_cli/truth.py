@@ -44,6 +44,37 @@ class Truth:
         return read_series(self.path)
 
 
+def truth_document(capture: str, model: dict, truth: dict, rate_hz: float,
+                   stored: bool) -> dict:
+    """The ``.truth.json`` of a simulated capture (docs/schemas.md).
+
+    Parameters
+    ----------
+    capture : str
+        The capture's file name.
+    model : dict
+        The simulator's model.
+    truth : dict
+        Its true ``speed_rev_s`` (rev/s) at the times ``t`` (s, at ``rate_hz`` from 0),
+        ``mean_speed_rev_s`` and ``missed_pulses`` (one-element arrays).
+    rate_hz : float
+    stored : bool
+        The capture's file holds the true speed itself (MAT and HDF5); else, for a speed that
+        is not constant, it is written here (``t``, ``speed_rev_s``).
+    """
+    doc = {"schema": SCHEMA, "capture": capture, "model": model,
+           "mean_speed_rev_s": float(truth["mean_speed_rev_s"][0]),
+           "profile_rate_hz": rate_hz,
+           "speed_rev_s_min": float(truth["speed_rev_s"].min()),
+           "speed_rev_s_max": float(truth["speed_rev_s"].max()),
+           **({"missed_pulses": int(truth["missed_pulses"][0])} if "missed_pulses" in truth
+              else {})}
+    if not stored and not str(model.get("profile", "")).startswith("constant:"):
+        doc["t"] = [float(t) for t in truth["t"]]
+        doc["speed_rev_s"] = [float(w) for w in truth["speed_rev_s"]]
+    return doc
+
+
 def truth_candidates(capture: str) -> list[str]:
     """Where the simulator puts a capture's truth: ``sim.truth.json`` for ``sim.h5``, or
     ``sim.h5.truth.json`` when the former belongs to another capture of the same stem."""

@@ -151,12 +151,17 @@ def test_truth_is_refused_without_a_truth_file_or_falls_back_to_mt(pair, tmp_pat
     assert (ref["method"], ref["speed_rev_s"], ref["error_rel"]) == ("truth", truth, 0.0)
 
 
-def test_a_csv_capture_and_a_moving_one_against_their_truth(tmp_path):
-    csv_capture, moving = tmp_path / "c_6V.csv", tmp_path / "ramp.h5"
+@pytest.mark.parametrize("ext", [".h5", ".csv"])
+def test_a_csv_capture_and_a_moving_one_against_their_truth(tmp_path, ext):
+    """A constant truth is a constant reference, a moving one (stored in an HDF5 capture, or
+    in the .truth.json of a CSV one, which cannot hold it) a moving reference."""
+    csv_capture, moving = tmp_path / "c_6V.csv", tmp_path / f"ramp{ext}"
     assert encspeed("simulate", "-o", csv_capture, "--voltage", 6, "--duration", "0.5s"
                     ).returncode == 0
     assert encspeed("simulate", "-o", moving, "--profile", "ramp:5:15", "--duration", "2s"
                     ).returncode == 0
+    assert ("speed_rev_s" in json.loads((tmp_path / "ramp.truth.json").read_text())) == (
+        ext == ".csv")
     r = encspeed("sweep", csv_capture, moving, "--pul", 160, "--dt", "10ms", "--method", "mt",
                  "--reference", "truth", "-o", tmp_path / "rows.json")
     assert r.returncode == 0, r.stderr
