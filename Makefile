@@ -30,9 +30,13 @@ docs: $(STAMP)
 	$(BIN)/encspeed estimate sample_data/capture_24V.mat --pul 160 --dt 1ms -k 40 \
 	    --method fixed-time,sync-upper,sync-lower,sync-harmonic,mt \
 	    --plot docs/estimate_24V_k40.png --force > /dev/null
-	$(BIN)/encspeed sweep sample_data --pul 160 --dt 1ms,2ms,5ms,10ms,20ms,50ms,100ms -k 1,40 \
-	    --method fixed-time,sync-harmonic,mt,s-method \
-	    --plot docs/sweep_fig11.png --force > /dev/null
+	$(BIN)/encspeed sweep sample_data --pul 160 --dt 1ms -k 1 \
+	    --plot docs/fig11_dt1ms_k1.png --force > /dev/null
+	$(BIN)/encspeed sweep sample_data --pul 160 --dt 1ms -k 40 \
+	    --plot docs/fig11_dt1ms_k40.png --force > /dev/null
+	$(BIN)/encspeed sweep sample_data --pul 160 --dt 1ms,10ms,100ms -k 1 \
+	    --method fixed-time,sync-harmonic,mt,s-method --plot-layout methods \
+	    --plot docs/fig11_methods.png --force > /dev/null
 	$(BIN)/encspeed bounds --accel --pul 160 --dt 1ms --speeds 2:25 \
 	    --plot docs/accel_dt1ms.png --force > /dev/null
 	$(BIN)/encspeed info sample_data/capture_7V.h5 --pul 160 --plot docs/info_7V.png --force \

@@ -259,8 +259,8 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
         From :func:`collect`.
     plan : Plan
     output : str, optional
-        Rows file (.csv, .json, .h5): each capture recorded as it ends, at a constant cost
-        (:class:`~encspeed_cli.report.rows.RowsLog`), the file written in order at the end.
+        Rows file (.csv, .json, .h5): each capture recorded as it ends (RowsLog, and the
+        settings sidecar's SettingsLog), the file written in order at the end.
     jobs : int or None
         Worker processes (1: in this process; None: one per core).
     resume : bool
@@ -269,31 +269,19 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
     progress : callable, optional
         ``progress(path, ok)`` after each capture.
     scheduler : str, optional
-        A Dask distributed scheduler's address (``tcp://host:8786``) or ``local:N`` to run
-        the captures on, with the same rows (:func:`~encspeed_cli.workers.run_on_dask`).
+        A Dask scheduler's address (``tcp://host:8786``) or ``local:N`` to run the captures
+        on, with the same rows (:func:`~encspeed_cli.workers.run_on_dask`).
 
-    Raises
-    ------
-    Interrupted
-        On Ctrl-C: its message says how many captures are recorded where.
+    Raises ``Interrupted`` on Ctrl-C: its message says how many captures are recorded where.
     """
     from dataclasses import replace
 
-    from encspeed_cli.report.rows import RowsLog
-    from encspeed_cli.report.rows_settings import SettingsLog
-    from encspeed_cli.resume import Kept, kept
-
     captures = [c for c in collection.captures if not _is_output(c, output)]
-    result = SweepResult(skipped=list(collection.skipped))
     plan = replace(plan, identify=bool(output))
-    keep = kept(output, captures, plan, plan.recorded()) if resume and output else Kept()
-    result.rows = [r for c in keep.rows for r in keep.rows[c]]
-    result.resumed, result.changed = len(keep.rows), keep.changed
-    result.records = dict(keep.records)
+    result, keep = _resumed(collection, captures, plan, output, resume)
     todo = [c for c in captures if c not in keep.rows]
     order = _row_order(captures, plan.methods)
-    log = RowsLog(output, sorted(result.rows, key=order)) if output else None
-    record_log = SettingsLog(output, plan.recorded(), keep.records) if output else None
+    log, record_log = _logs(output, sorted(result.rows, key=order), plan, keep.records)
     done = [0]  # captures finished and recorded in this run
 
     def finish(path, rows, error, notes=(), record=None):
@@ -319,6 +307,30 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
         log.close(result.rows, result.failed, result.skipped)
         record_log.close()
     return result
+
+
+def _resumed(collection: Collection, captures: list, plan: Plan, output, resume: bool):
+    """A SweepResult holding what a resume keeps of ``output``, and the
+    :class:`~encspeed_cli.resume.Kept` (raises InputError for other settings)."""
+    from encspeed_cli.resume import Kept, kept
+
+    keep = kept(output, captures, plan, plan.recorded()) if resume and output else Kept()
+    result = SweepResult(skipped=list(collection.skipped),
+                         rows=[r for c in keep.rows for r in keep.rows[c]],
+                         resumed=len(keep.rows), changed=keep.changed,
+                         records=dict(keep.records))
+    return result, keep
+
+
+def _logs(output, rows: list, plan: Plan, records: dict):
+    """The rows file's log and its sidecar's, started with what a resume kept (None, None
+    without a rows file)."""
+    if not output:
+        return None, None
+    from encspeed_cli.report.rows import RowsLog
+    from encspeed_cli.report.rows_settings import SettingsLog
+
+    return RowsLog(output, rows), SettingsLog(output, plan.recorded(), records)
 
 
 def _run(todo: list, plan: Plan, jobs, scheduler, finish, kept) -> None:

@@ -296,8 +296,12 @@ def test_a_journal_left_by_a_killed_sweep_is_not_overwritten(folder, tmp_path):
     r = encspeed("sweep", folder / "capture_4V.mat", "--pul", 160, "--dt", "1ms", "-o", out)
     assert r.returncode == 2 and "--resume" in r.stderr and "--force" in r.stderr
     assert journal.read_text() == '{"rows": []}\n' and not out.exists()
+    r = encspeed("sweep", folder / "capture_4V.mat", "--pul", 160, "--dt", "1ms", "-o", out,
+                 "--resume")  # no settings sidecar beside it: its rows' settings are unknown
+    assert r.returncode == 2 and "rows.json.settings.json" in r.stderr
+    assert journal.read_text() == '{"rows": []}\n' and not out.exists()
     assert encspeed("sweep", folder / "capture_4V.mat", "--pul", 160, "--dt", "1ms", "-o", out,
-                    "--resume").returncode == 0
+                    "--force").returncode == 0
     assert out.exists() and not journal.exists()
 
 

@@ -89,26 +89,26 @@ def sweep_figure(rows: list, path: str, records: dict | None = None, plot_dts=No
     panels = [(o, k) for o in outer for k in ks]
     cols = len(ks) if len(ks) > 1 else min(3, len(panels))
     nrows = -(-len(panels) // cols)
-    fig, axes = plt.subplots(nrows, cols, figsize=(5.2 * cols, 3.6 * nrows), squeeze=False,
-                             sharey=True)
+    size = (10, 6) if len(panels) == 1 else (5.2 * cols, 3.6 * nrows)
+    fig, axes = plt.subplots(nrows, cols, figsize=size, squeeze=False, sharey=True)
     for ax in axes.ravel()[len(panels):]:
         ax.set_visible(False)
     speeds = [abs(r["reference_rev_s"]) for r in rows]
     lo, hi = min(speeds) / 1.1, max(speeds) * 1.1
-    values = []
+    values, seen = [], set()
     for ax, (o, k) in zip(axes.ravel(), panels):
         for s in inner:
             method, dt = (s, o) if plot_layout == "dt" else (o, s)
             pts = [r for r in rows if r["method"] == method and r["dt_s"] == dt and r["k"] == k]
             values += _series(ax, pts, method, style[s], lo, hi, records or {},
-                              reference_error)
+                              reference_error, seen)
         ax.set_title(_title(o, k, rows, plot_layout), fontsize=9)
     floor = _finish_axes(axes, panels, values, lo, hi)
     for ax in axes.ravel()[:len(panels)]:
         for line in ax.get_lines():
             if line.get_gid() == "zero":  # an error of exactly 0, at the axis floor
                 line.set_ydata([floor] * len(line.get_xdata()))
-    handles = _legend(inner, style, plot_layout)
+    handles = _legend(inner, style, plot_layout, seen)
     ncol = min(5, len(handles))
     fig.legend(handles=handles, loc="lower center", fontsize=8, ncol=ncol,
                bbox_to_anchor=(0.5, 0.0), frameon=False)
@@ -128,9 +128,10 @@ def _title(o, k, rows, layout) -> str:
 
 
 def _series(ax, pts: list, method: str, style, lo: float, hi: float, records: dict,
-            reference_error) -> list:
+            reference_error, seen: set) -> list:
     """One series of a panel: its bounds as lines, its errors as markers over them; the
-    values drawn (for the shared axis)."""
+    values drawn (for the shared axis). ``seen`` gets the kinds of point drawn (``zero``,
+    ``ringed``, ``moving``), for the legend."""
     import numpy as np
 
     from encspeed_cli.bounds import bound_table
@@ -155,13 +156,17 @@ def _series(ax, pts: list, method: str, style, lo: float, hi: float, records: di
         ax.plot(w, e, marker, ls="none", ms=5, mew=1.1, mec=colour,
                 mfc=colour if moving else "white", zorder=4)
         drawn += e
+        if moving and group:
+            seen.add("moving")
     zeros = [abs(r["reference_rev_s"]) for r in measured if r["max_abs_rel_error"] == 0]
     if zeros:
+        seen.add("zero")
         ax.plot(zeros, [1.0] * len(zeros), "v", ls="none", ms=6, color=colour, mfc=colour,
                 zorder=5, gid="zero", clip_on=False)
     ringed = [r for r in measured if r["max_abs_rel_error"] > 0 and reference_error(
         r, records) >= MOSTLY_REFERENCE * r["max_abs_rel_error"]]
     if ringed:
+        seen.add("ringed")
         ax.plot([abs(r["reference_rev_s"]) for r in ringed],
                 [r["max_abs_rel_error"] for r in ringed], "o", ls="none", ms=11, mfc="none",
                 mec="#7F7F7F", mew=0.9, zorder=3)
@@ -192,18 +197,20 @@ def _finish_axes(axes, panels, values: list, lo: float, hi: float) -> float:
     return floor
 
 
-def _legend(inner, style, layout) -> list:
+def _legend(inner, style, layout, seen: set) -> list:
+    """A line per series, the two bounds, and the kinds of point drawn (``seen``)."""
     from matplotlib.lines import Line2D
 
     handles = [Line2D([], [], color=c, marker=m, mfc="white", mec=c, ls="-", lw=0.6,
                       label=(s if layout == "dt" else f"dt {s * 1e3:g} ms"))
                for s, (m, c) in style.items()]
     grey = "#555555"
-    return handles + [
-        Line2D([], [], color=grey, ls=":", lw=1.4, label="paper's bound"),
-        Line2D([], [], color=grey, ls="-", lw=0.6, label="sampled bound"),
-        Line2D([], [], color=grey, marker="v", ls="none", label="error exactly 0 (at the floor)"),
-        Line2D([], [], color="#7F7F7F", marker="o", ms=11, mfc="none", ls="none",
-               label="mostly the reference's own error"),
-        Line2D([], [], color=grey, marker="o", mfc=grey, ls="none",
-               label="filled: not steady, against its track")]
+    handles += [Line2D([], [], color=grey, ls=":", lw=1.4, label="paper's bound"),
+                Line2D([], [], color=grey, ls="-", lw=0.6, label="sampled bound")]
+    kinds = {"zero": Line2D([], [], color=grey, marker="v", ls="none",
+                            label="error exactly 0 (at the floor)"),
+             "ringed": Line2D([], [], color="#7F7F7F", marker="o", ms=11, mfc="none", ls="none",
+                              label="mostly the reference's own error"),
+             "moving": Line2D([], [], color=grey, marker="o", mfc=grey, ls="none",
+                              label="filled: not steady, against its moving reference")}
+    return handles + [h for kind, h in kinds.items() if kind in seen]
