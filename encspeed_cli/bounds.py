@@ -16,9 +16,9 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.limits import check
-from encspeed_cli.estimators import method as method_row
+from encspeed_cli.estimators import method as method_row, parse_methods
 from encspeed_cli.estimators.base import floor_
-from encspeed_cli.units import samples_per
+from encspeed_cli.units import MAX_VALUES, parse_range, samples_per
 
 
 def paper_bound(method: str, speed: float, omega_lim: float) -> float | None:
@@ -221,8 +221,6 @@ def bounds_over(pul: int, dt: float | None, speeds, k: int | None = 1, methods="
     -------
     BoundsTable
     """
-    from encspeed_cli.estimators import parse_methods
-
     if dt is None:
         raise InputError("give dt= (or target= to choose one)")
     checked(pul, k, fs, dt)
@@ -235,11 +233,39 @@ def bounds_over(pul: int, dt: float | None, speeds, k: int | None = 1, methods="
                        segment_edges(min(speeds), max(speeds), limit))
 
 
+
+@dataclass(frozen=True)
+class BoundsList:
+    """What ``encspeed bounds`` reports for several (dt, k) pairs: a :class:`BoundsTable`
+    per pair (same pul, speeds, methods and fs), every k of the first dt, then the next dt.
+
+    Attributes
+    ----------
+    pul : int
+    fs : float
+        Sample rate of the sampled bounds, Hz.
+    tables : list of BoundsTable
+    """
+
+    pul: int
+    fs: float
+    tables: list
+
+
+def bounds_list(pul: int, dts, speeds, ks=None, methods="all", fs: float = 1e5) -> BoundsList:
+    """:func:`bounds_over` for each pair of a dt of ``dts`` (s) and a k of ``ks`` (default [1]),
+    dt by dt, each pair once; at most ``MAX_VALUES`` rows (pairs x speeds) in all."""
+    pairs = list(dict.fromkeys((float(dt), int(k)) for dt in dts for k in (ks or [1])))
+    rows = len(pairs) * len(positive_speeds(speeds))
+    if not pairs or rows > MAX_VALUES:
+        raise InputError(f"dt= and k= give {len(pairs)} (dt, k) pairs, {rows:,} rows with "
+                         f"speeds=: give 1 to {MAX_VALUES:,} rows")
+    return BoundsList(pul, fs, [bounds_over(pul, dt, speeds, k, methods, fs) for dt, k in pairs])
+
+
 def positive_speeds(speeds) -> list[float]:
     """Speeds given as ``start:stop:step``, ``a,b,c`` or a sequence, checked positive, rev/s."""
     if isinstance(speeds, str):
-        from encspeed_cli.units import parse_range
-
         speeds = parse_range(speeds, "speeds")
     speeds = [float(w) for w in speeds]
     if not speeds or not all(w > 0 for w in speeds):
@@ -333,8 +359,6 @@ def design(pul: int, speeds, target, fs: float = 100_000.0, ks=None) -> Design:
     lo, hi = min(speeds), max(speeds)
     if not lo < hi:
         raise InputError(f"speeds needs 0 < lo < hi, got {lo:g}..{hi:g} rev/s")
-    if not 0 < target < 1:
-        raise InputError(f"target must be below 100 %, got {target * 100:g} %")
     M = math.ceil((1 / target - 1) / 2)
     ks = [ks] if isinstance(ks, int) else list(ks) if ks else \
         [d for d in range(1, pul + 1) if pul % d == 0]
