@@ -6,7 +6,7 @@ from encspeed_cli.report import jsontext
 from encspeed_cli.report.console import fmt_value as _fmt
 from encspeed_cli.report.console import render_text
 from encspeed_cli.report.rows import rows_csv
-from encspeed_cli.report.tables import estimate_table, new_table, stack
+from encspeed_cli.report.tables import bounds_list_table, estimate_table, new_table, stack
 
 
 def json_text(doc: dict, indent: int = 1) -> str:
@@ -88,6 +88,45 @@ def bounds_text(bt, fmt: str) -> str:
             f"segment edges in range (rev/s): {shown or 'none'}")
     return _shown(stack(head, "", t), fmt, width=60 + 26 * len(bt.table))
 
+
+
+def bounds_list_rows(bl) -> list[dict]:
+    """A :class:`~encspeed_cli.bounds.BoundsList` as one long list of rows: ``dt_s``, ``k``,
+    ``omega_lim_rev_s``, then each pair's :func:`bounds_rows` row."""
+    return [{"dt_s": bt.dt, "k": bt.k, "omega_lim_rev_s": bt.omega_lim, **row}
+            for bt in bl.tables for row in bounds_rows(bt)]
+
+
+def bounds_list_text(bl, fmt: str) -> str:
+    """The bounds of several (dt, k) pairs (a :class:`~encspeed_cli.bounds.BoundsList`) in
+    ``fmt``; the table has a row per pair, speed and method, to read in 80 columns."""
+    rows = bounds_list_rows(bl)
+    if fmt == "json":
+        pairs = [{"dt_s": bt.dt, "k": bt.k, "omega_lim_rev_s": bt.omega_lim,
+                  "segment_edges_rev_s": bt.segment_edges} for bt in bl.tables]
+        return json_text({"schema": "encspeed.bounds-list/1", "pul": bl.pul, "fs_hz": bl.fs,
+                          "pairs": pairs, "rows": rows})
+    if fmt == "csv":
+        return rows_csv(rows)
+    return _shown(stack(*_pairs_head(bl), "", bounds_list_table(bl, rows)), fmt, width=80)
+
+
+def _pairs_head(bl, width: int = 80) -> list[str]:
+    """The lines over a BoundsList's table: pul and fs, then each pair's omega_lim and as
+    many of its segment edges as fit ``width`` columns."""
+    lines = [f"pul {bl.pul}, fs {bl.fs:g} Hz: {len(bl.tables)} (dt, k) pairs, bounds in %"]
+    for bt in bl.tables:
+        line = (f"dt {bt.dt * 1e3:g} ms, k {bt.k}: omega_lim {bt.omega_lim:.6g} rev/s, "
+                f"segment edges")
+        edges, shown = [f"{e:.4g}" for e in bt.segment_edges], []
+        for edge in edges:
+            if len(line) + len(", ".join(shown + [edge])) + 5 > width:
+                break
+            shown.append(edge)
+        more = " ..." if len(shown) < len(edges) else ""
+        lines.append(f"{line} {', '.join(shown) or ('none' if not edges else '')}{more}"
+                     .replace("  ...", " ..."))
+    return lines
 
 def design_text(d, fmt: str) -> str:
     """The answer of ``bounds --target`` (a :class:`~encspeed_cli.bounds.Design`) in ``fmt``:

@@ -144,15 +144,57 @@ def bounds_figure(bt, path: str) -> None:
     """Every method's paper (dotted) and sampled (solid) bound against speed, with the
     segment edges n omega_lim and omega_lim / N marked (the paper's Fig. 3 and 7), for a
     :class:`~encspeed_cli.bounds.BoundsTable`."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(9, 5.5))
+    _bounds_panel(ax, bt, plt.get_cmap("tab10"))
+    ax.set_title(bt.title + " (grey: segment edges)", fontsize=10)
+    ax.legend(fontsize=7, ncol=2)
+    save(fig, path)
+
+
+#: The most (dt, k) pairs one figure of ``bounds --plot`` draws, a panel each.
+MOST_PANELS = 12
+
+
+def bounds_list_figure(bl, path: str) -> None:
+    """:func:`bounds_figure`'s curves for each (dt, k) pair of a
+    :class:`~encspeed_cli.bounds.BoundsList`, a panel per pair (at most
+    :data:`MOST_PANELS`), three to a row, one legend under them all."""
+    from encspeed_cli.errors import InputError
+
+    if len(bl.tables) > MOST_PANELS:
+        raise InputError(f"plot= draws a panel per (dt, k) pair, at most {MOST_PANELS}: "
+                         f"{len(bl.tables)} pairs given (fewer dt or k, or no plot=)")
+    plt = _pyplot()
+    cols = min(3, len(bl.tables))
+    rows = -(-len(bl.tables) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.6 * rows + 0.8),
+                             squeeze=False)
+    for ax in axes.ravel()[len(bl.tables):]:
+        ax.set_visible(False)
+    for ax, bt in zip(axes.ravel(), bl.tables):
+        _bounds_panel(ax, bt, plt.get_cmap("tab10"))
+        ax.set_title(f"dt {bt.dt * 1e3:g} ms, k {bt.k}: omega_lim {bt.omega_lim:.4g} rev/s",
+                     fontsize=9)
+    shown = {}  # a method without a bound in one panel may have one in the next
+    for ax in axes.ravel()[:len(bl.tables)]:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            shown.setdefault(label, handle)
+    fig.suptitle(f"bounds against speed, pul {bl.pul}, fs {bl.fs:g} Hz (grey: segment "
+                 f"edges)", fontsize=11)
+    fig.tight_layout()
+    fig.legend(list(shown.values()), list(shown), loc="upper center",
+               bbox_to_anchor=(0.5, 0.0), fontsize=7, ncol=4)
+    save(fig, path)
+
+
+def _bounds_panel(ax, bt, colors) -> None:
+    """One BoundsTable's curves and segment edges on ``ax`` (log error axis)."""
     import numpy as np
 
     from encspeed_cli.bounds import segment_edges
 
     speeds, table = bt.curves()
-    omega_lim, title = bt.omega_lim, bt.title
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(9, 5.5))
-    colors = plt.get_cmap("tab10")
     for i, (method, b) in enumerate(table.items()):
         if np.isfinite(b["paper"]).any():
             ax.plot(speeds, b["paper"], ls=":", lw=1.6, color=colors(i), label=f"{method} (paper)")
@@ -160,16 +202,12 @@ def bounds_figure(bt, path: str) -> None:
             ax.plot(speeds, b["sampled"], ls="-", lw=0.9, color=colors(i),
                     label=f"{method} (sampled)")
     lo, hi = min(speeds), max(speeds)
-    for edge in segment_edges(lo, hi, omega_lim):
+    for edge in segment_edges(lo, hi, bt.omega_lim):
         ax.axvline(edge, color="grey", lw=0.6, alpha=0.5)
     ax.set_yscale("log")
     ax.set_xlabel("speed (rev/s)")
     ax.set_ylabel("max relative error")
-    ax.set_title(title + " (grey: segment edges)", fontsize=10)
     ax.grid(True, which="both", alpha=0.25)
-    ax.legend(fontsize=7, ncol=2)
-    save(fig, path)
-
 
 def trace_figure(capture, channel, pulses, path: str, span: float | None = None) -> None:
     """The first milliseconds of a trace with the threshold, the hysteresis band and the

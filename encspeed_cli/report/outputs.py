@@ -89,12 +89,13 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
 
 
 def study_outputs(study, fmt: str, output=None, plot=None, echo=_stdout) -> list[str]:
-    """What ``encspeed bounds`` writes for a BoundsTable, a Design or an AccelStudy: its text
-    in ``fmt`` (to ``output`` or ``echo``) and, where it has one, its figure. The paths
-    written."""
+    """What ``encspeed bounds`` writes for a BoundsTable, a BoundsList (several dt, k), a
+    Design or an AccelStudy: its text in ``fmt`` (to ``output`` or ``echo``) and, where it
+    has one, its figure. The paths written."""
     from encspeed_cli.report import documents, figures
 
     texts = {"BoundsTable": (documents.bounds_text, figures.bounds_figure),
+             "BoundsList": (documents.bounds_list_text, figures.bounds_list_figure),
              "Design": (documents.design_text, None),
              "AccelStudy": (documents.accel_text, figures.accel_figure)}
     text, figure = texts[type(study).__name__]

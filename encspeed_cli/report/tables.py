@@ -227,6 +227,20 @@ def sweep_summary(summary: list):
     return table
 
 
+
+def bounds_list_table(bl, rows: list):
+    """The long table of a BoundsList: dt (ms), k, speed, method and the method's paper and
+    sampled bound (%), one row per pair, speed and method (``rows`` as
+    :func:`~encspeed_cli.report.documents.bounds_list_rows` gives them)."""
+    table = new_table(["dt ms", "k", "rev/s", ("method", "left"), "paper %", "sampled %"])
+    methods = bl.tables[0].methods
+    for row in rows:
+        for m in methods:
+            table.add_row(f"{row['dt_s'] * 1e3:g}", str(row["k"]), f"{row['speed_rev_s']:g}", m,
+                          _fmt(row[f"{m}.paper"], ".4g", 100),
+                          _fmt(row[f"{m}.sampled"], ".4g", 100))
+    return table
+
 def drift_table(drift: list, update: bool):
     """The fields a regression found changed: case, field, expected, got."""
     table = new_table(["case", "field", "expected", "got"], title="changed" if update else "drift",
