@@ -206,3 +206,181 @@ class TestBoundsCommand:
     def test_segment_edges(self):
         assert segment_edges(1, 30, 6.25)[:3] == [1.0416666666666667, 1.25, 1.5625]
         assert 25.0 in segment_edges(1, 30, 6.25)
+
+
+#: ``bounds --pul 160 --dt 1ms --speeds 2,5 --method fixed-time,sync-harmonic`` as main printed
+#: it (2331cb9) before bounds took lists: table, CSV and JSON.
+SMALL = ["bounds", "--pul", 160, "--dt", "1ms", "--speeds", "2,5", "--method",
+         "fixed-time,sync-harmonic"]
+MAIN_SMALL = {
+    "table": "pul 160, k 1, dt 0.001 s: omega_lim 6.25 rev/s\n"
+             "segment edges in range (rev/s): 2.083, 3.125\n\n"
+             "       ┃    fixed-time % ┃ sync-harmonic % \n"
+             " rev/s ┃ paper / sampled ┃ paper / sampled \n"
+             "━━━━━━━╇━━━━━━━━━━━━━━━━━╇━━━━━━━━━━━━━━━━━\n"
+             "     2 │       — / 212.5 │   14.29 / 10.71 \n"
+             "     5 │         — / 100 │   33.33 / 16.67 \n",
+    "csv": "speed_rev_s,fixed-time.paper,fixed-time.sampled,sync-harmonic.paper,"
+           "sync-harmonic.sampled\n2.0,,2.125,0.14285714285714285,0.10714285714285698\n"
+           "5.0,,1.0,0.3333333333333333,0.16666666666666674\n",
+    "json": '{\n "schema": "encspeed.bounds/1",\n "pul": 160,\n "k": 1,\n "dt_s": 0.001,\n '
+            '"omega_lim_rev_s": 6.25,\n "segment_edges_rev_s": [\n  2.0833333333333335,\n  '
+            '3.125\n ],\n "rows": [\n  {\n   "speed_rev_s": 2.0,\n   "fixed-time.paper": null,'
+            '\n   "fixed-time.sampled": 2.125,\n   "sync-harmonic.paper": 0.14285714285714285,'
+            '\n   "sync-harmonic.sampled": 0.10714285714285698\n  },\n  {\n   "speed_rev_s": '
+            '5.0,\n   "fixed-time.paper": null,\n   "fixed-time.sampled": 1.0,\n   '
+            '"sync-harmonic.paper": 0.3333333333333333,\n   "sync-harmonic.sampled": '
+            '0.16666666666666674\n  }\n ]\n}\n'}
+#: sha256 of main's (2331cb9) whole outputs of larger single-pair runs.
+MAIN_SHA256 = {
+    ("--dt", "1ms"): "a73198e9df5d3dfbc117472eba027a5ef86d4c7ee94f4301a2f1a5ca91dfdc9c",
+    ("--dt", "10ms", "-k", "40", "--format", "json"):
+        "7e9cd7702afa8d7b121c201b58f7bc5ab27e558e54140f4e19e40ea1b16593f8",
+    ("--dt", "10ms", "-k", "40", "--format", "csv"):
+        "10a5fafdb0a43cd5d179326f0e15184df1609cc0b054599b1324182c5d5d8484"}
+
+LIST = ["bounds", "--pul", 160, "--dt", "1ms,10ms", "-k", "1,40", "--speeds", "2:25:4.6",
+        "--method", "fixed-time,fixed-space,sync-harmonic"]
+PAIRS = [("1ms", 1), ("1ms", 40), ("10ms", 1), ("10ms", 40)]
+
+
+def single(dt, k, *more):
+    """The single-pair run of LIST's pair (dt, k)."""
+    args = [*LIST[:3], "--dt", dt, "-k", k, *LIST[7:], *more]
+    r = encspeed(*args)
+    assert r.returncode == 0, r.stderr
+    return r.stdout
+
+
+class TestBoundsLists:
+    def test_single_pair_output_is_main_s_byte_for_byte(self):
+        import hashlib
+
+        for fmt, text in MAIN_SMALL.items():
+            r = encspeed(*SMALL, "--format", fmt)
+            assert r.returncode == 0 and r.stderr == "" and r.stdout == text, fmt
+        for args, digest in MAIN_SHA256.items():
+            r = encspeed("bounds", "--pul", 160, *args)
+            assert hashlib.sha256(r.stdout.encode()).hexdigest() == digest, args
+
+    def test_json_gives_four_pairs_whose_rows_are_the_single_runs(self):
+        r = encspeed(*LIST, "--format", "json")
+        assert r.returncode == 0 and r.stderr == "", r.stderr
+        doc = json.loads(r.stdout)
+        assert doc["schema"] == "encspeed.bounds-list/1"
+        assert (doc["pul"], doc["fs_hz"]) == (160, 1e5)
+        assert [(p["dt_s"], p["k"]) for p in doc["pairs"]] == \
+            [(0.001, 1), (0.001, 40), (0.01, 1), (0.01, 40)]
+        assert len(doc["rows"]) == 4 * 6
+        for pair, (dt, k) in zip(doc["pairs"], PAIRS):
+            one = json.loads(single(dt, k, "--format", "json"))
+            assert (one["dt_s"], one["k"]) == (pair["dt_s"], pair["k"])
+            assert pair["omega_lim_rev_s"] == one["omega_lim_rev_s"]
+            assert pair["segment_edges_rev_s"] == one["segment_edges_rev_s"]
+            rows = [r for r in doc["rows"] if (r["dt_s"], r["k"]) == (pair["dt_s"], pair["k"])]
+            assert all(r["omega_lim_rev_s"] == one["omega_lim_rev_s"] for r in rows)
+            assert [{f: v for f, v in r.items() if f not in ("dt_s", "k", "omega_lim_rev_s")}
+                    for r in rows] == one["rows"]
+
+    def test_csv_rows_are_the_single_runs_with_dt_k_and_omega_lim(self):
+        import csv
+        import io
+
+        r = encspeed(*LIST, "--format", "csv")
+        assert r.returncode == 0, r.stderr
+        got = list(csv.reader(io.StringIO(r.stdout)))
+        assert got[0][:4] == ["dt_s", "k", "omega_lim_rev_s", "speed_rev_s"]
+        assert len(got) == 1 + 4 * 6
+        for i, (dt, k) in enumerate(PAIRS):
+            one = list(csv.reader(io.StringIO(single(dt, k, "--format", "csv"))))
+            assert got[0][3:] == one[0]
+            mine = got[1 + 6 * i: 7 + 6 * i]
+            assert {(row[0], row[1]) for row in mine} == \
+                {(str(float(dt[:-2]) / 1e3), str(k))}
+            assert [row[3:] for row in mine] == one[1:]
+
+    def test_the_table_reads_in_80_columns_in_a_pipe(self):
+        r = encspeed(*LIST[:7])  # every method, the default speeds
+        assert r.returncode == 0, r.stderr
+        lines = r.stdout.splitlines()
+        assert max(map(len, lines)) <= 80 and "…" not in r.stdout
+        head = [line.split("┃") for line in lines if "┃" in line]
+        assert [c.strip() for c in head[0]] == ["dt ms", "k", "rev/s", "method", "paper %",
+                                                "sampled %"]
+        body = [[c.strip() for c in line.split("│")] for line in lines if "│" in line]
+        assert len(body) == 4 * 59 * 8  # pairs x speeds x methods
+        assert body[0] == ["1", "1", "1", "fixed-time", "—", "525"]
+        # a row of the table is the single run's cell: 10 ms, k 40, sync-harmonic at 25 rev/s
+        assert ["10", "40", "25", "sync-harmonic", "33.33", "33.33"] in body
+
+    def test_a_pair_given_twice_is_one_and_one_pair_is_the_single_table(self):
+        r = encspeed(*SMALL[:3], "--dt", "1ms,0.001", "-k", "1,1", *SMALL[5:])
+        assert r.returncode == 0 and r.stdout == MAIN_SMALL["table"]
+
+    def test_plot_draws_a_panel_per_pair(self, tmp_path):
+        png = tmp_path / "b.png"
+        r = encspeed(*LIST, "--plot", png)
+        assert r.returncode == 0 and png.stat().st_size > 50_000, r.stderr
+        assert r.stderr == f"wrote {png}\n"
+        many = tmp_path / "many.png"
+        r = encspeed(*LIST[:3], "--dt", "1ms,2ms,5ms,10ms,20ms", "-k", "1,2,40", "--plot", many)
+        assert r.returncode == 2 and not many.exists()
+        assert r.stderr == ("error: --plot draws a panel per (dt, k) pair, at most 12: 15 "
+                            "pairs given (fewer dt or k, or no --plot)\n")
+
+    @pytest.mark.parametrize("args, line", [
+        (["--dt", "1ms,abc"], "--dt 'abc' is not a duration: write it like 1ms, 10us, 2s or "
+                              "0.001"),
+        (["--dt", "0"], "--dt must be positive, got '0'"),
+        (["--dt", "1ms,-1ms"], "--dt '-1ms' is not a duration: write it like 1ms, 10us, 2s or "
+                               "0.001"),
+        (["--dt", "1ms,,10ms"], "--dt '1ms,,10ms' has an empty item: give one value or a "
+                                "comma-separated list"),
+        (["--dt", "1ms,"], "--dt '1ms,' has an empty item: give one value or a "
+                           "comma-separated list"),
+        (["--dt", ""], "--dt '' has an empty item: give one value or a comma-separated list"),
+        (["--dt", "1ms", "-k", "0"], "-k must be at least 1, got 0"),
+        (["--dt", "1ms", "-k", "1,-40"], "-k must be at least 1, got -40"),
+        (["--dt", "1ms", "-k", "1.5"], "-k '1.5' is not a whole number of edges: write it like "
+                                       "1 or 40"),
+        (["--dt", "1ms", "-k", "1,,40"], "-k '1,,40' has an empty item: give one value or a "
+                                         "comma-separated list"),
+        (["--dt", "1ms,1.5us"], "dt = 1.5e-06 s is 0.15 samples at ts = 1e-05 s, not a whole "
+                                "number: choose a multiple of the sample period"),
+        (["--dt", "1ms,2ms", "--speeds", "1:60000:1"],
+         "--dt and -k give 2 (dt, k) pairs, 120,000 rows with --speeds: give 1 to 100,000 rows"),
+        (["--accel", "--dt", "1ms,2ms"], "--accel takes one --dt value, got 2: run it once per "
+                                         "value"),
+        (["--accel", "--dt", "1ms", "-k", "1,40"], "--accel takes one -k value, got 2: run it "
+                                                   "once per value"),
+        (["--target", "1%", "--dt", "1ms,2ms"],
+         "--target chooses dt itself (the smallest that meets it): leave out --dt"),
+    ])
+    def test_every_bad_value_is_one_error_line(self, args, line):
+        r = encspeed("bounds", "--pul", 160, *args)
+        assert (r.returncode, r.stdout, r.stderr) == (2, "", f"error: {line}\n")
+
+    def test_target_tries_the_k_of_a_list(self):
+        r = encspeed("bounds", "--pul", 160, "--target", "1%", "--speeds", "2:25", "-k", "1,40",
+                     "--format", "json")
+        assert r.returncode == 0, r.stderr
+        doc = json.loads(r.stdout)
+        assert [c["k"] for c in doc["candidates"]] == [1, 40]
+        assert doc["candidates"] == design(160, [2.0, 25.0], 0.01, 1e5, ks=[1, 40]).candidates
+
+    def test_the_schema_example_is_real_output(self):
+        """docs/schemas.md's encspeed.bounds-list/1 example, against the command it names."""
+        import os
+        import re
+        import shlex
+
+        from cli_run import ROOT
+        from test_docs import like
+
+        text = open(os.path.join(ROOT, "docs", "schemas.md")).read()
+        section = text[text.index("## encspeed.bounds-list/1"):]
+        command = re.search(r"Example \(`encspeed (bounds [^`]*)`\)", section).group(1)
+        shown = json.loads(re.search(r"^```json\n(.*?)^```", section, re.S | re.M).group(1))
+        r = encspeed(*shlex.split(command))
+        assert shown["schema"] == "encspeed.bounds-list/1"
+        assert like(shown, json.loads(r.stdout)) == []
