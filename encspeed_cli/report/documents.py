@@ -89,7 +89,6 @@ def bounds_text(bt, fmt: str) -> str:
     return _shown(stack(head, "", t), fmt, width=60 + 26 * len(bt.table))
 
 
-
 def bounds_list_rows(bl) -> list[dict]:
     """A :class:`~encspeed_cli.bounds.BoundsList` as one long list of rows: ``dt_s``, ``k``,
     ``omega_lim_rev_s``, then each pair's :func:`bounds_rows` row."""
@@ -127,6 +126,7 @@ def _pairs_head(bl, width: int = 80) -> list[str]:
         lines.append(f"{line} {', '.join(shown) or ('none' if not edges else '')}{more}"
                      .replace("  ...", " ..."))
     return lines
+
 
 def design_text(d, fmt: str) -> str:
     """The answer of ``bounds --target`` (a :class:`~encspeed_cli.bounds.Design`) in ``fmt``:
