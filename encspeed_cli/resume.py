@@ -41,6 +41,7 @@ def kept(output: str, captures, plan, settings: dict) -> Kept:
     if not (os.path.exists(output) or os.path.exists(journal_path(output))):
         return Kept()
     name = os.path.basename(output)
+    complete = _complete(output, captures, plan)  # refuses a file that is not a sweep's
     doc = read_sidecar(output)
     if doc is None:
         raise InputError(f"{output}: no {os.path.basename(sidecar_path(output))} beside it "
@@ -54,7 +55,7 @@ def kept(output: str, captures, plan, settings: dict) -> Kept:
                            f"--force and no --resume)")
     out = Kept()
     records = doc["captures"]
-    for capture, rows in _complete(output, captures, plan).items():
+    for capture, rows in complete.items():
         if capture not in records:
             continue  # killed between its rows and its record: done again
         if same_file(records[capture], capture):

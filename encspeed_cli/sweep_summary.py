@@ -6,20 +6,11 @@ from __future__ import annotations
 
 import statistics
 
-from encspeed_cli.verdict import NOTABLE_SHARE, judge
+from encspeed_cli.verdict import NOTABLE_SHARE, judge, reference_error
 
 #: A method over its sampled bound on at least this share of a group's captures is
 #: explained in numbers.
 MOSTLY_OVER = 0.9
-
-
-def reference_error(row: dict, records: dict) -> float:
-    """The own relative error of a row's reference, from its capture's record (0 where the
-    record does not say)."""
-    record = records.get(row["capture"]) or {}
-    errors = record.get("reference_rel_error") or {}
-    segment = row.get("segment")
-    return float(errors.get("" if segment is None else str(segment), 0.0) or 0.0)
 
 
 def row_verdict(row: dict, records: dict):

@@ -111,3 +111,12 @@ def judge(method: str, error: float | None, speed: float, eps: float, omega_lim:
             1 + ROUNDING) + ABSOLUTE
 
     return Verdict(over(sampled, 1), over(paper, 0), share)
+
+
+def reference_error(row: dict, records: dict) -> float:
+    """The own relative error of a row's reference, from its capture's record (0 where the
+    record does not say)."""
+    record = records.get(row["capture"]) or {}
+    errors = record.get("reference_rel_error") or {}
+    segment = row.get("segment")
+    return float(errors.get("" if segment is None else str(segment), 0.0) or 0.0)

@@ -74,7 +74,7 @@ def sweep_figure(rows: list, path: str, records: dict | None = None, plot_dts=No
         k drawn (default all).
     plot_layout : {"dt", "methods"}
     """
-    from encspeed_cli.sweep_summary import reference_error
+    from encspeed_cli.verdict import reference_error
 
     rows = [r for r in choose(rows, plot_dts, plot_ks) if r["reference_rev_s"]]
     if not rows:
@@ -108,7 +108,12 @@ def sweep_figure(rows: list, path: str, records: dict | None = None, plot_dts=No
         for line in ax.get_lines():
             if line.get_gid() == "zero":  # an error of exactly 0, at the axis floor
                 line.set_ydata([floor] * len(line.get_xdata()))
-    handles = _legend(inner, style, plot_layout, seen)
+    _legend_and_save(fig, _legend(inner, style, plot_layout, seen), path)
+    return {"axes": [ax for ax in axes.ravel()[:len(panels)]], "series": style}
+
+
+def _legend_and_save(fig, handles: list, path: str) -> None:
+    """The legend under the panels, the title, and the file."""
     ncol = min(5, len(handles))
     fig.legend(handles=handles, loc="lower center", fontsize=8, ncol=ncol,
                bbox_to_anchor=(0.5, 0.0), frameon=False)
@@ -117,7 +122,6 @@ def sweep_figure(rows: list, path: str, records: dict | None = None, plot_dts=No
     legend_in = 0.22 * -(-len(handles) // ncol) + 0.15  # its height, inches
     fig.tight_layout(rect=(0, legend_in / fig.get_figheight(), 1, 1))
     save(fig, path)
-    return {"axes": [ax for ax in axes.ravel()[:len(panels)]], "series": style}
 
 
 def _title(o, k, rows, layout) -> str:
