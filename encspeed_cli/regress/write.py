@@ -1,0 +1,108 @@
+"""The regress.toml that ``encspeed regress --init`` writes: the shared settings in
+``[defaults]``, one ``[[case]]`` per capture x dt x k."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import fields
+
+import numpy as np
+
+from encspeed_cli.errors import InputError
+from encspeed_cli.regress.cases import CASE_KEYS, DEFAULT_REL_TOL
+
+#: The settings written as a duration text ("20us") when given as seconds.
+DURATIONS = ("dt", "min_pulse", "reference_dt", "ts")
+
+
+def captures_in(folder: str) -> list[str]:
+    """The captures of a folder (by the readers' extensions; not its subfolders), in name
+    order."""
+    from encspeed_cli.io import extensions, is_capture
+
+    if not os.path.isdir(folder):
+        raise InputError(f"{folder}: no such folder")
+    found = [os.path.join(folder, n) for n in sorted(os.listdir(folder))
+             if is_capture(n) and os.path.isfile(os.path.join(folder, n))]
+    if not found:
+        raise InputError(f"no captures ({', '.join(extensions())}) in {folder}")
+    return found
+
+
+def _listed(value) -> list:
+    if value is None:
+        return []
+    return list(dict.fromkeys(value if isinstance(value, (list, tuple)) else [value]))
+
+
+def toml_text(folder: str, captures, settings: dict) -> str:
+    """The regress.toml of :func:`init`: the shared settings in ``[defaults]``, then one
+    ``[[case]]`` per capture x dt x k (named ``<capture>@<dt>/k<k>``)."""
+    from encspeed_cli.settings import Settings
+
+    unknown = [k for k in settings if k not in CASE_KEYS and k != "rel_tol"
+               or k in ("name", "capture")]
+    if unknown:
+        raise InputError(f"regress init: unknown setting {unknown[0]!r}; use "
+                         f"{', '.join(k for k in CASE_KEYS if k not in ('name', 'capture'))}")
+    dts, ks = _listed(settings.get("dt")), _listed(settings.get("k")) or [1]
+    if settings.get("pul") is None or not dts:
+        raise InputError("regress init needs pul= and dt= (the cases' pulses per revolution "
+                         "and their dt)")
+    if not captures:
+        raise InputError(f"regress init: no captures for {folder}")
+    plain = {f.name: f.default for f in fields(Settings) if f.name not in ("pul", "methods")}
+    shared = {k: v for k, v in settings.items() if k not in ("dt", "k") and v is not None
+              and v is not False and not (k in plain and v == plain[k])}
+    shared.update({k: _duration_text(v) for k, v in shared.items()
+                   if k in DURATIONS and not isinstance(v, (str, bool))})
+    shared.setdefault("rel_tol", DEFAULT_REL_TOL)
+    lines = ["# Regression cases of `encspeed regress` (docs/schemas.md, encspeed.regress/1),",
+             "# written by `encspeed regress --init`: counts exact, floats to rel_tol.",
+             "[defaults]"]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in shared.items()]
+    for capture in dict.fromkeys(captures):
+        where = os.path.relpath(capture, folder).replace(os.sep, "/")
+        for dt in dts:
+            dt = dt if isinstance(dt, str) else _duration_text(dt)
+            for k in ks:
+                lines += ["", "[[case]]", f"name = {_toml_value(f'{where}@{dt}/k{k}')}",
+                          f"capture = {_toml_value(where)}", f"dt = {_toml_value(dt)}",
+                          f"k = {_toml_value(k)}"]
+    return "\n".join(lines) + "\n"
+
+
+def _duration_text(seconds) -> str:
+    """A duration as the shortest text (``"2.5ms"``, ``"2s"``) that reads back as exactly the
+    same float (else the number of seconds, as text)."""
+    from encspeed_cli.units import parse_duration
+
+    seconds = float(seconds)
+    exact = []
+    for unit, scale in (("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("ns", 1e-9)):
+        text = f"{seconds / scale:.15g}{unit}"
+        try:
+            if parse_duration(text) == seconds:
+                exact.append(text)
+        except InputError:
+            pass
+    return min(exact, key=len) if exact else repr(seconds)
+
+
+def _toml_value(value) -> str:
+    """A TOML value: a boolean, an integer, a float, a basic string or an array of them."""
+    import numbers
+
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real) and math.isfinite(value):
+        return repr(float(value))
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007f")
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise InputError(f"regress init: {value!r} cannot be a setting in regress.toml")
