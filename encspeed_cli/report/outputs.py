@@ -198,19 +198,66 @@ def skipped_line(skipped) -> str | None:
     return f"skipped {len(names)} file(s) that are not captures: {shown}"
 
 
-def regress_outputs(drift: list, cases: int, folder: str, update: bool, echo=_stdout,
-                    say=_stderr) -> int:
-    """The drift table, the one-line verdict (``echo`` for stdout, ``say`` for stderr) and the
-    exit status: 1 when a number drifted (and expected.json was not rewritten)."""
-    from encspeed_cli.report.tables import drift_table
+def regress_outputs(run, fmt: str = "table", echo=_stdout, say=_stderr) -> int:
+    """What ``encspeed regress`` prints for a :class:`~encspeed_cli.regress.Run`, and its
+    exit status: 1 when a number drifted (and expected.json was not rewritten).
 
-    if drift:
-        print_rich(drift_table(drift, update))
-    if update:
-        echo(f"updated {folder}/expected.json: {cases} cases, {len(drift)} fields changed\n")
-        return 0
-    if drift:
-        say(f"regress: {len(drift)} fields drifted in {cases} cases")
+    Parameters
+    ----------
+    run : Run
+    fmt : {"table", "json"}
+        json: the ``encspeed.regress-report/1`` document on stdout. table: the drift (or
+        what an update changed) on a terminal as a table fitted to its width (``COLUMNS``
+        when set), or one block per field where the table does not fit; in a pipe or a file
+        one tab-separated line per field; then the verdict.
+    echo, say : callable
+        Print text on stdout, lines on stderr.
+    """
+    from encspeed_cli.report.documents import json_text
+
+    if fmt == "json":
+        echo(json_text(run.as_json(), indent=2))
+    elif run.drift:
+        _drift_report(run.drift, run.mode != "check", echo)
+    if run.verdict == "drift":
+        say(_verdict(run))
         return 1
-    echo(f"regress: {cases} cases, no drift\n")
+    if fmt != "json":
+        echo(_verdict(run) + "\n")
     return 0
+
+
+def _verdict(run) -> str:
+    """The one line that ends a regression's report."""
+    n, cases = len(run.drift), _count(run.cases, "case")
+    if run.verdict == "drift":
+        new = run.new_cases and f" ({_count(run.new_cases, 'case')} not in expected.json: " \
+                                f"--update records them)"
+        return f"regress: {_count(n, 'field')} drifted in {cases}{new or ''}"
+    if run.verdict == "initialized":
+        return f"initialized {run.folder}: {cases} in regress.toml, {run.recorded} values in " \
+               f"expected.json"
+    if run.verdict == "updated":
+        recorded = run.recorded and f", {run.recorded} new values recorded" + (
+            f" ({_count(run.new_cases, 'new case')})" if run.new_cases else "")
+        return f"updated {run.folder}/expected.json: {cases}, {_count(n, 'field')} changed" \
+               f"{recorded or ''}"
+    return f"regress: {cases}, no drift"
+
+
+def _drift_report(drift, update: bool, echo) -> None:
+    """The drift as a table or blocks on a terminal, as lines in a pipe or a file."""
+    from encspeed_cli.report import tables
+
+    if not sys.stdout.isatty():
+        echo(tables.drift_lines(drift))
+        return
+    from rich.console import Console
+
+    fits = tables.drift_width(drift) <= Console().width  # COLUMNS, else the terminal's
+    print_rich(tables.drift_table(drift, update) if fits else tables.drift_blocks(drift, update))
+
+
+def _count(n: int, noun: str) -> str:
+    """``1 case``, ``2 cases``."""
+    return f"{n} {noun}" + ("" if n == 1 else "s")

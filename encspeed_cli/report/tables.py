@@ -251,10 +251,62 @@ def bounds_list_table(bl, rows: list):
                           _fmt(row[f"{m}.sampled"], ".4g", 100))
     return table
 
+
+#: The columns of a regression's drift, in the order of every form it is shown in.
+DRIFT_COLUMNS = ("case", "field", "expected", "got", "tolerance")
+
+
+def drift_cells(row) -> list[str]:
+    """A drifted field ``(case, field, expected, got, tolerance)`` as the texts shown: a
+    float as Python writes it back exactly (``repr``), None as ``null``, and the tolerance
+    ``exact`` or the relative tolerance."""
+    case, field, expected, got, tolerance = row
+    return [str(case), str(field), _drift_value(expected), _drift_value(got),
+            "exact" if tolerance is None else repr(float(tolerance))]
+
+
+def _drift_value(value) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(float(value)) if isinstance(value, float) else str(value)
+
+
+def drift_lines(drift: list) -> str:
+    """A regression's drift for a pipe or a file: a header line, then one line per field,
+    the columns of :data:`DRIFT_COLUMNS` separated by tabs (no other tab or newline in a
+    cell: they are replaced by spaces), whatever the width."""
+    def clean(text):
+        return text.replace("\t", " ").replace("\n", " ").replace("\r", " ")
+
+    return "".join("\t".join(clean(c) for c in cells) + "\n"
+                   for cells in [list(DRIFT_COLUMNS), *map(drift_cells, drift)])
+
+
 def drift_table(drift: list, update: bool):
-    """The fields a regression found changed: case, field, expected, got."""
-    table = new_table(["case", "field", "expected", "got"], title="changed" if update else "drift",
-                      justify="left")
+    """The fields a regression found changed: case, field, expected, got, tolerance."""
+    table = new_table(DRIFT_COLUMNS, title="changed" if update else "drift", justify="left")
+    for column in table.columns[:2]:
+        column.no_wrap = True
     for row in drift:
-        table.add_row(*[str(x) for x in row])
+        table.add_row(*drift_cells(row))
     return table
+
+
+def drift_width(drift: list) -> int:
+    """The columns :func:`drift_table` takes with no cell wrapped (its title aside)."""
+    cells = [list(DRIFT_COLUMNS), *map(drift_cells, drift)]
+    return sum(max(len(line) for row in cells for line in row[i].split("\n")) + 2
+               for i in range(len(DRIFT_COLUMNS))) + len(DRIFT_COLUMNS) - 1
+
+
+def drift_blocks(drift: list, update: bool):
+    """The drift of :func:`drift_table` as one block per field, for a terminal too narrow for
+    the table: each of the field's columns on a line of its own, its name first, so that no
+    value is ever shown apart from its case and field."""
+    parts = [f"{'changed' if update else 'drift'}: {len(drift)} fields"]
+    for row in drift:
+        parts += ["", *(f"{name:<10} {cell}" for name, cell in zip(DRIFT_COLUMNS,
+                                                                  drift_cells(row)))]
+    return stack(*parts)
