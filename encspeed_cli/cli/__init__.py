@@ -151,13 +151,60 @@ def simulate(output, mat_version, **model):
 @cli.command(short_help="Rerun the regression cases; exit 1 when a number drifted.")
 @click.argument("folder", default="sample_data", type=click.Path())
 @click.option("--update", is_flag=True, help="Rewrite expected.json and say what changed.")
-def regress(folder, update):
-    """Run FOLDER/regress.toml and compare with FOLDER/expected.json (exit 1 on drift)."""
+@click.option("--init", is_flag=True,
+              help="Write a new FOLDER/regress.toml, one case per capture of FOLDER x --dt x "
+                   "-k with the settings given, and its expected.json.")
+@click.option("--pul", type=click.IntRange(min=1), help="With --init: pulses per revolution.")
+@click.option("--dt", "dts", callback=_list(_duration_item, "--dt"),
+              help="With --init: comma-separated dt values, e.g. 1ms,2ms.")
+@click.option("-k", "ks", default="1", show_default=True, callback=_list(_positive_int, "-k"),
+              help="With --init: comma-separated k values, e.g. 1,40.")
+@METHOD
+@capture_options
+@options(
+    click.option("--reference-dt", type=DURATION, default=None,
+                 help="With --init: dt of the sync-harmonic reference run (default 2s)."),
+    click.option("--reference", default=None, callback=_reference_value,
+                 help="With --init: mt, track, a .truth.json or CSV file, or a speed in rev/s."),
+    click.option("--zero-speed", type=click.Choice(ZERO_SPEED_MODES), default="honest",
+                 show_default=True, help="With --init: honest (decaying) or strict estimates."),
+    click.option("--min-speed", type=click.FloatRange(min=0), default=None,
+                 help="With --init: rev/s below which a decaying estimate is 0."),
+    click.option("--format", "fmt", type=click.Choice(["table", "json"]), default="table",
+                 show_default=True, help="The drift as a table (lines in a pipe) or the "
+                                         "encspeed.regress-report/1 JSON document."),
+    click.option("--force", is_flag=True,
+                 help="With --init: replace an existing regress.toml and expected.json."))
+def regress(folder, update, init, fmt, force, conditioning, rate, dts, ks, **settings):
+    """Run FOLDER/regress.toml and compare with FOLDER/expected.json (exit 1 on drift), or
+    (--init) write both for the captures of FOLDER."""
     from encspeed_cli import regress as reg
     from encspeed_cli.report import outputs
 
-    drift, results = reg.regress(folder, update=update)
-    sys.exit(outputs.regress_outputs(drift, len(results), folder, update, echo_text, say))
+    _init_only(init, update)
+    if init:
+        run = reg.init(folder, reg.captures_in(folder), {
+            **settings, "dt": dts, "k": ks, **conditioning, **rate}, force)
+    else:
+        run = reg.regress(folder, update=update)
+    sys.exit(outputs.regress_outputs(run, fmt, echo_text, say))
+
+
+def _init_only(init: bool, update: bool) -> None:
+    """Refuse ``regress`` options that only ``--init`` reads, given without it."""
+    from click.core import ParameterSource
+
+    from encspeed_cli.errors import InputError
+
+    ctx = click.get_current_context()
+    given = [max(p.opts, key=len) for p in ctx.command.params
+             if isinstance(p, click.Option) and p.name not in ("init", "update", "fmt")
+             and ctx.get_parameter_source(p.name) is not ParameterSource.DEFAULT]
+    if init and update:
+        raise InputError("--init and --update exclude each other (--init records every value)")
+    if given and not init:
+        raise InputError(f"{given[0]} is for --init: the settings of a regression's cases "
+                         f"are in FOLDER/regress.toml")
 
 
 @cli.command(short_help="One row per capture x dt x k x method over folders of captures.")
