@@ -348,3 +348,31 @@ def test_init_is_a_library_call(tmp_path):
     assert reg.regress(str(folder)).verdict == "pass"
     with pytest.raises(reg.InputError, match="unknown setting 'colour'"):
         reg.init(str(folder), [], {"pul": 160, "dt": 0.001, "colour": 1}, force=True)
+
+
+def test_a_large_drift_on_a_terminal_is_drawn_plainly_and_quickly(monkeypatch):
+    """Rich took 11 s for 12 642 rows; above RICH_ROWS the same text is drawn without it."""
+    import io
+    import time
+
+    from encspeed_cli.report import outputs
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    drift = [(f"c{i % 258}", f"m{i}.mean_rev_s", 1.0 + i, 2.0, 1e-9) for i in range(12_642)]
+    for columns, table in (("200", True), ("30", False)):
+        out = Terminal()
+        monkeypatch.setattr(sys, "stdout", out)
+        monkeypatch.setenv("COLUMNS", columns)
+        start = time.perf_counter()
+        outputs._drift_report(drift, False, out.write)
+        took = time.perf_counter() - start
+        text = out.getvalue()
+        assert took < 3 and max(map(len, text.splitlines())) <= int(columns)
+        if table:
+            assert [line for line in text.splitlines() if "m12641.mean_rev_s" in line
+                    and "12642.0" in line and "1e-09" in line]
+        else:
+            assert "field      m12641.mean_rev_s\nexpected   12642.0\ngot        2.0\n" in text

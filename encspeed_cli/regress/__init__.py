@@ -211,7 +211,8 @@ def init(folder: str, captures, settings: dict, force: bool = False) -> Run:
         Any key of :data:`CASE_KEYS` but ``name`` and ``capture`` (None, and a setting at its
         default, are left out of the file), and ``rel_tol``. ``pul`` and ``dt`` are
         required; ``dt`` (s, or a text such as ``"1ms"``) and ``k`` may each be one value or
-        a sequence.
+        a sequence. A ``reference`` file is named as the caller names it, like the captures
+        (it is written relative to ``folder``).
     force : bool
         Replace an existing regress.toml or expected.json.
 

@@ -58,13 +58,15 @@ def toml_text(folder: str, captures, settings: dict) -> str:
               and v is not False and not (k in plain and v == plain[k])}
     shared.update({k: _duration_text(v) for k, v in shared.items()
                    if k in DURATIONS and not isinstance(v, (str, bool))})
+    if isinstance(shared.get("reference"), str) and shared["reference"] not in ("mt", "track"):
+        shared["reference"] = _relative(shared["reference"], folder)  # as regress reads it
     shared.setdefault("rel_tol", DEFAULT_REL_TOL)
     lines = ["# Regression cases of `encspeed regress` (docs/schemas.md, encspeed.regress/1),",
              "# written by `encspeed regress --init`: counts exact, floats to rel_tol.",
              "[defaults]"]
     lines += [f"{k} = {_toml_value(v)}" for k, v in shared.items()]
     for capture in dict.fromkeys(captures):
-        where = os.path.relpath(capture, folder).replace(os.sep, "/")
+        where = _relative(capture, folder)
         for dt in dts:
             dt = dt if isinstance(dt, str) else _duration_text(dt)
             for k in ks:
@@ -72,6 +74,11 @@ def toml_text(folder: str, captures, settings: dict) -> str:
                           f"capture = {_toml_value(where)}", f"dt = {_toml_value(dt)}",
                           f"k = {_toml_value(k)}"]
     return "\n".join(lines) + "\n"
+
+
+def _relative(path: str, folder: str) -> str:
+    """``path`` (as the caller names it) relative to ``folder``, with ``/``."""
+    return os.path.relpath(path, folder).replace(os.sep, "/")
 
 
 def _duration_text(seconds) -> str:

@@ -245,17 +245,28 @@ def _verdict(run) -> str:
     return f"regress: {cases}, no drift"
 
 
+#: Rows of drift above which a terminal gets the plain drawing, not rich's (rich takes about
+#: 0.9 ms a row: 11 s for 12 642 rows).
+RICH_ROWS = 200
+
+
 def _drift_report(drift, update: bool, echo) -> None:
     """The drift as a table or blocks on a terminal, as lines in a pipe or a file."""
+    import shutil
+
     from encspeed_cli.report import tables
+    from encspeed_cli.report.console import render_text
 
     if not sys.stdout.isatty():
         echo(tables.drift_lines(drift))
         return
-    from rich.console import Console
-
-    fits = tables.drift_width(drift) <= Console().width  # COLUMNS, else the terminal's
-    print_rich(tables.drift_table(drift, update) if fits else tables.drift_blocks(drift, update))
+    width = shutil.get_terminal_size().columns  # COLUMNS when set, else the terminal's
+    shown = tables.drift_table(drift, update) if tables.drift_width(drift) <= width else \
+        tables.drift_blocks(drift, update)
+    if len(drift) > RICH_ROWS:
+        echo(render_text(shown, width))  # the same text, unstyled, in milliseconds
+    else:
+        print_rich(shown)
 
 
 def _count(n: int, noun: str) -> str:
