@@ -165,7 +165,8 @@ def simulate(output, mat_version, **model):
     click.option("--reference-dt", type=DURATION, default=None,
                  help="With --init: dt of the sync-harmonic reference run (default 2s)."),
     click.option("--reference", default=None, callback=_reference_value,
-                 help="With --init: mt, track, a .truth.json or CSV file, or a speed in rev/s."),
+                 help="With --init: mt, track, truth (truth,mt, truth,track), a .truth.json or "
+                      "(time, speed) CSV file, or a speed in rev/s."),
     click.option("--zero-speed", type=click.Choice(ZERO_SPEED_MODES), default="honest",
                  show_default=True, help="With --init: honest (decaying) or strict estimates."),
     click.option("--min-speed", type=click.FloatRange(min=0), default=None,

@@ -112,11 +112,18 @@ CASE_KEYS = {
     "name": _text, "capture": _text, "pul": _whole, "dt": _duration, "k": _whole,
     "methods": _methods, "channel": _channel, "threshold": _threshold, "hysteresis": _number,
     "edge": _text, "min_pulse": _duration, "reference_dt": _duration, "reference": _reference,
-    "reference_units": _text, "subsample": _flag, "repair_missing": _flag,
+    "reference_rel_error": _number, "reference_units": _text, "subsample": _flag, "repair_missing": _flag,
     "zero_speed": _text, "min_speed": _number, "quadrature": _text, "channel_a": _channel,
     "channel_b": _channel, "channel_z": _channel, "step_dir": _pair, "dir_invert": _flag,
     "fs": _rate, "ts": _duration, "start": _number, "stop": _number, "allow_truncated": _flag,
 }
+
+
+def is_reference_file(reference) -> bool:
+    """Whether a ``reference`` names a file (not mt, track, truth or a speed)."""
+    from encspeed_cli.truth import TRUTH_REFERENCES
+
+    return isinstance(reference, str) and reference not in ("mt", "track", *TRUTH_REFERENCES)
 
 
 def case_name(case: dict, defaults: dict | None = None) -> str:
@@ -149,7 +156,7 @@ def case_settings(folder: str, case: dict, defaults: dict):
         if key not in c:
             raise InputError(f"regress case {name!r} has no {key}")
     values = {key: CASE_KEYS[key](value, key, name) for key, value in c.items()}
-    if isinstance(values.get("reference"), str) and values["reference"] not in ("mt", "track"):
+    if is_reference_file(values.get("reference")):
         values["reference"] = os.path.join(folder, values["reference"])
     read = {key: values.pop(key) for key in READ_KEYS if key in values}
     path = os.path.join(folder, values.pop("capture"))

@@ -11,7 +11,7 @@ from dataclasses import fields
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.regress.cases import CASE_KEYS, DEFAULT_REL_TOL
+from encspeed_cli.regress.cases import CASE_KEYS, DEFAULT_REL_TOL, is_reference_file
 
 #: The settings written as a duration text ("20us") when given as seconds.
 DURATIONS = ("dt", "min_pulse", "reference_dt", "ts")
@@ -58,7 +58,7 @@ def toml_text(folder: str, captures, settings: dict) -> str:
               and v is not False and not (k in plain and v == plain[k])}
     shared.update({k: _duration_text(v) for k, v in shared.items()
                    if k in DURATIONS and not isinstance(v, (str, bool))})
-    if isinstance(shared.get("reference"), str) and shared["reference"] not in ("mt", "track"):
+    if is_reference_file(shared.get("reference")):
         shared["reference"] = _relative(shared["reference"], folder)  # as regress reads it
     shared.setdefault("rel_tol", DEFAULT_REL_TOL)
     lines = ["# Regression cases of `encspeed regress` (docs/schemas.md, encspeed.regress/1),",
