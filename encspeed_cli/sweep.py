@@ -232,11 +232,12 @@ class SweepResult:
 
         return summary(self.rows, self.records)
 
-    def why_over(self) -> list[str]:
-        """Why a method is over its bound on nearly every capture, in numbers."""
+    def why_over(self, summary: list | None = None) -> list[str]:
+        """Why a method is over its bound on nearly every capture, in numbers (from the
+        ``summary`` already made, if given)."""
         from encspeed_cli.sweep_summary import why_over
 
-        return why_over(self.summary(), self.records)
+        return why_over(self.summary() if summary is None else summary, self.records)
 
 
 def _row_order(order, methods):

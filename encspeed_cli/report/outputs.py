@@ -168,8 +168,9 @@ def sweep_outputs(result, captures: int, output=None, plot=None, fmt: str = "tab
 
         echo(rows_text(result.rows, fmt, result.failed, skipped))
     elif result.rows:
-        print_rich(sweep_summary(result.summary()))
-        echo("".join(f"note: {line}\n" for line in result.why_over()))
+        groups = result.summary()
+        print_rich(sweep_summary(groups))
+        echo("".join(f"note: {line}\n" for line in result.why_over(groups)))
     if result.changed:
         names = ", ".join(os.path.basename(c) for c in result.changed)
         lines.append(f"resume: {len(result.changed)} capture(s) changed since their rows "
