@@ -210,3 +210,29 @@ def test_the_reference_error_widens_the_bound_it_checks():
     # no bound, no verdict
     assert judge("period", 0.5, 5.0, 0.1, 6.25, 100, None, None).over_sampled is None
     assert math.isclose(judge("mt", 0.01, 5.0, 0.002, 6.25, 100, 0.004, None).share, 0.5)
+
+
+def test_regression_cases_from_a_sweep(pair, tmp_path):
+    """regress --init --from-sweep: a case per capture x dt x k with the sweep's settings,
+    whose numbers are the sweep's rows, and which then pass."""
+    d = tmp_path / "d"
+    shutil.copytree(pair, d)
+    rows = d / "rows.csv"
+    r = _sweep(d, rows, "--hysteresis", "0.4", dt="1ms,10ms", k="1,40")
+    assert r.returncode == 0, r.stderr
+    r = encspeed("regress", d, "--init", "--from-sweep", rows)
+    assert r.returncode == 0 and "8 cases" in r.stdout, r.stdout + r.stderr
+    assert "hysteresis = 0.4" in (d / "regress.toml").read_text()
+    expected = json.loads((d / "expected.json").read_text())["cases"]
+    for row in read_rows(str(rows)):
+        dt = f"{row['dt_s'] * 1e3:g}ms"
+        case = expected[f"{row['capture'].rsplit('/', 1)[1]}@{dt}/k{row['k']}"]
+        assert case[f"{row['method']}.mean_rev_s"] == row["mean_rev_s"]
+        assert case["reference_rev_s"] == row["reference_rev_s"]
+    assert encspeed("regress", d).returncode == 0
+    line = _one_error_line(encspeed("regress", d, "--init", "--from-sweep", rows, "--pul", 100,
+                                    "--force"))
+    assert "--pul and --from-sweep exclude each other" in line
+    (d / "rows.csv.settings.json").unlink()
+    line = _one_error_line(encspeed("regress", d, "--init", "--from-sweep", rows, "--force"))
+    assert "settings sidecar" in line

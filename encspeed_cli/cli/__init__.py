@@ -175,15 +175,23 @@ def simulate(output, mat_version, **model):
                  show_default=True, help="The drift as a table (lines in a pipe) or the "
                                          "encspeed.regress-report/1 JSON document."),
     click.option("--force", is_flag=True,
-                 help="With --init: replace an existing regress.toml and expected.json."))
-def regress(folder, update, init, fmt, force, conditioning, rate, dts, ks, **settings):
+                 help="With --init: replace an existing regress.toml and expected.json."),
+    click.option("--from-sweep", "from_sweep", type=click.Path(),
+                 help="With --init: the captures and settings of the sweep that wrote this "
+                      "rows file (from its .settings.json), instead of options."))
+def regress(folder, update, init, fmt, force, conditioning, rate, dts, ks, from_sweep,
+            **settings):
     """Run FOLDER/regress.toml and compare with FOLDER/expected.json (exit 1 on drift), or
-    (--init) write both for the captures of FOLDER."""
+    (--init) write both for the captures of FOLDER (or of a sweep, --from-sweep)."""
     from encspeed_cli import regress as reg
     from encspeed_cli.report import outputs
 
-    _init_only(init, update)
-    if init:
+    _init_only(init, update, from_sweep)
+    if init and from_sweep:
+        from encspeed_cli.regress.from_sweep import from_sweep as swept
+
+        run = reg.init(folder, *swept(from_sweep), force)
+    elif init:
         run = reg.init(folder, reg.captures_in(folder), {
             **settings, "dt": dts, "k": ks, **conditioning, **rate}, force)
     else:
@@ -191,8 +199,9 @@ def regress(folder, update, init, fmt, force, conditioning, rate, dts, ks, **set
     sys.exit(outputs.regress_outputs(run, fmt, echo_text, say))
 
 
-def _init_only(init: bool, update: bool) -> None:
-    """Refuse ``regress`` options that only ``--init`` reads, given without it."""
+def _init_only(init: bool, update: bool, from_sweep=None) -> None:
+    """Refuse ``regress`` options that only ``--init`` reads, given without it, and the
+    settings options beside ``--from-sweep``, which takes them all from the sweep."""
     from click.core import ParameterSource
 
     from encspeed_cli.errors import InputError
@@ -206,6 +215,10 @@ def _init_only(init: bool, update: bool) -> None:
     if given and not init:
         raise InputError(f"{given[0]} is for --init: the settings of a regression's cases "
                          f"are in FOLDER/regress.toml")
+    beside = [g for g in given if g not in ("--from-sweep", "--force")]
+    if from_sweep and beside:
+        raise InputError(f"{beside[0]} and --from-sweep exclude each other: the cases take "
+                         f"every setting of the sweep")
 
 
 @cli.command(short_help="One row per capture x dt x k x method over folders of captures.")
