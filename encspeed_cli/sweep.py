@@ -43,9 +43,9 @@ class Plan:
         from encspeed_cli import __version__
 
         s = self.settings
-        return {"pul": s.pul, "dt_s": list(self.dts), "k": list(self.ks),
-                "methods": list(s.methods),
-                "reference": self.table.path if self.table else s.reference,
+        return {"pul": s.pul, "dt_s": sorted(set(self.dts)), "k": sorted(set(self.ks)),
+                "methods": list(s.methods),  # their order is the rows' order; dt's and k's not
+                "reference": os.path.normpath(self.table.path) if self.table else s.reference,
                 "reference_sha256": self.table.sha256 if self.table else None,
                 "reference_dt_s": s.reference_dt, "reference_units": s.reference_units,
                 "channel": s.channel, "threshold_v": s.threshold, "hysteresis_v": s.hysteresis,
@@ -184,6 +184,7 @@ def _sweep_one(path: str, plan: Plan):
     from encspeed_cli.report.rows_settings import Identity
 
     identity = Identity(path) if plan.identify else None
+    truth = _truth_identity(path, plan)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")  # each capture's own, however often seen before
         for quiet in (ResourceWarning, DeprecationWarning, PendingDeprecationWarning):
@@ -191,8 +192,24 @@ def _sweep_one(path: str, plan: Plan):
         path, rows, error, record = _attempt(path, plan)
     if identity is not None and record is not None:
         found = identity.result()
-        record = {**found, **record} if found else None  # unhashed: done again on resume
+        record = {**found, **record, **truth} if found else None  # unhashed: done again
     return path, rows, error, tuple(dict.fromkeys(str(w.message) for w in caught)), record
+
+
+def _truth_identity(path: str, plan: Plan) -> dict:
+    """``{"truth": identity or None}`` of the capture's truth file when the reference is its
+    truth (a resume redoes the capture when it changes, appears or goes), else ``{}``."""
+    reference = plan.settings.reference
+    if not (plan.identify and isinstance(reference, str) and reference.startswith("truth")):
+        return {}
+    from encspeed_cli.report.rows_settings import file_identity
+    from encspeed_cli.truth import truth_candidates
+
+    found = next((p for p in truth_candidates(path) if os.path.isfile(p)), None)
+    try:
+        return {"truth": None if found is None else {"path": found, **file_identity(found)}}
+    except OSError:
+        return {"truth": None}
 
 
 def _attempt(path: str, plan: Plan):
@@ -223,8 +240,10 @@ class SweepResult:
     #: capture -> its record (the rows file's sidecar entry): the reference's own error,
     #: the disc's pitch error and, with a rows file, the file's identity.
     records: dict = field(default_factory=dict)
-    #: Captures a resume did again because their file changed.
+    #: Captures a resume did again because their file changed, and those whose rows it
+    #: kept though they are not among the inputs.
     changed: list = field(default_factory=list)
+    outside: list = field(default_factory=list)
 
     def summary(self) -> list[dict]:
         """Per (dt, k, method): see :func:`~encspeed_cli.sweep_summary.summary`."""
@@ -319,7 +338,7 @@ def _resumed(collection: Collection, captures: list, plan: Plan, output, resume:
     result = SweepResult(skipped=list(collection.skipped),
                          rows=[r for c in keep.rows for r in keep.rows[c]],
                          resumed=len(keep.rows), changed=keep.changed,
-                         records=dict(keep.records))
+                         outside=keep.outside, records=dict(keep.records))
     return result, keep
 
 
@@ -331,7 +350,8 @@ def _logs(output, rows: list, plan: Plan, records: dict):
     from encspeed_cli.report.rows import RowsLog
     from encspeed_cli.report.rows_settings import SettingsLog
 
-    return RowsLog(output, rows), SettingsLog(output, plan.recorded(), records)
+    settings = SettingsLog(output, plan.recorded(), records)  # first: if it cannot be
+    return RowsLog(output, rows), settings  # written, the rows file is left as it was
 
 
 def _run(todo: list, plan: Plan, jobs, scheduler, finish, kept) -> None:

@@ -45,11 +45,18 @@ def summary(rows: list, records: dict | None = None) -> list[dict]:
         out.append({"dt_s": dt, "k": k, "method": method, "captures": len(group),
                     "worst": max(errs) if errs else None,
                     "median": statistics.median(errs) if errs else None,
-                    "over_sampled_bound": sum(1 for v in verdicts if v.over_sampled),
-                    "over_paper_bound": sum(1 for v in verdicts if v.over_paper),
+                    "over_sampled_bound": _count(v.over_sampled for v in verdicts),
+                    "over_paper_bound": _count(v.over_paper for v in verdicts),
                     "reference_share": share if share is not None and share >= NOTABLE_SHARE
                     else None})
     return out
+
+
+def _count(flags) -> int | None:
+    """How many are True; None when none has a verdict (no bound applies: a moving
+    reference, or a method without one)."""
+    flags = [f for f in flags if f is not None]
+    return sum(flags) if flags else None
 
 
 def why_over(groups: list, records: dict | None = None) -> list[str]:
@@ -59,17 +66,19 @@ def why_over(groups: list, records: dict | None = None) -> list[str]:
     records = records or {}
     mostly: dict = {}
     for g in groups:
-        if g["captures"] and g["over_sampled_bound"] >= MOSTLY_OVER * g["captures"]:
+        if g["captures"] and (g["over_sampled_bound"] or 0) >= MOSTLY_OVER * g["captures"]:
             mostly.setdefault(g["method"], []).append(g)
     if not mostly:
         return []
     pitches = [r["pitch_error"] for r in records.values() if r and r.get("pitch_error")]
     if pitches:
-        rms = [p["rms"] * 100 for p in pitches]
+        rms = sorted({f"{p['rms'] * 100:.2f}" for p in pitches}, key=float)
         peak = max(p["max_abs"] for p in pitches) * 100
-        cause = (f"the bounds assume equal slot pitches at a constant speed, and these discs' "
-                 f"pitch error (eccentricity included) is rms {min(rms):.2g}-{max(rms):.2g} % "
-                 f"of a pitch, up to {peak:.2g} % ({len(pitches)} captures' quality lines)")
+        spread = rms[0] if len(rms) == 1 else f"{rms[0]}-{rms[-1]}"
+        cause = (f"the bounds assume equal slot pitches at a constant speed, and the discs' "
+                 f"pitch error (eccentricity included) is rms {spread} % of a pitch, up to "
+                 f"{peak:.2f} %, on the {len(pitches)} of {len(records)} captures with a pitch "
+                 f"diagnostic")
     else:
         cause = ("the bounds assume equal pitches at a constant speed, which these captures "
                  "do not show (no pitch diagnostics on these lines)")

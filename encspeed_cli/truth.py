@@ -8,6 +8,7 @@ speed moves against its true speed in time (a moving reference).
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import dataclass
 
@@ -88,10 +89,12 @@ def find_truth(capture: str) -> str | None:
             continue
         try:
             with open(path) as f:
-                owner = json.load(f).get("capture")
-        except (OSError, ValueError, AttributeError):
-            continue
-        if owner in (None, os.path.basename(capture)):
+                doc = json.load(f)
+        except (OSError, UnicodeError, ValueError) as exc:
+            raise InputError(f"{path}: not a readable truth file ({exc})") from None
+        if not isinstance(doc, dict):
+            raise InputError(f"{path}: not a simulator's truth file (not a JSON object)")
+        if doc.get("capture") in (None, os.path.basename(capture)):
             return path
     return None
 
@@ -106,8 +109,9 @@ def read_truth(capture: str) -> Truth:
     """
     path = find_truth(capture)
     if path is None:
-        raise InputError(f"{capture}: no truth beside it ({os.path.basename(truth_candidates(capture)[0])}, "
-                         f"as encspeed simulate writes): use reference truth,mt to fall back "
+        raise InputError(f"{capture}: no truth beside it (a "
+                         f"{os.path.basename(truth_candidates(capture)[0])} naming it, as "
+                         f"encspeed simulate writes): use --reference truth,mt to fall back "
                          f"to mt where there is none")
     try:
         with open(path) as f:
@@ -120,6 +124,9 @@ def read_truth(capture: str) -> Truth:
         constant = profile.startswith("constant:")
         if constant and not model.get("ripple"):  # exactly constant: the profile's own
             mean = float(profile.partition(":")[2])  # number, not a sum's rounding
+        if not math.isfinite(mean) or mean == 0 or (mean < 0 and not model.get("quadrature")):
+            raise ValueError(f"true mean speed {mean!r} rev/s: a positive number, or signed "
+                             f"for a quadrature capture")
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
         raise InputError(f"{path}: not a simulator's truth file ({exc})") from None
     return Truth(path, constant, mean)

@@ -95,7 +95,7 @@ def judge(method: str, error: float | None, speed: float, eps: float, omega_lim:
         reference, or a method without one).
     """
     checked = sampled if sampled is not None else paper
-    share = eps / checked if checked else None
+    share = eps / checked if checked and checked > ABSOLUTE else None  # not a rounding 0
     if error is None or (sampled is None and paper is None):
         return Verdict(None, None, share)
 

@@ -25,8 +25,8 @@ def test_series_markers_shared_axis_and_markers_over_lines(swept, tmp_path, layo
     drawn = sweep_figure(swept.rows, str(tmp_path / "f.png"), swept.records,
                          plot_layout=layout)
     style = drawn["series"]
-    assert len({m for m, _ in style.values()}) == len(style)  # a shape per series
-    assert len({c for _, c in style.values()}) == len(style)  # and a colour
+    assert len({m for m, _, _ in style.values()}) == len(style)  # a shape per series
+    assert len({c for _, c, _ in style.values()}) == len(style)  # and a colour
     axes = drawn["axes"]
     assert len(axes) == (2 * 2 if layout == "dt" else 4 * 2)
     assert len({ax.get_ylim() for ax in axes}) == 1 and axes[0].get_yscale() == "log"

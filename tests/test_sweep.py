@@ -218,7 +218,7 @@ def test_summary_worst_median_and_over():
     assert (mt["captures"], mt["worst"], mt["over_sampled_bound"]) == (4, 0.4, 2)
     assert mt["median"] == pytest.approx(0.25)  # the mean of the middle two, not the upper one
     assert period == {"dt_s": 1e-3, "k": 1, "method": "period", "captures": 1, "worst": None,
-                      "median": None, "over_sampled_bound": 0, "over_paper_bound": 0,
+                      "median": None, "over_sampled_bound": None, "over_paper_bound": None,
                       "reference_share": None}
     # the reference's own error widens the bound: 0.3 is within (0.25 + 0.05) / 0.95
     mt, _ = summary(rows, {"c.mat": {"reference_rel_error": {"": 0.05}}})

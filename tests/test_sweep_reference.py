@@ -236,3 +236,63 @@ def test_regression_cases_from_a_sweep(pair, tmp_path):
     (d / "rows.csv.settings.json").unlink()
     line = _one_error_line(encspeed("regress", d, "--init", "--from-sweep", rows, "--force"))
     assert "settings sidecar" in line
+
+
+def test_resume_redoes_a_capture_whose_truth_changed_and_keeps_captures_left_out(pair,
+                                                                                  tmp_path):
+    d = tmp_path / "d"
+    shutil.copytree(pair, d)
+    out = tmp_path / "rows.csv"
+    assert _sweep(d, out, "--reference", "truth").returncode == 0
+    truth = d / "capture_12V.truth.json"
+    doc = json.loads(truth.read_text())
+    doc["mean_speed_rev_s"] = 14.0
+    doc["model"]["ripple"] = 0.01  # its mean, not its profile's number, is the reference
+    truth.write_text(json.dumps(doc))
+    again = _sweep(d, out, "--reference", "truth", "--resume")
+    assert again.returncode == 0 and "capture_12V.mat" in again.stderr, again.stderr
+    refs = {r["capture"].rsplit("/", 1)[1]: r["reference_rev_s"] for r in read_rows(str(out))}
+    assert refs["capture_12V.mat"] == 14.0
+    # a resume over fewer inputs keeps the others' rows, and says so
+    before = read_rows(str(out))
+    fewer = _sweep(d / "capture_5V.mat", out, "--reference", "truth", "--resume")
+    assert fewer.returncode == 0 and "kept the rows of 1 capture(s)" in fewer.stderr
+    key = lambda r: (r["capture"], r["dt_s"], r["method"])  # noqa: E731 - inputs first now
+    assert sorted(read_rows(str(out)), key=key) == sorted(before, key=key)
+
+
+def test_a_broken_truth_file_is_said_so_even_with_a_fallback(pair, tmp_path):
+    d = tmp_path / "d"
+    shutil.copytree(pair, d)
+    (d / "capture_12V.truth.json").write_text("not json {")
+    r = _sweep(d, tmp_path / "rows.csv", "--reference", "truth,mt")
+    assert r.returncode == 1 and "capture_12V.truth.json: not a readable truth file" in r.stderr
+    (d / "capture_12V.truth.json").write_text(json.dumps({
+        "schema": "encspeed.truth/1", "capture": "capture_12V.mat", "mean_speed_rev_s": -3.0,
+        "model": {"profile": "constant:-3"}}))
+    r = _sweep(d, tmp_path / "rows2.csv", "--reference", "truth")
+    assert r.returncode == 1 and "true mean speed -3.0" in r.stderr
+
+
+def test_a_failed_start_leaves_the_old_rows_file_as_it_was(pair, tmp_path):
+    out = tmp_path / "rows.csv"
+    assert _sweep(pair, out).returncode == 0
+    before = out.read_bytes()
+    side = tmp_path / "rows.csv.settings.json"
+    side.unlink()
+    side.mkdir()  # the sidecar cannot be written
+    r = _sweep(pair, out, "--force")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert out.read_bytes() == before
+
+
+def test_cases_from_a_sweep_whose_capture_changed_are_refused(pair, tmp_path):
+    d = tmp_path / "d"
+    shutil.copytree(pair, d)
+    assert _sweep(d, d / "rows.csv").returncode == 0
+    r = encspeed("simulate", "-o", d / "capture_5V.mat", "--voltage", "7", "--duration", "1s",
+                 "--force")
+    assert r.returncode == 0
+    line = _one_error_line(encspeed("regress", d, "--init", "--from-sweep", d / "rows.csv"))
+    assert "1 of its captures changed since the sweep" in line
+    assert not (d / "regress.toml").exists()

@@ -15,8 +15,8 @@ from encspeed_cli import __version__
 from encspeed_cli.errors import InputError
 from encspeed_cli.cli.options import (DURATION, METHOD, PUL, RATE, UNITS, Cli, _duration_item,
                                       _list, _positive_int, _reference_value, capture_options,
-                                      echo_text, extension_list, options, output_options, say,
-                                      say_written)
+                                      echo_text, extension_list, init_only, options,
+                                      output_options, say, say_written)
 from encspeed_cli.estimators import METHODS
 from encspeed_cli.io import names as format_names
 from encspeed_cli.io import writable_extensions
@@ -186,7 +186,7 @@ def regress(folder, update, init, fmt, force, conditioning, rate, dts, ks, from_
     from encspeed_cli import regress as reg
     from encspeed_cli.report import outputs
 
-    _init_only(init, update, from_sweep)
+    init_only(init, update, from_sweep)
     if init and from_sweep:
         from encspeed_cli.regress.from_sweep import from_sweep as swept
 
@@ -197,28 +197,6 @@ def regress(folder, update, init, fmt, force, conditioning, rate, dts, ks, from_
     else:
         run = reg.regress(folder, update=update)
     sys.exit(outputs.regress_outputs(run, fmt, echo_text, say))
-
-
-def _init_only(init: bool, update: bool, from_sweep=None) -> None:
-    """Refuse ``regress`` options that only ``--init`` reads, given without it, and the
-    settings options beside ``--from-sweep``, which takes them all from the sweep."""
-    from click.core import ParameterSource
-
-    from encspeed_cli.errors import InputError
-
-    ctx = click.get_current_context()
-    given = [max(p.opts, key=len) for p in ctx.command.params
-             if isinstance(p, click.Option) and p.name not in ("init", "update", "fmt")
-             and ctx.get_parameter_source(p.name) is not ParameterSource.DEFAULT]
-    if init and update:
-        raise InputError("--init and --update exclude each other (--init records every value)")
-    if given and not init:
-        raise InputError(f"{given[0]} is for --init: the settings of a regression's cases "
-                         f"are in FOLDER/regress.toml")
-    beside = [g for g in given if g not in ("--from-sweep", "--force")]
-    if from_sweep and beside:
-        raise InputError(f"{beside[0]} and --from-sweep exclude each other: the cases take "
-                         f"every setting of the sweep")
 
 
 @cli.command(short_help="One row per capture x dt x k x method over folders of captures.")
@@ -274,7 +252,7 @@ def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, refer
     plan = sw.plan(pul, dts, ks, methods, reference_dt, reference=reference,
                    segments=segments, **rate, **conditioning)
     collection = sw.collect(inputs, recursive)
-    output, fmt = outputs.sweep_destinations(output, fmt, resume, plan, figure)
+    output, fmt = outputs.sweep_destinations(output, fmt, resume, plan, {**figure, "plot": plot})
     report.check_outputs(rows=output, figure=plot, force=force, replace=(output,) * resume,
                          inputs=tuple(c for c in collection.captures if c != output))
     say(outputs.skipped_line(collection.skipped))

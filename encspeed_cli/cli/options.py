@@ -307,3 +307,25 @@ def _complete_methods(ctx, param, incomplete: str):
 METHOD = click.option("--method", "methods", default="all", show_default=True,
                       shell_complete=_complete_methods,
                       help=f"Comma-separated method names, or all: {', '.join(METHODS)}.")
+
+
+def init_only(init: bool, update: bool, from_sweep=None) -> None:
+    """Refuse ``regress`` options that only ``--init`` reads, given without it, and the
+    settings options beside ``--from-sweep``, which takes them all from the sweep."""
+    from click.core import ParameterSource
+
+    from encspeed_cli.errors import InputError
+
+    ctx = click.get_current_context()
+    given = [max(p.opts, key=len) for p in ctx.command.params
+             if isinstance(p, click.Option) and p.name not in ("init", "update", "fmt")
+             and ctx.get_parameter_source(p.name) is not ParameterSource.DEFAULT]
+    if init and update:
+        raise InputError("--init and --update exclude each other (--init records every value)")
+    if given and not init:
+        raise InputError(f"{given[0]} is for --init: the settings of a regression's cases "
+                         f"are in FOLDER/regress.toml")
+    beside = [g for g in given if g not in ("--from-sweep", "--force")]
+    if from_sweep and beside:
+        raise InputError(f"{beside[0]} and --from-sweep exclude each other: the cases take "
+                         f"every setting of the sweep")

@@ -26,8 +26,10 @@ def from_sweep(rows_path: str) -> tuple[list[str], dict]:
         No sidecar; a sweep over plateaus (``--segments``: rows of plateaus, not of cases) or
         with a reference table (one reference per capture); no finished capture.
     """
-    from encspeed_cli.report.rows_settings import read_sidecar, sidecar_path
+    from encspeed_cli.report.rows_settings import read_sidecar, same_file, sidecar_path
 
+    if not os.path.isfile(rows_path):
+        raise InputError(f"{rows_path}: no such rows file")
     doc = read_sidecar(rows_path)
     if doc is None:
         raise InputError(f"{rows_path}: no {os.path.basename(sidecar_path(rows_path))} beside "
@@ -39,11 +41,19 @@ def from_sweep(rows_path: str) -> tuple[list[str], dict]:
                          f"plateaus, not regression cases")
     if recorded.get("reference_sha256"):
         raise InputError(f"{rows_path}: a sweep against a reference table gives each capture "
-                         f"its own reference, which a regression's shared settings cannot "
-                         f"hold; give --reference for the cases instead")
-    captures = sorted(c for c in doc["captures"] if os.path.isfile(c))
+                         f"its own reference, and --init writes one shared reference for "
+                         f"its cases; write those cases' reference = ... by hand")
+    captures = sorted(doc["captures"])
+    gone = [c for c in captures if not os.path.isfile(c)]
+    changed = [c for c in captures if c not in gone and not same_file(doc["captures"][c], c)]
+    if gone or changed:
+        raise InputError(f"{rows_path}: " + "; ".join(
+            f"{len(cs)} of its captures {what} since the sweep ({', '.join(cs[:3])}"
+            f"{' ...' if len(cs) > 3 else ''})" for cs, what in ((gone, "are gone"),
+                                                              (changed, "changed")) if cs)
+            + ": the cases would not record the sweep's numbers; run the sweep again")
     if not captures:
-        raise InputError(f"{rows_path}: none of the captures its sidecar records is there")
+        raise InputError(f"{rows_path}: its sidecar records no finished capture")
     settings = {KEYS.get(k, k): v for k, v in recorded.items() if k not in NOT_CASE}
     settings["methods"] = ",".join(settings["methods"])
     if settings.get("step_dir"):

@@ -26,6 +26,9 @@ COLOURS = ("#000000", "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#56B4E9", "#E
 MOVING = ("track", "file", "truth")
 #: A point whose reference's own error is at least this share of its error is ringed.
 MOSTLY_REFERENCE = 0.5
+#: Errors and bounds at or under this are a rounding 0 (an exactly periodic pulse train's
+#: 1e-16): drawn at the axis floor, and left out of the axis range.
+TINY = 1e-12
 
 
 def check_choices(have_dt, have_k, dts=None, ks=None) -> None:
@@ -83,8 +86,8 @@ def sweep_figure(rows: list, path: str, records: dict | None = None, plot_dts=No
     dts = sorted({r["dt_s"] for r in rows})
     ks = sorted({r["k"] for r in rows})
     outer, inner = (dts, methods) if plot_layout == "dt" else (methods, dts)
-    style = {s: (MARKERS[i % len(MARKERS)], COLOURS[i % len(COLOURS)])
-             for i, s in enumerate(inner)}
+    style = {s: (MARKERS[i % len(MARKERS)], COLOURS[i % len(COLOURS)],
+                 max(3.0, 8.0 - 1.5 * i)) for i, s in enumerate(inner)}  # nested when equal
     plt = _pyplot()
     panels = [(o, k) for o in outer for k in ks]
     cols = len(ks) if len(ks) > 1 else min(3, len(panels))
@@ -120,7 +123,8 @@ def _legend_and_save(fig, handles: list, path: str) -> None:
     fig.suptitle("max |relative error| against the reference speed (the paper's Fig. 11)",
                  fontsize=11)
     legend_in = 0.22 * -(-len(handles) // ncol) + 0.15  # its height, inches
-    fig.tight_layout(rect=(0, legend_in / fig.get_figheight(), 1, 1))
+    height = fig.get_figheight()
+    fig.tight_layout(rect=(0, legend_in / height, 1, 1 - 0.35 / height))  # the title's room
     save(fig, path)
 
 
@@ -142,7 +146,7 @@ def _series(ax, pts: list, method: str, style, lo: float, hi: float, records: di
 
     if not pts:
         return []
-    marker, colour = style
+    marker, colour, size = style
     first = pts[0]
     D = int(round(first["dt_s"] * first["fs_hz"]))
     grid = np.unique(np.concatenate([np.geomspace(lo, hi, 240),
@@ -150,24 +154,24 @@ def _series(ax, pts: list, method: str, style, lo: float, hi: float, records: di
     curves = bound_table([method], grid, first["omega_lim_rev_s"], D)[method]
     ax.plot(grid, curves["paper"], ":", color=colour, lw=1.4, zorder=2)
     ax.plot(grid, curves["sampled"], "-", color=colour, lw=0.5, alpha=0.7, zorder=2)
-    drawn = [v for v in np.concatenate([curves["paper"], curves["sampled"]]) if v > 0]
+    drawn = [v for v in np.concatenate([curves["paper"], curves["sampled"]]) if v > TINY]
     measured = [r for r in pts if r["max_abs_rel_error"] is not None]
     for moving in (False, True):
         group = [r for r in measured if (r["reference_method"] in MOVING and
                                          r["bound_sampled_rel_error"] is None) == moving]
-        w = [abs(r["reference_rev_s"]) for r in group if r["max_abs_rel_error"] > 0]
-        e = [r["max_abs_rel_error"] for r in group if r["max_abs_rel_error"] > 0]
-        ax.plot(w, e, marker, ls="none", ms=5, mew=1.1, mec=colour,
+        w = [abs(r["reference_rev_s"]) for r in group if r["max_abs_rel_error"] > TINY]
+        e = [r["max_abs_rel_error"] for r in group if r["max_abs_rel_error"] > TINY]
+        ax.plot(w, e, marker, ls="none", ms=size, mew=1.1, mec=colour,
                 mfc=colour if moving else "white", zorder=4)
         drawn += e
         if moving and group:
             seen.add("moving")
-    zeros = [abs(r["reference_rev_s"]) for r in measured if r["max_abs_rel_error"] == 0]
+    zeros = [abs(r["reference_rev_s"]) for r in measured if r["max_abs_rel_error"] <= TINY]
     if zeros:
         seen.add("zero")
         ax.plot(zeros, [1.0] * len(zeros), "v", ls="none", ms=6, color=colour, mfc=colour,
                 zorder=5, gid="zero", clip_on=False)
-    ringed = [r for r in measured if r["max_abs_rel_error"] > 0 and reference_error(
+    ringed = [r for r in measured if r["max_abs_rel_error"] > TINY and reference_error(
         r, records) >= MOSTLY_REFERENCE * r["max_abs_rel_error"]]
     if ringed:
         seen.add("ringed")
@@ -207,12 +211,12 @@ def _legend(inner, style, layout, seen: set) -> list:
 
     handles = [Line2D([], [], color=c, marker=m, mfc="white", mec=c, ls="-", lw=0.6,
                       label=(s if layout == "dt" else f"dt {s * 1e3:g} ms"))
-               for s, (m, c) in style.items()]
+               for s, (m, c, _) in style.items()]
     grey = "#555555"
     handles += [Line2D([], [], color=grey, ls=":", lw=1.4, label="paper's bound"),
                 Line2D([], [], color=grey, ls="-", lw=0.6, label="sampled bound")]
     kinds = {"zero": Line2D([], [], color=grey, marker="v", ls="none",
-                            label="error exactly 0 (at the floor)"),
+                            label="error 0 (under 1e-12), at the floor"),
              "ringed": Line2D([], [], color="#7F7F7F", marker="o", ms=11, mfc="none", ls="none",
                               label="mostly the reference's own error"),
              "moving": Line2D([], [], color=grey, marker="o", mfc=grey, ls="none",

@@ -140,6 +140,12 @@ def sweep_destinations(output, fmt: str, resume: bool, plan=None, figure=None) -
     if plan is not None and figure:
         from encspeed_cli.report.fig11 import check_choices
 
+        chosen = [f"--{k.replace('_', '-').rstrip('s')}" for k, v in figure.items()
+                  if v not in (None, "dt") and k != "plot"]
+        if chosen and not figure.get("plot"):
+            from encspeed_cli.errors import InputError
+
+            raise InputError(f"{chosen[0]} chooses what --plot draws: give --plot FILE")
         check_choices(plan.dts, plan.ks, figure.get("plot_dts"), figure.get("plot_ks"))
     if output != "-":
         return output, fmt
@@ -171,6 +177,10 @@ def sweep_outputs(result, captures: int, output=None, plot=None, fmt: str = "tab
         groups = result.summary()
         print_rich(sweep_summary(groups))
         echo("".join(f"note: {line}\n" for line in result.why_over(groups)))
+    if result.outside:
+        lines.append(f"resume: kept the rows of {len(result.outside)} capture(s) the rows file "
+                     f"holds that are not among this sweep's inputs: "
+                     + ", ".join(os.path.basename(c) for c in result.outside))
     if result.changed:
         names = ", ".join(os.path.basename(c) for c in result.changed)
         lines.append(f"resume: {len(result.changed)} capture(s) changed since their rows "
@@ -178,6 +188,8 @@ def sweep_outputs(result, captures: int, output=None, plot=None, fmt: str = "tab
     if output:
         lines.append(f"wrote {output} ({len(result.rows)} rows" + (
             f", {result.resumed} captures resumed" if result.resumed else "") + ")")
+    if plot and not result.rows:
+        lines.append(f"no figure: no capture gave rows, {plot} not written")
     if plot and result.rows:
         from encspeed_cli.report.fig11 import sweep_figure
 

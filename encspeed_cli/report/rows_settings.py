@@ -140,12 +140,13 @@ def read_sidecar(rows_path: str) -> dict | None:
     try:
         with open(path) as f:
             doc = json.load(f)
-        if doc.get("schema") != SCHEMA or not isinstance(doc.get("settings"), dict) or \
+        if not isinstance(doc, dict) or doc.get("schema") != SCHEMA or \
+                not isinstance(doc.get("settings"), dict) or \
                 not isinstance(doc.get("captures"), dict):
             raise ValueError(f"not an {SCHEMA} document")
-    except (OSError, ValueError, AttributeError) as exc:
-        raise InputError(f"{path}: unreadable ({exc}); rerun the sweep without --resume "
-                         f"(with --force)") from None
+    except (OSError, UnicodeError, ValueError) as exc:
+        raise InputError(f"{path}: not a sweep's settings sidecar ({exc}); its rows' settings "
+                         f"are unknown: run the sweep again with --force") from None
     if os.path.exists(_journal(rows_path)):
         with open(_journal(rows_path)) as f:
             for line in f:

@@ -231,9 +231,8 @@ def sweep_summary(summary: list):
         share = g.get("reference_share")
         table.add_row(f"{g['dt_s'] * 1e3:g}", str(g["k"]), g["method"], str(g["captures"]),
                       _fmt(g["worst"], ".4f", 100), _fmt(g["median"], ".4f", 100),
-                      str(g["over_sampled_bound"]),
-                      *([f"up to {share * 100:.0f} %" if share is not None else ""]
-                        if shares else []))
+                      "—" if g["over_sampled_bound"] is None else str(g["over_sampled_bound"]),
+                      *([_share(share)] if shares else []))
     return table
 
 
@@ -282,6 +281,13 @@ def drift_lines(drift: list) -> str:
 
     return "".join("\t".join(clean(c) for c in cells) + "\n"
                    for cells in [list(DRIFT_COLUMNS), *map(drift_cells, drift)])
+
+
+def _share(share) -> str:
+    """The reference's own error as a share of a bound, for the sweep summary."""
+    if share is None:
+        return ""
+    return "over 1000 %" if share > 10 else f"up to {share * 100:.0f} %"
 
 
 def drift_table(drift: list, update: bool):
