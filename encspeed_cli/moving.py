@@ -179,10 +179,15 @@ def _csv_series(path: str, units: str | None) -> SpeedSeries:
     return SpeedSeries(data[:, 0], data[:, 1] / SPEED_UNITS[unit], f"{path} ({unit})")
 
 
+#: A column named as encspeed names its own (``speed_rev_s`` in --series, ``_rpm``...).
+SUFFIXES = {"_rev_s": "rev/s", "_rpm": "rpm", "_rad_s": "rad/s"}
+
+
 def _unit_of(name: str) -> str | None:
     word = name.strip().lower()
     m = re.search(r"[\[(]([^\])]+)[\])]", word)  # "speed (rpm)", "w [rad/s]"
-    return UNIT_WORDS.get(m.group(1).strip() if m else word)
+    found = UNIT_WORDS.get(m.group(1).strip() if m else word)
+    return found or next((u for end, u in SUFFIXES.items() if word.endswith(end)), None)
 
 
 def track(edges: np.ndarray, fs: float, angle: float, signs=None) -> SpeedSeries:

@@ -351,3 +351,26 @@ def test_a_long_stored_truth_is_read_on_demand_and_whole(tmp_path, name, extra):
         want_w = np.ravel(f["truth/speed_rev_s"][()])
     assert want_t.size == 6000
     assert np.array_equal(series.t, want_t) and np.array_equal(series.w, want_w)
+
+
+def test_the_series_encspeed_writes_reads_back_as_a_reference(tmp_path):
+    """A --series file, filtered to one method and headed as encspeed heads its columns
+    (time_s, speed_rev_s), is a reference in rev/s: the tool reads what it writes."""
+    series = tmp_path / "s.csv"
+    r = encspeed("estimate", f"{SAMPLE}/capture_5V.mat", "--pul", 160, "--dt", "10ms",
+                 "--method", "mt", "--series", series)
+    assert r.returncode == 0, r.stderr
+    lines = series.read_text().splitlines()
+    ref = tmp_path / "ref.csv"
+    ref.write_text("time_s,speed_rev_s\n" + "\n".join(x.split(",", 1)[1] for x in lines[1:]
+                                                     if x.startswith("mt,")) + "\n")
+    r = encspeed("estimate", f"{SAMPLE}/capture_5V.mat", "--pul", 160, "--dt", "10ms",
+                 "--method", "mt", "--reference", ref, "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert (doc["reference"]["method"], doc["reference"]["file"]) == ("file", str(ref))
+    assert abs(doc["reference"]["speed_rev_s"] - 5.03) < 0.01  # rev/s, not rpm nor rad/s
+    ref.write_text(ref.read_text().replace("speed_rev_s", "speed"))
+    r = encspeed("estimate", f"{SAMPLE}/capture_5V.mat", "--pul", 160, "--dt", "10ms",
+                 "--reference", ref)
+    assert r.returncode == 2 and "unit is not in its header" in r.stderr
