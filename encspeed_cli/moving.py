@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from encspeed_cli.errors import InputError
+from encspeed_cli.spline import smoothing_slopes
 from encspeed_cli.units import SPEED_UNITS, is_number
 
 #: Header words naming a speed column's unit, lower case, to rev/s.
@@ -270,15 +271,14 @@ def _runs(t: np.ndarray) -> list[tuple[int, int]]:
 def _run_speed(t: np.ndarray, theta: np.ndarray, rho: float, h: float):
     """The spline speed at each edge of one run (angles ``theta``, rev), and its relative
     change at half bandwidth (a run of fewer than four edges: its mean speed)."""
-    from scipy.interpolate import make_smoothing_spline
-
     if t.size < 4:
         w = np.full(t.size, (theta[-1] - theta[0]) / (t[-1] - t[0]) if t.size > 1 else 0.0)
         return w, np.full(t.size, np.nan)
     tp, thp = _padded(t, theta, h)
+    first = int(np.searchsorted(tp, t[0]))  # the padding before the edges
 
     def speed(bandwidth):
-        return make_smoothing_spline(tp, thp, lam=rho * bandwidth ** 4).derivative()(t)
+        return smoothing_slopes(tp, thp, rho * bandwidth ** 4)[first:first + t.size]
 
     w, w_half = speed(h), speed(h / 2)
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -19,6 +19,7 @@ PACKAGE = os.path.join(ROOT, "encspeed_cli")
 #: lower layer. The package's own __init__ (lazy names for notebooks) stands outside.
 LAYERS = {
     "errors": 0, "units": 0, "files": 0, "modes": 0, "limits": 0, "forked": 0, "heap": 0,
+    "spline": 0,
     "capture": 1,
     "io": 2,
     "levels": 3, "sides": 3, "comparator": 3, "onepass": 3, "estimators": 3,
