@@ -1,7 +1,7 @@
 """Speed profiles w(t) of a simulated shaft, its angle, and the reference motor's curve.
 
 Profiles are strings ``kind:args`` (rev/s, s, Hz): ``constant:W``, ``ramp:W0:W1``,
-``step:W0:W1[:T]``, ``sine:MEAN:AMP:HZ`` and ``triangle:W0:W1:HZ``.
+``step:W0:W1[:T]``, ``sine:MEAN:AMP:HZ``, ``triangle:W0:W1:HZ`` and ``stopgo:W:MOVE:REST``.
 """
 
 from __future__ import annotations
@@ -45,19 +45,24 @@ def speed_profile(profile: str, t: np.ndarray, duration: float,
 
     ``constant:W``, ``ramp:W0:W1`` (linear over the capture), ``step:W0:W1[:T]`` (at T,
     default mid-capture), ``sine:MEAN:AMP:HZ``, ``triangle:W0:W1:HZ`` (W0 to W1 and back
-    HZ times a second: a constant acceleration of 2 (W1 - W0) HZ, changing sign). Negative
-    speeds (reversals) only with ``signed`` (the quadrature simulator).
+    HZ times a second: a constant acceleration of 2 (W1 - W0) HZ, changing sign),
+    ``stopgo:W:MOVE:REST`` (a machine that stops and goes: at rest for REST s, then a move of
+    MOVE s at W, and again; each move ramps up over its first tenth and down over its last,
+    a trapezoid). Negative speeds (reversals) only with ``signed`` (the quadrature simulator).
     """
     kind, *args = profile.split(":")
     try:
         a = [float(x) for x in args]
     except ValueError:
         raise InputError(f"profile {profile!r}: arguments must be numbers") from None
-    shapes = {"constant": 1, "ramp": 2, "step": (2, 3), "sine": 3, "triangle": 3}
+    shapes = {"constant": 1, "ramp": 2, "step": (2, 3), "sine": 3, "triangle": 3, "stopgo": 3}
     want = shapes.get(kind)
     if want is None or len(a) not in (want if isinstance(want, tuple) else (want,)):
         raise InputError(f"profile {profile!r}: use constant:W, ramp:W0:W1, step:W0:W1[:T], "
-                         f"sine:MEAN:AMP:HZ or triangle:W0:W1:HZ (rev/s, s, Hz)")
+                         f"sine:MEAN:AMP:HZ, triangle:W0:W1:HZ or stopgo:W:MOVE:REST "
+                         f"(rev/s, s, Hz)")
+    if kind == "stopgo" and not (a[1] > 0 and a[2] > 0):
+        raise InputError(f"profile {profile!r}: MOVE and REST must be positive, s")
     if kind == "constant":
         w = np.full(t.shape, a[0])
     elif kind == "ramp":
@@ -66,6 +71,8 @@ def speed_profile(profile: str, t: np.ndarray, duration: float,
         w = np.where(t < (a[2] if len(a) == 3 else duration / 2), a[0], a[1])
     elif kind == "sine":
         w = a[0] + a[1] * np.sin(2 * np.pi * a[2] * t)
+    elif kind == "stopgo":
+        w = _stop_and_go(t, *a)
     else:
         phase = (a[2] * t) % 1.0
         w = a[0] + (a[1] - a[0]) * (1 - np.abs(2 * phase - 1))
@@ -73,6 +80,13 @@ def speed_profile(profile: str, t: np.ndarray, duration: float,
         raise InputError(f"profile {profile!r} goes below 0 rev/s; a single channel cannot "
                          f"show a reversal (use quadrature=True)")
     return w
+
+
+def _stop_and_go(t: np.ndarray, w: float, move: float, rest: float) -> np.ndarray:
+    """``stopgo:W:MOVE:REST`` at times ``t`` (s): rest, then a trapezoid move, repeated."""
+    u = np.asarray(t, np.float64) % (move + rest) - rest  # time into the move, s
+    ramp = move / 10
+    return w * np.clip(np.minimum(u, move - u) / ramp, 0.0, 1.0)
 
 
 #: Points of the grid the shaft angle is integrated on, at most.
@@ -117,6 +131,8 @@ def peak_speed(profile: str) -> float:
         values = [abs(values[0]) + abs(values[1])]
     elif kind in ("step", "triangle") and len(values) == 3:
         values = values[:2]
+    elif kind == "stopgo" and len(values) == 3:
+        values = values[:1]
     for w in values:
         check("speed", abs(w), "speed=")
     return max((abs(w) for w in values), default=0.0)

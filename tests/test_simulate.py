@@ -250,3 +250,28 @@ def test_bad_options():
         assert r.returncode == 2 and bad[0] in r.stderr, r.stderr
     with pytest.raises(InputError, match="seed_scheme"):
         sim.simulate(sim.Model(duration_s=0.01, seed_scheme="folder"))
+
+
+def test_a_stop_and_go_profile(tmp_path):
+    """stopgo:W:MOVE:REST: at rest, then trapezoid moves of MOVE s (a tenth ramping up, a
+    tenth down) at W, REST s apart: each move turns W * 0.9 * MOVE, and the edges say so."""
+    from encspeed_cli.profiles import speed_profile
+    from cli_run import encspeed
+
+    t = np.array([0.0, 1.0, 2.9, 3.1, 3.2, 4.0, 4.9, 5.0, 6.0, 8.2])
+    w = speed_profile("stopgo:10:2:3", t, 12.0)
+    assert w == pytest.approx([0, 0, 0, 5, 10, 10, 5, 0, 0, 10])
+    path = tmp_path / "sg.npz"
+    r = encspeed("simulate", "-o", path, "--profile", "stopgo:10:2:3", "--duration", "12s",
+                 "--ideal", "--pul", 160)
+    assert r.returncode == 0, r.stderr
+    from encspeed_cli.io import read_capture
+
+    x = np.asarray(read_capture(str(path)).channels[0].raw[:], np.float64)
+    rising = np.flatnonzero((x[1:] > 2.5) & (x[:-1] <= 2.5)) + 1
+    moves = [np.count_nonzero((rising > a * 1e5) & (rising < (a + 2) * 1e5)) for a in (3, 8)]
+    assert all(abs(m - 10 * 0.9 * 2 * 160) <= 1 for m in moves), moves
+    assert np.count_nonzero((rising > 5e5) & (rising < 8e5)) == 0  # at rest, no edge
+    for bad in ("stopgo:10:0:3", "stopgo:10:2", "stopgo:-1:2:3"):
+        r = encspeed("simulate", "-o", tmp_path / "x.npz", "--profile", bad, "--force")
+        assert r.returncode == 2 and r.stderr.count("error:") == 1, (bad, r.stderr)

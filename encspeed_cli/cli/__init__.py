@@ -97,7 +97,8 @@ def estimate(capture, conditioning, rate, units, fmt, output, force, series, plo
     click.option("--voltage", type=float, help="Supply voltage, V (through the motor curve)."),
     click.option("--voltages", help="A sweep folder, one capture per voltage: 3:24:0.5 or 5,12."),
     click.option("--profile", help="ramp:W0:W1, step:W0:W1[:T], sine:MEAN:AMP:HZ, "
-                                   "triangle:W0:W1:HZ or constant:W."),
+                                   "triangle:W0:W1:HZ, stopgo:W:MOVE_S:REST_S (rests and "
+                                   "moves) or constant:W."),
     click.option("--duration", "duration_s", type=DURATION, default="10s", show_default=True,
                  help="Length of the capture."),
     click.option("--fs", "fs_hz", type=RATE, default=100_000.0, show_default=True,
