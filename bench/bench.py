@@ -23,7 +23,11 @@ each. The machine's core count and its load before and after are stated.
     on the same file: .mat and .h5 of 1e7 and 1e8 samples, CSV of 1e7 rows against a
     pandas `read_csv` script; the fastest of the interleaved runs each;
 (i) peak memory of (h)'s runs: .h5 and MATLAB v7.3 at 1e7 and 1e8 samples (flat in the
-    length), CSV in bytes per row.
+    length), CSV in bytes per row;
+(j) the moving path: `encspeed estimate` of a 300 s capture at 100 kS/s, 160 pulses, whose
+    speed moves (a 20 +- 10 rev/s sine, and stop-and-go: 2 s moves at 20 rev/s, 3 s rests)
+    against the same capture at a steady 20 rev/s, time and peak memory; and the sine against
+    its own estimate with --reference-dt 2s (no track).
 Writes bench/results.json and prints a table.
 """
 
@@ -53,7 +57,9 @@ TARGETS = {"a": ("<=", 3.0), "b": (">=", 100.0), "c": ("<=", 1.5), "d": ("<", 40
            "f": ("<=", 1.2), "f_scale": ("<=", 11.0), "g": ("<=", 1.3),
            "h_mat_1e7": ("<=", 1.15), "h_mat_1e8": ("<=", 1.15), "h_h5_1e7": ("<=", 1.15),
            "h_h5_1e8": ("<=", 1.15), "h_csv_1e7": ("<=", 1.0),
-           "i_flat": ("<=", 1.1), "i_csv": ("<=", 24.0)}
+           "i_flat": ("<=", 1.1), "i_csv": ("<=", 24.0),
+           "j_sine_t": ("<=", 1.5), "j_stopgo_t": ("<=", 1.5), "j_sine_m": ("<=", 1.3),
+           "j_stopgo_m": ("<=", 1.3), "j_track": ("<=", 2.0)}
 
 
 def median_time(fn, repeat=REPEAT):
@@ -126,6 +132,31 @@ def make_sweeps():
                 f"{seconds}s", "--force")
         folders[key] = folder
     return folders
+
+
+def moving_path() -> dict:
+    """(j): the moving captures against the steady one, paired runs."""
+    made = {}
+    for name, speed in (("steady", ("--speed", "20")),
+                        ("sine", ("--profile", "sine:20:10:0.2")),
+                        ("stopgo", ("--profile", "stopgo:20:2:3"))):
+        path = os.path.join(DATA, f"moving_{name}_300s.h5")
+        if not os.path.exists(path):
+            print(f"making the 300 s {name} capture (once) ...", flush=True)
+            run(*ENCSPEED, "simulate", "-o", path, *speed, "--duration", "300s")
+        made[name] = path
+    argv = lambda path, *extra: [*ENCSPEED, "estimate", path, "--pul", "160", "--dt", "1ms",  # noqa: E731
+                                 "--format", "json", *extra]
+    runs = paired({"steady": argv(made["steady"]), "sine": argv(made["sine"]),
+                   "stopgo": argv(made["stopgo"]),
+                   "sine_ref2s": argv(made["sine"], "--reference-dt", "2s")},
+                  max(3, REPEAT // 2))
+    out = {name: spread(r) for name, r in runs.items()}
+    for name in ("sine", "stopgo"):
+        out[f"{name}_time"] = out[name]["median_s"] / out["steady"]["median_s"]
+        out[f"{name}_memory"] = out[name]["peak_rss_mb"] / out["steady"]["peak_rss_mb"]
+    out["track"] = out["sine"]["median_s"] / out["sine_ref2s"]["median_s"]
+    return out
 
 
 def paired(commands: dict, repeat: int) -> dict:
@@ -449,6 +480,7 @@ def main():
     results["g"] = dask_against_jobs(make_sweeps()["1e7"])
     hi = against_minimal(make_formats())
     results["h"] = hi
+    results["j"] = moving_path()
     results["machine"]["load_1min_after"] = os.getloadavg()[0]
     measured = {"a": results["a"]["ratio"], "b": results["b"]["speedup"],
                 "c": results["c"]["help_ratio"], "d": results["d"]["peak_rss_mb"],
@@ -460,7 +492,10 @@ def main():
                 **{f"h_{k}": hi[k]["ratio_fastest"] for k in ("mat_1e7", "mat_1e8", "h5_1e7",
                                                               "h5_1e8", "csv_1e7")},
                 "i_flat": results["d"]["peak_rss_mb"] / hi["h5_1e8"]["encspeed"]["peak_rss_mb"],
-                "i_csv": max(hi["csv_bytes_per_row"], hi["csv_tree_bytes_per_row"])}
+                "i_csv": max(hi["csv_bytes_per_row"], hi["csv_tree_bytes_per_row"]),
+                "j_sine_t": results["j"]["sine_time"], "j_stopgo_t": results["j"]["stopgo_time"],
+                "j_sine_m": results["j"]["sine_memory"],
+                "j_stopgo_m": results["j"]["stopgo_memory"], "j_track": results["j"]["track"]}
     results["targets"] = {}
     for key, (op, target) in TARGETS.items():
         ok = measured[key] <= target if op == "<=" else measured[key] >= target if op == ">=" \
@@ -527,6 +562,16 @@ def table(r):
     rows.append(("(i) peak RSS per row, CSV of 1e7 rows", f"{h['csv_bytes_per_row']:.0f} B",
                  f"with the second parser process {h['csv_tree_bytes_per_row']:.0f} B; the "
                  f"pandas script {h['minimal_csv_bytes_per_row']:.0f} B", [t["i_csv"]]))
+    j = r["j"]
+    for name in ("sine", "stopgo"):
+        rows.append((f"(j) {name} / steady, 300 s at 100 kS/s: time, peak memory",
+                     f"{j[f'{name}_time']:.2f}x, {j[f'{name}_memory']:.2f}x",
+                     f"{j[name]['median_s']:.2f} s vs {j['steady']['median_s']:.2f} s, "
+                     f"{j[name]['peak_rss_mb']:.0f} MB vs {j['steady']['peak_rss_mb']:.0f} MB",
+                     [t[f"j_{name}_t"], t[f"j_{name}_m"]]))
+    rows.append(("(j) sine / the same with --reference-dt 2s (no track)", f"{j['track']:.2f}x",
+                 f"{j['sine']['median_s']:.2f} s vs {j['sine_ref2s']['median_s']:.2f} s",
+                 [t["j_track"]]))
     m = r["machine"]
     lines = [f"machine: {m['cpu']}, {m['cores']} cores, load {m.get('load_1min', 0):.2f} before "
              f"and {m.get('load_1min_after', 0):.2f} after, Python {m['python']}, "
