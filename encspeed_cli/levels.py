@@ -75,14 +75,15 @@ def histogram(x: np.ndarray, bins: int, range_: tuple) -> np.ndarray:
     """``np.histogram(x, bins, range_)[0]``, the same counts, in blocks of
     :data:`HISTOGRAM_BLOCK` samples: numpy adds a ``bins``-long count per 65536 samples,
     which for the 2**20 fine bins of a float trace costs far more than the samples do.
-    Each sample is put in its bin by numpy's own arithmetic; a numpy without those helpers
-    gets its own histogram."""
-    try:
-        from numpy.lib._histograms_impl import _get_bin_edges, _unsigned_subtract
-    except ImportError:
-        return np.histogram(x, bins=bins, range=range_)[0]
-    edges, uniform = _get_bin_edges(x, bins, range_, None)
-    first, last, n = uniform
+    Each sample is put in its bin as numpy's ``histogram`` puts it: its edges from the
+    public ``np.histogram_bin_edges``, the same index arithmetic and the same corrections at
+    an edge, on the samples converted to the edges' float type (so no integer difference can
+    wrap)."""
+    edges = np.histogram_bin_edges(x[:0], bins=bins, range=range_)  # checks the range too
+    first, last = range_  # as numpy takes them (the tally's are Python floats)
+    if first == last:  # as numpy widens an empty range
+        first, last = first - 0.5, last + 0.5
+    n = int(bins)
     counts = np.zeros(n, np.intp)
     for i in range(0, len(x), HISTOGRAM_BLOCK):
         a = x[i:i + HISTOGRAM_BLOCK]
@@ -90,7 +91,7 @@ def histogram(x: np.ndarray, bins: int, range_: tuple) -> np.ndarray:
         if not keep.all():
             a = a[keep]
         a = a.astype(edges.dtype, copy=False)
-        at = ((_unsigned_subtract(a, first) / _unsigned_subtract(last, first)) * n).astype(np.intp)
+        at = (((a - first) / (last - first)) * n).astype(np.intp)
         at[at == n] -= 1
         at[a < edges[at]] -= 1
         at[(a >= edges[at + 1]) & (at != n - 1)] += 1

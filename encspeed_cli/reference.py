@@ -166,8 +166,9 @@ class ReferencePlan:
     edges, errors against a known series) and, after it, :meth:`decide`.
 
     The rule (docs/method.md §4): an explicit ``reference`` (a speed, ``mt``, ``track``, a
-    file, or ``truth``: the capture's own truth file, named by ``capture``) or an explicit ``reference_dt`` is obeyed; with neither, a steady capture gets the
-    paper's sync-harmonic run at 2 s and one whose speed changes gets the track.
+    file, or ``truth``: the truth file of ``capture``) or an explicit ``reference_dt`` is
+    obeyed; with neither, a steady capture gets the paper's sync-harmonic run at 2 s and one
+    whose speed changes gets the track.
     """
 
     def __init__(self, settings, fs: float, angle: float, n: int, direction=None,
@@ -198,15 +199,14 @@ class ReferencePlan:
     def _truth(given: str, capture: str | None):
         """``("truth", Truth)``, or where the capture has none and ``given`` names a fallback
         (``truth,mt``), ``(fallback, None)``."""
-        from encspeed_cli.truth import find_truth
-
         fallback = given.partition(",")[2]
-        if fallback and (capture is None or find_truth(capture) is None):
-            return fallback, None
         if capture is None:
+            if fallback:
+                return fallback, None
             raise InputError("reference=truth needs a capture read from a file, beside its "
                              ".truth.json")
-        return "truth", read_truth(capture)
+        truth = read_truth(capture, fallback=bool(fallback))
+        return ("truth", truth) if truth is not None else (fallback, None)
 
     def sinks(self) -> list:
         out = [self.steadiness]
@@ -241,10 +241,8 @@ class ReferencePlan:
         if self.kind == "truth":
             return self._truth_reference(), steady
         if self.kind == "file":
-            lo, hi = max(self.series.t[0], 0.0), min(self.series.t[-1], self.n / fs)
-            mean = float(self.series.mean_over(lo, hi)) if hi > lo else self.series.mean()
-            return Reference("file", None, mean, "given as a file", s.reference,
-                             self.series), steady
+            return Reference("file", None, self._series_mean(), "given as a file",
+                             s.reference, self.series), steady
         if self.kind == "track" or (self.kind == "auto" and not steady["steady"]):
             because = "given" if self.kind == "track" else (
                 f"the speed is not steady: {unsteady_reason(steady)}")
@@ -268,10 +266,14 @@ class ReferencePlan:
         if t.constant:
             return Reference("truth", None, t.mean_rev_s, "the simulator's true mean speed "
                              "(a constant profile)", t.path)
+        return Reference("truth", None, self._series_mean(),
+                         "the simulator's true speed against time", t.path, self.series)
+
+    def _series_mean(self) -> float:
+        """A known reference series' mean over the capture (over all of it when they do
+        not overlap), rev/s."""
         lo, hi = max(self.series.t[0], 0.0), min(self.series.t[-1], self.n / self.fs)
-        mean = float(self.series.mean_over(lo, hi)) if hi > lo else self.series.mean()
-        return Reference("truth", None, mean, "the simulator's true speed against time",
-                         t.path, self.series)
+        return float(self.series.mean_over(lo, hi)) if hi > lo else self.series.mean()
 
     def _run_error(self, speed: float) -> float:
         """The sync-harmonic reference run's own largest error at ``speed`` (rev/s): the

@@ -76,11 +76,11 @@ def _same_truth(record: dict, capture: str) -> bool:
     """Whether the truth file a capture's rows were measured against is still the same (or
     still absent); True when the reference was not its truth."""
     from encspeed_cli.report.rows_settings import same_file
-    from encspeed_cli.truth import truth_candidates
+    from encspeed_cli.truth import present_truth
 
     if "truth" not in record:
         return True
-    found = next((p for p in truth_candidates(capture) if os.path.isfile(p)), None)
+    found = present_truth(capture)
     was = record["truth"]
     if was is None or found is None:
         return was is None and found is None

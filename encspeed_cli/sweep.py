@@ -93,9 +93,10 @@ def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float | None = Non
     **conditioning
         :class:`~encspeed_cli.settings.Settings` fields (``channel``, ``edge``, ...).
     """
+    from encspeed_cli.truth import TRUTH_REFERENCES
+
     table = None
-    if isinstance(reference, str) and reference not in ("mt", "track") and \
-            not reference.startswith("truth"):
+    if isinstance(reference, str) and reference not in ("mt", "track", *TRUTH_REFERENCES):
         from encspeed_cli.reference_table import read_table
 
         if not os.path.isfile(reference):
@@ -199,13 +200,13 @@ def _sweep_one(path: str, plan: Plan):
 def _truth_identity(path: str, plan: Plan) -> dict:
     """``{"truth": identity or None}`` of the capture's truth file when the reference is its
     truth (a resume redoes the capture when it changes, appears or goes), else ``{}``."""
-    reference = plan.settings.reference
-    if not (plan.identify and isinstance(reference, str) and reference.startswith("truth")):
+    from encspeed_cli.truth import TRUTH_REFERENCES, present_truth
+
+    if not (plan.identify and plan.settings.reference in TRUTH_REFERENCES):
         return {}
     from encspeed_cli.report.rows_settings import file_identity
-    from encspeed_cli.truth import truth_candidates
 
-    found = next((p for p in truth_candidates(path) if os.path.isfile(p)), None)
+    found = present_truth(path)
     try:
         return {"truth": None if found is None else {"path": found, **file_identity(found)}}
     except OSError:

@@ -82,8 +82,15 @@ def truth_candidates(capture: str) -> list[str]:
     return [os.path.splitext(capture)[0] + ".truth.json", capture + ".truth.json"]
 
 
-def find_truth(capture: str) -> str | None:
-    """The truth file of ``capture`` (one whose ``capture`` names it), or None."""
+def present_truth(capture: str) -> str | None:
+    """The first of :func:`truth_candidates` that exists, whoever's it is (what a rows file's
+    sidecar records, so that a resume sees a truth change, appear or go)."""
+    return next((p for p in truth_candidates(capture) if os.path.isfile(p)), None)
+
+
+def _locate(capture: str) -> tuple[str, dict] | None:
+    """``(path, document)`` of the truth file of ``capture`` (one whose ``capture`` names
+    it), read once, or None."""
     for path in truth_candidates(capture):
         if not os.path.isfile(path):
             continue
@@ -95,27 +102,29 @@ def find_truth(capture: str) -> str | None:
         if not isinstance(doc, dict):
             raise InputError(f"{path}: not a simulator's truth file (not a JSON object)")
         if doc.get("capture") in (None, os.path.basename(capture)):
-            return path
+            return path, doc
     return None
 
 
-def read_truth(capture: str) -> Truth:
-    """The truth of ``capture``.
+def read_truth(capture: str, fallback: bool = False) -> Truth | None:
+    """The truth of ``capture``; with ``fallback``, None where it has none.
 
     Raises
     ------
     InputError
-        No truth file beside it, or one that is not a simulator's truth.
+        No truth file beside it (without ``fallback``), or one that is not a simulator's
+        truth.
     """
-    path = find_truth(capture)
-    if path is None:
+    found = _locate(capture)
+    if found is None:
+        if fallback:
+            return None
         raise InputError(f"{capture}: no truth beside it (a "
                          f"{os.path.basename(truth_candidates(capture)[0])} naming it, as "
                          f"encspeed simulate writes): use --reference truth,mt to fall back "
                          f"to mt where there is none")
+    path, doc = found
     try:
-        with open(path) as f:
-            doc = json.load(f)
         if doc.get("schema") != SCHEMA:
             raise ValueError(f"schema {doc.get('schema')!r}, not {SCHEMA}")
         mean = float(doc["mean_speed_rev_s"])
@@ -124,9 +133,10 @@ def read_truth(capture: str) -> Truth:
         constant = profile.startswith("constant:")
         if constant and not model.get("ripple"):  # exactly constant: the profile's own
             mean = float(profile.partition(":")[2])  # number, not a sum's rounding
-        if not math.isfinite(mean) or mean == 0 or (mean < 0 and not model.get("quadrature")):
+        if not math.isfinite(mean) or constant and (  # a constant truth is the reference
+                mean == 0 or mean < 0 and not model.get("quadrature")):
             raise ValueError(f"true mean speed {mean!r} rev/s: a positive number, or signed "
                              f"for a quadrature capture")
-    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise InputError(f"{path}: not a simulator's truth file ({exc})") from None
     return Truth(path, constant, mean)

@@ -296,3 +296,17 @@ def test_cases_from_a_sweep_whose_capture_changed_are_refused(pair, tmp_path):
     line = _one_error_line(encspeed("regress", d, "--init", "--from-sweep", d / "rows.csv"))
     assert "1 of its captures changed since the sweep" in line
     assert not (d / "regress.toml").exists()
+
+
+def test_a_reversing_shaft_against_its_truth_whose_mean_is_zero(tmp_path):
+    """A moving truth is a series: a shaft that swings back and forth (true mean 0) is
+    measured against it; only a constant truth must be a speed other than 0."""
+    path = tmp_path / "q.mat"
+    assert encspeed("simulate", "-o", path, "--quadrature", "--profile", "sine:0:5:0.5",
+                    "--duration", "2s").returncode == 0
+    r = encspeed("estimate", path, "--pul", 160, "--dt", "10ms", "--quadrature", "x4",
+                 "--method", "mt", "--reference", "truth", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["reference"]["method"] == "truth" and abs(doc["reference"]["speed_rev_s"]) < 0.01
+    assert doc["estimates"][0]["max_abs_rel_error"] < 0.5

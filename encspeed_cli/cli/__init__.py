@@ -253,7 +253,7 @@ def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, refer
     plan = sw.plan(pul, dts, ks, methods, reference_dt, reference=reference,
                    segments=segments, **rate, **conditioning)
     collection = sw.collect(inputs, recursive)
-    output, fmt = outputs.sweep_destinations(output, fmt, resume, plan, {**figure, "plot": plot})
+    output, fmt = outputs.sweep_destinations(output, fmt, resume, plan, plot, figure)
     report.check_outputs(rows=output, figure=plot, force=force, replace=(output,) * resume,
                          inputs=tuple(c for c in collection.captures if c != output))
     say(outputs.skipped_line(collection.skipped))

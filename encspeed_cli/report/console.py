@@ -62,13 +62,13 @@ def narrow(renderable, console):
     grid = Table.grid(padding=(0, 2))
     grid.add_column(justify="left", style="bold")
     grid.add_column(justify="left")
-    rows = max((len(c._cells) for c in columns), default=0)
-    for i in range(rows):
+    cells = [list(c.cells) for c in columns]  # rich's public view of a column's cells
+    for i in range(max(map(len, cells), default=0)):
         if i:
             grid.add_row("", "")
-        for column in columns:
+        for column, values in zip(columns, cells):
             grid.add_row(str(column.header).replace("\n", " "),
-                         column._cells[i] if i < len(column._cells) else "")
+                         values[i] if i < len(values) else "")
     return Group(*([renderable.title] if renderable.title else []), grid)
 
 
@@ -131,7 +131,7 @@ def _fits(table, width: int) -> bool:
     pad = table.padding[1] + table.padding[3]
     total = len(table.columns) + 1
     for column in table.columns:
-        texts = [column.header, *column._cells]
+        texts = [column.header, *column.cells]
         if not all(isinstance(t, str) for t in texts):
             return False
         total += pad + max(max(cell_len(line) for text in texts for line in text.split("\n")),

@@ -31,6 +31,26 @@ MOSTLY_REFERENCE = 0.5
 TINY = 1e-12
 
 
+#: The options that choose what the figure draws, and their defaults.
+FIGURE_OPTIONS = {"plot_dts": ("--plot-dt", None), "plot_ks": ("--plot-k", None),
+                  "plot_layout": ("--plot-layout", "dt")}
+
+
+def check_figure(have_dt, have_k, plot, **chosen) -> None:
+    """Refuse, before a sweep runs, a figure option without ``--plot`` and a chosen dt (s) or
+    k the sweep does not have (``chosen``: :data:`FIGURE_OPTIONS`' keys).
+
+    Raises
+    ------
+    InputError
+    """
+    given = [flag for key, (flag, default) in FIGURE_OPTIONS.items()
+             if chosen.get(key, default) != default]
+    if given and not plot:
+        raise InputError(f"{given[0]} chooses what --plot draws: give --plot FILE")
+    check_choices(have_dt, have_k, chosen.get("plot_dts"), chosen.get("plot_ks"))
+
+
 def check_choices(have_dt, have_k, dts=None, ks=None) -> None:
     """Refuse a chosen dt (s) or k that the sweep does not have (before it runs).
 

@@ -133,20 +133,15 @@ def info_outputs(description, fmt: str, plot=None, span=None, echo=_stdout) -> l
     return [plot]
 
 
-def sweep_destinations(output, fmt: str, resume: bool, plan=None, figure=None) -> tuple:
+def sweep_destinations(output, fmt: str, resume: bool, plan=None, plot=None,
+                       figure=None) -> tuple:
     """(rows file or None, what standard output gets) for ``sweep -o OUTPUT --format FMT``:
     ``-o -`` is the rows on standard output, as CSV unless FMT says JSON. The figure's
-    chosen dt and k (``figure``) are checked against the ``plan``'s first."""
-    if plan is not None and figure:
-        from encspeed_cli.report.fig11 import check_choices
+    options (``figure``) are checked against ``plot`` and the ``plan`` first."""
+    if plan is not None:
+        from encspeed_cli.report.fig11 import check_figure
 
-        chosen = [f"--{k.replace('_', '-').rstrip('s')}" for k, v in figure.items()
-                  if v not in (None, "dt") and k != "plot"]
-        if chosen and not figure.get("plot"):
-            from encspeed_cli.errors import InputError
-
-            raise InputError(f"{chosen[0]} chooses what --plot draws: give --plot FILE")
-        check_choices(plan.dts, plan.ks, figure.get("plot_dts"), figure.get("plot_ks"))
+        check_figure(plan.dts, plan.ks, plot, **(figure or {}))
     if output != "-":
         return output, fmt
     if resume:
