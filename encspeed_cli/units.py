@@ -142,3 +142,18 @@ def samples_per(duration_s: float, ts: float, what: str = "dt") -> int:
             f"{what} = {duration_s:g} s is {d:.6g} samples at ts = {ts:g} s, not a whole number: "
             f"choose a multiple of the sample period")
     return int(r)
+
+
+def duration_text(seconds) -> str:
+    """A duration as the shortest text (``"2.5ms"``, ``"2s"``) that reads back as exactly the
+    same float (else the number of seconds, as text)."""
+    seconds = float(seconds)
+    exact = []
+    for unit, scale in (("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("ns", 1e-9)):
+        text = f"{seconds / scale:.15g}{unit}"
+        try:
+            if parse_duration(text) == seconds:
+                exact.append(text)
+        except InputError:
+            pass
+    return min(exact, key=len) if exact else repr(seconds)

@@ -12,6 +12,7 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.regress.cases import CASE_KEYS, DEFAULT_REL_TOL, is_reference_file
+from encspeed_cli.units import duration_text
 
 #: The settings written as a duration text ("20us") when given as seconds.
 DURATIONS = ("dt", "min_pulse", "reference_dt", "ts")
@@ -56,7 +57,7 @@ def toml_text(folder: str, captures, settings: dict) -> str:
     plain = {f.name: f.default for f in fields(Settings) if f.name not in ("pul", "methods")}
     shared = {k: v for k, v in settings.items() if k not in ("dt", "k") and v is not None
               and v is not False and not (k in plain and v == plain[k])}
-    shared.update({k: _duration_text(v) for k, v in shared.items()
+    shared.update({k: duration_text(v) for k, v in shared.items()
                    if k in DURATIONS and not isinstance(v, (str, bool))})
     if is_reference_file(shared.get("reference")):
         shared["reference"] = _relative(shared["reference"], folder)  # as regress reads it
@@ -68,7 +69,7 @@ def toml_text(folder: str, captures, settings: dict) -> str:
     for capture in dict.fromkeys(captures):
         where = _relative(capture, folder)
         for dt in dts:
-            dt = dt if isinstance(dt, str) else _duration_text(dt)
+            dt = dt if isinstance(dt, str) else duration_text(dt)
             for k in ks:
                 lines += ["", "[[case]]", f"name = {_toml_value(f'{where}@{dt}/k{k}')}",
                           f"capture = {_toml_value(where)}", f"dt = {_toml_value(dt)}",
@@ -79,23 +80,6 @@ def toml_text(folder: str, captures, settings: dict) -> str:
 def _relative(path: str, folder: str) -> str:
     """``path`` (as the caller names it) relative to ``folder``, with ``/``."""
     return os.path.relpath(path, folder).replace(os.sep, "/")
-
-
-def _duration_text(seconds) -> str:
-    """A duration as the shortest text (``"2.5ms"``, ``"2s"``) that reads back as exactly the
-    same float (else the number of seconds, as text)."""
-    from encspeed_cli.units import parse_duration
-
-    seconds = float(seconds)
-    exact = []
-    for unit, scale in (("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("ns", 1e-9)):
-        text = f"{seconds / scale:.15g}{unit}"
-        try:
-            if parse_duration(text) == seconds:
-                exact.append(text)
-        except InputError:
-            pass
-    return min(exact, key=len) if exact else repr(seconds)
 
 
 def _toml_value(value) -> str:

@@ -177,5 +177,7 @@ def _text(key: str, value) -> str:
     if isinstance(value, list):
         return ",".join(_text(key, v) for v in value)
     if isinstance(value, float) and key.endswith("_s"):
-        return f"{value * 1e3:g}ms" if value < 1 else f"{value:g}s"
+        from encspeed_cli.units import duration_text
+
+        return duration_text(value)
     return f"{value:g}" if isinstance(value, float) else str(value)
