@@ -294,6 +294,8 @@ class EstimateResult:
                            "decay_estimates": self.decayed},
             "estimates": self.rows,
             "warnings": self.warnings,
+            **(self.reference.motion.as_json() if self.reference.motion is not None
+               else {"moves": None, "stops": None}),
             "segments": None if self.segments is None else [
                 {"start_s": seg.capture.start_s,
                  "end_s": seg.capture.start_s + seg.capture.n / seg.capture.fs,
@@ -370,17 +372,16 @@ def _on_plateaus(capture: Capture, settings: Settings, reference, pulses, keep: 
     """The estimate again on every plateau of the capture (docs/method.md §4.6)."""
     inner = plateau_settings(settings)
     return [estimate_capture(capture.window(a, b), inner, keep)
-            for a, b in plateau_windows(reference, settings.dt)]
+            for a, b in plateau_windows(reference)]
 
 
-def plateau_windows(reference: Reference, dt: float) -> list[tuple[float, float]]:
+def plateau_windows(reference: Reference) -> list[tuple[float, float]]:
     """The plateaus of a capture, ``(start, end)`` s from its first sample, found on its own
-    track (``reference.own_track``: scan with settings ``segments``) for the estimator's
-    ``dt`` (s), trimmed by the track's own margin, its transition."""
+    track (``reference.own_track``: scan with settings ``segments``) inside its runs, away
+    from their ends by two bandwidths; the same at any estimator dt."""
     from encspeed_cli.segments import plateaus
 
-    series = reference.own_track
-    return plateaus(series, dt, series.span[0] - series.t[0])
+    return plateaus(reference.own_track)
 
 
 def plateau_settings(settings: Settings) -> Settings:

@@ -67,7 +67,8 @@ def degraded(capture: Capture, settings: Settings, reference: Reference, rows,
         from encspeed_cli.moving import NEAR_REST
 
         out.append(f"estimates made near rest (the reference under {NEAR_REST * 100:g} % of its "
-                   f"peak speed) are not scored, a relative error there having no bound: "
+                   f"peak speed, or measured into a stop) are not scored, a relative error "
+                   f"there having no bound: "
                    + ", ".join(f"{m} {c}" for m, c in resting.items()))
     few = [f"{r['method']} ({r['count']})" for r in rows if r["count"] < 2]
     if few:

@@ -5,7 +5,7 @@ angle is the running integral of w, so the mean speed over any interval is
 ``(angle(t1) - angle(t0)) / (t1 - t0)``: the figure every estimate is compared with over its
 own measurement interval. It comes from a file (:func:`read_series`: a CSV of time and speed,
 or the ``.truth.json`` of a simulated capture) or from the capture's own edges
-(:func:`track`: a smoothing spline of angle against time, differentiated).
+(:func:`encspeed_cli.track.track`: a smoothing spline of angle against time, differentiated).
 """
 
 from __future__ import annotations
@@ -20,17 +20,44 @@ from dataclasses import dataclass
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.spline import smoothing_slopes
 from encspeed_cli.units import SPEED_UNITS, is_number
 
 #: Header words naming a speed column's unit, lower case, to rev/s.
 UNIT_WORDS = {"rpm": "rpm", "rev/min": "rpm", "rev/s": "rev/s", "rps": "rev/s", "hz": "rev/s",
               "rad/s": "rad/s"}
-#: Edges a track's smoothing bandwidth holds at least, and samples it spans at least.
-TRACK_EDGES, TRACK_SAMPLES = 8, 25
 #: An estimate whose reference mean is under this fraction of the reference's peak |speed|
 #: is near rest: a relative error there grows without bound, and it is not scored.
 NEAR_REST = 0.02
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a track: the edges between two stops (docs/method.md §4.8).
+
+    Attributes
+    ----------
+    start_s, end_s : float
+        Its first and last edge, s.
+    edges : int
+    distance_rev : float
+        The edges' net angle, rev: one pitch an edge (signed with direction).
+    bandwidth_s : float
+        Its track's smoothing bandwidth, s.
+    rest_from_s : float or None
+        When the stop after it is established (STOP_RATIO paces after its last edge), s;
+        None for the capture's last run.
+    """
+
+    start_s: float
+    end_s: float
+    edges: int
+    distance_rev: float
+    bandwidth_s: float
+    rest_from_s: float | None
+
+    def shifted(self, by: float) -> "Run":
+        return Run(self.start_s + by, self.end_s + by, self.edges, self.distance_rev,
+                   self.bandwidth_s, None if self.rest_from_s is None else self.rest_from_s + by)
 
 
 @dataclass(frozen=True)
@@ -50,6 +77,8 @@ class SpeedSeries:
     span : tuple of float or None
         The times (s) between which it is trusted: estimates are compared with it only there
         (default: all of it).
+    runs : tuple of Run or None
+        A track's runs between stops, in time order (None for a series from a file).
     """
 
     t: np.ndarray
@@ -57,6 +86,7 @@ class SpeedSeries:
     source: str
     uncertainty_rel: float | None = None
     span: tuple | None = None
+    runs: tuple | None = None
 
     def __post_init__(self):
         if self.t.size < 2 or not np.all(np.diff(self.t) > 0) or not np.all(np.isfinite(self.w)):
@@ -74,7 +104,9 @@ class SpeedSeries:
         if not by:
             return self
         return SpeedSeries(self.t + by, self.w, self.source, self.uncertainty_rel,
-                           (self.span[0] + by, self.span[1] + by))
+                           (self.span[0] + by, self.span[1] + by),
+                           None if self.runs is None else tuple(r.shifted(by)
+                                                                for r in self.runs))
 
     def at(self, t) -> np.ndarray:
         """The speed at times ``t`` (s), rev/s (linear between samples)."""
@@ -191,100 +223,6 @@ def _unit_of(name: str) -> str | None:
     return found or next((u for end, u in SUFFIXES.items() if word.endswith(end)), None)
 
 
-def track(edges: np.ndarray, fs: float, angle: float, signs=None) -> SpeedSeries:
-    """The speed of the capture's own edges: a smoothing spline of angle against time,
-    differentiated (docs/method.md §4).
-
-    Parameters
-    ----------
-    edges : numpy.ndarray of int64 (or float64 sub-sample times)
-        Every edge, samples, increasing; the shaft turns ``angle`` rev between edges.
-    fs : float
-        Sample rate, Hz.
-    angle : float
-        rev between consecutive edges (1 / (pul e)).
-    signs : numpy.ndarray of int, optional
-        The direction of each edge (+1 / -1, a quadrature event's): the angle then steps by
-        ``sign * angle`` at each edge and the track is signed, through reversals.
-
-    Returns
-    -------
-    SpeedSeries
-        The derivative at every edge (and so at any time, linearly between edges), with
-        ``uncertainty_rel`` the rms relative difference between this track and one of half
-        its bandwidth (what a choice of bandwidth moves it by), and ``span`` leaving out two
-        bandwidths at each end, where a spline is least sure.
-
-    Notes
-    -----
-    The cubic smoothing spline minimises ``sum (theta_i - f(t_i))^2 + lam * int f''^2``; its
-    bandwidth is about ``h = (lam / rho)^(1/4)`` at an edge rate rho per s. h is the larger of
-    the time of TRACK_EDGES edges at the mean edge rate and TRACK_SAMPLES samples, so that a
-    one-sample timing error and the edge-to-edge pitch error average out while curvature of
-    the speed (a ramp's ends, a sine) stays followed.
-    """
-    t = np.asarray(edges, np.float64) / fs
-    if t.size < 4:
-        raise InputError(f"a track needs at least four edges, the capture has {t.size}")
-    rho = (t.size - 1) / (t[-1] - t[0])
-    h = max(TRACK_EDGES / rho, TRACK_SAMPLES / fs)
-    steps = np.ones(t.size) if signs is None else np.asarray(signs, np.float64)
-    times, speeds, rels = [], [], []
-    for a, b in _runs(t):  # the shaft's runs between stops: a spline each, 0 while at rest
-        theta = np.concatenate([[0.0], np.cumsum(steps[a + 1:b])]) * angle  # rev from a
-        w, rel = _run_speed(t[a:b], theta, rho, h)
-        if times:  # the stop before this run: at rest from 1.5 intervals after the last edge
-            last, first = times[-1][-1], t[a]
-            pace_before, pace_after = np.diff(times[-1][-2:]), np.diff(t[a:a + 2])
-            rest = [last + 1.5 * float(pace_before[0]) if pace_before.size else last,
-                    first - 1.5 * float(pace_after[0]) if pace_after.size else first]
-            rest = [x for x in rest if last < x < first]
-            if len(rest) == 2 and rest[0] < rest[1]:
-                times.append(np.array(rest))
-                speeds.append(np.zeros(2))
-        times.append(t[a:b])
-        speeds.append(w)
-        rels.append(rel)
-    rel = np.concatenate(rels)
-    u = float(np.sqrt(np.nanmean(rel ** 2))) if np.isfinite(rel).any() else None
-    return SpeedSeries(np.concatenate(times), np.concatenate(speeds),
-                       f"bandwidth {h * 1e3:.3g} ms", u, (float(t[0] + 2 * h),
-                                                          float(t[-1] - 2 * h)))
-
-
-#: An interval this many times the local median interval is a stop: the track breaks there.
-TRACK_STOP_RATIO = 4.5
-
-
-def _runs(t: np.ndarray) -> list[tuple[int, int]]:
-    """Index ranges ``[a, b)`` of the edges between stops (intervals much longer than the
-    median of the 17 around them)."""
-    from scipy.ndimage import median_filter
-
-    iv = np.diff(t)
-    local = median_filter(iv, size=17, mode="nearest")
-    cuts = np.flatnonzero(iv > TRACK_STOP_RATIO * local) + 1
-    bounds = [0, *cuts.tolist(), t.size]
-    return [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
-
-
-def _run_speed(t: np.ndarray, theta: np.ndarray, rho: float, h: float):
-    """The spline speed at each edge of one run (angles ``theta``, rev), and its relative
-    change at half bandwidth (a run of fewer than four edges: its mean speed)."""
-    if t.size < 4:
-        w = np.full(t.size, (theta[-1] - theta[0]) / (t[-1] - t[0]) if t.size > 1 else 0.0)
-        return w, np.full(t.size, np.nan)
-    tp, thp = _padded(t, theta, h)
-    first = int(np.searchsorted(tp, t[0]))  # the padding before the edges
-
-    def speed(bandwidth):
-        return smoothing_slopes(tp, thp, rho * bandwidth ** 4)[first:first + t.size]
-
-    w, w_half = speed(h), speed(h / 2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return w, (w_half - w) / np.where(w != 0, w, np.nan)
-
-
 class MovingErrors:
     """The errors of one method's estimates against a :class:`SpeedSeries`, accumulated chunk
     by chunk (a Bank observer).
@@ -357,8 +295,8 @@ def relative_errors(series: SpeedSeries, est, fs: float):
         became known (s), its error against the series' mean over its interval and against
         the series at ``t_known`` (fractions; ``e_known`` NaN where the series is near rest
         then); how many estimates were outside the series' span, and how many were near rest
-        (the series' mean over the interval under NEAR_REST of its peak |speed|): neither is
-        scored; and when each scored estimate's measurement began (s). None when ``est`` is
+        (the series' mean over the interval under NEAR_REST of its peak |speed|, or the
+        interval reaching into a stop of a track): neither is scored; and when each scored estimate's measurement began (s). None when ``est`` is
         empty or has no starts.
     """
     if len(est) == 0 or est.start is None:
@@ -373,27 +311,19 @@ def relative_errors(series: SpeedSeries, est, fs: float):
         e = speed / ref - 1
         known = speed / now - 1
     floor = NEAR_REST * series.peak
-    ok = (np.abs(ref) >= floor) & np.isfinite(e)  # at rest: no relative error exists
+    ok = (np.abs(ref) >= floor) & np.isfinite(e) & ~_at_a_stop(series, t0, t1)
     known = np.where(np.abs(now) >= floor, known, np.nan)
     return t1[ok], e[ok], known[ok], outside, int(np.count_nonzero(~ok)), t0[ok] - 1 / fs
 
 
-def _padded(t: np.ndarray, theta: np.ndarray, h: float):
-    """The edges with ``4 h`` of points added beyond each end, on the quadratic fitted to the
-    last ``3 h`` of them, so that the spline's free ends (no curvature) fall outside the
-    capture instead of bending the speed at its first and last edges."""
-    step = (t[-1] - t[0]) / (t.size - 1)
-    count = int(np.ceil(4 * h / step))
-    pieces_t, pieces_th = [t], [theta]
-    for side in (0, 1):
-        near = t <= t[0] + 3 * h if side == 0 else t >= t[-1] - 3 * h
-        if np.count_nonzero(near) < 3:
-            continue
-        origin = t[0] if side == 0 else t[-1]
-        fit = np.polyfit(t[near] - origin, theta[near], 2)
-        dt = step * np.arange(1, count + 1) * (-1 if side == 0 else 1)
-        pieces_t.insert(0 if side == 0 else len(pieces_t), origin + dt[::-1] if side == 0
-                        else origin + dt)
-        pieces_th.insert(0 if side == 0 else len(pieces_th),
-                         np.polyval(fit, dt[::-1] if side == 0 else dt))
-    return np.concatenate(pieces_t), np.concatenate(pieces_th)
+def _at_a_stop(series: SpeedSeries, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+    """Whether each interval ``[t0, t1]`` (s) reaches into a stop of a track (between a run's
+    last edge and the next run's first), where the track knows the motion only to a pitch:
+    no relative error there is measured against anything."""
+    runs = series.runs or ()
+    if len(runs) < 2:
+        return np.zeros(t0.shape, bool)
+    g0 = np.array([r.end_s for r in runs[:-1]])
+    g1 = np.array([r.start_s for r in runs[1:]])
+    i = np.searchsorted(g0, t1, side="left") - 1  # the last stop that starts before t1
+    return (i >= 0) & (g1[np.maximum(i, 0)] > t0)

@@ -1,7 +1,8 @@
 """Speed profiles w(t) of a simulated shaft, its angle, and the reference motor's curve.
 
 Profiles are strings ``kind:args`` (rev/s, s, Hz): ``constant:W``, ``ramp:W0:W1``,
-``step:W0:W1[:T]``, ``sine:MEAN:AMP:HZ``, ``triangle:W0:W1:HZ`` and ``stopgo:W:MOVE:REST``.
+``step:W0:W1[:T]``, ``sine:MEAN:AMP:HZ``, ``triangle:W0:W1:HZ``, ``stopgo:W:MOVE:REST`` and
+``moves:W:ACC:REST:DIST[:REST:DIST...]``.
 """
 
 from __future__ import annotations
@@ -48,7 +49,10 @@ def speed_profile(profile: str, t: np.ndarray, duration: float,
     HZ times a second: a constant acceleration of 2 (W1 - W0) HZ, changing sign),
     ``stopgo:W:MOVE:REST`` (a machine that stops and goes: at rest for REST s, then a move of
     MOVE s at W, and again; each move ramps up over its first tenth and down over its last,
-    a trapezoid). Negative speeds (reversals) only with ``signed`` (the quadrature simulator).
+    a trapezoid), ``moves:W:ACC:REST:DIST[:REST:DIST...]`` (a program of moves: at rest for
+    REST s, then a move of DIST rev at up to W, accelerating and braking at ACC rev/s^2, a
+    trapezoid or, when DIST is too short to reach W, a triangle; then the next pair; at rest
+    after the last). Negative speeds (reversals) only with ``signed`` (the quadrature simulator).
     """
     kind, *args = profile.split(":")
     try:
@@ -57,10 +61,13 @@ def speed_profile(profile: str, t: np.ndarray, duration: float,
         raise InputError(f"profile {profile!r}: arguments must be numbers") from None
     shapes = {"constant": 1, "ramp": 2, "step": (2, 3), "sine": 3, "triangle": 3, "stopgo": 3}
     want = shapes.get(kind)
+    if kind == "moves" and len(a) >= 4 and len(a) % 2 == 0:
+        return _moves(np.asarray(t, np.float64), profile, a)
     if want is None or len(a) not in (want if isinstance(want, tuple) else (want,)):
         raise InputError(f"profile {profile!r}: use constant:W, ramp:W0:W1, step:W0:W1[:T], "
-                         f"sine:MEAN:AMP:HZ, triangle:W0:W1:HZ or stopgo:W:MOVE:REST "
-                         f"(rev/s, s, Hz)")
+                         f"sine:MEAN:AMP:HZ, triangle:W0:W1:HZ, stopgo:W:MOVE:REST or "
+                         f"moves:W:ACC:REST:DIST[:REST:DIST...] (rev/s, s, Hz, rev/s^2, "
+                         f"rev)")
     if kind == "stopgo" and not (a[1] > 0 and a[2] > 0):
         raise InputError(f"profile {profile!r}: MOVE and REST must be positive, s")
     if kind == "constant":
@@ -87,6 +94,38 @@ def _stop_and_go(t: np.ndarray, w: float, move: float, rest: float) -> np.ndarra
     u = np.asarray(t, np.float64) % (move + rest) - rest  # time into the move, s
     ramp = move / 10
     return w * np.clip(np.minimum(u, move - u) / ramp, 0.0, 1.0)
+
+
+def _moves(t: np.ndarray, profile: str, a: list) -> np.ndarray:
+    """``moves:W:ACC:REST:DIST[:REST:DIST...]`` at times ``t`` (s), rev/s."""
+    w, acc, pairs = a[0], a[1], list(zip(a[2::2], a[3::2]))
+    if not (w > 0 and acc > 0) or any(r < 0 or d <= 0 for r, d in pairs):
+        raise InputError(f"profile {profile!r}: W and ACC must be positive, each REST at "
+                         f"least 0 s and each DIST positive, rev")
+    out, start = np.zeros(t.shape), 0.0
+    for rest, dist in pairs:
+        start += rest
+        ramp = min(w / acc, np.sqrt(dist / acc))  # s to the peak: W, or a triangle's top
+        peak = acc * ramp
+        span = 2 * ramp + (dist - acc * ramp * ramp) / peak  # ramps and the cruise, s
+        u = t - start
+        inside = (u > 0) & (u < span)
+        out[inside] = np.minimum(peak, acc * np.minimum(u[inside], span - u[inside]))
+        start += span
+    return out
+
+
+def moves_program(profile: str) -> list[tuple[float, float, float]]:
+    """``(start_s, end_s, distance_rev)`` of each move of a ``moves:...`` profile."""
+    a = [float(x) for x in profile.split(":")[1:]]
+    w, acc, found, start = a[0], a[1], [], 0.0
+    for rest, dist in zip(a[2::2], a[3::2]):
+        start += rest
+        ramp = min(w / acc, np.sqrt(dist / acc))
+        span = 2 * ramp + (dist - acc * ramp * ramp) / (acc * ramp)
+        found.append((start, start + span, dist))
+        start += span
+    return found
 
 
 #: Points of the grid the shaft angle is integrated on, at most.
@@ -131,7 +170,7 @@ def peak_speed(profile: str) -> float:
         values = [abs(values[0]) + abs(values[1])]
     elif kind in ("step", "triangle") and len(values) == 3:
         values = values[:2]
-    elif kind == "stopgo" and len(values) == 3:
+    elif kind in ("stopgo", "moves") and len(values) >= 3:
         values = values[:1]
     for w in values:
         check("speed", abs(w), "speed=")

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.moving import MovingErrors, SpeedSeries, read_series, track
+from encspeed_cli.moving import MovingErrors, SpeedSeries, read_series
+from encspeed_cli.track import track
 from encspeed_cli.truth import TRUTH_REFERENCES, read_truth
 
 __all__ = ["MovingErrors", "Reference", "ReferencePlan", "SpeedSeries", "Steadiness",
@@ -55,6 +56,8 @@ class Reference:
         run's bound (the larger of its paper and sampled bounds at its dt and speed), one
         sample over mt's span, a given speed's stated error, 0 for the simulator's truth
         (docs/method.md §4.7).
+    motion : Motion or None
+        The moves and stops (:mod:`~encspeed_cli.moves`), made with ``own_track``.
     """
 
     method: str
@@ -65,6 +68,7 @@ class Reference:
     series: SpeedSeries | None = None
     own_track: SpeedSeries | None = None
     error_rel: float = 0.0
+    motion: object = None
 
     @property
     def moving(self) -> bool:
@@ -193,7 +197,8 @@ class ReferencePlan:
         self.bank = Bank(["sync-harmonic"], D_ref, angle * fs / D_ref, keep=False,
                          direction=direction) if self.kind in ("auto", "window") else None
         self.steadiness = Steadiness(D_ref, n)
-        self.keep_edges = self.kind in ("auto", "track") or bool(settings.segments)
+        self.keep_edges = self.kind in ("auto", "track") or bool(settings.segments) or \
+            settings.moves
 
     @staticmethod
     def _truth(given: str, capture: str | None):
@@ -226,10 +231,19 @@ class ReferencePlan:
 
         reference, steady = self._decide(pulses)
         if reference.method == "track":
-            return replace(reference, own_track=reference.series), steady
-        if self.settings.segments:
-            return replace(reference, own_track=self.track(pulses)), steady
-        return reference, steady
+            own = reference.series
+        elif self.settings.segments or self.settings.moves:
+            own = self.track(pulses)
+        else:
+            return reference, steady
+        return replace(reference, own_track=own, motion=self._motion(own, pulses)), steady
+
+    def _motion(self, own: SpeedSeries, pulses):
+        """The moves and stops of the kept edges along their track."""
+        from encspeed_cli.moves import motion
+
+        signs = self.direction.signs_at(pulses.edges) if self.direction is not None else None
+        return motion(own, np.asarray(pulses.edges, np.float64) / self.fs, self.angle, signs)
 
     def _decide(self, pulses) -> tuple[Reference, dict]:
         s, fs, angle = self.settings, self.fs, self.angle
@@ -295,7 +309,8 @@ class ReferencePlan:
     def track(self, pulses) -> SpeedSeries:
         """The track of the kept edges, signed for a quadrature pair."""
         signs = self.direction.signs_at(pulses.edges) if self.direction is not None else None
-        return track(pulses.edges, self.fs, self.angle, signs)
+        return track(pulses.edges, self.fs, self.angle, signs,
+                     steps_are_moves=bool(self.settings.step_dir))
 
     def _mt_whole(self, pulses) -> float:
         """Over the edges passed on (put-back pulses included), first to last; for a

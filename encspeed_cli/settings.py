@@ -62,6 +62,9 @@ class Settings:
     segments : {"auto"} or None
         Also estimate on each plateau (docs/method.md §4.6), with mt over the plateau as its
         reference unless ``reference`` is given.
+    moves : bool
+        Make the moves and stops list (docs/method.md §4.8) even when the reference is not the
+        track (the track is then made for it).
     quadrature : {"x1", "x2", "x4"} or None
         Decode channels A and B (``channel_a``, ``channel_b``, found by name when not given)
         and an optional index ``channel_z``; the speeds are signed by direction.
@@ -91,6 +94,7 @@ class Settings:
     min_speed: float | None = None
     quadrature: str | None = None
     segments: str | None = None
+    moves: bool = False
     channel_a: str | int | None = None
     channel_b: str | int | None = None
     channel_z: str | int | None = None

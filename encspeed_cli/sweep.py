@@ -114,6 +114,7 @@ def sweep_capture(path: str, plan: Plan) -> tuple[list[dict], dict]:
     ``reference_rel_error`` (segment, or "", -> the reference's own error) and
     ``pitch_error`` (``rms``, ``max_abs``: the diagnostics', or None)."""
     from encspeed_cli import analysis
+    from encspeed_cli.segments import PLATEAU_MIN_S
 
     capture = analysis.open_capture(path, plan.fs, plan.ts, plan.start, plan.stop,
                                     plan.allow_truncated)
@@ -126,10 +127,10 @@ def sweep_capture(path: str, plan: Plan) -> tuple[list[dict], dict]:
         rows, reference, pulses = _rows(path, voltage, capture, settings, pairs)
         return rows, _record(pulses, {"": reference.error_rel})
     pulses, reference, _, _ = analysis.scan_capture(capture, settings, [])
-    windows = analysis.plateau_windows(reference, max(plan.dts))
+    windows = analysis.plateau_windows(reference)
     if not windows:
         raise InputError(f"{path}: no plateau (a steady stretch of at least "
-                         f"{_shortest(plan):g} s) in this capture")
+                         f"{PLATEAU_MIN_S:g} s) in this capture")
     inner = analysis.plateau_settings(settings)
     rows, errors = [], {}
     for i, (a, b) in enumerate(windows, 1):
@@ -143,12 +144,6 @@ def _record(pulses, errors: dict) -> dict:
     pitch = (pulses.quality or {}).get("pitch_error")
     return {"reference_rel_error": errors,
             "pitch_error": {"rms": pitch["rms"], "max_abs": pitch["max_abs"]} if pitch else None}
-
-
-def _shortest(plan: Plan) -> float:
-    from encspeed_cli.segments import PLATEAU_MIN_DT, PLATEAU_MIN_S
-
-    return max(PLATEAU_MIN_S, PLATEAU_MIN_DT * max(plan.dts))
 
 
 def _rows(path: str, voltage, capture, settings: Settings, pairs, segment=None):

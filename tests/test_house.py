@@ -19,15 +19,16 @@ PACKAGE = os.path.join(ROOT, "encspeed_cli")
 #: lower layer. The package's own __init__ (lazy names for notebooks) stands outside.
 LAYERS = {
     "errors": 0, "units": 0, "files": 0, "modes": 0, "limits": 0, "forked": 0, "heap": 0,
-    "spline": 0,
+    "spline": 0, "stops": 3,
     "capture": 1,
     "io": 2,
     "levels": 3, "sides": 3, "comparator": 3, "onepass": 3, "estimators": 3,
     "pulses": 4, "quality": 4, "direction": 4, "probes": 4,
     "quadrature": 5, "stepdir": 5,
     "bounds": 6, "profiles": 6, "seeds": 6, "settings": 6, "reference": 6, "moving": 6,
+    "track": 6,
     "truth": 6, "reference_table": 6, "verdict": 6,
-    "analysis": 7, "simulate": 7, "accel": 7, "info": 7, "segments": 7, "caveats": 6,
+    "analysis": 7, "simulate": 7, "accel": 7, "info": 7, "segments": 6, "moves": 6, "caveats": 6,
     "report": 8,
     "sweep": 9, "workers": 9, "regress": 9, "collection": 9, "resume": 9, "sweep_summary": 9,
     "cli": 10, "__main__": 10,

@@ -47,13 +47,20 @@ def test_strict_freezes_honest_decays(both):
         assert np.all(tail <= honest.omega_lim * honest.D / (h.time[after] - edge) + 1e-12)
 
 
-def test_min_speed_reports_stopped(both):
+def test_min_speed_reports_stopped_and_rest_reads_zero_beside_its_bound(both):
+    """Long after the stop every method reads 0, with --min-speed and without it (the stop is
+    established); the bound stays beside the 0, positive and falling, one pulse over the time
+    since the last."""
     cap, _, honest, floored = both
     for m in METHODS:
-        f = floored.estimates[m]
-        late = f.time > cap.fs * 1.9
-        assert np.all(f.speed[late] == 0), m
-        assert np.count_nonzero(honest.estimates[m].speed[late]) == late.sum()
+        f, h = floored.estimates[m], honest.estimates[m]
+        assert np.all(f.speed[f.time > cap.fs * 1.9] == 0), m
+        late = h.time > cap.fs * 1.9
+        assert late.sum() > 50 and np.all(h.speed[late] == 0), m
+        bound = h.bound[late]
+        assert np.all(bound > 0) and np.all(np.diff(bound) < 0), m
+        edge = np.max(h.start[late])
+        assert np.allclose(bound, honest.omega_lim * honest.D / (h.time[late] - edge)), m
 
 
 def test_steady_speed_adds_nothing():
@@ -118,3 +125,20 @@ def test_a_tick_has_one_estimate_at_most():
     at = np.flatnonzero(mt.time == int(3.85 * result.capture.fs))
     assert at.size == 1 and mt.speed[at[0]] == pytest.approx(28.2965, rel=1e-4)
     assert result.decayed["mt"] > 0
+
+
+def test_the_readme_table_of_a_stop(both):
+    """The values the README's honest-zero-speed table gives: the bound while the pulse is
+    overdue, then 0 with the bound beside it once the stop is established (4.5 intervals of
+    1.25 ms after the last pulse)."""
+    cap, strict, honest, _ = both
+    for m in ("period", "mt", "sync-harmonic"):
+        h = honest.estimates[m]
+        at = {T: np.searchsorted(h.time, T * cap.fs, side="right") - 1
+              for T in (1.003, 1.01, 1.05, 1.9)}
+        assert round(float(h.speed[at[1.003]]), 3) == 1.990
+        assert [float(h.speed[at[T]]) for T in (1.01, 1.05, 1.9)] == [0.0, 0.0, 0.0]
+        assert [round(float(h.bound[at[T]]), 4) for T in (1.01, 1.05, 1.9)] == \
+            [0.561, 0.1222, 0.0069]
+        s = strict.estimates[m]
+        assert round(float(s.speed[-1]), 3) == (4.167 if m == "sync-harmonic" else 5.0)

@@ -70,23 +70,25 @@ def cli():
                  help="With --quadrature or --step-dir: write the position at every dt tick "
                       "(.csv)."),
     click.option("--series", type=click.Path(),
-                 help=f"Write every estimate ({extension_list(SERIES_FORMATS)})."))
+                 help=f"Write every estimate ({extension_list(SERIES_FORMATS)})."),
+    click.option("--moves", type=click.Path(),
+                 help="Write the moves and the stops between them, one row each (.csv)."))
 @output_options(output=f"Write the report here ({extension_list(REPORT_FORMATS)}).",
                 plot=f"Draw estimates against time ({extension_list(FIGURE_FORMATS)}).")
 def estimate(capture, conditioning, rate, units, fmt, output, force, series, plot, position,
-             **settings):
+             moves, **settings):
     """Estimate the speed in CAPTURE with every asked method, and their errors."""
     from encspeed_cli import analysis, report
     from encspeed_cli.report import outputs
 
-    settings = analysis.Settings(**settings, **conditioning)
+    settings = analysis.Settings(**settings, **conditioning, moves=bool(moves))
     fmt = outputs.report_format(fmt, output)
     report.check_outputs(report=output, series=series, figure=plot, force=force,
-                         position=position, inputs=(capture,))
+                         position=position, moves=moves, inputs=(capture,))
     result = analysis.estimate_capture(capture, settings, keep=bool(series or plot), **rate,
                                        position=bool(position))
     say_written(outputs.estimate_outputs(result, fmt, units, output, series, plot, echo_text,
-                                         say, position))
+                                         say, position, moves))
 
 
 @cli.command(short_help="Simulate a DAQ capture of an encoder, with its true speed.")
@@ -98,7 +100,8 @@ def estimate(capture, conditioning, rate, units, fmt, output, force, series, plo
     click.option("--voltages", help="A sweep folder, one capture per voltage: 3:24:0.5 or 5,12."),
     click.option("--profile", help="ramp:W0:W1, step:W0:W1[:T], sine:MEAN:AMP:HZ, "
                                    "triangle:W0:W1:HZ, stopgo:W:MOVE_S:REST_S (rests and "
-                                   "moves) or constant:W."),
+                                   "moves), moves:W:ACC:REST:DIST[:REST:DIST...] (a "
+                                   "program of moves) or constant:W."),
     click.option("--duration", "duration_s", type=DURATION, default="10s", show_default=True,
                  help="Length of the capture."),
     click.option("--fs", "fs_hz", type=RATE, default=100_000.0, show_default=True,

@@ -38,6 +38,10 @@ class Estimates:
         The last sample before each estimate's measurement: the edge its interval or cycle
         starts from, or the sample before its window. An event after it and at or before
         ``time`` is inside the measurement.
+    bound : numpy.ndarray or None
+        Honest zero speed's upper bound at each estimate that is one (one pulse over the time
+        since the last, rev/s; the estimate itself reads 0 once a stop is established), NaN
+        at a measured estimate; None when no estimate is a bound.
     """
 
     method: str
@@ -45,6 +49,7 @@ class Estimates:
     speed: np.ndarray
     counts: dict = field(default_factory=dict)
     start: np.ndarray | None = None
+    bound: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.speed.size)
@@ -57,9 +62,12 @@ class Estimates:
         keys = parts[0].counts.keys()
         starts = None if any(p.start is None for p in parts) else \
             np.concatenate([p.start for p in parts])
+        bound = None if all(p.bound is None for p in parts) else np.concatenate(
+            [np.full(len(p), np.nan) if p.bound is None else p.bound for p in parts])
         return Estimates(method, np.concatenate([p.time for p in parts]),
                          np.concatenate([p.speed for p in parts]),
-                         {k: np.concatenate([p.counts[k] for p in parts]) for k in keys}, starts)
+                         {k: np.concatenate([p.counts[k] for p in parts]) for k in keys}, starts,
+                         bound)
 
 
 class BlockSum:

@@ -37,12 +37,12 @@ FIGURE_FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 def check_outputs(report: str | None = None, series: str | None = None,
                   rows: str | None = None, figure: str | None = None, force: bool = False,
                   replace: tuple = (), position: str | None = None,
-                  inputs: tuple = ()) -> None:
+                  inputs: tuple = (), moves: str | None = None) -> None:
     """Check every output path before any work, so a refusal changes nothing.
 
     Parameters
     ----------
-    report, series, rows, figure : str, optional
+    report, series, rows, figure, position, moves : str, optional
         Paths of each kind; their extension must name a format of that kind.
     force : bool
         Replace existing files.
@@ -51,7 +51,7 @@ def check_outputs(report: str | None = None, series: str | None = None,
     inputs : tuple of str
         The files being read: no output may be one of them, even with ``force``.
     """
-    given = [p for p in (report, series, rows, figure, position) if p]
+    given = [p for p in (report, series, rows, figure, position, moves) if p]
     seen = {}
     for path in given:
         real = os.path.realpath(path)
@@ -64,13 +64,13 @@ def check_outputs(report: str | None = None, series: str | None = None,
             raise InputError(f"{path} is the capture being read: an output cannot replace it, "
                              f"even with force=True; choose another name")
     for path, kinds in ((report, REPORT_FORMATS), (series, SERIES_FORMATS),
-                        (rows, ROWS_FORMATS), (position, POSITION_FORMATS)):
+                        (rows, ROWS_FORMATS), (position, POSITION_FORMATS),
+                        (moves, POSITION_FORMATS)):
         if path:
             kind_for(path, kinds)
     if figure:
         check_figure_path(figure)
-    check_writable([p for p in (report, series, rows, figure, position)
-                    if p and p not in replace], force)
+    check_writable([p for p in given if p not in replace], force)
     if rows and rows not in replace and not force and os.path.exists(rows + ".journal"):
         raise InputError(f"{rows}.journal holds the rows of a sweep that did not finish: "
                          f"resume it (resume=True), or start again (force=True)")

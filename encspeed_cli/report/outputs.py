@@ -34,7 +34,7 @@ def emit_text(text: str, output: str | None, echo=_stdout) -> list[str]:
 
 
 def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plot=None,
-                     echo=_stdout, say=_stderr, position=None) -> list[str]:
+                     echo=_stdout, say=_stderr, position=None, moves=None) -> list[str]:
     """Everything ``encspeed estimate`` writes for one result.
 
     Parameters
@@ -43,8 +43,9 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
     fmt : {"table", "csv", "json"}
     units : {"rev/s", "rpm", "rad/s"}
         Of the table and the figure.
-    output, series, plot, position : str, optional
-        Paths of the report, every estimate, the figure and the position log.
+    output, series, plot, position, moves : str, optional
+        Paths of the report, every estimate, the figure, the position log and the moves
+        list.
     echo : callable
         Prints a report given as text when there is no ``output``.
     say : callable
@@ -67,25 +68,39 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
     elif report is None:
         print_rich(estimate_table(result, units))
     with together():  # renamed into place together, the report last
-        if series:
-            from encspeed_cli.report.rows import write_series
-
-            write_series(series, result.series(), result.capture.fs, result.capture.start_s)
-            written.append(series)
-        if position:
-            from encspeed_cli.report.rows import write_position
-
-            ticks, counts = result.pulses.position
-            write_position(position, ticks, counts, result.capture.fs,
-                           result.settings.edge_angle, result.capture.start_s)
-            written.append(position)
-        if plot:
-            from encspeed_cli.report.speed_figure import estimate_figure
-
-            estimate_figure(result, plot, units)
-            written.append(plot)
+        written += _estimate_files(result, units, series, position, moves, plot)
         if report is not None and output:
             written += emit_text(report, output, echo)
+    return written
+
+
+def _estimate_files(result, units: str, series=None, position=None, moves=None,
+                    plot=None) -> list[str]:
+    """The series, the position log, the moves list and the figure of an estimate, those
+    asked for; the paths written."""
+    written = []
+    if series:
+        from encspeed_cli.report.rows import write_series
+
+        write_series(series, result.series(), result.capture.fs, result.capture.start_s)
+        written.append(series)
+    if position:
+        from encspeed_cli.report.rows import write_position
+
+        ticks, counts = result.pulses.position
+        write_position(position, ticks, counts, result.capture.fs,
+                       result.settings.edge_angle, result.capture.start_s)
+        written.append(position)
+    if moves:
+        from encspeed_cli.report.motion import write_moves
+
+        write_moves(moves, result.reference.motion, result.capture.start_s)
+        written.append(moves)
+    if plot:
+        from encspeed_cli.report.speed_figure import estimate_figure
+
+        estimate_figure(result, plot, units)
+        written.append(plot)
     return written
 
 

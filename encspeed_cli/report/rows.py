@@ -304,7 +304,9 @@ def _typed(row: dict) -> dict:
 
 def write_series(path: str, estimates: dict, fs: float, origin_s: float = 0.0) -> None:
     """Every estimate of every method: CSV long form (``method,time_s,speed_rev_s``) or HDF5
-    (one group per method with ``time_s`` and ``speed_rev_s``), by extension.
+    (one group per method with ``time_s`` and ``speed_rev_s``), by extension. Where honest
+    zero speed added bounds, a ``bound_rev_s`` column (dataset) holds each one (the estimate
+    reads 0 at rest beside it), empty (NaN) at measured estimates.
 
     Parameters
     ----------
@@ -316,17 +318,32 @@ def write_series(path: str, estimates: dict, fs: float, origin_s: float = 0.0) -
         The time of sample 0 in the file, s (a window's start): added to every time.
     """
     fmt = kind_for(path, SERIES_FORMATS)
+    bounded = any(est.bound is not None for est in estimates.values())
     if fmt == "hdf5":
         _write_h5_groups(path, SERIES_SCHEMA, {
-            name: {"time_s": origin_s + est.time / fs, "speed_rev_s": est.speed}
+            name: {"time_s": origin_s + est.time / fs, "speed_rev_s": est.speed,
+                   **({"bound_rev_s": _bounds(est)} if bounded else {})}
             for name, est in estimates.items()})
         return
     with atomic_output(path, mode="w") as f:
-        f.write("method,time_s,speed_rev_s\n")
+        f.write("method,time_s,speed_rev_s" + (",bound_rev_s\n" if bounded else "\n"))
         for name, est in estimates.items():
-            if len(est):
+            if not len(est):
+                continue
+            if bounded:
+                text = np.char.mod("%.17g", _bounds(est))
+                columns = np.column_stack([np.char.mod("%.10g", origin_s + est.time / fs),
+                                           np.char.mod("%.17g", est.speed),
+                                           np.where(text == "nan", "", text)])
+                np.savetxt(f, columns, fmt=f"{name},%s,%s,%s")
+            else:
                 np.savetxt(f, np.column_stack([origin_s + est.time / fs, est.speed]),
                            fmt=f"{name},%.10g,%.17g")
+
+
+def _bounds(est) -> np.ndarray:
+    """A method's bounds at every estimate (NaN where measured)."""
+    return np.full(len(est), np.nan) if est.bound is None else est.bound
 
 
 def write_position(path: str, ticks: np.ndarray, counts: np.ndarray, fs: float,

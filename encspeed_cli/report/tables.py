@@ -112,6 +112,9 @@ def _estimate_header(result, doc, units) -> list[str]:
                        .get("stops"))
     if stops:
         lines.append(stops)
+    from encspeed_cli.report.motion import moves_lines
+
+    lines += moves_lines(result.reference.motion, units)
     return lines + [f"warning  {w}" for w in doc["warnings"]]
 
 

@@ -1,0 +1,183 @@
+"""The track: the speed of a capture's own edges (docs/method.md §4.2).
+
+A smoothing spline of angle against time, differentiated, one for each run of edges between
+stops (:mod:`encspeed_cli.stops`), each with the bandwidth of its own edge rate, and 0 through
+every stop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from encspeed_cli.errors import InputError
+from encspeed_cli.moving import Run, SpeedSeries
+from encspeed_cli.spline import smoothing_slopes
+from encspeed_cli.stops import STOP_RATIO, find_stops
+
+#: Edges a track's smoothing bandwidth holds at least, and samples it spans at least.
+TRACK_EDGES, TRACK_SAMPLES = 8, 25
+#: A track's integral strays from its run's edges by at most this many pitches over any
+#: stretch, or its bandwidth is halved.
+DRIFT_PITCHES = 1.0
+
+
+def track(edges: np.ndarray, fs: float, angle: float, signs=None,
+          steps_are_moves: bool = False) -> SpeedSeries:
+    """The speed of the capture's own edges: a smoothing spline of angle against time,
+    differentiated (docs/method.md §4).
+
+    Parameters
+    ----------
+    edges : numpy.ndarray of int64 (or float64 sub-sample times)
+        Every edge, samples, increasing; the shaft turns ``angle`` rev between edges.
+    fs : float
+        Sample rate, Hz.
+    angle : float
+        rev between consecutive edges (1 / (pul e)).
+    signs : numpy.ndarray of int, optional
+        The direction of each edge (+1 / -1, a quadrature event's): the angle then steps by
+        ``sign * angle`` at each edge and the track is signed, through reversals.
+    steps_are_moves : bool
+        The events are steps of a step/direction drive, each a move of one increment (a
+        backward step is at the count after it), not the crossings of a disc's edges (a
+        backward crossing is at the edge crossed, the count before it).
+
+    Returns
+    -------
+    SpeedSeries
+        The derivative at every edge (and so at any time, linearly between edges), with
+        ``uncertainty_rel`` the rms relative difference between this track and one of half
+        its bandwidth (what a choice of bandwidth moves it by), and ``span`` leaving out two
+        bandwidths at each end, where a spline is least sure.
+
+    Notes
+    -----
+    The cubic smoothing spline minimises ``sum (theta_i - f(t_i))^2 + lam * int f''^2``; its
+    bandwidth is about ``h = (lam / rho)^(1/4)`` at an edge rate rho per s. h is the larger of
+    the time of TRACK_EDGES edges at the mean edge rate and TRACK_SAMPLES samples, so that a
+    one-sample timing error and the edge-to-edge pitch error average out while curvature of
+    the speed (a ramp's ends, a sine) stays followed.
+    """
+    t = np.asarray(edges, np.float64) / fs
+    if t.size < 4:
+        raise InputError(f"a track needs at least four edges, the capture has {t.size}")
+    stops = find_stops(t)
+    steps = np.ones(t.size) if signs is None else np.asarray(signs, np.float64)
+    places = np.cumsum(steps) if steps_are_moves else _positions(steps)
+    times, speeds, rels, widths, found = [], [], [], [], []
+    runs = stops.runs(t.size)
+    for i, (a, b) in enumerate(runs):  # a spline a run
+        theta = (places[a:b] - places[a]) * angle  # rev from a
+        w, rel, h = _run_speed(t[a:b], theta, _bandwidth(t[a:b], fs), TRACK_SAMPLES / fs)
+        times.append(t[a:b])
+        speeds.append(w)
+        rels.append(rel)
+        widths.append((h, b - a))
+        rest_from = float(t[b - 1] + STOP_RATIO * stops.pace[i]) if i + 1 < len(runs) else None
+        found.append(Run(float(t[a]), float(t[b - 1]), b - a, float(theta[-1] + angle * steps[a]),
+                         float(h), rest_from))
+        if i + 1 < len(runs):  # the stop after this run: at rest, 0
+            rest = _rest(t[b - 1], t[b], stops.pace[i], w[-1], angle, fs)
+            if rest is not None:
+                times.append(rest)
+                speeds.append(np.zeros(2))
+    rel = np.concatenate(rels)
+    u = float(np.sqrt(np.nanmean(rel ** 2))) if np.isfinite(rel).any() else None
+    h_first, h_last = widths[0][0], widths[-1][0]
+    return SpeedSeries(np.concatenate(times), np.concatenate(speeds), _bandwidth_text(widths),
+                       u, (float(t[0] + 2 * h_first), float(t[-1] - 2 * h_last)), tuple(found))
+
+
+def _positions(steps: np.ndarray) -> np.ndarray:
+    """The place of each edge crossed, pitches: the count after a forward event, the count
+    before a backward one (crossing an edge back is being at that edge again: a swing
+    through one edge and back reads one place, not two)."""
+    return np.cumsum(steps) + (steps < 0)
+
+
+def _bandwidth(t: np.ndarray, fs: float) -> float:
+    """A run's smoothing bandwidth, s: the time of TRACK_EDGES edges at its own mean edge rate,
+    and at least TRACK_SAMPLES samples."""
+    rho = (t.size - 1) / (t[-1] - t[0]) if t.size > 1 else 0.0
+    return max(TRACK_EDGES / rho if rho else 0.0, TRACK_SAMPLES / fs)
+
+
+def _bandwidth_text(widths: list) -> str:
+    """``bandwidth 36 ms`` (one run), or the range over the runs that have a spline."""
+    hs = [h for h, n in widths if n >= 4] or [h for h, _ in widths]
+    lo, hi = min(hs), max(hs)
+    if np.isclose(lo, hi, rtol=5e-3):
+        return f"bandwidth {hi * 1e3:.3g} ms"
+    return f"bandwidth {lo * 1e3:.3g}-{hi * 1e3:.3g} ms over {len(widths)} runs"
+
+
+def _rest(last: float, first: float, pace: float, w_last: float, angle: float, fs: float):
+    """The two times (s) of a stop's rest, between the last edge of a run (``last``) and the
+    first of the next (``first``), or None when the gap is too short for one.
+
+    The speed falls from ``w_last`` to 0 over 1.5 paces after the last edge, or sooner so that
+    it covers at most one pitch ``angle`` (at most ``2 angle / |w_last|``), so that it never
+    exceeds one pitch over the time since the last edge; it stays 0 until the sample before
+    the next edge: no motion before an edge shows it.
+    """
+    fall = 1.5 * (pace if np.isfinite(pace) else first - last)
+    if w_last:
+        fall = min(fall, 2 * angle / abs(w_last))
+    rest = (last + fall, first - 1.0 / fs)
+    return np.array(rest) if last < rest[0] < rest[1] < first else None
+
+
+def _run_speed(t: np.ndarray, theta: np.ndarray, h: float, floor: float):
+    """The spline speed at each edge of one run (angles ``theta``, rev), its relative change
+    at half bandwidth, and the bandwidth used (s); a run of fewer than four edges: its mean
+    speed.
+
+    The bandwidth starts at ``h`` and is halved, down to ``floor``, while the track's
+    integral strays from the edges by more than ``DRIFT_PITCHES`` somewhere in the run (a
+    short move whose speed bends faster than its edge rate lets a wide spline follow)."""
+    if t.size < 4:
+        w = np.full(t.size, (theta[-1] - theta[0]) / (t[-1] - t[0]) if t.size > 1 else 0.0)
+        return w, np.full(t.size, np.nan), h
+    rho = (t.size - 1) / (t[-1] - t[0])
+    pitch = float(np.abs(np.diff(theta)).max())
+
+    def speeds(bandwidth):  # at the bandwidth and at half of it, padded for it
+        tp, thp = _padded(t, theta, bandwidth)
+        first = int(np.searchsorted(tp, t[0]))  # the padding before the edges
+        return [smoothing_slopes(tp, thp, rho * b ** 4)[first:first + t.size]
+                for b in (bandwidth, bandwidth / 2)]
+
+    w, w_half = speeds(h)
+    while h / 2 >= floor and _drift(t, theta, w) > DRIFT_PITCHES * pitch:
+        h /= 2
+        w, w_half = speeds(h)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return w, (w_half - w) / np.where(w != 0, w, np.nan), h
+
+
+def _drift(t: np.ndarray, theta: np.ndarray, w: np.ndarray) -> float:
+    """The range over a run's edges of the track's angle (trapezoids of ``w``) less the
+    edges' own, rev: how far the track strays from the edges over any stretch."""
+    off = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(t))]) - theta
+    return float(off.max() - off.min())
+
+
+def _padded(t: np.ndarray, theta: np.ndarray, h: float):
+    """The edges with ``4 h`` of points added beyond each end, on the quadratic fitted to the
+    last ``3 h`` of them, so that the spline's free ends (no curvature) fall outside the
+    capture instead of bending the speed at its first and last edges."""
+    step = (t[-1] - t[0]) / (t.size - 1)
+    count = int(np.ceil(4 * h / step))
+    pieces_t, pieces_th = [t], [theta]
+    for side in (0, 1):
+        near = t <= t[0] + 3 * h if side == 0 else t >= t[-1] - 3 * h
+        if np.count_nonzero(near) < 3:
+            continue
+        origin = t[0] if side == 0 else t[-1]
+        fit = np.polyfit(t[near] - origin, theta[near], 2)
+        dt = step * np.arange(1, count + 1) * (-1 if side == 0 else 1)
+        pieces_t.insert(0 if side == 0 else len(pieces_t), origin + dt[::-1] if side == 0
+                        else origin + dt)
+        pieces_th.insert(0 if side == 0 else len(pieces_th),
+                         np.polyval(fit, dt[::-1] if side == 0 else dt))
+    return np.concatenate(pieces_t), np.concatenate(pieces_th)
