@@ -71,8 +71,8 @@ def make_estimation(fs: float, settings: Settings, dt: float, k: int, keep: bool
 
 
 def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: bool) -> Pulses:
-    """The one pass over the samples: one channel, a quadrature pair or a step/direction
-    pair, feeding ``sinks``."""
+    """The one pass over the samples: one channel, a quadrature pair, a step/direction
+    pair or the code lines of an absolute encoder, feeding ``sinks``."""
     min_samples = int(round(settings.min_pulse * capture.fs)) if settings.min_pulse else 0
     if settings.quadrature:
         from encspeed_cli.quadrature import quadrature_channels, scan_quadrature
@@ -92,6 +92,13 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: b
         pulses = scan_step_dir(step, dir_line, settings.dir_invert, settings.threshold,
                                settings.hysteresis, sinks, direction, keep=keep, fs=capture.fs,
                                min_pulse_samples=min_samples)
+    elif settings.gray:
+        from encspeed_cli.gray import gray_channels, scan_gray
+
+        pulses = scan_gray(gray_channels(capture, settings.gray), settings.gray_binary,
+                           settings.threshold, settings.hysteresis, sinks, direction, keep=keep,
+                           fs=capture.fs, min_pulse_samples=min_samples)
+        name = pulses.channel
     else:
         channel = choose_channel(capture, settings.channel)
         name = channel.name
@@ -289,7 +296,7 @@ class EstimateResult:
             "steady": self.steady,
             "quality": p.quality or None,
             "quadrature": p.quadrature,
-            **({"step_dir": p.step_dir} if p.step_dir is not None else {}),
+            **{k: v for k, v in (("step_dir", p.step_dir), ("gray", p.gray)) if v is not None},
             "zero_speed": {"mode": s.zero_speed, "min_speed_rev_s": s.min_speed,
                            "decay_estimates": self.decayed},
             "estimates": self.rows,
@@ -350,7 +357,7 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
     capture = open_capture(source, fs, ts, start, stop, allow_truncated)
     samples_per(settings.dt, capture.ts, "dt")  # refuse a bad dt before any work
     if position and not settings.signed:
-        raise InputError("position= needs signed events: quadrature= or step_dir=")
+        raise InputError("position= needs signed events: quadrature=, step_dir= or gray=")
     pulses, reference, (est,), steady = scan_capture(capture, settings,
                                                      [(settings.dt, settings.k)], keep,
                                                      settings.dt if position else None)

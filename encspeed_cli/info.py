@@ -48,7 +48,7 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
     from encspeed_cli.probes import pairs, survey
 
     capture = open_capture(source, fs, ts, start, stop, allow_truncated)
-    settings = Settings(pul=pul or 1, dt=1.0, reference="mt", **conditioning)
+    settings, pul = _settings(pul, conditioning)
     looks = survey(capture)
     try:
         pulses, _, _, _ = scan_capture(capture, settings, [])
@@ -74,10 +74,17 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
         or None,
         "speed_rev_s": rate / (pul * pulses.edges_per_pulse) if pul else None,
     })
-    doc.update({k: v for k, v in (("quadrature", pulses.quadrature),
-                                  ("step_dir", pulses.step_dir)) if v is not None})
-    first = (pulses.quadrature or pulses.step_dir or {}).get("channels", [pulses.channel])[0]
+    doc.update({k: v for k in ("quadrature", "step_dir", "gray")
+                if (v := getattr(pulses, k)) is not None})
+    first = (pulses.signed_block or {}).get("channels", [pulses.channel])[0]
     return Description(doc, capture, capture.channel(first), pulses)
+
+
+def _settings(pul: int | None, conditioning: dict) -> tuple[Settings, int | None]:
+    """The Settings of the scan and the pul reported: as given, or 2^N for N code lines."""
+    settings = Settings(pul=pul or (None if conditioning.get("gray") else 1), dt=1.0,
+                        reference="mt", **conditioning)
+    return settings, pul or (settings.pul if settings.gray else None)
 
 
 def _channel_row(c, lk) -> dict:
@@ -101,6 +108,8 @@ def _because(capture: Capture, settings: Settings, looks) -> str:
         return "quadrature pair (channel_a=, channel_b=, else found by name or pulses)"
     if settings.step_dir:
         return "step/direction pair given"
+    if settings.gray:
+        return "code lines given (least significant bit first)"
     if settings.channel is not None:
         return "given"
     if len(looks) == 1:

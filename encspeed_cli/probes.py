@@ -120,10 +120,14 @@ def best(looks: list[Look]) -> int | None:
 
 def pairs(looks: list[Look]) -> list[dict]:
     """Suggested pairs: ``{"kind": "step-dir", "channels": [STEP, DIR], "why"}`` for a
-    pulse-like channel beside one that switches rarely but is seen at both levels, and
+    pulse-like channel beside one that switches rarely but is seen at both levels,
     ``{"kind": "quadrature", ...}`` for two pulse-like channels at the same rate whose rising
-    edges interleave one for one."""
-    out = []
+    edges interleave one for one, and ``{"kind": "gray", "channels": [bit 0, bit 1, ...]}``
+    for the code lines of an absolute encoder (:func:`gray_bank`), whose top two lines are
+    then no quadrature pair."""
+    bank = gray_bank(looks)
+    inside = set(bank["channels"]) if bank else set()
+    out = [bank] if bank else []
     for i, s in enumerate(looks):
         if not s.pulse_like:
             continue
@@ -137,6 +141,8 @@ def pairs(looks: list[Look]) -> list[dict]:
     for i, a in enumerate(looks):
         for j in range(i + 1, len(looks)):
             b = looks[j]
+            if a.name in inside and b.name in inside:
+                continue
             if a.pulse_like and b.pulse_like and a.rising_per_s > 0 and \
                     abs(b.rising_per_s / a.rising_per_s - 1) < 0.2 and _interleaved(a, b):
                 out.append({"kind": "quadrature", "channels": [a.name, b.name],
@@ -156,3 +162,58 @@ def _interleaved(a: Look, b: Look) -> bool:
         agree += int(np.count_nonzero(between == 1))
         total += int(between.size)
     return total >= MIN_SWITCHES and agree >= 0.8 * total
+
+
+#: A bank of code lines: each line switches between HALF_LOW and HALF_HIGH times as often as
+#: the one before it, judged where the one before switched at least JUDGE times in the
+#: sampled blocks; a reflected Gray code's top line as often as the one below, within
+#: 1/TOP .. TOP; at least BANK_MIN lines.
+HALF_LOW, HALF_HIGH, TOP, JUDGE, BANK_MIN = 1 / 3, 2 / 3, 1.5, 32, 3
+
+
+def _links(looks: list[Look]) -> tuple[int, list]:
+    """How far a bank runs from ``looks[0]`` (lines, in order) and the ratios judged; the
+    last line ends the run when it is a Gray top line (ratio near 1)."""
+    ratios = []
+    for j in range(1, len(looks)):
+        below, n = looks[j - 1].switches, looks[j].switches
+        if below >= JUDGE:
+            r = n / below
+            ratios.append(round(r, 2))
+            if HALF_LOW <= r <= HALF_HIGH:
+                continue
+            return (j + 1, ratios) if 1 / TOP <= r <= TOP and j >= 2 else (j, ratios[:-1])
+        if not (1 <= n <= below or (n == 0 and looks[j].levels_seen == 2)):
+            return j, ratios
+    return len(looks), ratios
+
+
+def gray_bank(looks: list[Look]) -> dict | None:
+    """The longest run of neighbouring channels (in the capture's order or the reverse),
+    starting at a pulse-like one, in which each line switches about half as often as the
+    line before it (the rule in :data:`HALF_LOW` ..), as the bits of an absolute encoder's
+    code do: ``{"kind": "gray", "channels": [least significant first], "why"}``, or None."""
+    best_run = None
+    for order in (looks, looks[::-1]):
+        for i, first in enumerate(order):
+            if not first.pulse_like:
+                continue
+            length, ratios = _links(order[i:])
+            judged = sum(HALF_LOW <= r <= HALF_HIGH for r in ratios)
+            if length >= BANK_MIN and judged >= 2 and (best_run is None
+                                                       or length > len(best_run[0])):
+                best_run = (order[i:i + length], ratios)
+    if best_run is None:
+        return None
+    lines, ratios = best_run
+    last_judged = len(ratios) == len(lines) - 1
+    ending = ("; the top line switches as often as the one below it: a reflected Gray code"
+              if ratios and ratios[-1] > HALF_HIGH else
+              "; the top line halves too: a plain binary code (add --gray-binary)?"
+              if last_judged else "")
+    return {"kind": "gray", "channels": [lk.name for lk in lines],
+            "why": f"switches in the sampled blocks "
+                   f"{' '.join(str(lk.switches) for lk in lines)}: each line switches "
+                   f"{HALF_LOW:.2f} .. {HALF_HIGH:.2f} times as often as the one before it "
+                   f"where that one switched {JUDGE} times or more, else no more often "
+                   f"(the top line of a reflected Gray code: as often){ending}"}

@@ -61,6 +61,8 @@ class Pulses:
         The quadrature report, for a decoded A/B pair.
     step_dir : dict or None
         The step/direction report, for a STEP/DIR pair.
+    gray : dict or None
+        The absolute-code report, for Gray (or binary) code lines.
     position : tuple of numpy.ndarray or None
         Of a signed run asked for it: ``(tick samples, signed counts)``, the position after
         every dt tick (:class:`~encspeed_cli.direction.Position`).
@@ -83,12 +85,18 @@ class Pulses:
     quality: dict = field(default_factory=dict)
     quadrature: dict | None = None
     step_dir: dict | None = None
+    gray: dict | None = None
     position: tuple | None = None
 
     @property
     def edges_per_pulse(self) -> int:
         """Edges (or quadrature events) per encoder slot."""
         return EDGES_PER_PULSE[self.edge]
+
+    @property
+    def signed_block(self) -> dict | None:
+        """The report of a signed decode (quadrature, step/direction or code lines)."""
+        return self.quadrature or self.step_dir or self.gray
 
 
 class EdgeTally:

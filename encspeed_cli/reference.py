@@ -137,8 +137,7 @@ def unsteady_reason(steady: dict) -> str:
 def _mean_with_rest(series: SpeedSeries, pulses) -> float:
     """A track's mean speed over the capture, rev/s: over its edges, and the time the shaft
     stood at rest before the first and after the last (the stops block), at 0."""
-    stops = ((pulses.quality or pulses.quadrature or pulses.step_dir or {}).get("stops")
-             or {})
+    stops = ((pulses.quality or pulses.signed_block or {}).get("stops") or {})
     rest = (stops.get("before_first_s") or 0.0) + (stops.get("after_last_s") or 0.0)
     moving = float(series.t[-1] - series.t[0])
     return series.mean() * moving / (moving + rest) if rest else series.mean()
@@ -233,7 +232,7 @@ class ReferencePlan:
 
     def _decide(self, pulses) -> tuple[Reference, dict]:
         s, fs, angle = self.settings, self.fs, self.angle
-        reversals = (pulses.quadrature or pulses.step_dir or {}).get("reversals", 0)
+        reversals = (pulses.signed_block or {}).get("reversals", 0)
         steady = self.steadiness.report(fs, angle, reversals)
         if self.kind == "given":
             return Reference("given", None, float(s.reference), "given",

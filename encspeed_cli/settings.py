@@ -7,7 +7,8 @@ from dataclasses import dataclass, field, fields
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators import METHODS, parse_methods
 from encspeed_cli.limits import check
-from encspeed_cli.modes import EDGE_MODES, EDGES_PER_PULSE, QUADRATURE_MODES, ZERO_SPEED_MODES
+from encspeed_cli.modes import (EDGE_MODES, EDGES_PER_PULSE, GRAY_MODE, QUADRATURE_MODES,
+                                ZERO_SPEED_MODES)
 from encspeed_cli.truth import TRUTH_REFERENCES
 from encspeed_cli.units import SPEED_UNITS
 
@@ -18,8 +19,9 @@ class Settings:
 
     Attributes
     ----------
-    pul : int
-        Encoder pulses (slots) per revolution.
+    pul : int or None
+        Encoder pulses (slots) per revolution; with ``gray``, positions per revolution, and
+        None means 2^N for N code lines.
     dt : float
         Sampling time of the estimators, s.
     k : int
@@ -70,9 +72,14 @@ class Settings:
         (``pul`` steps per revolution), forward while DIR is high (low with ``dir_invert``).
     dir_invert : bool
         DIR low counts forward.
+    gray : tuple of (str or int) or None
+        The code lines of an absolute encoder, least significant bit first (at most 24): each
+        change of its position by one is a signed event of 1/pul rev (docs/method.md §1.10).
+    gray_binary : bool
+        The code lines hold a plain binary code, not a reflected Gray code.
     """
 
-    pul: int
+    pul: int | None
     dt: float
     k: int = 1
     methods: tuple = field(default=METHODS)
@@ -96,12 +103,15 @@ class Settings:
     channel_z: str | int | None = None
     step_dir: tuple | None = None
     dir_invert: bool = False
+    gray: tuple | None = None
+    gray_binary: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "methods", tuple(parse_methods(self.methods)))
         if self.threshold == "auto":
             object.__setattr__(self, "threshold", None)
         object.__setattr__(self, "min_pulse", float(self.min_pulse or 0.0))
+        self._check_gray()
         _whole("pul", self.pul)
         _whole("k", self.k)
         if not self.dt > 0:
@@ -147,16 +157,33 @@ class Settings:
         if self.reference_units is not None and self.reference_units not in SPEED_UNITS:
             raise InputError(f"reference_units= must be one of {', '.join(SPEED_UNITS)}")
 
+    def _check_gray(self) -> None:
+        """The code lines checked (:func:`~encspeed_cli.gray.check_gray_keys`), alone among
+        the decoders, and ``pul`` 2^N when not given."""
+        if self.gray is None:
+            if self.gray_binary:
+                raise InputError("gray_binary=True is for code lines: give gray= too")
+            return
+        from encspeed_cli.gray import check_gray_keys
+
+        object.__setattr__(self, "gray", check_gray_keys(self.gray))
+        if self.quadrature or self.step_dir:
+            raise InputError("gray= excludes quadrature= and step_dir=")
+        if self.pul is None:
+            object.__setattr__(self, "pul", 1 << len(self.gray))
+
     @property
     def mode(self) -> str:
         """The edge mode or, with quadrature, the quadrature mode (step/direction: rising,
-        one event per step)."""
+        one event per step; code lines: gray, one event per position step)."""
+        if self.gray:
+            return GRAY_MODE
         return self.quadrature or ("rising" if self.step_dir else self.edge)
 
     @property
     def signed(self) -> bool:
-        """Whether the events have a direction (quadrature or step/direction)."""
-        return bool(self.quadrature or self.step_dir)
+        """Whether the events have a direction (quadrature, step/direction, code lines)."""
+        return bool(self.quadrature or self.step_dir or self.gray)
 
     @property
     def edge_angle(self) -> float:

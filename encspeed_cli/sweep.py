@@ -56,7 +56,8 @@ class Plan:
                 "step_dir": list(s.step_dir) if s.step_dir else None,
                 "dir_invert": s.dir_invert, "segments": s.segments, "fs_hz": self.fs,
                 "ts_s": self.ts, "start_s": self.start, "stop_s": self.stop,
-                "allow_truncated": self.allow_truncated, "encspeed": __version__}
+                "allow_truncated": self.allow_truncated, "encspeed": __version__,
+                **({"gray": list(s.gray), "gray_binary": s.gray_binary} if s.gray else {})}
 
     def settings_for(self, path: str) -> Settings:
         """The settings of one capture: with a reference table, its own reference."""

@@ -24,7 +24,7 @@ LAYERS = {
     "io": 2,
     "levels": 3, "sides": 3, "comparator": 3, "onepass": 3, "estimators": 3,
     "pulses": 4, "quality": 4, "direction": 4, "probes": 4,
-    "quadrature": 5, "stepdir": 5,
+    "quadrature": 5, "stepdir": 5, "gray": 5,
     "bounds": 6, "profiles": 6, "seeds": 6, "settings": 6, "reference": 6, "moving": 6,
     "truth": 6, "reference_table": 6, "verdict": 6,
     "analysis": 7, "simulate": 7, "accel": 7, "info": 7, "segments": 7, "caveats": 6,

@@ -13,10 +13,10 @@ import click
 
 from encspeed_cli import __version__
 from encspeed_cli.errors import InputError
-from encspeed_cli.cli.options import (DURATION, METHOD, PUL, RATE, UNITS, Cli, _duration_item,
-                                      _list, _positive_int, _reference_value, capture_options,
-                                      echo_text, extension_list, init_only, options,
-                                      output_options, say, say_written)
+from encspeed_cli.cli.options import (DURATION, METHOD, PUL, PUL_OR_GRAY, RATE, UNITS, Cli,
+                                      _duration_item, _list, _positive_int, _reference_value,
+                                      capture_options, echo_text, extension_list, init_only,
+                                      options, output_options, say, say_written)
 from encspeed_cli.estimators import METHODS
 from encspeed_cli.io import names as format_names
 from encspeed_cli.io import writable_extensions
@@ -39,7 +39,7 @@ def cli():
 
 @cli.command(short_help="The speed in a capture by every method, with errors and bounds.")
 @click.argument("capture", type=click.Path(dir_okay=True))
-@PUL
+@PUL_OR_GRAY
 @click.option("--dt", type=DURATION, required=True, help="Estimator sampling time, e.g. 1ms.")
 @click.option("-k", "k", type=click.IntRange(min=1), default=1, show_default=True,
               help="Keep every k-th edge.")
@@ -67,8 +67,8 @@ def cli():
     click.option("--segments", type=click.Choice(["auto"]), default=None,
                  help="Also estimate on every plateau (steady stretch) of the capture."),
     click.option("--position", type=click.Path(),
-                 help="With --quadrature or --step-dir: write the position at every dt tick "
-                      "(.csv)."),
+                 help="With --quadrature, --step-dir or --gray: write the position at every "
+                      "dt tick (.csv)."),
     click.option("--series", type=click.Path(),
                  help=f"Write every estimate ({extension_list(SERIES_FORMATS)})."))
 @output_options(output=f"Write the report here ({extension_list(REPORT_FORMATS)}).",
@@ -202,7 +202,7 @@ def regress(folder, update, init, fmt, force, conditioning, rate, dts, ks, from_
 
 @cli.command(short_help="One row per capture x dt x k x method over folders of captures.")
 @click.argument("inputs", nargs=-1, required=True, type=click.Path())
-@PUL
+@PUL_OR_GRAY
 @click.option("--dt", "dts", required=True, callback=_list(_duration_item, "--dt"),
               help="Comma-separated dt values, e.g. 1ms,2ms,5ms.")
 @click.option("-k", "ks", default="1", show_default=True, callback=_list(_positive_int, "-k"),

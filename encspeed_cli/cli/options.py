@@ -192,7 +192,7 @@ def options(*decorators):
 #: The conditioning options every command that reads a capture shares: Settings fields.
 CONDITIONING = ("channel", "threshold", "hysteresis", "edge", "min_pulse", "subsample",
                 "repair_missing", "quadrature", "channel_a", "channel_b", "channel_z",
-                "step_dir", "dir_invert")
+                "step_dir", "dir_invert", "gray", "gray_binary")
 
 
 def _pair(ctx, param, value):
@@ -203,6 +203,18 @@ def _pair(ctx, param, value):
     if len(parts) != 2 or not all(parts):
         raise click.BadParameter(f"{value!r}: give two channels, STEP,DIR (names or indices)")
     return tuple(parts)
+
+
+def _lines(ctx, param, value):
+    """``--gray CH0,CH1,...``: the code lines, by name or index; their number and repeats
+    are checked by the Settings (one ``error:`` line)."""
+    if value is None:
+        return None
+    parts = tuple(p.strip() for p in value.split(","))
+    if not all(parts):
+        raise InputError(f"--gray {value!r} has an empty item: give the code lines as "
+                         f"CH0,CH1,... (names or indices, least significant bit first)")
+    return parts
 
 
 def capture_options(f):
@@ -239,6 +251,12 @@ def capture_options(f):
                      help="STEP,DIR channels of a stepper drive (names or indices): a step "
                           "at each rising STEP edge, signed by DIR."),
         click.option("--dir-invert", is_flag=True, help="With --step-dir: DIR low is forward."),
+        click.option("--gray", callback=_lines, default=None,
+                     help="CH0,CH1,... code lines of an absolute encoder, least significant "
+                          "bit first (names or indices): a reflected Gray code decoded into "
+                          "signed steps of 1/2^N turn (--pul defaults to 2^N)."),
+        click.option("--gray-binary", is_flag=True,
+                     help="With --gray: the lines hold a plain binary code."),
         click.option("--allow-truncated", is_flag=True,
                      help="Read a capture cut short (fewer samples than its header says) as "
                           "far as it goes, with a warning, instead of refusing it."))
@@ -291,8 +309,26 @@ def echo_text(text: str) -> None:
     click.echo(text, nl=False)
 
 
+class _PulOption(click.Option):
+    """``--pul``: required, as click requires an option, except beside ``--gray`` (whose
+    positions per revolution are 2^N unless given)."""
+
+    def handle_parse_result(self, ctx, opts, args):
+        ctx.meta["encspeed.gray"] = opts.get("gray") is not None
+        return super().handle_parse_result(ctx, opts, args)
+
+    def process_value(self, ctx, value):
+        if ctx.meta.get("encspeed.gray") and self.value_is_missing(value):
+            return None
+        return super().process_value(ctx, value)
+
+
 PUL = click.option("--pul", type=click.IntRange(min=1), required=True,
                    help="Pulses per revolution.")
+PUL_OR_GRAY = click.option("--pul", cls=_PulOption, type=click.IntRange(min=1), required=True,
+                           help="Pulses per revolution (with --gray: positions, default 2^N).")
+
+
 def _complete_methods(ctx, param, incomplete: str):
     """Shell completion of ``--method``: the names (and ``all``) that continue the last
     comma-separated item, after the items already given."""

@@ -106,6 +106,14 @@ def _pair(value, key: str, case: str) -> tuple:
     return tuple(_channel(p.strip() if isinstance(p, str) else p, key, case) for p in parts)
 
 
+def _lines(value, key: str, case: str) -> tuple:
+    parts = value.split(",") if isinstance(value, str) else value
+    if not isinstance(parts, (list, tuple)):
+        raise InputError(f"regress case {case!r}: {key} = {value!r} is not a list of code "
+                         f"lines [CH0, CH1, ...]")
+    return tuple(_channel(p.strip() if isinstance(p, str) else p, key, case) for p in parts)
+
+
 #: Every key a case (or ``[defaults]``) may hold, and its reader: the capture, the case's
 #: name, every Settings field that changes a number, and how the capture is read.
 CASE_KEYS = {
@@ -116,6 +124,7 @@ CASE_KEYS = {
     "zero_speed": _text, "min_speed": _number, "quadrature": _text, "channel_a": _channel,
     "channel_b": _channel, "channel_z": _channel, "step_dir": _pair, "dir_invert": _flag,
     "fs": _rate, "ts": _duration, "start": _number, "stop": _number, "allow_truncated": _flag,
+    "gray": _lines, "gray_binary": _flag,
 }
 
 

@@ -56,6 +56,7 @@ def from_sweep(rows_path: str) -> tuple[list[str], dict]:
         raise InputError(f"{rows_path}: its sidecar records no finished capture")
     settings = {KEYS.get(k, k): v for k, v in recorded.items() if k not in NOT_CASE}
     settings["methods"] = ",".join(settings["methods"])
-    if settings.get("step_dir"):
-        settings["step_dir"] = tuple(settings["step_dir"])
+    for key in ("step_dir", "gray"):
+        if settings.get(key):
+            settings[key] = tuple(settings[key])
     return captures, settings

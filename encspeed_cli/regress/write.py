@@ -49,6 +49,8 @@ def toml_text(folder: str, captures, settings: dict) -> str:
         raise InputError(f"regress init: unknown setting {unknown[0]!r}; use "
                          f"{', '.join(k for k in CASE_KEYS if k not in ('name', 'capture'))}")
     dts, ks = _listed(settings.get("dt")), _listed(settings.get("k")) or [1]
+    if settings.get("pul") is None and settings.get("gray"):  # code lines: 2^N positions
+        settings = {**settings, "pul": 1 << len(settings["gray"])}
     if settings.get("pul") is None or not dts:
         raise InputError("regress init needs pul= and dt= (the cases' pulses per revolution "
                          "and their dt)")

@@ -32,7 +32,8 @@ FLAGS = {"pul": "--pul", "dt_s": "--dt", "k": "-k", "methods": "--method",
          "channel_a": "--channel-a", "channel_b": "--channel-b", "channel_z": "--channel-z",
          "step_dir": "--step-dir", "dir_invert": "--dir-invert", "segments": "--segments",
          "fs_hz": "--fs", "ts_s": "--ts", "start_s": "--start", "stop_s": "--stop",
-         "allow_truncated": "--allow-truncated", "encspeed": "encspeed version"}
+         "allow_truncated": "--allow-truncated", "encspeed": "encspeed version",
+         "gray": "--gray", "gray_binary": "--gray-binary"}
 
 
 def sidecar_path(rows_path: str) -> str:

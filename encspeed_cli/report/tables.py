@@ -100,16 +100,13 @@ def _estimate_header(result, doc, units) -> list[str]:
                          "; each estimate is measured against the reference's mean over its "
                          "own interval" if result.reference.moving else
                          "; errors against one constant reference mean little here"))
-    lines.append(quality_line(doc["quality"]) if doc["quality"] else
-                 quadrature_line(doc["quadrature"]) if doc["quadrature"] else
-                 step_dir_line(doc["step_dir"]))
+    lines.append(quality_line(doc["quality"]) if doc["quality"] else decode_line(doc))
     left = {r["method"]: r["left_out_reversal"] for r in doc["estimates"]
             if r.get("left_out_reversal")}
     if left:
         lines.append("reversal left out (the measurement spans a reversal): "
                      + ", ".join(f"{m} {c}" for m, c in left.items()))
-    stops = stops_line((doc["quality"] or doc["quadrature"] or doc.get("step_dir") or {})
-                       .get("stops"))
+    stops = stops_line((doc["quality"] or _signed(doc) or {}).get("stops"))
     if stops:
         lines.append(stops)
     return lines + [f"warning  {w}" for w in doc["warnings"]]
@@ -126,6 +123,31 @@ def quadrature_line(q: dict) -> str:
         line += (f"; index: {index['revolutions']} revolutions, {index['bad_revolutions']} not "
                  f"{index['expected_steps']} steps")
     return line
+
+
+def _signed(doc: dict) -> dict | None:
+    """The block of a signed decode in a report: quadrature, step/direction or code lines."""
+    return doc.get("quadrature") or doc.get("step_dir") or doc.get("gray")
+
+
+def decode_line(doc: dict) -> str | None:
+    """The line of a report's signed decode (quadrature, step/direction, code lines)."""
+    for key, line in (("quadrature", quadrature_line), ("step_dir", step_dir_line),
+                      ("gray", gray_line)):
+        if doc.get(key):
+            return line(doc[key])
+    return None
+
+
+def gray_line(q: dict) -> str:
+    """One line of an absolute code's decode: the code, steps each way, reversals, invalid
+    transitions, net position."""
+    return (f"{q['code']} code on {' '.join(q['channels'])} ({q['bits']} bits, "
+            f"{q['positions_per_turn']} positions per turn): {q['steps_forward']} forward, "
+            f"{q['steps_backward']} backward, {q['reversals']} reversals, "
+            f"{q['invalid_transitions']} invalid transitions, position "
+            f"{q['position_steps']:+d} steps (read {q['start_position']} at the start, "
+            f"{q['end_position']} at the end)")
 
 
 def step_dir_line(q: dict) -> str:
@@ -182,7 +204,7 @@ def info_table(doc: dict):
              f"rate      {doc['fs_hz']:g} Hz ({doc['fs_source']}), {doc['duration_s']:g} s"
              + _window(doc)]
     lines += [f"pair      --{p['kind']} {','.join(p['channels'])}? {p['why']}"
-              if p["kind"] == "step-dir" else
+              if p["kind"] in ("step-dir", "gray") else
               f"pair      --quadrature x4 --channel-a {p['channels'][0]} --channel-b "
               f"{p['channels'][1]}? {p['why']}" for p in doc["pairs"]]
     if doc["error"]:
@@ -196,13 +218,11 @@ def info_table(doc: dict):
         f"pulses    {doc['edge_rate_hz']:.6g} per s"
         + (f", about {doc['speed_rev_s']:.6g} rev/s at pul {doc['pul']}" if doc.get("pul") else
            " (give --pul for rev/s)")]
-    block = doc.get("quadrature") or doc.get("step_dir")
+    block = _signed(doc)
     if doc["quality"]:
         lines.append(quality_line(doc["quality"]).replace("quality  ", "quality   "))
-    elif doc.get("quadrature"):
-        lines.append(quadrature_line(doc["quadrature"]))
-    elif doc.get("step_dir"):
-        lines.append(step_dir_line(doc["step_dir"]))
+    elif block:
+        lines.append(decode_line(doc))
     stops = stops_line((doc["quality"] or block or {}).get("stops"))
     if stops:
         lines.append(stops.replace("stops    ", "stops     "))
@@ -211,7 +231,7 @@ def info_table(doc: dict):
 
 def _analysed(doc: dict) -> list[str]:
     """The channel names analysed: one, or a pair's."""
-    block = doc.get("quadrature") or doc.get("step_dir")
+    block = _signed(doc)
     return block["channels"] if block else [doc["channel"]]
 
 
