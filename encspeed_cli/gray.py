@@ -1,5 +1,5 @@
 """Absolute encoders: N parallel code lines, a reflected Gray code (or plain binary), decoded
-into signed steps of 1/2^N turn, chunk by chunk (docs/method.md §1.10).
+into signed steps of 1/2^N turn, chunk by chunk (docs/method.md §1.11).
 
 Each line has its own levels and hysteresis comparator, as a quadrature line has, and the
 lines' switches come out in time order across them (:class:`~encspeed_cli.comparator.Aligned`).

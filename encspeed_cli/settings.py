@@ -74,7 +74,7 @@ class Settings:
         DIR low counts forward.
     gray : tuple of (str or int) or None
         The code lines of an absolute encoder, least significant bit first (at most 24): each
-        change of its position by one is a signed event of 1/pul rev (docs/method.md §1.10).
+        change of its position by one is a signed event of 1/pul rev (docs/method.md §1.11).
     gray_binary : bool
         The code lines hold a plain binary code, not a reflected Gray code.
     """
