@@ -50,6 +50,9 @@ docs: $(STAMP)
 	    tests/data/sigrok/avago_adns_2051/avago_adns_2051_move_mouse_left_right.sr \
 	    --quadrature x4 --pul 100 --dt 10ms --method sync-harmonic,mt,period \
 	    --plot docs/estimate_mouse.png --force > /dev/null
+	$(BIN)/encspeed estimate tests/data/sigrok/grbl_cnc/grbl_cnc_2.sr --pul 80 --dt 10ms \
+	    --method mt,period,sync-harmonic --segments auto --plot docs/estimate_grbl.png \
+	    --force > /dev/null
 
 ## make bench: speed and memory measurements (long; not part of the tests)
 bench: $(STAMP)

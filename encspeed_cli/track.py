@@ -19,6 +19,9 @@ TRACK_EDGES, TRACK_SAMPLES = 8, 25
 #: A track's integral strays from its run's edges by at most this many pitches over any
 #: stretch, or its bandwidth is halved.
 DRIFT_PITCHES = 1.0
+#: A run of more edges is smoothed in blocks of this many, each with this many more on
+#: either side (hundreds of bandwidths: the spline's reach is a few).
+BLOCK_EDGES, BLOCK_OVERLAP = 1 << 17, 1 << 12
 
 
 def track(edges: np.ndarray, fs: float, angle: float, signs=None,
@@ -53,10 +56,12 @@ def track(edges: np.ndarray, fs: float, angle: float, signs=None,
     Notes
     -----
     The cubic smoothing spline minimises ``sum (theta_i - f(t_i))^2 + lam * int f''^2``; its
-    bandwidth is about ``h = (lam / rho)^(1/4)`` at an edge rate rho per s. h is the larger of
-    the time of TRACK_EDGES edges at the mean edge rate and TRACK_SAMPLES samples, so that a
-    one-sample timing error and the edge-to-edge pitch error average out while curvature of
-    the speed (a ramp's ends, a sine) stays followed.
+    bandwidth is about ``h = (lam / rho)^(1/4)`` at an edge rate rho per s. Each run between
+    stops has its own: h is the larger of the time of TRACK_EDGES edges at the run's mean edge
+    rate and TRACK_SAMPLES samples, so that a one-sample timing error and the edge-to-edge
+    pitch error average out while curvature of the speed (a ramp's ends, a sine) stays
+    followed; it is halved while the run's integral strays over DRIFT_PITCHES from its
+    edges.
     """
     t = np.asarray(edges, np.float64) / fs
     if t.size < 4:
@@ -64,28 +69,35 @@ def track(edges: np.ndarray, fs: float, angle: float, signs=None,
     stops = find_stops(t)
     steps = np.ones(t.size) if signs is None else np.asarray(signs, np.float64)
     places = np.cumsum(steps) if steps_are_moves else _positions(steps)
-    times, speeds, rels, widths, found = [], [], [], [], []
     runs = stops.runs(t.size)
-    for i, (a, b) in enumerate(runs):  # a spline a run
-        theta = (places[a:b] - places[a]) * angle  # rev from a
-        w, rel, h = _run_speed(t[a:b], theta, _bandwidth(t[a:b], fs), TRACK_SAMPLES / fs)
-        times.append(t[a:b])
-        speeds.append(w)
-        rels.append(rel)
-        widths.append((h, b - a))
-        rest_from = float(t[b - 1] + STOP_RATIO * stops.pace[i]) if i + 1 < len(runs) else None
-        found.append(Run(float(t[a]), float(t[b - 1]), b - a, float(theta[-1] + angle * steps[a]),
-                         float(h), rest_from))
-        if i + 1 < len(runs):  # the stop after this run: at rest, 0
-            rest = _rest(t[b - 1], t[b], stops.pace[i], w[-1], angle, fs)
-            if rest is not None:
-                times.append(rest)
-                speeds.append(np.zeros(2))
-    rel = np.concatenate(rels)
+    pieces = [_run_track(t, places, steps, stops, i, a, b, angle, fs, i + 1 < len(runs))
+              for i, (a, b) in enumerate(runs)]  # a spline a run
+    times = [part for piece in pieces for part in piece[0]]
+    speeds = [part for piece in pieces for part in piece[1]]
+    rel = np.concatenate([piece[2] for piece in pieces])
+    found = tuple(piece[3] for piece in pieces)
     u = float(np.sqrt(np.nanmean(rel ** 2))) if np.isfinite(rel).any() else None
-    h_first, h_last = widths[0][0], widths[-1][0]
-    return SpeedSeries(np.concatenate(times), np.concatenate(speeds), _bandwidth_text(widths),
-                       u, (float(t[0] + 2 * h_first), float(t[-1] - 2 * h_last)), tuple(found))
+    return SpeedSeries(np.concatenate(times), np.concatenate(speeds), _bandwidth_text(found),
+                       u, (float(t[0] + 2 * found[0].bandwidth_s),
+                           float(t[-1] - 2 * found[-1].bandwidth_s)), found)
+
+
+def _run_track(t, places, steps, stops, i: int, a: int, b: int, angle: float, fs: float,
+               stop_after: bool):
+    """One run's part of the track, edges ``[a, b)``: its times and speeds (and, with
+    ``stop_after``, the rest after it), its relative change at half bandwidth, its Run."""
+    theta = (places[a:b] - places[a]) * angle  # rev from a
+    w, rel, h = _run_speed(t[a:b], theta, _bandwidth(t[a:b], fs), TRACK_SAMPLES / fs)
+    times, speeds = [t[a:b]], [w]
+    rest_from = float(t[b - 1] + STOP_RATIO * stops.pace[i]) if stop_after else None
+    run = Run(float(t[a]), float(t[b - 1]), b - a, float(np.sum(steps[a:b]) * angle),
+              float(h), rest_from)
+    if stop_after:  # the stop after this run: at rest, 0
+        rest = _rest(t[b - 1], t[b], stops.pace[i], w[-1], angle, fs)
+        if rest is not None:
+            times.append(rest)
+            speeds.append(np.zeros(2))
+    return times, speeds, rel, run
 
 
 def _positions(steps: np.ndarray) -> np.ndarray:
@@ -102,13 +114,13 @@ def _bandwidth(t: np.ndarray, fs: float) -> float:
     return max(TRACK_EDGES / rho if rho else 0.0, TRACK_SAMPLES / fs)
 
 
-def _bandwidth_text(widths: list) -> str:
+def _bandwidth_text(runs) -> str:
     """``bandwidth 36 ms`` (one run), or the range over the runs that have a spline."""
-    hs = [h for h, n in widths if n >= 4] or [h for h, _ in widths]
+    hs = [r.bandwidth_s for r in runs if r.edges >= 4] or [r.bandwidth_s for r in runs]
     lo, hi = min(hs), max(hs)
     if np.isclose(lo, hi, rtol=5e-3):
         return f"bandwidth {hi * 1e3:.3g} ms"
-    return f"bandwidth {lo * 1e3:.3g}-{hi * 1e3:.3g} ms over {len(widths)} runs"
+    return f"bandwidth {lo * 1e3:.3g}-{hi * 1e3:.3g} ms over {len(runs)} runs"
 
 
 def _rest(last: float, first: float, pace: float, w_last: float, angle: float, fs: float):
@@ -140,19 +152,36 @@ def _run_speed(t: np.ndarray, theta: np.ndarray, h: float, floor: float):
         return w, np.full(t.size, np.nan), h
     rho = (t.size - 1) / (t[-1] - t[0])
     pitch = float(np.abs(np.diff(theta)).max())
-
-    def speeds(bandwidth):  # at the bandwidth and at half of it, padded for it
-        tp, thp = _padded(t, theta, bandwidth)
-        first = int(np.searchsorted(tp, t[0]))  # the padding before the edges
-        return [smoothing_slopes(tp, thp, rho * b ** 4)[first:first + t.size]
-                for b in (bandwidth, bandwidth / 2)]
-
-    w, w_half = speeds(h)
+    w, w_half = _blocked_speeds(t, theta, h, rho)
     while h / 2 >= floor and _drift(t, theta, w) > DRIFT_PITCHES * pitch:
         h /= 2
-        w, w_half = speeds(h)
+        w, w_half = _blocked_speeds(t, theta, h, rho)
     with np.errstate(invalid="ignore", divide="ignore"):
         return w, (w_half - w) / np.where(w != 0, w, np.nan), h
+
+
+def _blocked_speeds(t: np.ndarray, theta: np.ndarray, h: float, rho: float):
+    """The spline's slopes at bandwidth ``h`` and ``h / 2`` (penalty ``rho h^4``) at every
+    edge of a run; a run of more than BLOCK_EDGES edges in blocks of that many, each solved
+    with BLOCK_OVERLAP edges of the run on either side (padded only at the run's own ends),
+    so that memory stays that of one block: the spline's reach is a few bandwidths, so the
+    blocks' slopes are the whole run's to rounding."""
+    n = t.size
+    w, w_half = np.empty(n), np.empty(n)
+    for start in range(0, n, BLOCK_EDGES):
+        stop = min(start + BLOCK_EDGES, n)
+        lo, hi = (0, n) if n <= BLOCK_EDGES + 2 * BLOCK_OVERLAP else \
+            (max(0, start - BLOCK_OVERLAP), min(n, stop + BLOCK_OVERLAP))
+        if (lo, hi) == (0, n):
+            start, stop = 0, n
+        tp, thp = _padded(t[lo:hi], theta[lo:hi], h, (lo == 0, hi == n))
+        first = int(np.searchsorted(tp, t[lo])) + start - lo  # the padding, the overlap
+        for out, width in ((w, h), (w_half, h / 2)):
+            out[start:stop] = smoothing_slopes(tp, thp, rho * width ** 4)[first:first + stop
+                                                                           - start]
+        if stop == n:
+            break
+    return w, w_half
 
 
 def _drift(t: np.ndarray, theta: np.ndarray, w: np.ndarray) -> float:
@@ -162,14 +191,17 @@ def _drift(t: np.ndarray, theta: np.ndarray, w: np.ndarray) -> float:
     return float(off.max() - off.min())
 
 
-def _padded(t: np.ndarray, theta: np.ndarray, h: float):
-    """The edges with ``4 h`` of points added beyond each end, on the quadratic fitted to the
-    last ``3 h`` of them, so that the spline's free ends (no curvature) fall outside the
-    capture instead of bending the speed at its first and last edges."""
+def _padded(t: np.ndarray, theta: np.ndarray, h: float, sides=(True, True)):
+    """The edges with ``4 h`` of points added beyond each end (of those ``sides`` says), on
+    the quadratic fitted to the last ``3 h`` of them, so that the spline's free ends (no
+    curvature) fall outside the capture instead of bending the speed at its first and last
+    edges."""
     step = (t[-1] - t[0]) / (t.size - 1)
     count = int(np.ceil(4 * h / step))
     pieces_t, pieces_th = [t], [theta]
     for side in (0, 1):
+        if not sides[side]:
+            continue
         near = t <= t[0] + 3 * h if side == 0 else t >= t[-1] - 3 * h
         if np.count_nonzero(near) < 3:
             continue

@@ -109,6 +109,7 @@ def _moving_figure(result, path: str, units: str) -> None:
     series = ref.series if ref.moving else SpeedSeries(  # a constant reference, drawn as one
         np.array([0.0, duration]), np.full(2, ref.speed_rev_s), ref.method)
     _shade(top, err, result, origin)
+    resting = _mark_motion(top, err, ref.motion, origin)
     errors, banded = {}, False
     for i, (name, est) in enumerate(_drawn(result)):
         banded |= draw_series(top, origin + est.time / fs, to_unit(est.speed, units), f"C{i}",
@@ -142,12 +143,13 @@ def _moving_figure(result, path: str, units: str) -> None:
                    "the error of each estimate against one constant reference: for a speed "
                    "that is not steady, mostly the change of speed") + note, fontsize=9)
     notes = (["grey: not scored"] if greyed else []) + (["yellow: plateaus"]
-                                                         if result.segments else [])
+                                                         if result.segments else []) + (
+        ["blue: at rest, read 0 and not scored"] if resting else [])
     top.set_title(_title(result, units) + "\nthe speed is not steady: full scale, against the "
                   f"reference's {ref.method}" + ("" if ref.moving else " (one constant speed)")
                   + (f" ({'; '.join(notes)})" if notes else "")
                   + (f"\noff scale: {', '.join(off)}" if off else "")
-                  + (BANDS if banded else ""), fontsize=10)
+                  + (BANDS if banded else ""), fontsize=10, pad=12 if resting else 6)
     top.legend(loc="best", fontsize=7, ncol=2)
     save(fig, path)
 
@@ -177,6 +179,23 @@ def _shade(top, err, result, origin: float) -> None:
         b = a + seg.capture.n / seg.capture.fs
         for ax in (top, err):
             ax.axvspan(a, b, color="#f7e08a", alpha=0.35, lw=0, zorder=0)
+
+
+def _mark_motion(top, err, motion, origin: float) -> bool:
+    """The stops of a capture that stops and goes, shaded on both panels (blue: the shaft at
+    rest, its estimates 0 and not scored), and each move numbered above the speed panel; True
+    when there was a stop."""
+    if motion is None or not motion.stops:
+        return False
+    for stop in motion.stops:
+        for ax in (top, err):
+            ax.axvspan(origin + stop.start_s, origin + stop.end_s, color="#9ecae1", alpha=0.25,
+                       lw=0, zorder=0)
+    for i, move in enumerate(motion.moves, 1):
+        top.annotate(f"{i}", xy=(origin + 0.5 * (move.start_s + move.end_s), 1.0),
+                     xycoords=("data", "axes fraction"), xytext=(0, 2),
+                     textcoords="offset points", ha="center", va="bottom", fontsize=7)
+    return True
 
 
 def _error_scale(ax, errors: dict) -> str:
@@ -211,17 +230,20 @@ def draw_series(ax, t, v, color, label, dots: bool = False, rank: float = 0.0) -
             ax.step(t, v, where="post", lw=0.9, color=color, label=label, zorder=3)
         return False
     centre, lo, hi = envelope(t, v, COLUMNS)
-    ax.fill_between(centre, lo, hi, step="mid", color=color, alpha=0.4, lw=0.4,
-                    edgecolor=color, label=label, zorder=2 + 1 / (1 + np.exp(-rank)))
+    held = np.isfinite(lo)  # a column without points (a rest, a gap): no band drawn over it
+    ax.fill_between(centre, np.where(held, lo, 0), np.where(held, hi, 0), where=held,
+                    step="mid", color=color, alpha=0.4, lw=0.4, edgecolor=color, label=label,
+                    zorder=2 + 1 / (1 + np.exp(-rank)))
     return True
 
 
 def envelope(t: np.ndarray, v: np.ndarray, columns: int):
     """The min and max of ``v`` in each of ``columns`` equal time columns over ``t``
-    (increasing): ``(centres, lo, hi)`` of the columns that hold points."""
+    (increasing): ``(centres, lo, hi)`` of every column, NaN where a column holds no point."""
     edges = np.linspace(t[0], t[-1], columns + 1)
     which = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, columns - 1)
     starts = np.flatnonzero(np.concatenate([[True], which[1:] != which[:-1]]))
-    lo, hi = np.minimum.reduceat(v, starts), np.maximum.reduceat(v, starts)
-    centre = 0.5 * (edges[which[starts]] + edges[which[starts] + 1])
-    return centre, lo, hi
+    lo, hi = np.full(columns, np.nan), np.full(columns, np.nan)
+    lo[which[starts]] = np.minimum.reduceat(v, starts)
+    hi[which[starts]] = np.maximum.reduceat(v, starts)
+    return 0.5 * (edges[:-1] + edges[1:]), lo, hi
