@@ -174,7 +174,8 @@ def _blocked_speeds(t: np.ndarray, theta: np.ndarray, h: float, rho: float):
             (max(0, start - BLOCK_OVERLAP), min(n, stop + BLOCK_OVERLAP))
         if (lo, hi) == (0, n):
             start, stop = 0, n
-        tp, thp = _padded(t[lo:hi], theta[lo:hi], h, (lo == 0, hi == n))
+        tp, thp = _padded(t[lo:hi], theta[lo:hi], h, (lo == 0, hi == n),
+                          None if (lo, hi) == (0, n) else (t[-1] - t[0]) / (n - 1))
         first = int(np.searchsorted(tp, t[lo])) + start - lo  # the padding, the overlap
         for out, width in ((w, h), (w_half, h / 2)):
             out[start:stop] = smoothing_slopes(tp, thp, rho * width ** 4)[first:first + stop
@@ -191,12 +192,13 @@ def _drift(t: np.ndarray, theta: np.ndarray, w: np.ndarray) -> float:
     return float(off.max() - off.min())
 
 
-def _padded(t: np.ndarray, theta: np.ndarray, h: float, sides=(True, True)):
+def _padded(t: np.ndarray, theta: np.ndarray, h: float, sides=(True, True),
+            step: float | None = None):
     """The edges with ``4 h`` of points added beyond each end (of those ``sides`` says), on
     the quadratic fitted to the last ``3 h`` of them, so that the spline's free ends (no
     curvature) fall outside the capture instead of bending the speed at its first and last
-    edges."""
-    step = (t[-1] - t[0]) / (t.size - 1)
+    edges; the added points ``step`` s apart (default: the edges' mean interval)."""
+    step = step or (t[-1] - t[0]) / (t.size - 1)
     count = int(np.ceil(4 * h / step))
     pieces_t, pieces_th = [t], [theta]
     for side in (0, 1):

@@ -233,3 +233,20 @@ def test_moves_csv_lists_moves_and_stops(tmp_path):
     assert float(rows[1]["established_s"]) < float(rows[2]["start_s"])
     bad = encspeed("estimate", GRBL, "--pul", PUL, "--dt", "10ms", "--moves", tmp_path / "m.txt")
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "error:" in bad.stderr
+
+
+def test_a_long_run_smoothed_in_blocks_is_the_whole_run_s_track(monkeypatch):
+    """Blocks of 1000 edges with 300 of overlap on a 6000-edge sine: the same slopes as one
+    solve inside (the spline's reach is a few bandwidths), close at the run's very ends."""
+    from encspeed_cli import track as module
+
+    tt = np.linspace(0, 3, 300_001)
+    w = 20 + 10 * np.sin(2 * np.pi * 0.5 * tt)
+    angle = np.concatenate([[0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(tt))])
+    edges = np.round(np.interp(np.arange(1, int(angle[-1] * 100)) / 100, angle, tt) * 1e5)
+    whole = module.track(edges, 1e5, 0.01)
+    monkeypatch.setattr(module, "BLOCK_EDGES", 1000)
+    monkeypatch.setattr(module, "BLOCK_OVERLAP", 300)
+    blocked = module.track(edges, 1e5, 0.01)
+    rel = np.abs(blocked.w / whole.w - 1)
+    assert edges.size > 5000 and rel[50:-50].max() < 1e-9 and rel.max() < 1e-3
