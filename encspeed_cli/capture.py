@@ -59,6 +59,9 @@ class Column:
     reread_cheap = False
     #: ``_read_into`` fills the buffers :meth:`chunks` gives (see above).
     reads_into = False
+    #: ``(low, high)`` state levels the trace has by definition, raw units (a logic probe's
+    #: 0 and 1), or None: measured from the samples (:func:`~encspeed_cli.levels.measure_levels`).
+    known_levels = None
 
     @property
     def shape(self):
@@ -124,6 +127,7 @@ class Window(Column):
         self.n, self.dtype = b - a, np.dtype(raw.dtype)
         self.read_ahead = getattr(raw, "read_ahead", False)
         self.reread_cheap = getattr(raw, "reread_cheap", True)  # an array's window: yes
+        self.known_levels = getattr(raw, "known_levels", None)  # a window of a logic probe
 
     def _read(self, a: int, b: int) -> np.ndarray:
         return np.asarray(self.raw[self.a + a:self.a + b])

@@ -231,6 +231,15 @@ def _volts(name: str, levels, gain: float, offset: float) -> tuple[float, float]
     return low, high
 
 
+def _never_switches(raw):
+    """The level of a trace (or of the whole trace a window is of) that lists its switches
+    (a logic probe) and has none, or None."""
+    whole = raw.raw if isinstance(raw, Window) else raw
+    listed = getattr(whole, "switches", None)
+    got = listed() if listed is not None else None
+    return got[2] if got is not None and not got[0].size else None
+
+
 def channel_comparator(channel: Channel, threshold: float | None = None,
                        hysteresis: float | None = None, min_pulse_samples: int = 0,
                        chunk: int | None = None, allow_constant: bool = False,
@@ -259,6 +268,10 @@ def channel_comparator(channel: Channel, threshold: float | None = None,
         raw, gain, offset = channel.volts(), 1.0, 0.0
     levels = levels or measure_levels(raw, chunk=chunk, name=channel.name)
     low, high = _volts(channel.name, levels, gain, offset)
+    still = _never_switches(raw)
+    if still is not None and not allow_constant:  # a logic probe, its levels by definition
+        raise InputError(f"channel {channel.name!r} is constant at {still * gain + offset:g} V "
+                         f"over the whole capture: no edges (wrong channel? give channel=NAME)")
     swing = high - low
     if not swing > 0 and not allow_constant:
         raise InputError(f"channel {channel.name!r} is constant at {low:g} V: no edges "

@@ -60,7 +60,7 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
         "fs_source": capture.fs_source, "duration_s": capture.n / capture.fs,
         "window": window_block(capture), "samples": capture.n,
         "channels": [_channel_row(c, lk) for c, lk in zip(capture.channels, looks)],
-        "sampled": _sampled(capture), "pairs": pairs(looks),
+        "sampled": _sampled(capture, looks), "pairs": pairs(looks),
         "chosen_because": _because(capture, settings, looks), "error": error, "pul": pul}
     if pulses is None:
         doc.update(channel=None, conditioning=None, edges=None, edge_rate_hz=None,
@@ -87,12 +87,15 @@ def _channel_row(c, lk) -> dict:
             "rising_per_s": lk.rising_per_s, "duty": lk.duty, "pulse_like": lk.pulse_like}
 
 
-def _sampled(capture: Capture) -> dict:
-    """How the channel columns were measured: the blocks read."""
+def _sampled(capture: Capture, looks) -> dict:
+    """How the channel columns were measured: ``whole`` (every switch of the capture, the
+    logic probes of a file that lists them), else the blocks read."""
     from encspeed_cli.probes import _blocks
 
+    if looks and all(lk.whole for lk in looks):
+        return {"whole": True, "blocks": 1, "samples": capture.n}
     spans = _blocks(capture.n)
-    return {"blocks": len(spans), "samples": int(sum(b - a for a, b in spans))}
+    return {"whole": False, "blocks": len(spans), "samples": int(sum(b - a for a, b in spans))}
 
 
 def _because(capture: Capture, settings: Settings, looks) -> str:
@@ -106,5 +109,7 @@ def _because(capture: Capture, settings: Settings, looks) -> str:
     if len(looks) == 1:
         return "the only channel"
     pulse_like = sum(lk.pulse_like for lk in looks)
+    over = "over every switch of the capture" if all(lk.whole for lk in looks) else \
+        "over blocks spread over the capture"
     return (f"the most pulse-like of the {pulse_like} of {len(looks)} channels with pulses, "
-            f"over blocks spread over the capture (near its levels, regular, busy)")
+            f"{over} (near its levels, regular, busy)")

@@ -285,8 +285,13 @@ def measure_levels(raw, bins: int = HISTOGRAM_BINS, chunk: int | None = None,
         ``low``/``high``: the centres of the most populated bin in the lower and upper half
         of a ``bins``-bin histogram over [min, max] (MATLAB ``statelevels``, ``mode``);
         ``sigma``: the standard deviation of the samples within a quarter swing of either
-        level, over ``NOISE_SAMPLES`` samples spread evenly.
+        level, over ``NOISE_SAMPLES`` samples spread evenly. A trace whose levels are known
+        by definition (``raw.known_levels``: a logic probe's 0 and 1) is not read: those
+        levels, noise 0.
     """
+    known = getattr(raw, "known_levels", None)
+    if known is not None:
+        return Levels(float(known[0]), float(known[1]), 0.0)
     tally = LevelsTally(raw.dtype, len(raw), bins, name, fine=not isinstance(raw, np.ndarray))
     for offset, x in chunks(raw, chunk):
         tally.add(offset, x)

@@ -104,10 +104,11 @@ def read_once(channel: Channel, threshold: float | None, hysteresis: float | Non
         The iterator yields ``(offset, values, indices, upto)`` (see :meth:`BandRecord.replay`);
         None for it means the trace must be read again with this conditioner. None instead
         of the pair: this trace takes the plain two reads (a negative gain, an empty or
-        constant first chunk, or one the provisional comparator cannot set up).
+        constant first chunk, one the provisional comparator cannot set up, or known levels:
+        then the levels take no read).
     """
     raw = channel.raw
-    if channel.gain < 0:
+    if channel.gain < 0 or getattr(raw, "known_levels", None) is not None:
         return None
     pieces = chunks(raw, chunk)
     first = next(pieces, None)

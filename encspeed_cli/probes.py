@@ -2,9 +2,12 @@
 (docs/method.md §7): how pulse-like it is, its rough pulse rate and duty, and which channels
 pair up as quadrature A/B or as a stepper drive's STEP/DIR.
 
-A logic analyser's file holds many probes, most of them idle at the start; so every channel is
-read in ``BLOCKS`` blocks spread evenly over the capture (a strided read: the formats read a
-block without decoding the rest), never only its beginning.
+A logic analyser's file holds many probes, most of them idle at the start, some of them
+moving only for seconds of minutes. A logic probe whose file lists its switches
+(``raw.switches()``: a sigrok file's probes, from one read of the words they share) is seen
+whole, every switch of the capture. Any other channel is read in ``BLOCKS`` blocks spread
+evenly over the capture (a strided read: the formats read a block without decoding the rest),
+never only its beginning.
 """
 
 from __future__ import annotations
@@ -23,6 +26,10 @@ BLOCKS, BLOCK_SAMPLES = 16, 1 << 16
 MIN_SWITCHES = 8
 #: Intervals between rising edges agree with the next when within this ratio (a pulse train).
 REGULAR_RATIO = 1.25
+#: A channel seen whole is pulse-like when it holds a train: this many rising-edge intervals
+#: in a row, each within REGULAR_RATIO of the one before (an enable line's few switches at
+#: random times hold none).
+TRAIN = 4
 
 
 @dataclass(frozen=True)
@@ -46,6 +53,14 @@ class Look:
         How many distinct levels the blocks start at (2: the line changed somewhere).
     rises : tuple of numpy.ndarray
         The rising edges in each block (samples within it), for the pair search.
+    whole : bool
+        Seen whole (every switch of the capture; ``rises`` is then one array), not in blocks.
+    train : bool
+        Seen whole: whether it holds a train (see :data:`TRAIN`).
+    switch_at : numpy.ndarray
+        Seen whole: the samples of every switch (int64), for the pair search.
+    start_level : int
+        Seen whole: the level (0 or 1) before the first switch.
     """
 
     name: str
@@ -56,10 +71,15 @@ class Look:
     regular: float
     levels_seen: int
     rises: tuple = field(default=(), repr=False, compare=False)
+    whole: bool = False
+    train: bool = False
+    switch_at: np.ndarray = field(default=None, repr=False, compare=False)
+    start_level: int = 0
 
     @property
     def pulse_like(self) -> bool:
-        return self.switches >= MIN_SWITCHES and self.near > 0
+        enough = self.train if self.whole else True
+        return self.switches >= MIN_SWITCHES and self.near > 0 and enough
 
     def score(self) -> tuple:
         """Ranks channels for the automatic choice: pulse-like first, then near-level,
@@ -75,7 +95,12 @@ def _blocks(n: int) -> list[tuple[int, int]]:
 
 
 def look(channel: Channel, fs: float) -> Look:
-    """How a channel looks over blocks spread over it (see the module)."""
+    """How a channel looks: whole when its file lists its switches, else over blocks spread
+    over it (see the module)."""
+    listed = getattr(channel.raw, "switches", None)
+    got = listed() if listed is not None else None
+    if got is not None:
+        return whole_look(channel.name, len(channel.raw), fs, *got)
     spans = _blocks(len(channel.raw))
     pieces = [np.asarray(channel.raw[a:b]) for a, b in spans]
     joined = np.concatenate(pieces)
@@ -105,6 +130,35 @@ def look(channel: Channel, fs: float) -> Look:
     return Look(channel.name, switches, rising / seconds, high_time / joined.size,
                 float(near.mean()) if switches >= 2 else 0.0,
                 float(np.median(regular)) if regular else 0.0, len(starts), tuple(rises))
+
+
+def whole_look(name: str, n: int, fs: float, index: np.ndarray, rising: np.ndarray,
+               first: int) -> Look:
+    """A logic channel of ``n`` samples seen whole, from every switch (``index``, int64
+    samples; ``rising``, to 1 there; ``first``, the level before them): ``rising_per_s``
+    from the first rising edge to the last (as ``info``'s pulses line), ``duty`` the high
+    samples over all (None: constant), ``regular`` over every pair of consecutive rising
+    intervals."""
+    r = index[rising]
+    bounds = np.concatenate([[0], index, [n]])
+    levels = (first + np.arange(bounds.size - 1)) % 2  # the levels alternate
+    high = int(np.sum(np.diff(bounds)[levels == 1]))
+    iv = np.diff(r).astype(np.float64)
+    agree = np.abs(np.log(iv[1:] / iv[:-1])) < np.log(REGULAR_RATIO) if iv.size >= 2 else \
+        np.zeros(0, bool)
+    return Look(name, int(index.size), (r.size - 1) * fs / float(r[-1] - r[0])
+                if r.size >= 2 else 0.0, high / n if index.size else None,
+                1.0 if index.size >= 2 else 0.0, float(agree.mean()) if agree.size else 0.0,
+                2 if index.size else 1, (r,), whole=True, train=_longest_run(agree) >= TRAIN,
+                switch_at=index, start_level=int(first))
+
+
+def _longest_run(agree: np.ndarray) -> int:
+    """The longest run of True in ``agree``, plus one: the intervals of the longest train."""
+    if not agree.any():
+        return 0
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], agree.astype(np.int8), [0]])))
+    return int(np.max(edges[1::2] - edges[::2])) + 1
 
 
 def survey(capture: Capture) -> list[Look]:
@@ -146,8 +200,9 @@ def pairs(looks: list[Look]) -> list[dict]:
 
 
 def _interleaved(a: Look, b: Look) -> bool:
-    """Whether, in the blocks where both switch, the rising edges of A and B alternate
-    (A/B in quadrature phase) for at least 80 % of them."""
+    """Whether, in the blocks where both switch (for channels seen whole: over the whole
+    capture), the rising edges of A and B alternate (A/B in quadrature phase) for at least
+    80 % of them."""
     agree, total = 0, 0
     for ra, rb in zip(a.rises, b.rises):
         if ra.size < 3 or rb.size < 3:

@@ -64,3 +64,40 @@ FOREIGN = {"mat-row": ".mat", "mat-matrix": ".mat", "mat-int16": ".mat", "mat-ti
            "h5-dataset-attr": ".h5", "h5-file-attr-int16": ".hdf5",
            "csv-header-time": ".csv", "csv-semicolon-noheader": ".csv",
            "csv-tab-comment-fs": ".csv"}
+
+
+def write_sr(path, words, fs, names, chunk=1 << 20):
+    """A sigrok session made by hand: ``words`` (uint8, probe N in bit N-1) in logic chunks
+    of ``chunk`` samples, ``names`` the probes, ``fs`` in Hz, as sigrok writes it."""
+    import zipfile
+
+    meta = ["[global]", "sigrok version=0.5.1", "", "[device 1]", "capturefile=logic-1",
+            f"total probes={len(names)}", f"samplerate={fs / 1e6:g} MHz" if fs >= 1e6 else f"samplerate={fs / 1e3:g} kHz", "total analog=0"]
+    meta += [f"probe{i + 1}={n}" for i, n in enumerate(names)] + ["unitsize=1", ""]
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("version", "2")
+        z.writestr("metadata", "\n".join(meta))
+        for k, a in enumerate(range(0, words.size, chunk)):
+            z.writestr(f"logic-1-{k + 1}", np.asarray(words[a:a + chunk], np.uint8).tobytes())
+
+
+def sparse_step_words(fs=1e6, seconds=48.0, move=(28.9, 31.9), rate=800.0,
+                      enable_margin=0.05, flips=()):
+    """A 4-probe logic capture (uint8 words): probe 1 EN high from ``enable_margin`` s before
+    the move to as long after it, probe 2 STEP pulsing (20 µs high) at ``rate`` per s during
+    ``move`` only, probe 3 constant high, probe 4 switching at the times ``flips`` (s). The
+    default move falls between the 16 blocks of 65536 samples spread over 48 s at 1 MHz.
+    Returns ``(words, rising edges of STEP)``."""
+    n = int(seconds * fs)
+    words = np.full(n, 4, np.uint8)
+    t0, t1 = move
+    rises = np.round(np.arange(t0, t1, 1 / rate) * fs).astype(np.int64)
+    width = max(1, int(round(20e-6 * fs)))
+    words[(rises[:, None] + np.arange(width)).ravel()] |= 2
+    words[int((t0 - enable_margin) * fs):int((t1 + enable_margin) * fs)] |= 1
+    for k, t in enumerate(sorted(flips)):
+        if k % 2 == 0:
+            words[int(t * fs):] |= 8
+        else:
+            words[int(t * fs):] &= 0xF7
+    return words, rises

@@ -26,7 +26,7 @@ SMOOTHIE = os.path.join(ROOT, "tests", "data", "sigrok", "smoothieware", "smooth
 
 def test_many_probes_are_surveyed_over_the_whole_capture():
     """The 8-probe Smoothieware file: every probe is idle in its first 2^20 samples (87 ms),
-    yet the survey over blocks spread over it finds the two STEP lines, calls the idle probes
+    yet the survey of every switch finds the two STEP lines, calls the idle probes
     constant, suggests both STEP/DIR pairs, and the automatic choice takes a STEP line."""
     from encspeed_cli.io import read_capture
     from encspeed_cli.probes import survey
@@ -44,7 +44,7 @@ def test_many_probes_are_surveyed_over_the_whole_capture():
     assert [p["channels"] for p in doc["pairs"] if p["kind"] == "step-dir"] == [["3", "4"],
                                                                                 ["5", "6"]]
     assert doc["channel"] in ("3", "5") and "most pulse-like" in doc["chosen_because"]
-    assert len(doc["channels"]) == 8 and doc["sampled"]["blocks"] == 16
+    assert len(doc["channels"]) == 8 and doc["sampled"]["whole"]
 
 
 def test_info_never_fails_on_a_readable_file():

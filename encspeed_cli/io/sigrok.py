@@ -52,6 +52,8 @@ def _metadata(text: str) -> dict:
 METADATA_LIMIT = 1 << 20
 #: A logic chunk larger than this (bytes, inflated) is read piece by piece, not held whole.
 MEMBER_LIMIT = 1 << 26
+#: Word changes beyond which a whole-capture survey gives up (9 bytes each at unitsize 1).
+CHANGES_LIMIT = 1 << 23
 _WORDS = {1: np.uint8, 2: np.uint16, 4: np.uint32, 8: np.uint64}
 
 
@@ -100,6 +102,35 @@ class _Chunks:
         self._stream = (i, member, b)
         return np.frombuffer(data, self.dtype)
 
+    def changes(self):
+        """Every change of the words over the whole capture, from one read: ``(index, words,
+        first)``, the samples at which the word changes (int64), the new words there, and
+        the first word; None when there are more than :data:`CHANGES_LIMIT` (a survey then
+        reads blocks). Kept for the other probes of the file."""
+        if not hasattr(self, "_changes"):
+            self._changes = self._all_changes()
+        return self._changes
+
+    def _all_changes(self):
+        index, words, prev, total = [], [], None, 0
+        for i, name in enumerate(self.names):
+            w = self.words(i, 0, int(self.starts[i + 1] - self.starts[i]))
+            if not w.size:
+                continue
+            at = np.flatnonzero(w[1:] != w[:-1]) + 1
+            if prev is not None and w[0] != prev:
+                at = np.concatenate([[0], at])
+            total += at.size
+            if total > CHANGES_LIMIT:
+                return None
+            index.append(at + self.starts[i])
+            words.append(w[at])
+            first = w[0] if prev is None else first
+            prev = w[-1]
+        if prev is None:
+            return None
+        return np.concatenate(index).astype(np.int64), np.concatenate(words), first
+
     def read(self, a: int, b: int) -> np.ndarray:
         parts = []
         first = int(np.searchsorted(self.starts, a, side="right") - 1)
@@ -113,9 +144,11 @@ class _Chunks:
 
 
 class ProbeColumn(Column):
-    """One probe of a .sr capture as 0/1 (uint8)."""
+    """One probe of a .sr capture as 0/1 (uint8), whose levels are 0 and 1 by definition
+    (whatever part of the file is read, at rest or not)."""
 
     read_ahead = True  # zlib and numpy unpack outside the GIL
+    known_levels = (0, 1)
 
     def __init__(self, chunks: _Chunks, bit: int):
         self.source, self.bit = chunks, bit
@@ -123,6 +156,19 @@ class ProbeColumn(Column):
 
     def _read(self, a: int, b: int) -> np.ndarray:
         return ((self.source.read(a, b) >> self.bit) & 1).astype(np.uint8)
+
+    def switches(self):
+        """Every switch of this probe over the whole capture: ``(index, rising, first)``,
+        the samples at which its level changes (int64), whether to 1 there, and its first
+        level; None when the file changes too often to list (:meth:`_Chunks.changes`)."""
+        got = self.source.changes()
+        if got is None:
+            return None
+        index, words, first = got
+        bits = (words >> self.bit) & 1
+        before = np.concatenate([[(first >> self.bit) & 1], bits[:-1]])
+        mine = bits != before
+        return index[mine], bits[mine].astype(bool), int((first >> self.bit) & 1)
 
 
 def read_sr(path: str):

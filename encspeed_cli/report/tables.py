@@ -169,9 +169,12 @@ def quality_line(q: dict) -> str:
 def info_table(doc: dict):
     """A Stack for ``encspeed info``: every channel as its sampled blocks show it,
     the one analysed (marked *), the suggested pairs, and the analysed channel's figures."""
+    title = ("channels (rising/s from the first rising edge to the last, duty over the whole "
+             "capture)" if doc["sampled"].get("whole") else
+             f"channels (rising/s and duty over {doc['sampled']['blocks']} block(s) spread over "
+             f"the capture)")
     ch = new_table(["channel", "dtype", "gain V", "offset V", "samples", "rising/s", "duty"],
-                   title=f"channels (rising/s and duty over {doc['sampled']['blocks']} "
-                         f"block(s) spread over the capture)", justify="left")
+                   title=title, justify="left")
     chosen = _analysed(doc)
     for c in doc["channels"]:
         ch.add_row(c["name"] + (" *" if c["name"] in chosen else ""), c["dtype"],

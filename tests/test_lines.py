@@ -1,0 +1,73 @@
+"""Logic lines that move rarely: the channel choice, the levels of a probe, the roles of the
+lines beside a STEP line, the unsigned position of a step line (tests on real .sr files and
+on sigrok sessions written by hand)."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from captures import sparse_step_words, write_sr
+from cli_run import ROOT, encspeed
+
+GRBL = os.path.join(ROOT, "tests", "data", "sigrok", "grbl_cnc", "grbl_cnc_2.sr")
+NAMES = ["EN", "STEP", "IDLE", "SLOW"]
+
+
+@pytest.fixture(scope="module")
+def sparse(tmp_path_factory):
+    """48 s at 1 MHz: STEP pulses only from 28.9 to 31.9 s (between the 16 blocks a survey
+    of blocks would read), EN framing the move, one line constant, one switching twice."""
+    path = tmp_path_factory.mktemp("sparse") / "sparse.sr"
+    words, rises = sparse_step_words(flips=(5.0, 40.0))
+    write_sr(path, words, 1e6, NAMES)
+    return path, words, rises
+
+
+def test_a_line_pulsing_3_s_in_48_s_is_chosen(sparse):
+    from encspeed_cli.io import read_capture
+    from encspeed_cli.probes import BLOCK_SAMPLES, BLOCKS, _blocks, survey
+    from encspeed_cli.pulses import choose_channel
+
+    path, words, rises = sparse
+    step = (words >> 1) & 1
+    blocks = _blocks(words.size)
+    assert len(blocks) == BLOCKS and all(  # the case a survey of blocks cannot see
+        not np.any(np.diff(step[a:b])) for a, b in blocks), BLOCK_SAMPLES
+    cap = read_capture(str(path))
+    assert choose_channel(cap).name == "STEP"
+    looks = {lk.name: lk for lk in survey(cap)}
+    assert looks["STEP"].whole and looks["STEP"].switches == np.count_nonzero(np.diff(step))
+    assert [n for n, lk in looks.items() if lk.pulse_like] == ["STEP"]
+    assert looks["IDLE"].duty is None and looks["SLOW"].switches == 2
+    doc = json.loads(encspeed("info", path, "--format", "json").stdout)
+    assert doc["channel"] == "STEP" and doc["edges"] == rises.size
+    row = [c for c in doc["channels"] if c["name"] == "STEP"][0]
+    assert row["rising_per_s"] == doc["edge_rate_hz"]  # one number for one quantity
+
+
+def test_a_probe_levels_are_0_and_1_whatever_is_read(sparse):
+    """A window at rest is not 'constant': its probe moves elsewhere; it has no edges. A
+    probe that never switches is constant."""
+    path, _, rises = sparse
+    r = encspeed("estimate", path, "--pul", 80, "--dt", "10ms", "--channel", "STEP",
+                 "--stop", 20)
+    assert r.returncode == 2 and "constant" not in r.stderr and "0 rising" in r.stderr, r.stderr
+    r = encspeed("estimate", path, "--pul", 80, "--dt", "10ms", "--channel", "STEP",
+                 "--start", 20, "--method", "mt", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["conditioning"]["low_v"] == 0 and doc["conditioning"]["high_v"] == 1
+    assert doc["edges"] == rises.size
+    r = encspeed("estimate", path, "--pul", 80, "--dt", "10ms", "--channel", "IDLE")
+    assert r.returncode == 2 and "constant at 1 V over the whole capture" in r.stderr
+
+
+def test_grbl_step_line_is_chosen_and_its_levels_do_not_depend_on_the_window():
+    doc = json.loads(encspeed("info", GRBL, "--pul", 80, "--format", "json").stdout)
+    assert doc["channel"] == "STEP (Y axis)" and doc["sampled"]["whole"]
+    for window in (("--stop", 2), ("--start", 10, "--stop", 50)):  # at rest, then moving
+        r = encspeed("estimate", GRBL, "--pul", 80, "--dt", "10ms", "--channel",
+                     "STEP (Y axis)", "--method", "mt", *window, "--segments", "auto")
+        assert "constant" not in r.stderr and "Traceback" not in r.stderr, r.stderr
