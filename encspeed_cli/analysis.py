@@ -121,7 +121,8 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
     keep : bool
         Keep every estimate (series, plots, regression digests).
     position : float, optional
-        With signed events: log the position every ``position`` s (``pulses.position``).
+        Log the position every ``position`` s (``pulses.position``): signed with signed
+        events, else the unsigned count.
 
     Returns
     -------
@@ -136,8 +137,7 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
 
     fs, angle = capture.fs, settings.edge_angle
     direction = Direction() if settings.signed else None
-    log = Position(samples_per(position, 1.0 / fs, "dt"), direction) \
-        if direction is not None and position else None
+    log = Position(samples_per(position, 1.0 / fs, "dt"), direction) if position else None
     plan = ReferencePlan(settings, fs, angle, capture.n, direction, capture.start_s,
                          capture.path)
     estimations = [make_estimation(fs, settings, dt, k, keep, direction, plan.observer())
@@ -338,8 +338,8 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
         A time window, s from the file's first sample: only those samples are used, and every
         time reported (series, figures) is still a time of the file.
     position : bool
-        Log the position at every dt tick (``result.pulses.position``): quadrature or
-        step/direction only.
+        Log the position at every dt tick (``result.pulses.position``): signed for
+        quadrature or step/direction, else the unsigned count of the channel's edges.
     allow_truncated : bool
         Read a file holding fewer samples than its header says, with a warning.
 
@@ -349,8 +349,6 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
     """
     capture = open_capture(source, fs, ts, start, stop, allow_truncated)
     samples_per(settings.dt, capture.ts, "dt")  # refuse a bad dt before any work
-    if position and not settings.signed:
-        raise InputError("position= needs signed events: quadrature= or step_dir=")
     pulses, reference, (est,), steady = scan_capture(capture, settings,
                                                      [(settings.dt, settings.k)], keep,
                                                      settings.dt if position else None)

@@ -231,13 +231,17 @@ def _volts(name: str, levels, gain: float, offset: float) -> tuple[float, float]
     return low, high
 
 
-def _never_switches(raw):
-    """The level of a trace (or of the whole trace a window is of) that lists its switches
-    (a logic probe) and has none, or None."""
+def _refuse_still(name: str, raw, gain: float, offset: float, allowed: bool) -> None:
+    """Unless ``allowed``, refuse a trace (or the whole trace a window is of) that lists its
+    switches (a logic probe, its levels known by definition) and has none at all."""
+    if allowed:
+        return
     whole = raw.raw if isinstance(raw, Window) else raw
     listed = getattr(whole, "switches", None)
     got = listed() if listed is not None else None
-    return got[2] if got is not None and not got[0].size else None
+    if got is not None and not got[0].size:
+        raise InputError(f"channel {name!r} is constant at {got[2] * gain + offset:g} V over "
+                         f"the whole capture: no edges (wrong channel? give channel=NAME)")
 
 
 def channel_comparator(channel: Channel, threshold: float | None = None,
@@ -252,14 +256,13 @@ def channel_comparator(channel: Channel, threshold: float | None = None,
     threshold : float, optional
         Comparator mid point, V; default the mean of the state levels.
     hysteresis : float, optional
-        Full width, V; default 10 % of the swing, widened to 6 noise sigmas when the trace is
-        noisier than that (at most half the swing).
+        Full width, V; default 10 % of the swing, or 6 noise sigmas if more (at most half).
     min_pulse_samples : int
         Runs shorter than this are glitches (0: off).
     chunk : int, optional
         Samples per chunk of the levels pass.
     allow_constant : bool
-        Accept a constant channel (a quadrature line of a shaft at rest, never switching).
+        Accept a constant channel (a quadrature line at rest).
     levels : Levels, optional
         The channel's levels in raw units when already measured (else they are, here).
     """
@@ -268,10 +271,7 @@ def channel_comparator(channel: Channel, threshold: float | None = None,
         raw, gain, offset = channel.volts(), 1.0, 0.0
     levels = levels or measure_levels(raw, chunk=chunk, name=channel.name)
     low, high = _volts(channel.name, levels, gain, offset)
-    still = _never_switches(raw)
-    if still is not None and not allow_constant:  # a logic probe, its levels by definition
-        raise InputError(f"channel {channel.name!r} is constant at {still * gain + offset:g} V "
-                         f"over the whole capture: no edges (wrong channel? give channel=NAME)")
+    _refuse_still(channel.name, raw, gain, offset, allow_constant)
     swing = high - low
     if not swing > 0 and not allow_constant:
         raise InputError(f"channel {channel.name!r} is constant at {low:g} V: no edges "

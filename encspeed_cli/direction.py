@@ -94,8 +94,9 @@ class Position:
     ----------
     D : int
         Samples between ticks.
-    direction : Direction
-        The scan's, already fed each chunk before the sinks see it.
+    direction : Direction or None
+        The scan's, already fed each chunk before the sinks see it; None for one channel
+        without direction: every event counts +1 (the unsigned count).
     """
 
     def __init__(self, D: int, direction: Direction):
@@ -105,7 +106,8 @@ class Position:
         self.parts: list[np.ndarray] = []
 
     def __call__(self, events: np.ndarray, upto: int, fine=None) -> None:
-        signs = self.direction.signs_of(events).astype(np.int64)
+        signs = np.ones(events.size, np.int64) if self.direction is None else \
+            self.direction.signs_of(events).astype(np.int64)
         last = upto // self.D  # ticks up to sample upto: every event before them is seen
         if last >= self.next_tick:
             ticks = np.arange(self.next_tick, last + 1, dtype=np.int64) * self.D

@@ -173,20 +173,19 @@ def best(looks: list[Look]) -> int | None:
 
 
 def pairs(looks: list[Look]) -> list[dict]:
-    """Suggested pairs: ``{"kind": "step-dir", "channels": [STEP, DIR], "why"}`` for a
-    pulse-like channel beside one that switches rarely but is seen at both levels, and
-    ``{"kind": "quadrature", ...}`` for two pulse-like channels at the same rate whose rising
-    edges interleave one for one."""
+    """Suggested pairs: for a pulse-like channel beside one that switches rarely,
+    ``{"kind": "step-dir", "channels": [STEP, DIR], "why"}`` or, for channels seen whole,
+    ``{"kind": "enable", ...}`` for a line that frames the moves (:func:`~encspeed_cli.roles.role`);
+    and ``{"kind": "quadrature", ...}`` for two pulse-like channels at the same rate whose
+    rising edges interleave one for one."""
     out = []
     for i, s in enumerate(looks):
         if not s.pulse_like:
             continue
         for j in (i + 1, i - 1):
-            if 0 <= j < len(looks) and not looks[j].pulse_like and looks[j].levels_seen == 2 \
-                    and looks[j].switches <= max(2, s.switches // 100):
-                out.append({"kind": "step-dir", "channels": [s.name, looks[j].name],
-                            "why": f"{looks[j].name} switches rarely and is seen at both "
-                                   f"levels beside {s.name}'s pulses"})
+            found = _beside(s, looks[j]) if 0 <= j < len(looks) else None
+            if found is not None:
+                out.append(found)
                 break
     for i, a in enumerate(looks):
         for j in range(i + 1, len(looks)):
@@ -197,6 +196,19 @@ def pairs(looks: list[Look]) -> list[dict]:
                             "why": "pulses at the same rate, one rising edge of each between "
                                    "two of the other"})
     return out
+
+
+def _beside(s: Look, lk: Look) -> dict | None:
+    """What a channel that switches rarely is beside the pulse-like ``s``, or None."""
+    if lk.pulse_like or lk.levels_seen != 2 or lk.switches > max(2, s.switches // 100):
+        return None
+    if s.whole and lk.whole:
+        from encspeed_cli.roles import role
+
+        return role(s, lk)
+    return {"kind": "step-dir", "channels": [s.name, lk.name],
+            "why": f"{lk.name} switches rarely and is seen at both levels beside {s.name}'s "
+                   f"pulses (in the sampled blocks: a guess)"}
 
 
 def _interleaved(a: Look, b: Look) -> bool:

@@ -269,8 +269,6 @@ class TestInProcess:
          "choose a multiple of the sample period"),
         (["estimate", FIVE, "--pul", 160, "--dt", "1ms", "--quadrature", "x4", "--step-dir",
           "0,1"], "error: --step-dir and --quadrature exclude each other"),
-        (["estimate", FIVE, "--pul", 160, "--dt", "1ms", "--position", "p.csv"],
-         "error: --position needs signed events: --quadrature or --step-dir"),
         (["estimate", FIVE, "--pul", 160, "--dt", "1ms", "--channel", "nope"],
          f"error: {FIVE}: no channel 'nope'; the channels are data (give --channel NAME or "
          f"INDEX)"),

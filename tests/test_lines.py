@@ -71,3 +71,34 @@ def test_grbl_step_line_is_chosen_and_its_levels_do_not_depend_on_the_window():
         r = encspeed("estimate", GRBL, "--pul", 80, "--dt", "10ms", "--channel",
                      "STEP (Y axis)", "--method", "mt", *window, "--segments", "auto")
         assert "constant" not in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_an_enable_line_is_not_proposed_as_dir(sparse):
+    """grbl's EN (every step with it at 1, changing only at rest) and the simulated one are
+    called enables; Smoothieware's DIR lines (steps at both levels, one reversal inside the
+    pulse train) are still proposed as DIR."""
+    for path, step, en in ((GRBL, "STEP (Y axis)", "EN"), (sparse[0], "STEP", "EN")):
+        doc = json.loads(encspeed("info", path, "--format", "json").stdout)
+        kinds = {p["kind"]: p for p in doc["pairs"]}
+        assert "step-dir" not in kinds and kinds["enable"]["channels"] == [step, en]
+        assert "guess" in kinds["enable"]["why"]
+        text = encspeed("info", path).stdout
+        assert f"enable    {en} beside {step}, an enable?" in text and "--step-dir" not in text
+    smoothie = os.path.join(ROOT, "tests", "data", "sigrok", "smoothieware", "smoothieware.sr")
+    doc = json.loads(encspeed("info", smoothie, "--format", "json").stdout)
+    assert [p["channels"] for p in doc["pairs"] if p["kind"] == "step-dir"] == [["3", "4"],
+                                                                                ["5", "6"]]
+
+
+def test_position_of_a_step_line_alone_is_the_unsigned_count(tmp_path):
+    out = tmp_path / "p.csv"
+    r = encspeed("estimate", GRBL, "--pul", 80, "--dt", "100ms", "--method", "mt",
+                 "--position", out, "--format", "json")
+    assert r.returncode == 0, r.stderr
+    edges = json.loads(r.stdout)["edges"]
+    rows = np.genfromtxt(out, delimiter=",", names=True, dtype=None, encoding="ascii")
+    assert list(rows.dtype.names) == ["time_s", "position_counts", "position_rev", "signed"]
+    assert not rows["signed"].any() and np.all(np.diff(rows["position_counts"]) >= 0)
+    assert rows["position_counts"][-1] == edges
+    assert rows["position_rev"][-1] == pytest.approx(edges / 80)
+    assert f"position unsigned: {edges} edges counted" in r.stderr

@@ -67,8 +67,8 @@ def cli():
     click.option("--segments", type=click.Choice(["auto"]), default=None,
                  help="Also estimate on every plateau (steady stretch) of the capture."),
     click.option("--position", type=click.Path(),
-                 help="With --quadrature or --step-dir: write the position at every dt tick "
-                      "(.csv)."),
+                 help="Write the position at every dt tick (.csv): signed with --quadrature "
+                      "or --step-dir, else the unsigned count of the channel's edges."),
     click.option("--series", type=click.Path(),
                  help=f"Write every estimate ({extension_list(SERIES_FORMATS)})."))
 @output_options(output=f"Write the report here ({extension_list(REPORT_FORMATS)}).",

@@ -76,9 +76,12 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
             from encspeed_cli.report.rows import write_position
 
             ticks, counts = result.pulses.position
+            signed = result.settings.signed
             write_position(position, ticks, counts, result.capture.fs,
-                           result.settings.edge_angle, result.capture.start_s)
+                           result.settings.edge_angle, result.capture.start_s, signed)
             written.append(position)
+            if not signed:
+                say(unsigned_position_line(counts, result.settings.edge_angle))
         if plot:
             from encspeed_cli.report.speed_figure import estimate_figure
 
@@ -109,6 +112,13 @@ def study_outputs(study, fmt: str, output=None, plot=None, echo=_stdout) -> list
             print_rich(text(study, "terminal"))  # fitted to the terminal, no number cut
             return written
         return written + emit_text(text(study, fmt), output, echo)
+
+
+def unsigned_position_line(counts, angle: float) -> str:
+    """What the position file of one channel holds: an unsigned count."""
+    last = int(counts[-1]) if len(counts) else 0
+    return (f"position unsigned: {last} edges counted ({last * angle:.6g} rev), one channel "
+            f"has no direction (--step-dir STEP,DIR or --quadrature for the signed position)")
 
 
 def info_outputs(description, fmt: str, plot=None, span=None, echo=_stdout) -> list[str]:

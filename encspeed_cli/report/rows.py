@@ -330,10 +330,13 @@ def write_series(path: str, estimates: dict, fs: float, origin_s: float = 0.0) -
 
 
 def write_position(path: str, ticks: np.ndarray, counts: np.ndarray, fs: float,
-                   angle: float, origin_s: float = 0.0) -> None:
-    """A signed run's position at every dt tick as CSV: ``time_s,position_counts,position_rev``
-    (counts: the run's events, x4/x2/x1 quadrature events or steps; ``angle`` rev each)."""
+                   angle: float, origin_s: float = 0.0, signed: bool = True) -> None:
+    """A run's position at every dt tick as CSV:
+    ``time_s,position_counts,position_rev,signed`` (counts: the run's events, x4/x2/x1
+    quadrature events or steps, ``angle`` rev each; ``signed`` false for one channel, whose
+    count only grows: the distance travelled, not where the shaft is)."""
+    flag = "true" if signed else "false"
     with atomic_output(path, mode="w") as f:
-        f.write("time_s,position_counts,position_rev\n")
+        f.write("time_s,position_counts,position_rev,signed\n")
         for t, c in zip((origin_s + ticks / fs).tolist(), counts.tolist()):
-            f.write(f"{t:.10g},{c},{c * angle:.12g}\n")
+            f.write(f"{t:.10g},{c},{c * angle:.12g},{flag}\n")

@@ -184,10 +184,7 @@ def info_table(doc: dict):
     lines = [f"capture   {doc['capture']}",
              f"rate      {doc['fs_hz']:g} Hz ({doc['fs_source']}), {doc['duration_s']:g} s"
              + _window(doc)]
-    lines += [f"pair      --{p['kind']} {','.join(p['channels'])}? {p['why']}"
-              if p["kind"] == "step-dir" else
-              f"pair      --quadrature x4 --channel-a {p['channels'][0]} --channel-b "
-              f"{p['channels'][1]}? {p['why']}" for p in doc["pairs"]]
+    lines += [_pair_line(p) for p in doc["pairs"]]
     if doc["error"]:
         return stack(ch, "", *lines, f"analysed  none: {doc['error']}")
     c = doc["conditioning"]
@@ -210,6 +207,16 @@ def info_table(doc: dict):
     if stops:
         lines.append(stops.replace("stops    ", "stops     "))
     return stack(ch, "", *lines)
+
+
+def _pair_line(p: dict) -> str:
+    """One suggested pair of ``info`` (or a line it does not pair: an enable)."""
+    a, b = p["channels"]
+    if p["kind"] == "step-dir":
+        return f"pair      --step-dir {a},{b}? {p['why']}"
+    if p["kind"] == "enable":
+        return f"enable    {b} beside {a}, an enable? {p['why']}"
+    return f"pair      --quadrature x4 --channel-a {a} --channel-b {b}? {p['why']}"
 
 
 def _analysed(doc: dict) -> list[str]:
