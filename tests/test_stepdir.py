@@ -54,7 +54,8 @@ def test_smoothieware_step_dir_plateaus_have_the_moves_sign_and_size(axis, tmp_p
     assert r.returncode == 0, r.stderr
     with open(out) as f:
         rows = list(csv.DictReader(f))
-    assert list(rows[0]) == ["time_s", "position_counts", "position_rev"]
+    assert list(rows[0]) == ["time_s", "position_counts", "position_rev", "signed"]
+    assert {x["signed"] for x in rows} == {"true"}
     assert [int(x["position_counts"]) for x in rows] == counts.tolist()
     assert float(rows[0]["time_s"]) == pytest.approx(0.01)
 
