@@ -96,7 +96,7 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: b
         channel = choose_channel(capture, settings.channel)
         name = channel.name
         quality = Quality(slots=settings.pul * EDGES_PER_PULSE[settings.edge],
-                          repair=settings.repair_missing, fs=capture.fs)
+                          repair=settings.repair_missing, fs=capture.fs, name=channel.name)
         pulses = scan(channel, settings.threshold, settings.hysteresis, settings.edge,
                       min_samples, sinks, keep=keep, subsample=settings.subsample,
                       quality=quality)

@@ -70,7 +70,8 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
     doc.update({
         "channel": pulses.channel, "conditioning": conditioning_block(pulses, settings),
         "edges": pulses.count, "edge_rate_hz": rate,
-        "quality": {k: v for k, v in pulses.quality.items() if pul or k != "pitch_error"}
+        "quality": {k: v for k, v in pulses.quality.items()
+                    if pul or k not in ("pitch_error", "pitch_error_reason")}
         or None,
         "speed_rev_s": rate / (pul * pulses.edges_per_pulse) if pul else None,
     })

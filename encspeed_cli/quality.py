@@ -16,13 +16,16 @@ during the scan.
 * **per-slot pitch error**: with ``pul`` known, each interval divided by the mean of the
   ``pul`` intervals before it (one revolution), averaged per slot over the revolutions, minus
   one: the disc's own irregularity (a once-per-revolution eccentricity shows up here too: it
-  repeats with the slots);
+  repeats with the slots); reported only for a line that is no step line and whose profile
+  repeats every revolution (:mod:`~encspeed_cli.pitch`), else null with the reason;
 * **repair**: optionally, each missed pulse is put back, evenly spaced in its interval.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from encspeed_cli.pitch import DutyTally, not_repeating, repetition, step_reason
 
 NEIGHBOURS = 8
 MISSED_RATIO = 1.5
@@ -48,10 +51,13 @@ class Quality:
         after it); :meth:`finish` gives the rest.
     fs : float, optional
         Sample rate, Hz, for the stops' total time.
+    name : str, optional
+        The channel's name, for the step-line rule (:mod:`~encspeed_cli.pitch`).
     """
 
-    def __init__(self, slots: int | None = None, repair: bool = False, fs: float | None = None):
-        self.slots, self.repair, self.fs = slots, repair, fs
+    def __init__(self, slots: int | None = None, repair: bool = False, fs: float | None = None,
+                 name: str | None = None):
+        self.slots, self.repair, self.fs, self.name = slots, repair, fs, name
         self.pending = np.zeros(0, np.int64)  # the last judged edge, then the edges not judged
         self.history = np.zeros(0)  # the last NEIGHBOURS judged intervals
         self.missed = self.extra = self.repaired = 0
@@ -63,9 +69,11 @@ class Quality:
         if slots:
             self.slot_sum = np.zeros(slots)
             self.slot_n = np.zeros(slots, dtype=np.int64)
+            self.half_sum = np.zeros((2, slots))  # even and odd revolutions apart
+            self.half_n = np.zeros((2, slots), dtype=np.int64)
         self.short_before = False
         self.started = False  # whether the first edge has been passed on
-        self.high = self.period = 0
+        self.duty_tally = DutyTally()
         self.carry_idx, self.carry_up = np.zeros(0, np.int64), np.zeros(0, bool)
 
     def switches(self, index: np.ndarray, rising: np.ndarray) -> None:
@@ -74,8 +82,7 @@ class Quality:
         up = np.concatenate([self.carry_up, rising])
         R = np.flatnonzero(up)
         if R.size >= 2:  # rise, fall, rise: one period and its high time
-            self.high += int((idx[R[:-1] + 1] - idx[R[:-1]]).sum())
-            self.period += int((idx[R[1:]] - idx[R[:-1]]).sum())
+            self.duty_tally.add(idx[R[:-1] + 1] - idx[R[:-1]], idx[R[1:]] - idx[R[:-1]])
         keep = slice(R[-1], None) if R.size else slice(-1, None)
         self.carry_idx, self.carry_up = idx[keep], up[keep]
 
@@ -166,6 +173,9 @@ class Quality:
             slot = (self.count + i) % S
             np.add.at(self.slot_sum, slot, intervals[i] / mean)
             np.add.at(self.slot_n, slot, 1)
+            half = ((self.count + i) // S) % 2
+            np.add.at(self.half_sum, (half, slot), intervals[i] / mean)
+            np.add.at(self.half_n, (half, slot), 1)
         self.count += n
 
     def stops_block(self, n: int | None = None) -> dict:
@@ -186,15 +196,24 @@ class Quality:
 
     def report(self, n: int | None = None) -> dict:
         """The ``quality`` block (fractions; the pitch error in fractions of a pitch); ``n``,
-        the capture's length in samples, for the rest at its ends (:meth:`stops_block`)."""
-        out = {"duty_cycle": self.high / self.period if self.period else None,
-               "missed_pulses": self.missed, "extra_pulses": self.extra,
+        the capture's length in samples, for the rest at its ends (:meth:`stops_block`).
+        ``pitch_error`` is null, with ``pitch_error_reason``, for a step line or a profile
+        that does not repeat every revolution (:mod:`~encspeed_cli.pitch`)."""
+        duty = self.duty_tally.duty(STOP_RATIO)
+        out = {"duty_cycle": duty, "missed_pulses": self.missed, "extra_pulses": self.extra,
                "repaired_pulses": self.repaired if self.repair else None,
-               "pitch_error": None, "stops": self.stops_block(n)}
+               "pitch_error": None, "pitch_error_reason": None,
+               "stops": self.stops_block(n)}
         if self.slots and self.slot_n.min() > 0:
+            revolutions = int(self.slot_n.min())
+            reason = step_reason(self.name, False, duty) or not_repeating(
+                repetition(self.half_sum, self.half_n), revolutions)
+            if reason:
+                out["pitch_error_reason"] = reason
+                return out
             per_slot = self.slot_sum / self.slot_n
             per_slot = per_slot / per_slot.mean() - 1
-            out["pitch_error"] = {"slots": self.slots, "revolutions": int(self.slot_n.min()),
+            out["pitch_error"] = {"slots": self.slots, "revolutions": revolutions,
                                   "rms": float(np.sqrt(np.mean(per_slot ** 2))),
                                   "max_abs": float(np.abs(per_slot).max()),
                                   "per_slot": [round(float(v), 6) for v in per_slot]}

@@ -23,7 +23,7 @@ LAYERS = {
     "capture": 1,
     "io": 2,
     "levels": 3, "sides": 3, "comparator": 3, "onepass": 3, "estimators": 3,
-    "pulses": 4, "quality": 4, "direction": 4, "probes": 4, "roles": 4,
+    "pulses": 4, "quality": 4, "direction": 4, "probes": 4, "roles": 4, "pitch": 3,
     "quadrature": 5, "stepdir": 5,
     "bounds": 6, "profiles": 6, "seeds": 6, "settings": 6, "reference": 6, "moving": 6,
     "truth": 6, "reference_table": 6, "verdict": 6,

@@ -1,6 +1,7 @@
 """Diagnostics: duty cycle, missed and extra pulses, per-slot pitch error, repair."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -8,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from cli_run import ROOT, SAMPLE, encspeed
 from encspeed_cli import simulate as sim
 from encspeed_cli.analysis import Settings, estimate_capture
 from encspeed_cli.capture import Capture, Channel
@@ -271,3 +273,29 @@ def test_a_quality_that_only_looks_runs_beside_the_scan_with_the_same_report(mon
         scan(channel, quality=Quality(slots=16), chunk=3000)
     assert len(calls) >= 3 and all(name.startswith("encspeed-quality") for name in calls)
     assert not [t for t in threading.enumerate() if t.name.startswith("encspeed-quality")]
+
+
+def test_no_pitch_error_on_step_lines_or_a_changing_speed(tmp_path):
+    """A STEP line (by name, duty or --step-dir) has no disc; a stop-and-go capture's
+    intervals differ by the acceleration, not by a pattern of the slots: both report a null
+    pitch error with the reason. The duty leaves the stops out (the disc's 48 %). A steady
+    disc's pitch error repeats every revolution and is still reported."""
+    from encspeed_cli.pitch import step_name, step_reason
+
+    assert step_name("STEP (Y axis)") and step_name("x_pul") and step_name("Step")
+    assert not step_name("stepper") and not step_name("pulse") and not step_name("A")
+    assert "duty 0.2 % < 10 %" in step_reason("5", False, 0.002)
+    assert step_reason("A", False, 0.48) is None
+    grbl = os.path.join(ROOT, "tests", "data", "sigrok", "grbl_cnc", "grbl_cnc_2.sr")
+    q = json.loads(encspeed("info", grbl, "--pul", 80, "--format", "json").stdout)["quality"]
+    assert q["pitch_error"] is None and q["pitch_error_reason"].startswith("step line (its name")
+    stopgo = tmp_path / "stopgo.h5"
+    assert encspeed("simulate", "--profile", "stopgo:10:2:3", "--duration", "20s", "-o",
+                    stopgo).returncode == 0
+    r = encspeed("info", stopgo, "--pul", 160)
+    assert "no pitch error: no pattern repeating every revolution" in r.stdout, r.stdout
+    q = json.loads(encspeed("info", stopgo, "--pul", 160, "--format", "json").stdout)["quality"]
+    assert q["pitch_error"] is None and abs(q["duty_cycle"] - 0.48) < 0.01
+    steady = json.loads(encspeed("info", os.path.join(SAMPLE, "capture_7V.h5"), "--pul", 160,
+                                 "--format", "json").stdout)["quality"]
+    assert steady["pitch_error"]["revolutions"] > 10 and steady["pitch_error_reason"] is None

@@ -163,7 +163,8 @@ def quality_line(q: dict) -> str:
     if pitch:
         parts.append(f"pitch error rms {pitch['rms'] * 100:.2f} % max {pitch['max_abs'] * 100:.2f} % "
                      f"over {pitch['revolutions']} rev")
-    return "quality  " + ", ".join(parts)
+    why = q.get("pitch_error_reason")
+    return "quality  " + ", ".join(parts) + (f"; no pitch error: {why}" if why else "")
 
 
 def info_table(doc: dict):
