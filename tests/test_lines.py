@@ -102,3 +102,32 @@ def test_position_of_a_step_line_alone_is_the_unsigned_count(tmp_path):
     assert rows["position_counts"][-1] == edges
     assert rows["position_rev"][-1] == pytest.approx(edges / 80)
     assert f"position unsigned: {edges} edges counted" in r.stderr
+
+
+def test_the_trace_figure_shows_where_the_line_switches(sparse, tmp_path):
+    """The figure of a line at rest for 28.9 s starts one interval before its first edge."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    from encspeed_cli.info import describe
+    from encspeed_cli.report import figures
+
+    d = describe(str(sparse[0]))
+    seen = {}
+    real_save = figures.save
+
+    def keep(fig, path):
+        seen["x"] = fig.axes[0].lines[0].get_xdata()
+        seen["title"] = fig.axes[0].get_title()
+        real_save(fig, path)
+    figures.save = keep
+    try:
+        figures.trace_figure(d.capture, d.channel, d.pulses, str(tmp_path / "t.png"))
+    finally:
+        figures.save = real_save
+        plt.close("all")
+    first = sparse[2][0] / 1e6
+    assert f"from {first - 1 / 800:.6g} s" in seen["title"]
+    assert seen["x"][-1] == pytest.approx(7.5 / 800 * 1e3, rel=0.01)  # 7 pulses, ms

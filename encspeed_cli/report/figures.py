@@ -96,18 +96,24 @@ def _bounds_panel(ax, bt, colors) -> None:
     ax.grid(True, which="both", alpha=0.25)
 
 def trace_figure(capture, channel, pulses, path: str, span: float | None = None) -> None:
-    """The first milliseconds of a trace with the threshold, the hysteresis band and the
-    detected edges marked."""
+    """The first pulses of a trace with the threshold, the hysteresis band and the detected
+    edges marked: from one interval (the median of the first ones) before the first edge, or
+    from the start when that comes sooner, so that a line at rest for seconds first shows
+    where it switches; ``span`` s long (default: up to the 7th edge, and half an interval
+    more when the window does not start at the start)."""
     import numpy as np
 
     plt = _pyplot()
     fs = capture.fs
     edges = pulses.head
-    if span is None:
-        span = (edges[min(6, edges.size - 1)] + 1) / fs if edges.size else 0.005
-    count = max(2, min(capture.n, int(round(span * fs))))
-    v = (channel.raw[:count].astype(np.float64) * channel.gain + channel.offset)
-    t = np.arange(count) / fs * 1e3
+    lead = int(np.median(np.diff(edges[:7]))) if edges.size >= 2 else 0
+    start = max(0, int(edges[0]) - lead) if edges.size else 0
+    if span is None:  # a moved window shows the 7th pulse whole: half an interval more
+        tail = lead // 2 if start else 0
+        span = (edges[min(6, edges.size - 1)] + 1 + tail - start) / fs if edges.size else 0.005
+    count = max(2, min(capture.n - start, int(round(span * fs))))
+    v = (channel.raw[start:start + count].astype(np.float64) * channel.gain + channel.offset)
+    t = np.arange(count) / fs * 1e3  # from the window's first sample
     fig, ax = plt.subplots(figsize=(9, 4))
     ax.plot(t, v, lw=0.8, color="tab:blue", marker="." if count < 400 else None, ms=2,
             label=f"{channel.name} (V)")
@@ -115,15 +121,20 @@ def trace_figure(capture, channel, pulses, path: str, span: float | None = None)
     ax.axhline(pulses.threshold, color="black", lw=0.8, label=f"threshold {pulses.threshold:.3g} V")
     ax.axhspan(pulses.threshold - half, pulses.threshold + half, color="grey", alpha=0.2,
                label=f"hysteresis {pulses.hysteresis:.3g} V")
-    shown = edges[edges < count]
-    ax.plot(shown / fs * 1e3, v[shown], "v", color="tab:red", ms=7,
+    shown = edges[(edges >= start) & (edges < start + count)]
+    ax.plot((shown - start) / fs * 1e3, v[shown - start], "v", color="tab:red", ms=7,
             label=f"{pulses.edge} edges ({pulses.count} in all)")
-    ax.set_xlabel("time (ms)")
+    where = f" from {capture.start_s + start / fs:g} s" if start or capture.start_s else ""
+    ax.set_xlabel(f"time{where} (ms)" if start else "time (ms)")
     ax.set_ylabel("volts")
-    ax.set_title(f"{os.path.basename(capture.path)}: first {span * 1e3:.3g} ms"
-                 + (f" from {capture.start_s:g} s" if capture.start_s else ""), fontsize=10)
+    ax.set_title(f"{os.path.basename(capture.path)}: "
+                 + (f"{span * 1e3:.3g} ms" if start else f"first {span * 1e3:.3g} ms") + where,
+                 fontsize=10)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="upper right")
+    if start:  # a pulse train across the whole window: the legend beside it
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    else:
+        ax.legend(fontsize=7, loc="upper right")
     save(fig, path)
 
 

@@ -194,7 +194,7 @@ def info_table(doc: dict):
         f"levels    {c['low_v']:.4g} V / {c['high_v']:.4g} V, threshold {c['threshold_v']:.4g} V, "
         f"hysteresis {c['hysteresis_v']:.4g} V",
         f"edges     {doc['edges']} {c['edge']}, glitches rejected {c['glitches_rejected']}",
-        f"pulses    {doc['edge_rate_hz']:.6g} per s"
+        f"pulses    {doc['edge_rate_hz']:.6g} per s from the first edge to the last"
         + (f", about {doc['speed_rev_s']:.6g} rev/s at pul {doc['pul']}" if doc.get("pul") else
            " (give --pul for rev/s)")]
     block = doc.get("quadrature") or doc.get("step_dir")
