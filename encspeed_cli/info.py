@@ -8,6 +8,10 @@ from encspeed_cli.analysis import (Capture, Pulses, Settings, conditioning_block
                                    open_capture, scan_capture, window_block)
 
 
+#: The quality keys that need ``pul``.
+PITCH = ("pitch_error", "pitch_error_reason")
+
+
 @dataclass(frozen=True)
 class Description:
     """What ``encspeed info`` reports: ``json`` (the ``encspeed.info/1`` object), the capture,
@@ -70,9 +74,7 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
     doc.update({
         "channel": pulses.channel, "conditioning": conditioning_block(pulses, settings),
         "edges": pulses.count, "edge_rate_hz": rate,
-        "quality": {k: v for k, v in pulses.quality.items()
-                    if pul or k not in ("pitch_error", "pitch_error_reason")}
-        or None,
+        "quality": {k: v for k, v in pulses.quality.items() if pul or k not in PITCH} or None,
         "speed_rev_s": rate / (pul * pulses.edges_per_pulse) if pul else None,
     })
     doc.update({k: v for k, v in (("quadrature", pulses.quadrature),
