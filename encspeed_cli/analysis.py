@@ -71,8 +71,8 @@ def make_estimation(fs: float, settings: Settings, dt: float, k: int, keep: bool
 
 
 def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: bool) -> Pulses:
-    """The one pass over the samples: one channel, a quadrature pair or a step/direction
-    pair, feeding ``sinks``."""
+    """The one pass over the samples: one channel, a quadrature pair, a step/direction
+    pair or the code lines of an absolute encoder, feeding ``sinks``."""
     min_samples = int(round(settings.min_pulse * capture.fs)) if settings.min_pulse else 0
     if settings.quadrature:
         from encspeed_cli.quadrature import quadrature_channels, scan_quadrature
@@ -92,6 +92,13 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: b
         pulses = scan_step_dir(step, dir_line, settings.dir_invert, settings.threshold,
                                settings.hysteresis, sinks, direction, keep=keep, fs=capture.fs,
                                min_pulse_samples=min_samples)
+    elif settings.gray:
+        from encspeed_cli.gray import gray_channels, scan_gray
+
+        pulses = scan_gray(gray_channels(capture, settings.gray), settings.gray_binary,
+                           settings.threshold, settings.hysteresis, sinks, direction, keep=keep,
+                           fs=capture.fs, min_pulse_samples=min_samples)
+        name = pulses.channel
     else:
         channel = choose_channel(capture, settings.channel)
         name = channel.name
@@ -289,11 +296,13 @@ class EstimateResult:
             "steady": self.steady,
             "quality": p.quality or None,
             "quadrature": p.quadrature,
-            **({"step_dir": p.step_dir} if p.step_dir is not None else {}),
+            **{k: v for k, v in (("step_dir", p.step_dir), ("gray", p.gray)) if v is not None},
             "zero_speed": {"mode": s.zero_speed, "min_speed_rev_s": s.min_speed,
                            "decay_estimates": self.decayed},
             "estimates": self.rows,
             "warnings": self.warnings,
+            **(self.reference.motion.as_json() if self.reference.motion is not None
+               else {"moves": None, "stops": None}),
             "segments": None if self.segments is None else [
                 {"start_s": seg.capture.start_s,
                  "end_s": seg.capture.start_s + seg.capture.n / seg.capture.fs,
@@ -368,17 +377,16 @@ def _on_plateaus(capture: Capture, settings: Settings, reference, pulses, keep: 
     """The estimate again on every plateau of the capture (docs/method.md §4.6)."""
     inner = plateau_settings(settings)
     return [estimate_capture(capture.window(a, b), inner, keep)
-            for a, b in plateau_windows(reference, settings.dt)]
+            for a, b in plateau_windows(reference)]
 
 
-def plateau_windows(reference: Reference, dt: float) -> list[tuple[float, float]]:
+def plateau_windows(reference: Reference) -> list[tuple[float, float]]:
     """The plateaus of a capture, ``(start, end)`` s from its first sample, found on its own
-    track (``reference.own_track``: scan with settings ``segments``) for the estimator's
-    ``dt`` (s), trimmed by the track's own margin, its transition."""
+    track (``reference.own_track``: scan with settings ``segments``) inside its runs, away
+    from their ends by two bandwidths; the same at any estimator dt."""
     from encspeed_cli.segments import plateaus
 
-    series = reference.own_track
-    return plateaus(series, dt, series.span[0] - series.t[0])
+    return plateaus(reference.own_track)
 
 
 def plateau_settings(settings: Settings) -> Settings:

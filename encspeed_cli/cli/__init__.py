@@ -13,10 +13,10 @@ import click
 
 from encspeed_cli import __version__
 from encspeed_cli.errors import InputError
-from encspeed_cli.cli.options import (DURATION, METHOD, PUL, RATE, UNITS, Cli, _duration_item,
-                                      _list, _positive_int, _reference_value, capture_options,
-                                      echo_text, extension_list, init_only, options,
-                                      output_options, say, say_written)
+from encspeed_cli.cli.options import (DURATION, METHOD, PUL, PUL_OR_GRAY, RATE, UNITS, Cli,
+                                      _duration_item, _list, _positive_int, _reference_value,
+                                      capture_options, echo_text, extension_list, init_only,
+                                      options, output_options, say, say_written)
 from encspeed_cli.estimators import METHODS
 from encspeed_cli.io import names as format_names
 from encspeed_cli.io import writable_extensions
@@ -39,7 +39,7 @@ def cli():
 
 @cli.command(short_help="The speed in a capture by every method, with errors and bounds.")
 @click.argument("capture", type=click.Path(dir_okay=True))
-@PUL
+@PUL_OR_GRAY
 @click.option("--dt", type=DURATION, required=True, help="Estimator sampling time, e.g. 1ms.")
 @click.option("-k", "k", type=click.IntRange(min=1), default=1, show_default=True,
               help="Keep every k-th edge.")
@@ -67,26 +67,28 @@ def cli():
     click.option("--segments", type=click.Choice(["auto"]), default=None,
                  help="Also estimate on every plateau (steady stretch) of the capture."),
     click.option("--position", type=click.Path(),
-                 help="Write the position at every dt tick (.csv): signed with --quadrature "
-                      "or --step-dir, else the unsigned count of the channel's edges."),
+                 help="Write the position at every dt tick (.csv): signed with --quadrature, "
+                      "--step-dir or --gray, else the unsigned count of the channel's edges."),
     click.option("--series", type=click.Path(),
-                 help=f"Write every estimate ({extension_list(SERIES_FORMATS)})."))
+                 help=f"Write every estimate ({extension_list(SERIES_FORMATS)})."),
+    click.option("--moves", type=click.Path(),
+                 help="Write the moves and the stops between them, one row each (.csv)."))
 @output_options(output=f"Write the report here ({extension_list(REPORT_FORMATS)}).",
                 plot=f"Draw estimates against time ({extension_list(FIGURE_FORMATS)}).")
 def estimate(capture, conditioning, rate, units, fmt, output, force, series, plot, position,
-             **settings):
+             moves, **settings):
     """Estimate the speed in CAPTURE with every asked method, and their errors."""
     from encspeed_cli import analysis, report
     from encspeed_cli.report import outputs
 
-    settings = analysis.Settings(**settings, **conditioning)
+    settings = analysis.Settings(**settings, **conditioning, moves=bool(moves))
     fmt = outputs.report_format(fmt, output)
     report.check_outputs(report=output, series=series, figure=plot, force=force,
-                         position=position, inputs=(capture,))
+                         position=position, moves=moves, inputs=(capture,))
     result = analysis.estimate_capture(capture, settings, keep=bool(series or plot), **rate,
                                        position=bool(position))
     say_written(outputs.estimate_outputs(result, fmt, units, output, series, plot, echo_text,
-                                         say, position))
+                                         say, position, moves))
 
 
 @cli.command(short_help="Simulate a DAQ capture of an encoder, with its true speed.")
@@ -98,7 +100,8 @@ def estimate(capture, conditioning, rate, units, fmt, output, force, series, plo
     click.option("--voltages", help="A sweep folder, one capture per voltage: 3:24:0.5 or 5,12."),
     click.option("--profile", help="ramp:W0:W1, step:W0:W1[:T], sine:MEAN:AMP:HZ, "
                                    "triangle:W0:W1:HZ, stopgo:W:MOVE_S:REST_S (rests and "
-                                   "moves) or constant:W."),
+                                   "moves), moves:W:ACC:REST:DIST[:REST:DIST...] (a "
+                                   "program of moves) or constant:W."),
     click.option("--duration", "duration_s", type=DURATION, default="10s", show_default=True,
                  help="Length of the capture."),
     click.option("--fs", "fs_hz", type=RATE, default=100_000.0, show_default=True,
@@ -202,7 +205,7 @@ def regress(folder, update, init, fmt, force, conditioning, rate, dts, ks, from_
 
 @cli.command(short_help="One row per capture x dt x k x method over folders of captures.")
 @click.argument("inputs", nargs=-1, required=True, type=click.Path())
-@PUL
+@PUL_OR_GRAY
 @click.option("--dt", "dts", required=True, callback=_list(_duration_item, "--dt"),
               help="Comma-separated dt values, e.g. 1ms,2ms,5ms.")
 @click.option("-k", "ks", default="1", show_default=True, callback=_list(_positive_int, "-k"),
