@@ -103,7 +103,7 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: b
         channel = choose_channel(capture, settings.channel)
         name = channel.name
         quality = Quality(slots=settings.pul * EDGES_PER_PULSE[settings.edge],
-                          repair=settings.repair_missing, fs=capture.fs)
+                          repair=settings.repair_missing, fs=capture.fs, name=channel.name)
         pulses = scan(channel, settings.threshold, settings.hysteresis, settings.edge,
                       min_samples, sinks, keep=keep, subsample=settings.subsample,
                       quality=quality)
@@ -128,7 +128,8 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
     keep : bool
         Keep every estimate (series, plots, regression digests).
     position : float, optional
-        With signed events: log the position every ``position`` s (``pulses.position``).
+        Log the position every ``position`` s (``pulses.position``): signed with signed
+        events, else the unsigned count.
 
     Returns
     -------
@@ -143,8 +144,7 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
 
     fs, angle = capture.fs, settings.edge_angle
     direction = Direction() if settings.signed else None
-    log = Position(samples_per(position, 1.0 / fs, "dt"), direction) \
-        if direction is not None and position else None
+    log = Position(samples_per(position, 1.0 / fs, "dt"), direction) if position else None
     plan = ReferencePlan(settings, fs, angle, capture.n, direction, capture.start_s,
                          capture.path)
     estimations = [make_estimation(fs, settings, dt, k, keep, direction, plan.observer())
@@ -347,8 +347,8 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
         A time window, s from the file's first sample: only those samples are used, and every
         time reported (series, figures) is still a time of the file.
     position : bool
-        Log the position at every dt tick (``result.pulses.position``): quadrature or
-        step/direction only.
+        Log the position at every dt tick (``result.pulses.position``): signed for
+        quadrature or step/direction, else the unsigned count of the channel's edges.
     allow_truncated : bool
         Read a file holding fewer samples than its header says, with a warning.
 
@@ -358,8 +358,6 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
     """
     capture = open_capture(source, fs, ts, start, stop, allow_truncated)
     samples_per(settings.dt, capture.ts, "dt")  # refuse a bad dt before any work
-    if position and not settings.signed:
-        raise InputError("position= needs signed events: quadrature=, step_dir= or gray=")
     pulses, reference, (est,), steady = scan_capture(capture, settings,
                                                      [(settings.dt, settings.k)], keep,
                                                      settings.dt if position else None)

@@ -2,9 +2,12 @@
 (docs/method.md §7): how pulse-like it is, its rough pulse rate and duty, and which channels
 pair up as quadrature A/B or as a stepper drive's STEP/DIR.
 
-A logic analyser's file holds many probes, most of them idle at the start; so every channel is
-read in ``BLOCKS`` blocks spread evenly over the capture (a strided read: the formats read a
-block without decoding the rest), never only its beginning.
+A logic analyser's file holds many probes, most of them idle at the start, some of them
+moving only for seconds of minutes. A logic probe whose file lists its switches
+(``raw.switches()``: a sigrok file's probes, from one read of the words they share) is seen
+whole, every switch of the capture. Any other channel is read in ``BLOCKS`` blocks spread
+evenly over the capture (a strided read: the formats read a block without decoding the rest),
+never only its beginning.
 """
 
 from __future__ import annotations
@@ -23,6 +26,10 @@ BLOCKS, BLOCK_SAMPLES = 16, 1 << 16
 MIN_SWITCHES = 8
 #: Intervals between rising edges agree with the next when within this ratio (a pulse train).
 REGULAR_RATIO = 1.25
+#: A channel seen whole is pulse-like when it holds a train: this many rising-edge intervals
+#: in a row, each within REGULAR_RATIO of the one before (an enable line's few switches at
+#: random times hold none).
+TRAIN = 4
 
 
 @dataclass(frozen=True)
@@ -46,6 +53,14 @@ class Look:
         How many distinct levels the blocks start at (2: the line changed somewhere).
     rises : tuple of numpy.ndarray
         The rising edges in each block (samples within it), for the pair search.
+    whole : bool
+        Seen whole (every switch of the capture; ``rises`` is then one array), not in blocks.
+    train : bool
+        Seen whole: whether it holds a train (see :data:`TRAIN`).
+    switch_at : numpy.ndarray
+        Seen whole: the samples of every switch (int64), for the pair search.
+    start_level : int
+        Seen whole: the level (0 or 1) before the first switch.
     """
 
     name: str
@@ -56,10 +71,15 @@ class Look:
     regular: float
     levels_seen: int
     rises: tuple = field(default=(), repr=False, compare=False)
+    whole: bool = False
+    train: bool = False
+    switch_at: np.ndarray = field(default=None, repr=False, compare=False)
+    start_level: int = 0
 
     @property
     def pulse_like(self) -> bool:
-        return self.switches >= MIN_SWITCHES and self.near > 0
+        enough = self.train if self.whole else True
+        return self.switches >= MIN_SWITCHES and self.near > 0 and enough
 
     def score(self) -> tuple:
         """Ranks channels for the automatic choice: pulse-like first, then near-level,
@@ -75,7 +95,12 @@ def _blocks(n: int) -> list[tuple[int, int]]:
 
 
 def look(channel: Channel, fs: float) -> Look:
-    """How a channel looks over blocks spread over it (see the module)."""
+    """How a channel looks: whole when its file lists its switches, else over blocks spread
+    over it (see the module)."""
+    listed = getattr(channel.raw, "switches", None)
+    got = listed() if listed is not None else None
+    if got is not None:
+        return whole_look(channel.name, len(channel.raw), fs, *got)
     spans = _blocks(len(channel.raw))
     pieces = [np.asarray(channel.raw[a:b]) for a, b in spans]
     joined = np.concatenate(pieces)
@@ -107,6 +132,35 @@ def look(channel: Channel, fs: float) -> Look:
                 float(np.median(regular)) if regular else 0.0, len(starts), tuple(rises))
 
 
+def whole_look(name: str, n: int, fs: float, index: np.ndarray, rising: np.ndarray,
+               first: int) -> Look:
+    """A logic channel of ``n`` samples seen whole, from every switch (``index``, int64
+    samples; ``rising``, to 1 there; ``first``, the level before them): ``rising_per_s``
+    from the first rising edge to the last (as ``info``'s pulses line), ``duty`` the high
+    samples over all (None: constant), ``regular`` over every pair of consecutive rising
+    intervals."""
+    r = index[rising]
+    bounds = np.concatenate([[0], index, [n]])
+    levels = (first + np.arange(bounds.size - 1)) % 2  # the levels alternate
+    high = int(np.sum(np.diff(bounds)[levels == 1]))
+    iv = np.diff(r).astype(np.float64)
+    agree = np.abs(np.log(iv[1:] / iv[:-1])) < np.log(REGULAR_RATIO) if iv.size >= 2 else \
+        np.zeros(0, bool)
+    return Look(name, int(index.size), (r.size - 1) * fs / float(r[-1] - r[0])
+                if r.size >= 2 else 0.0, high / n if index.size else None,
+                1.0 if index.size >= 2 else 0.0, float(agree.mean()) if agree.size else 0.0,
+                2 if index.size else 1, (r,), whole=True, train=_longest_run(agree) >= TRAIN,
+                switch_at=index, start_level=int(first))
+
+
+def _longest_run(agree: np.ndarray) -> int:
+    """The longest run of True in ``agree``, plus one: the intervals of the longest train."""
+    if not agree.any():
+        return 0
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], agree.astype(np.int8), [0]])))
+    return int(np.max(edges[1::2] - edges[::2])) + 1
+
+
 def survey(capture: Capture) -> list[Look]:
     """Every channel's :class:`Look`, in the capture's order."""
     return [look(c, capture.fs) for c in capture.channels]
@@ -119,8 +173,9 @@ def best(looks: list[Look]) -> int | None:
 
 
 def pairs(looks: list[Look]) -> list[dict]:
-    """Suggested pairs: ``{"kind": "step-dir", "channels": [STEP, DIR], "why"}`` for a
-    pulse-like channel beside one that switches rarely but is seen at both levels,
+    """Suggested pairs: for a pulse-like channel beside one that switches rarely,
+    ``{"kind": "step-dir", "channels": [STEP, DIR], "why"}`` or, for channels seen whole,
+    ``{"kind": "enable", ...}`` for a line that frames the moves (:func:`~encspeed_cli.roles.role`);
     ``{"kind": "quadrature", ...}`` for two pulse-like channels at the same rate whose rising
     edges interleave one for one, and ``{"kind": "gray", "channels": [bit 0, bit 1, ...]}``
     for the code lines of an absolute encoder (:func:`gray_bank`), whose top two lines are
@@ -132,11 +187,9 @@ def pairs(looks: list[Look]) -> list[dict]:
         if not s.pulse_like:
             continue
         for j in (i + 1, i - 1):
-            if 0 <= j < len(looks) and not looks[j].pulse_like and looks[j].levels_seen == 2 \
-                    and looks[j].switches <= max(2, s.switches // 100):
-                out.append({"kind": "step-dir", "channels": [s.name, looks[j].name],
-                            "why": f"{looks[j].name} switches rarely and is seen at both "
-                                   f"levels beside {s.name}'s pulses"})
+            found = _beside(s, looks[j]) if 0 <= j < len(looks) else None
+            if found is not None:
+                out.append(found)
                 break
     for i, a in enumerate(looks):
         for j in range(i + 1, len(looks)):
@@ -151,9 +204,23 @@ def pairs(looks: list[Look]) -> list[dict]:
     return out
 
 
+def _beside(s: Look, lk: Look) -> dict | None:
+    """What a channel that switches rarely is beside the pulse-like ``s``, or None."""
+    if lk.pulse_like or lk.levels_seen != 2 or lk.switches > max(2, s.switches // 100):
+        return None
+    if s.whole and lk.whole:
+        from encspeed_cli.roles import role
+
+        return role(s, lk)
+    return {"kind": "step-dir", "channels": [s.name, lk.name],
+            "why": f"{lk.name} switches rarely and is seen at both levels beside {s.name}'s "
+                   f"pulses (in the sampled blocks: a guess)"}
+
+
 def _interleaved(a: Look, b: Look) -> bool:
-    """Whether, in the blocks where both switch, the rising edges of A and B alternate
-    (A/B in quadrature phase) for at least 80 % of them."""
+    """Whether, in the blocks where both switch (for channels seen whole: over the whole
+    capture), the rising edges of A and B alternate (A/B in quadrature phase) for at least
+    80 % of them."""
     agree, total = 0, 0
     for ra, rb in zip(a.rises, b.rises):
         if ra.size < 3 or rb.size < 3:
@@ -212,7 +279,7 @@ def gray_bank(looks: list[Look]) -> dict | None:
               "; the top line halves too: a plain binary code (add --gray-binary)?"
               if last_judged else "")
     return {"kind": "gray", "channels": [lk.name for lk in lines],
-            "why": f"switches in the sampled blocks "
+            "why": f"switches {'over the capture' if lines[0].whole else 'in the sampled blocks'} "
                    f"{' '.join(str(lk.switches) for lk in lines)}: each line switches "
                    f"{HALF_LOW:.2f} .. {HALF_HIGH:.2f} times as often as the one before it "
                    f"where that one switched {JUDGE} times or more, else no more often "

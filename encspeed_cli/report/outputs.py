@@ -68,16 +68,16 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
     elif report is None:
         print_rich(estimate_table(result, units))
     with together():  # renamed into place together, the report last
-        written += _estimate_files(result, units, series, position, moves, plot)
+        written += _estimate_files(result, units, series, position, moves, plot, say)
         if report is not None and output:
             written += emit_text(report, output, echo)
     return written
 
 
 def _estimate_files(result, units: str, series=None, position=None, moves=None,
-                    plot=None) -> list[str]:
+                    plot=None, say=_stderr) -> list[str]:
     """The series, the position log, the moves list and the figure of an estimate, those
-    asked for; the paths written."""
+    asked for; the paths written. Of one channel's position, ``say`` tells it is unsigned."""
     written = []
     if series:
         from encspeed_cli.report.rows import write_series
@@ -88,9 +88,12 @@ def _estimate_files(result, units: str, series=None, position=None, moves=None,
         from encspeed_cli.report.rows import write_position
 
         ticks, counts = result.pulses.position
+        signed = result.settings.signed
         write_position(position, ticks, counts, result.capture.fs,
-                       result.settings.edge_angle, result.capture.start_s)
+                       result.settings.edge_angle, result.capture.start_s, signed)
         written.append(position)
+        if not signed:
+            say(unsigned_position_line(counts, result.settings.edge_angle))
     if moves:
         from encspeed_cli.report.motion import write_moves
 
@@ -124,6 +127,13 @@ def study_outputs(study, fmt: str, output=None, plot=None, echo=_stdout) -> list
             print_rich(text(study, "terminal"))  # fitted to the terminal, no number cut
             return written
         return written + emit_text(text(study, fmt), output, echo)
+
+
+def unsigned_position_line(counts, angle: float) -> str:
+    """What the position file of one channel holds: an unsigned count."""
+    last = int(counts[-1]) if len(counts) else 0
+    return (f"position unsigned: {last} edges counted ({last * angle:.6g} rev), one channel "
+            f"has no direction (--step-dir STEP,DIR or --quadrature for the signed position)")
 
 
 def info_outputs(description, fmt: str, plot=None, span=None, echo=_stdout) -> list[str]:

@@ -188,15 +188,19 @@ def quality_line(q: dict) -> str:
     if pitch:
         parts.append(f"pitch error rms {pitch['rms'] * 100:.2f} % max {pitch['max_abs'] * 100:.2f} % "
                      f"over {pitch['revolutions']} rev")
-    return "quality  " + ", ".join(parts)
+    why = q.get("pitch_error_reason")
+    return "quality  " + ", ".join(parts) + (f"; no pitch error: {why}" if why else "")
 
 
 def info_table(doc: dict):
     """A Stack for ``encspeed info``: every channel as its sampled blocks show it,
     the one analysed (marked *), the suggested pairs, and the analysed channel's figures."""
+    title = ("channels (rising/s from the first rising edge to the last, duty over the whole "
+             "capture)" if doc["sampled"].get("whole") else
+             f"channels (rising/s and duty over {doc['sampled']['blocks']} block(s) spread over "
+             f"the capture)")
     ch = new_table(["channel", "dtype", "gain V", "offset V", "samples", "rising/s", "duty"],
-                   title=f"channels (rising/s and duty over {doc['sampled']['blocks']} "
-                         f"block(s) spread over the capture)", justify="left")
+                   title=title, justify="left")
     chosen = _analysed(doc)
     for c in doc["channels"]:
         ch.add_row(c["name"] + (" *" if c["name"] in chosen else ""), c["dtype"],
@@ -206,10 +210,7 @@ def info_table(doc: dict):
     lines = [f"capture   {doc['capture']}",
              f"rate      {doc['fs_hz']:g} Hz ({doc['fs_source']}), {doc['duration_s']:g} s"
              + _window(doc)]
-    lines += [f"pair      --{p['kind']} {','.join(p['channels'])}? {p['why']}"
-              if p["kind"] in ("step-dir", "gray") else
-              f"pair      --quadrature x4 --channel-a {p['channels'][0]} --channel-b "
-              f"{p['channels'][1]}? {p['why']}" for p in doc["pairs"]]
+    lines += [_pair_line(p) for p in doc["pairs"]]
     if doc["error"]:
         return stack(ch, "", *lines, f"analysed  none: {doc['error']}")
     c = doc["conditioning"]
@@ -218,7 +219,7 @@ def info_table(doc: dict):
         f"levels    {c['low_v']:.4g} V / {c['high_v']:.4g} V, threshold {c['threshold_v']:.4g} V, "
         f"hysteresis {c['hysteresis_v']:.4g} V",
         f"edges     {doc['edges']} {c['edge']}, glitches rejected {c['glitches_rejected']}",
-        f"pulses    {doc['edge_rate_hz']:.6g} per s"
+        f"pulses    {doc['edge_rate_hz']:.6g} per s from the first edge to the last"
         + (f", about {doc['speed_rev_s']:.6g} rev/s at pul {doc['pul']}" if doc.get("pul") else
            " (give --pul for rev/s)")]
     block = _signed(doc)
@@ -230,6 +231,16 @@ def info_table(doc: dict):
     if stops:
         lines.append(stops.replace("stops    ", "stops     "))
     return stack(ch, "", *lines)
+
+
+def _pair_line(p: dict) -> str:
+    """One suggested pair of ``info`` (or a line it does not pair: an enable)."""
+    a, b = p["channels"][:2]
+    if p["kind"] in ("step-dir", "gray"):
+        return f"pair      --{p['kind']} {','.join(p['channels'])}? {p['why']}"
+    if p["kind"] == "enable":
+        return f"enable    {b} beside {a}, an enable? {p['why']}"
+    return f"pair      --quadrature x4 --channel-a {a} --channel-b {b}? {p['why']}"
 
 
 def _analysed(doc: dict) -> list[str]:
