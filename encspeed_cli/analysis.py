@@ -290,7 +290,8 @@ class EstimateResult:
             "fs_hz": c.fs, "fs_source": c.fs_source, "duration_s": c.n / c.fs,
             "window": window_block(c),
             "edges": p.count, "edges_used": self.edges_used,
-            "pul": s.pul, "k": s.k, "dt_s": s.dt, "omega_lim_rev_s": self.omega_lim,
+            "pul": s.pul, **({"per": s.per} if s.per != "rev" else {}),  # what rev is
+            "k": s.k, "dt_s": s.dt, "omega_lim_rev_s": self.omega_lim,
             "conditioning": {**conditioning_block(p, s), "subsample": s.subsample},
             "reference": self.reference.as_dict(),
             "steady": self.steady,

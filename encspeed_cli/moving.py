@@ -20,11 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.units import SPEED_UNITS, is_number
+from encspeed_cli.units import ALL_SPEED_UNITS, SpeedUnit, is_number, speed_units
 
 #: Header words naming a speed column's unit, lower case, to rev/s.
 UNIT_WORDS = {"rpm": "rpm", "rev/min": "rpm", "rev/s": "rev/s", "rps": "rev/s", "hz": "rev/s",
-              "rad/s": "rad/s"}
+              "rad/s": "rad/s", **{u: u for u in ALL_SPEED_UNITS}}
 #: An estimate whose reference mean is under this fraction of the reference's peak |speed|
 #: is near rest: a relative error there grows without bound, and it is not scored.
 NEAR_REST = 0.02
@@ -138,7 +138,7 @@ class SpeedSeries:
         return self.t[0] <= t0 and t1 <= self.t[-1]
 
 
-def read_series(path: str, units: str | None = None) -> SpeedSeries:
+def read_series(path: str, units: str | None = None, per: str = "rev") -> SpeedSeries:
     """A speed series from a file.
 
     Parameters
@@ -148,14 +148,17 @@ def read_series(path: str, units: str | None = None) -> SpeedSeries:
         read: ``t`` and ``speed_rev_s``), or a CSV whose first two columns are time (s) and
         speed, the speed's unit taken from its header (``RPM``, ``rpm``, ``rev/s``, ``rad/s``,
         as in MATLAB tachorpm's ``Time,RPM``) or from ``units``.
-    units : {"rev/s", "rpm", "rad/s"}, optional
+    units : {"rev/s", "rpm", "rad/s", ...}, optional
         The speed column's unit, when the header does not say.
+    per : {"rev", "deg", "mm", "um", "in"}
+        The unit of the series returned (rev/s: one ``per`` unit per second); the column's
+        unit must be a speed of its kind (an angle's or a length's).
     """
     if not os.path.isfile(path):
         raise InputError(f"{path}: no such reference file")
     if path.endswith(".json"):
         return _truth_series(path)
-    return _csv_series(path, units)
+    return _csv_series(path, units, per)
 
 
 def _truth_series(path: str) -> SpeedSeries:
@@ -181,7 +184,7 @@ def _truth_series(path: str) -> SpeedSeries:
                        f"{path} (the truth stored in {os.path.basename(capture)})")
 
 
-def _csv_series(path: str, units: str | None) -> SpeedSeries:
+def _csv_series(path: str, units: str | None, per: str = "rev") -> SpeedSeries:
     try:
         with open(path, newline="", encoding="utf-8-sig") as f:
             text = f.read()
@@ -189,7 +192,8 @@ def _csv_series(path: str, units: str | None) -> SpeedSeries:
         raise InputError(f"{path}: not a readable CSV file ({exc})") from None
     if not text.strip():
         raise InputError(f"{path}: an empty reference file")
-    first = next((line for line in text.splitlines() if line.strip()), "")
+    first = next((line for line in text.splitlines()  # a "# per = mm" line aside
+                  if line.strip() and not line.lstrip().startswith("#")), "")
     delimiter = next((d for d in (",", ";", "\t") if d in first), ",")  # Time;RPM, Time\tRPM
     rows = [r for r in csv.reader(io.StringIO(text), delimiter=delimiter)
             if r and not r[0].lstrip().startswith("#")]
@@ -209,7 +213,11 @@ def _csv_series(path: str, units: str | None) -> SpeedSeries:
         data[:, 0] *= {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9,
                        "min": 60.0}[m.group(1)] if m else 1.0
 
-    return SpeedSeries(data[:, 0], data[:, 1] / SPEED_UNITS[unit], f"{path} ({unit})")
+    if unit not in speed_units(per):
+        raise InputError(f"{path}: its speed column is in {unit}, not a speed in {per} "
+                         f"(per= {per}): give reference_units= or another per=")
+    return SpeedSeries(data[:, 0], data[:, 1] / SpeedUnit(unit, per).factor,
+                       f"{path} ({unit})")
 
 
 #: A column named as encspeed names its own (``speed_rev_s`` in --series, ``_rpm``...).

@@ -10,7 +10,7 @@ from encspeed_cli.limits import check
 from encspeed_cli.modes import (EDGE_MODES, EDGES_PER_PULSE, GRAY_MODE, QUADRATURE_MODES,
                                 ZERO_SPEED_MODES)
 from encspeed_cli.truth import TRUTH_REFERENCES
-from encspeed_cli.units import SPEED_UNITS
+from encspeed_cli.units import check_per, speed_units
 
 
 @dataclass(frozen=True)
@@ -48,8 +48,9 @@ class Settings:
         reference where a capture has none).
     reference_rel_error : float or None
         The stated largest relative error of a given speed ``reference`` (None: 0).
-    reference_units : {"rev/s", "rpm", "rad/s"} or None
-        The speed unit of a CSV reference, when its header does not say.
+    reference_units : str or None
+        The speed unit of a CSV reference, when its header does not say: ``rev/s``, ``rpm``,
+        ``rad/s`` (with ``per``, a speed of its kind: ``mm/s``, ``mm/min``...).
     subsample : bool
         Interpolate edge times between samples for period and mt (the count-based estimators
         and the reference run keep the sample of each edge).
@@ -80,6 +81,10 @@ class Settings:
         change of its position by one is a signed event of 1/pul rev (docs/method.md §1.11).
     gray_binary : bool
         The code lines hold a plain binary code, not a reflected Gray code.
+    per : {"rev", "deg", "mm", "um", "in"}
+        What ``pul`` pulses are counted per: one "rev" of every speed (rev/s), distance and
+        position is one of these (a linear axis: ``"mm"``); the numbers are the same, and
+        ``min_speed``, a speed ``reference`` and ``reference_units`` are in it.
     """
 
     pul: int | None
@@ -109,6 +114,7 @@ class Settings:
     dir_invert: bool = False
     gray: tuple | None = None
     gray_binary: bool = False
+    per: str = "rev"
 
     def __post_init__(self):
         object.__setattr__(self, "methods", tuple(parse_methods(self.methods)))
@@ -158,8 +164,10 @@ class Settings:
                              f"{eps!r}")
         if self.segments not in (None, "auto"):
             raise InputError(f"segments= must be auto, got {self.segments!r}")
-        if self.reference_units is not None and self.reference_units not in SPEED_UNITS:
-            raise InputError(f"reference_units= must be one of {', '.join(SPEED_UNITS)}")
+        allowed = speed_units(check_per(self.per))
+        if self.reference_units is not None and self.reference_units not in allowed:
+            raise InputError(f"reference_units= must be one of {', '.join(allowed)}"
+                             + (f" (per= {self.per})" if self.per != "rev" else ""))
 
     def _check_gray(self) -> None:
         """The code lines checked (:func:`~encspeed_cli.gray.check_gray_keys`), alone among

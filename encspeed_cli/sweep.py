@@ -57,7 +57,8 @@ class Plan:
                 "dir_invert": s.dir_invert, "segments": s.segments, "fs_hz": self.fs,
                 "ts_s": self.ts, "start_s": self.start, "stop_s": self.stop,
                 "allow_truncated": self.allow_truncated, "encspeed": __version__,
-                **({"gray": list(s.gray), "gray_binary": s.gray_binary} if s.gray else {})}
+                **({"gray": list(s.gray), "gray_binary": s.gray_binary} if s.gray else {}),
+                **({"per": s.per} if s.per != "rev" else {})}
 
     def settings_for(self, path: str) -> Settings:
         """The settings of one capture: with a reference table, its own reference."""
@@ -165,7 +166,8 @@ def _rows(path: str, voltage, capture, settings: Settings, pairs, segment=None):
                          "reference_method": reference.method, **row,
                          "omega_lim_rev_s": est.omega_lim, "fs_hz": capture.fs,
                          "channel": pulses.channel, "edges": pulses.count,
-                         "edges_used": est.edges_used, **where})
+                         "edges_used": est.edges_used, **where,
+                         **({"per": settings.per} if settings.per != "rev" else {})})
     return rows, reference, pulses
 
 
@@ -348,7 +350,8 @@ def _logs(output, rows: list, plan: Plan, records: dict):
     from encspeed_cli.report.rows_settings import SettingsLog
 
     settings = SettingsLog(output, plan.recorded(), records)  # first: if it cannot be
-    return RowsLog(output, rows), settings  # written, the rows file is left as it was
+    return RowsLog(output, rows, plan.settings.per), settings  # written, the rows file
+    # is left as it was
 
 
 def _run(todo: list, plan: Plan, jobs, scheduler, finish, kept) -> None:

@@ -17,6 +17,73 @@ MAX_VALUES = 100_000
 #: Factor from rev/s to each supported speed unit.
 SPEED_UNITS = {"rev/s": 1.0, "rpm": 60.0, "rad/s": 2.0 * math.pi}
 
+#: What ``--per`` may name: the unit ``pul`` pulses are counted per, which is what one "rev"
+#: of every output is; each with its kind and its size (in rev, or in mm).
+PER_UNITS = {"rev": ("angle", 1.0), "deg": ("angle", 1.0 / 360.0), "mm": ("length", 1.0),
+             "um": ("length", 1e-3), "in": ("length", 25.4)}
+#: Every speed unit a table may be in: its unit of distance and its factor from that unit
+#: per second.
+ALL_SPEED_UNITS = {"rev/s": ("rev", 1.0), "rpm": ("rev", 60.0), "rad/s": ("rev", 2.0 * math.pi),
+                   "deg/s": ("deg", 1.0), "deg/min": ("deg", 60.0),
+                   **{f"{u}/{t}": (u, f) for u in ("mm", "um", "in")
+                      for t, f in (("s", 1.0), ("min", 60.0))}}
+
+
+class SpeedUnit(str):
+    """A speed unit of a table, its name as shown (``"mm/min"``), that knows its factor from
+    the speeds it shows: one ``per`` unit per second (the "rev/s" of the outputs)."""
+
+    per: str
+    factor: float
+
+    def __new__(cls, name: str, per: str = "rev"):
+        distance, f = ALL_SPEED_UNITS[name]
+        self = super().__new__(cls, name)
+        self.per, self.factor = per, PER_UNITS[per][1] / PER_UNITS[distance][1] * f
+        return self
+
+    def __reduce__(self):
+        return SpeedUnit, (str(self), self.per)
+
+
+def check_per(per: str) -> str:
+    """``per`` if it is one of :data:`PER_UNITS`, else an InputError naming them."""
+    if per not in PER_UNITS:
+        raise InputError(f"per= {per!r} is not a unit: use {_either(PER_UNITS)} (what "
+                         f"pul= pulses are counted per)")
+    return per
+
+
+def speed_units(per: str = "rev") -> list[str]:
+    """The speed units a ``per`` unit's speeds may be shown in (those of the same kind, an
+    angle's or a length's), its own per second first."""
+    kind = PER_UNITS[check_per(per)][0]
+    own = "rev/s" if per == "rev" else f"{per}/s"
+    same = [u for u, (d, _) in ALL_SPEED_UNITS.items() if PER_UNITS[d][0] == kind]
+    return sorted(same, key=lambda u: (u != own, ALL_SPEED_UNITS[u][0] != per))
+
+
+def speed_unit(units: str | None, per: str = "rev") -> SpeedUnit:
+    """The speed unit of a table: ``units`` when ``per``'s speeds may be shown in it (the
+    same kind: an angle's or a length's), else an InputError; None: ``per`` per second."""
+    allowed = speed_units(per)
+    if units is None:
+        return SpeedUnit(allowed[0], per)
+    if units not in allowed:
+        raise InputError(f"units= {units} is not a speed in {per} (per= {per}): use "
+                         f"{_either(allowed)}")
+    return SpeedUnit(units, per)
+
+
+def per_text(text: str, per: str = "rev") -> str:
+    """A label of speeds in rev/s (and rev/s², rev/s^2) said in ``per`` units (``mm/s``)."""
+    return text if per == "rev" else text.replace("rev/s", f"{per}/s")
+
+
+def _either(names) -> str:
+    names = list(names)
+    return ", ".join(names[:-1]) + f" or {names[-1]}" if len(names) > 1 else names[0]
+
 
 def parse_duration(text: str, what: str = "duration") -> float:
     """Parse a duration such as ``1ms``, ``10us``, ``10µs``, ``2s`` or ``0.001``.
@@ -123,8 +190,11 @@ def parse_range(text: str, what: str = "range") -> list[float]:
 
 
 def to_unit(rev_s, unit: str):
-    """Convert a speed (scalar or array, rev/s) to ``unit`` (``rev/s``, ``rpm``, ``rad/s``)."""
-    return rev_s * SPEED_UNITS[unit]
+    """Convert a speed (scalar or array, rev/s: one ``--per`` unit per second) to ``unit``
+    (:data:`ALL_SPEED_UNITS`: ``rev/s``, ``rpm``, ``mm/s``...); a :class:`SpeedUnit` knows
+    its ``per``, a name alone is of speeds in rev/s."""
+    factor = unit.factor if isinstance(unit, SpeedUnit) else SpeedUnit(unit).factor
+    return rev_s * factor
 
 
 def samples_per(duration_s: float, ts: float, what: str = "dt") -> int:

@@ -13,7 +13,7 @@ import click
 
 from encspeed_cli import __version__
 from encspeed_cli.errors import InputError
-from encspeed_cli.cli.options import (DURATION, METHOD, PUL, PUL_OR_GRAY, RATE, UNITS, Cli,
+from encspeed_cli.cli.options import (DURATION, METHOD, PER, PUL, PUL_OR_GRAY, RATE, UNITS, Cli,
                                       _duration_item, _list, _positive_int, _reference_value,
                                       capture_options, echo_text, extension_list, init_only,
                                       options, output_options, say, say_written)
@@ -40,6 +40,7 @@ def cli():
 @cli.command(short_help="The speed in a capture by every method, with errors and bounds.")
 @click.argument("capture", type=click.Path(dir_okay=True))
 @PUL_OR_GRAY
+@PER
 @click.option("--dt", type=DURATION, required=True, help="Estimator sampling time, e.g. 1ms.")
 @click.option("-k", "k", type=click.IntRange(min=1), default=1, show_default=True,
               help="Keep every k-th edge.")
@@ -50,20 +51,23 @@ def cli():
                  show_default=True, help="honest: an estimate decays while no pulse comes; "
                                          "strict: the paper's estimators as they are."),
     click.option("--min-speed", type=click.FloatRange(min=0), default=None,
-                 help="rev/s below which a decaying estimate is reported as 0 (stopped)."),
+                 help="Speed (rev/s: --per's unit per second) below which a decaying "
+                      "estimate is reported as 0 (stopped)."),
     click.option("--reference-dt", type=DURATION, default=None,
                  help="dt of the sync-harmonic reference run (default 2s; given, it is used "
                       "even when the speed is not steady)."),
     click.option("--reference", default=None, callback=_reference_value,
                  help="mt (whole-capture M/T), track (the capture's own speed against time), "
                       "truth (the capture's .truth.json, as encspeed simulate writes; truth,mt "
-                      "falls back to mt), a .truth.json or (time, speed) CSV file, or a speed in rev/s (whatever "
-                      "--units says). Default: "
+                      "falls back to mt), a .truth.json or (time, speed) CSV file, or a speed in rev/s (--per's "
+                      "unit per second, whatever --units says). Default: "
                       "the reference run when the speed is steady, else track."),
     click.option("--reference-units", type=UNITS, default=None,
                  help="Speed unit of a CSV --reference whose header does not say."),
-    click.option("--units", type=UNITS, default="rev/s", show_default=True,
-                 help="Speed units of the table (JSON and CSV are always rev/s)."),
+    click.option("--units", type=UNITS, default=None,
+                 help="Speed units of the table and figure: rev/s (default), rpm, rad/s, "
+                      "deg/s; with --per mm, mm/s (default) or mm/min, in/s... (JSON and CSV "
+                      "are always rev/s: --per's unit per second)."),
     click.option("--segments", type=click.Choice(["auto"]), default=None,
                  help="Also estimate on every plateau (steady stretch) of the capture."),
     click.option("--position", type=click.Path(),
@@ -82,6 +86,7 @@ def estimate(capture, conditioning, rate, units, fmt, output, force, series, plo
     from encspeed_cli.report import outputs
 
     settings = analysis.Settings(**settings, **conditioning, moves=bool(moves))
+    units = outputs.table_units(units, settings.per)  # refused before any work
     fmt = outputs.report_format(fmt, output)
     report.check_outputs(report=output, series=series, figure=plot, force=force,
                          position=position, moves=moves, inputs=(capture,))
@@ -206,6 +211,7 @@ def regress(folder, update, init, fmt, force, conditioning, rate, dts, ks, from_
 @cli.command(short_help="One row per capture x dt x k x method over folders of captures.")
 @click.argument("inputs", nargs=-1, required=True, type=click.Path())
 @PUL_OR_GRAY
+@PER
 @click.option("--dt", "dts", required=True, callback=_list(_duration_item, "--dt"),
               help="Comma-separated dt values, e.g. 1ms,2ms,5ms.")
 @click.option("-k", "ks", default="1", show_default=True, callback=_list(_positive_int, "-k"),
@@ -217,7 +223,8 @@ def regress(folder, update, init, fmt, force, conditioning, rate, dts, ks, from_
                    "capture whose speed is not steady).")
 @click.option("--reference", default=None, callback=_reference_value,
               help="mt, track, truth (each capture's .truth.json; truth,mt falls back to mt "
-                   "where there is none), a speed in rev/s, or a CSV table of capture,"
+                   "where there is none), a speed in rev/s (--per's unit per second), or a "
+                   "CSV table of capture,"
                    "reference_rev_s[,reference_rel_error]. Default: the reference run when "
                    "the speed is steady, else track.")
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
@@ -247,14 +254,14 @@ def regress(folder, update, init, fmt, force, conditioning, rate, dts, ks, from_
                                      f"standard output (CSV, or JSON with --format json).",
                 plot=f"The error-versus-speed figure ({extension_list(FIGURE_FORMATS)}).",
                 force="Replace an existing -o or --plot.")
-def sweep(inputs, pul, dts, ks, methods, conditioning, rate, reference_dt, reference, jobs,
+def sweep(inputs, pul, per, dts, ks, methods, conditioning, rate, reference_dt, reference, jobs,
           output, resume, segments, scheduler, recursive, fmt, force, plot, **figure):
     """One row per capture x dt x k x method over folders, files or patterns of captures."""
     from encspeed_cli import report, sweep as sw
     from encspeed_cli.report import outputs
 
     plan = sw.plan(pul, dts, ks, methods, reference_dt, reference=reference,
-                   segments=segments, **rate, **conditioning)
+                   segments=segments, per=per, **rate, **conditioning)
     collection = sw.collect(inputs, recursive)
     output, fmt = outputs.sweep_destinations(output, fmt, resume, plan, plot, figure)
     report.check_outputs(rows=output, figure=plot, force=force, replace=(output,) * resume,
@@ -308,6 +315,7 @@ def _one(values, flag: str, mode: str):
 
 @cli.command(short_help="Error bounds against speed, a dt design, or the acceleration limit.")
 @PUL
+@PER
 @click.option("--dt", "dts", callback=_each(_duration_item, "--dt"),
               help="Estimator sampling time, e.g. 1ms, or a comma-separated list, 1ms,10ms "
                    "(not with --target).")
@@ -316,7 +324,7 @@ def _one(values, flag: str, mode: str):
                    "--target, try every divisor of --pul). Several (dt, k) pairs: one long "
                    "table with dt and k columns.")
 @click.option("--speeds", default="1:30:0.5", show_default=True,
-              help="Speeds, rev/s: start:stop:step or a,b,c.")
+              help="Speeds, rev/s (--per's unit per second): start:stop:step or a,b,c.")
 @METHOD
 @click.option("--fs", type=RATE, default=100_000.0, show_default=True,
               help="Sample rate of the sampled bound, Hz.")
@@ -326,12 +334,14 @@ def _one(values, flag: str, mode: str):
                                             "sync-harmonic leaves its bound (simulated ramps)? "
                                             "One --dt and one -k.")
 @click.option("--accels", default="1,2,5,10,20,50,100,200,500,1000,2000,5000,10000",
-              show_default=True, help="Accelerations tried by --accel, rev/s^2.")
+              show_default=True, help="Accelerations tried by --accel, rev/s^2 (--per's unit "
+                                      "per second squared).")
 @output_options(output=f"Write the table ({extension_list(REPORT_FORMATS)}).",
                 plot=f"Bounds against speed ({extension_list(FIGURE_FORMATS)}); several "
                      f"(dt, k) pairs: a panel each, at most 12.",
                 force="Replace existing files.")
-def bounds(pul, dts, ks, speeds, methods, fs, target, accel, accels, fmt, output, plot, force):
+def bounds(pul, per, dts, ks, speeds, methods, fs, target, accel, accels, fmt, output, plot,
+           force):
     """Every method's theoretical max relative error against speed, for one or several
     (dt, k) pairs, a dt design (--target), or the acceleration the synchronized estimator
     tolerates (--accel)."""
@@ -354,25 +364,26 @@ def bounds(pul, dts, ks, speeds, methods, fs, target, accel, accels, fmt, output
         study = bd.bounds_list(pul, dts, speeds, ks, methods, fs)
     else:  # one (dt, k) pair: the bounds table as it always was
         study = bd.bounds_over(pul, dts and dts[0], speeds, ks and ks[0], methods, fs)
-    say_written(outputs.study_outputs(study, fmt, output, plot, echo_text))
+    say_written(outputs.study_outputs(study, fmt, output, plot, echo_text, per))
 
 
 @cli.command(short_help="Channels, sample rate, levels, edges and a rough speed of a capture.")
 @click.argument("capture", type=click.Path())
 @capture_options
 @click.option("--pul", type=click.IntRange(min=1), help="Pulses per revolution (for rev/s).")
+@PER
 @click.option("--span", type=DURATION, default=None,
               help="Time drawn by --plot (default: ~6 pulses).")
 @output_options(formats=("table", "json"), default="table",
                 plot=f"The first milliseconds of the trace ({extension_list(FIGURE_FORMATS)}).")
-def info(capture, conditioning, rate, pul, span, fmt, plot, force):
+def info(capture, conditioning, rate, pul, per, span, fmt, plot, force):
     """What a capture holds: channels, sample rate, levels, edges, a rough speed."""
     from encspeed_cli import info as info_, report
     from encspeed_cli.report import outputs
 
     report.check_outputs(figure=plot, force=force)
     description = info_.describe(capture, pul=pul, **rate, **conditioning)
-    say_written(outputs.info_outputs(description, fmt, plot, span, echo_text))
+    say_written(outputs.info_outputs(description, fmt, plot, span, echo_text, per))
 
 
 def main():

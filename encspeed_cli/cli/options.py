@@ -15,7 +15,7 @@ import click
 from encspeed_cli.errors import InputError, Interrupted
 from encspeed_cli.estimators import METHODS
 from encspeed_cli.modes import EDGE_MODES, QUADRATURE_MODES
-from encspeed_cli.units import SPEED_UNITS
+from encspeed_cli.units import ALL_SPEED_UNITS, PER_UNITS
 
 #: Library messages may begin with one of these argument names; the CLI says its flag.
 _LEADING = ("speeds", "target", "reference_dt", "reference", "min_pulse", "accels",
@@ -121,7 +121,7 @@ class Rate(click.ParamType):
 
 
 RATE = Rate()
-UNITS = click.Choice(list(SPEED_UNITS))
+UNITS = click.Choice(list(ALL_SPEED_UNITS))
 POSITIVE = click.FloatRange(min=0, min_open=True)
 
 
@@ -327,6 +327,26 @@ PUL = click.option("--pul", type=click.IntRange(min=1), required=True,
                    help="Pulses per revolution.")
 PUL_OR_GRAY = click.option("--pul", cls=_PulOption, type=click.IntRange(min=1), required=True,
                            help="Pulses per revolution (with --gray: positions, default 2^N).")
+
+
+def _per_value(ctx, param, value):
+    """``--per UNIT``: one of :data:`~encspeed_cli.units.PER_UNITS`, else one ``error:``
+    line (click's refusal would print the usage text)."""
+    from encspeed_cli.units import check_per
+
+    return value if ctx.resilient_parsing else check_per(value)
+
+
+def _complete_per(ctx, param, incomplete: str):
+    from click.shell_completion import CompletionItem
+
+    return [CompletionItem(u) for u in PER_UNITS if u.startswith(incomplete)]
+
+
+PER = click.option("--per", default="rev", show_default=True, callback=_per_value,
+                   shell_complete=_complete_per,
+                   help=f"What --pul counts pulses per: {', '.join(PER_UNITS)} (a linear "
+                        f"axis: mm; speeds are then mm/s, distances mm).")
 
 
 def _complete_methods(ctx, param, incomplete: str):

@@ -12,8 +12,9 @@ KEYS = {"dt_s": "dt", "threshold_v": "threshold", "hysteresis_v": "hysteresis",
         "min_pulse_s": "min_pulse", "reference_dt_s": "reference_dt",
         "min_speed_rev_s": "min_speed", "fs_hz": "fs", "ts_s": "ts", "start_s": "start",
         "stop_s": "stop"}
-#: Sidecar settings that are not settings of a case.
-NOT_CASE = ("encspeed", "reference_sha256", "segments")
+#: Sidecar settings that are not settings of a case (``per`` names what a rev is and
+#: changes no number).
+NOT_CASE = ("encspeed", "reference_sha256", "segments", "per")
 
 
 def from_sweep(rows_path: str) -> tuple[list[str], dict]:

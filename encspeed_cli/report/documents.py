@@ -5,13 +5,24 @@ from __future__ import annotations
 from encspeed_cli.report import jsontext
 from encspeed_cli.report.console import fmt_value as _fmt
 from encspeed_cli.report.console import render_text
-from encspeed_cli.report.rows import rows_csv
+from encspeed_cli.report.rows import per_line, rows_csv
 from encspeed_cli.report.tables import bounds_list_table, estimate_table, new_table, stack
+from encspeed_cli.units import per_text
 
 
 def json_text(doc: dict, indent: int = 1) -> str:
     """A JSON document as text with a final newline (``json.dumps``'s text)."""
     return jsontext.dumps(doc, indent) + "\n"
+
+
+def with_per(doc: dict, per: str = "rev") -> dict:
+    """A document with ``"per"`` after its ``"pul"`` (at its end if it has none): the unit
+    its rev is, when not rev (a document with ``--per rev`` is as it always was)."""
+    if per == "rev":
+        return doc
+    items = list(doc.items())
+    at = next((i + 1 for i, (key, _) in enumerate(items) if key == "pul"), len(items))
+    return dict(items[:at] + [("per", per)] + items[at:])
 
 
 def estimate_csv(result) -> str:
@@ -27,7 +38,7 @@ def estimate_csv(result) -> str:
             "reference_rev_s": doc["reference"]["speed_rev_s"]}
     rows = [{**head, **row} for row in doc["estimates"]]
     if doc["segments"] is None:
-        return rows_csv(rows)
+        return per_line(doc.get("per", "rev")) + rows_csv(rows)
     for i, seg in enumerate(doc["segments"], 1):
         where = {**head, "duration_s": seg["end_s"] - seg["start_s"], "edges": seg["edges"],
                  "edges_used": seg["edges_used"], "reference_method": seg["reference_method"],
@@ -35,7 +46,7 @@ def estimate_csv(result) -> str:
                  "segment_start_s": seg["start_s"], "segment_end_s": seg["end_s"]}
         rows += [{**where, **row} for row in seg["estimates"]]
     fields = list(rows[0]) + ["segment", "segment_start_s", "segment_end_s"]
-    return rows_csv(rows, fields)
+    return per_line(doc.get("per", "rev")) + rows_csv(rows, fields)
 
 
 def estimate_text(result, fmt: str, units: str = "rev/s") -> str:
@@ -68,24 +79,25 @@ def _shown(doc, fmt: str, width: int):
     return doc if fmt == "terminal" else render_text(doc, width=width)
 
 
-def bounds_text(bt, fmt: str) -> str:
-    """The bounds table of a :class:`~encspeed_cli.bounds.BoundsTable` in ``fmt``."""
-    rows = bounds_rows(bt)
+def bounds_text(bt, fmt: str, per: str = "rev") -> str:
+    """The bounds table of a :class:`~encspeed_cli.bounds.BoundsTable` in ``fmt``, speeds in
+    ``per`` units per second (rev/s, mm/s...)."""
+    rows, u = bounds_rows(bt), per_text("rev/s", per)
     if fmt == "json":
-        return json_text({"schema": "encspeed.bounds/1", "pul": bt.pul, "k": bt.k, "dt_s": bt.dt,
-                      "omega_lim_rev_s": bt.omega_lim, "segment_edges_rev_s": bt.segment_edges,
-                      "rows": rows})
+        return json_text(with_per({"schema": "encspeed.bounds/1", "pul": bt.pul, "k": bt.k,
+                                   "dt_s": bt.dt, "omega_lim_rev_s": bt.omega_lim,
+                                   "segment_edges_rev_s": bt.segment_edges, "rows": rows}, per))
     if fmt == "csv":
-        return rows_csv(rows)
-    t = new_table(["rev/s"] + [f"{m} %\npaper / sampled" for m in bt.table])
+        return per_line(per) + rows_csv(rows)
+    t = new_table([u] + [f"{m} %\npaper / sampled" for m in bt.table])
     for row in rows:
         t.add_row(f"{row['speed_rev_s']:g}", *[
             f"{_fmt(row[f'{m}.paper'], '.4g', 100)} / {_fmt(row[f'{m}.sampled'], '.4g', 100)}"
             for m in bt.table])
     edges = bt.segment_edges
     shown = ", ".join(f"{e:.4g}" for e in edges[:12]) + (" ..." if len(edges) > 12 else "")
-    head = (f"pul {bt.pul}, k {bt.k}, dt {bt.dt:g} s: omega_lim {bt.omega_lim:.6g} rev/s\n"
-            f"segment edges in range (rev/s): {shown or 'none'}")
+    head = (f"pul {bt.pul}{_per_words(per)}, k {bt.k}, dt {bt.dt:g} s: omega_lim "
+            f"{bt.omega_lim:.6g} {u}\nsegment edges in range ({u}): {shown or 'none'}")
     return _shown(stack(head, "", t), fmt, width=60 + 26 * len(bt.table))
 
 
@@ -96,27 +108,35 @@ def bounds_list_rows(bl) -> list[dict]:
             for bt in bl.tables for row in bounds_rows(bt)]
 
 
-def bounds_list_text(bl, fmt: str) -> str:
+def bounds_list_text(bl, fmt: str, per: str = "rev") -> str:
     """The bounds of several (dt, k) pairs (a :class:`~encspeed_cli.bounds.BoundsList`) in
-    ``fmt``; the table has a row per pair, speed and method, to read in 80 columns."""
+    ``fmt``; the table has a row per pair, speed and method, to read in 80 columns (speeds
+    in ``per`` units per second)."""
     rows = bounds_list_rows(bl)
     if fmt == "json":
         pairs = [{"dt_s": bt.dt, "k": bt.k, "omega_lim_rev_s": bt.omega_lim,
                   "segment_edges_rev_s": bt.segment_edges} for bt in bl.tables]
-        return json_text({"schema": "encspeed.bounds-list/1", "pul": bl.pul, "fs_hz": bl.fs,
-                          "pairs": pairs, "rows": rows})
+        return json_text(with_per({"schema": "encspeed.bounds-list/1", "pul": bl.pul,
+                                   "fs_hz": bl.fs, "pairs": pairs, "rows": rows}, per))
     if fmt == "csv":
-        return rows_csv(rows)
-    return _shown(stack(*_pairs_head(bl), "", bounds_list_table(bl, rows)), fmt, width=80)
+        return per_line(per) + rows_csv(rows)
+    return _shown(stack(*_pairs_head(bl, per=per), "", bounds_list_table(bl, rows, per)), fmt,
+                  width=80)
 
 
-def _pairs_head(bl, width: int = 80) -> list[str]:
+def _per_words(per: str) -> str:
+    """`` per mm`` after a pul, for a count per another unit than rev."""
+    return "" if per == "rev" else f" per {per}"
+
+
+def _pairs_head(bl, width: int = 80, per: str = "rev") -> list[str]:
     """The lines over a BoundsList's table: pul and fs, then each pair's omega_lim and as
     many of its segment edges as fit ``width`` columns."""
-    lines = [f"pul {bl.pul}, fs {bl.fs:g} Hz: {len(bl.tables)} (dt, k) pairs, bounds in %"]
+    lines = [f"pul {bl.pul}{_per_words(per)}, fs {bl.fs:g} Hz: {len(bl.tables)} (dt, k) "
+             f"pairs, bounds in %"]
     for bt in bl.tables:
-        line = (f"dt {bt.dt * 1e3:g} ms, k {bt.k}: omega_lim {bt.omega_lim:.6g} rev/s, "
-                f"segment edges")
+        line = (f"dt {bt.dt * 1e3:g} ms, k {bt.k}: omega_lim {bt.omega_lim:.6g} "
+                f"{per_text('rev/s', per)}, segment edges")
         edges, shown = [f"{e:.4g}" for e in bt.segment_edges], []
         for edge in edges:
             if len(line) + len(", ".join(shown + [edge])) + 5 > width:
@@ -128,16 +148,17 @@ def _pairs_head(bl, width: int = 80) -> list[str]:
     return lines
 
 
-def design_text(d, fmt: str) -> str:
+def design_text(d, fmt: str, per: str = "rev") -> str:
     """The answer of ``bounds --target`` (a :class:`~encspeed_cli.bounds.Design`) in ``fmt``:
-    per k the smallest dt, and the recommendation."""
-    best, quickest = d.smallest_dt, d.shortest_delay
+    per k the smallest dt, and the recommendation (speeds in ``per`` units per second)."""
+    best, quickest, u = d.smallest_dt, d.shortest_delay, per_text("rev/s", per)
     if fmt == "json":
-        return json_text({"schema": "encspeed.design/1", "pul": d.pul, "speeds_rev_s": [d.lo, d.hi],
-                      "target": d.target, "fs_hz": d.fs, "candidates": d.candidates,
-                      "smallest_dt": best, "shortest_delay": quickest})
+        return json_text(with_per({"schema": "encspeed.design/1", "pul": d.pul,
+                                   "speeds_rev_s": [d.lo, d.hi], "target": d.target,
+                                   "fs_hz": d.fs, "candidates": d.candidates,
+                                   "smallest_dt": best, "shortest_delay": quickest}, per))
     if fmt == "csv":
-        return rows_csv(d.candidates)
+        return per_line(per) + rows_csv(d.candidates)
     t = new_table(["k", "dt", "samples", "regime", "worst paper %", "worst sampled %",
                    "delay ms"])
     for r in d.candidates:
@@ -145,7 +166,7 @@ def design_text(d, fmt: str) -> str:
                   f"{r['paper'] * 100:.4f}", f"{r['sampled'] * 100:.4f}",
                   f"{r['delay_s'] * 1e3:.4g}")
     if best is None:
-        answer = (f"no dt keeps sync-harmonic under {d.target:.4g} on {d.lo:g}..{d.hi:g} rev/s "
+        answer = (f"no dt keeps sync-harmonic under {d.target:.4g} on {d.lo:g}..{d.hi:g} {u} "
                   f"at {d.fs:g} Hz with these k")
     else:
         answer = (f"smallest dt: {best['dt_s'] * 1e3:.6g} ms with k {best['k']} "
@@ -154,31 +175,32 @@ def design_text(d, fmt: str) -> str:
                   f"delay up to {best['delay_s'] * 1e3:.4g} ms); shortest delay: k "
                   f"{quickest['k']}, dt {quickest['dt_s'] * 1e3:.6g} ms, "
                   f"{quickest['delay_s'] * 1e3:.4g} ms")
-    head = (f"sync-harmonic under {d.target * 100:g} % for {d.lo:g}..{d.hi:g} rev/s, pul "
-            f"{d.pul}, fs {d.fs:g} Hz (both the paper's and the sampled bound)")
+    head = (f"sync-harmonic under {d.target * 100:g} % for {d.lo:g}..{d.hi:g} {u}, pul "
+            f"{d.pul}{_per_words(per)}, fs {d.fs:g} Hz (both the paper's and the sampled "
+            f"bound)")
     return _shown(stack(head, "", t, "", answer), fmt, width=140)
 
 
-def accel_text(study, fmt: str) -> str:
+def accel_text(study, fmt: str, per: str = "rev") -> str:
     """The answer of ``bounds --accel`` (an :class:`~encspeed_cli.accel.AccelStudy`) in
-    ``fmt``."""
-    s = study
+    ``fmt`` (speeds in ``per`` units per second, accelerations per s²)."""
+    s, u = study, per_text("rev/s", per)
     if fmt == "json":
-        return json_text({"schema": "encspeed.accel/1", "pul": s.pul, "dt_s": s.dt, "k": s.k,
-                      "speeds_rev_s": [s.lo, s.hi], "rows": s.rows,
-                      "max_accel_rev_s2": s.answers})
+        return json_text(with_per({"schema": "encspeed.accel/1", "pul": s.pul, "dt_s": s.dt,
+                                   "k": s.k, "speeds_rev_s": [s.lo, s.hi], "rows": s.rows,
+                                   "max_accel_rev_s2": s.answers}, per))
     if fmt == "csv":
-        return rows_csv(s.rows)
-    t = new_table(["rev/s²", "estimates", "worst err / bound\n(cycle mean)", "beyond bound %",
+        return per_line(per) + rows_csv(s.rows)
+    t = new_table([f"{u}²", "estimates", "worst err / bound\n(cycle mean)", "beyond bound %",
                    "worst err / bound\n(speed when known)", "beyond bound %"])
     for r in s.rows:
         t.add_row(f"{r['accel']:g}", str(r["estimates"]), f"{r['worst_ratio']:.3f}",
                   f"{r['out'] * 100:.2f}", f"{r['worst_now_ratio']:.3f}",
                   f"{r['out_now'] * 100:.2f}")
-    say = lambda a: "none of those tried" if a is None else f"up to {a:g} rev/s²"  # noqa: E731
+    say = lambda a: "none of those tried" if a is None else f"up to {a:g} {u}²"  # noqa: E731
     answer = (f"sync-harmonic stays within its bound as a measure of its cycle's mean speed "
               f"{say(s.answers['measured'])}, and as an estimate of the speed when it is known "
               f"{say(s.answers['now'])}")
-    head = (f"pul {s.pul}, k {s.k}, dt {s.dt * 1e3:g} ms, speed swept {s.lo:g}..{s.hi:g} rev/s "
+    head = (f"pul {s.pul}{_per_words(per)}, k {s.k}, dt {s.dt * 1e3:g} ms, speed swept {s.lo:g}..{s.hi:g} {u} "
             f"and back at each acceleration (simulated, no imperfections)")
     return _shown(stack(head, "", t, "", answer), fmt, width=120)

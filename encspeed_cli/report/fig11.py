@@ -126,7 +126,7 @@ def sweep_figure(rows: list, path: str, records: dict | None = None, plot_dts=No
             values += _series(ax, pts, method, style[s], lo, hi, records or {},
                               reference_error, seen)
         ax.set_title(_title(o, k, rows, plot_layout), fontsize=9)
-    floor = _finish_axes(axes, panels, values, lo, hi)
+    floor = _finish_axes(axes, panels, values, lo, hi, rows)
     for ax in axes.ravel()[:len(panels)]:
         for line in ax.get_lines():
             if line.get_gid() == "zero":  # an error of exactly 0, at the axis floor
@@ -151,7 +151,7 @@ def _legend_and_save(fig, handles: list, path: str) -> None:
 def _title(o, k, rows, layout) -> str:
     if layout == "dt":
         lim = next(r["omega_lim_rev_s"] for r in rows if r["dt_s"] == o and r["k"] == k)
-        return f"dt {o * 1e3:g} ms, k {k} (omega_lim {lim:.4g} rev/s)"
+        return f"dt {o * 1e3:g} ms, k {k} (omega_lim {lim:.4g} {_per(rows)}/s)"
     return f"{o}, k {k}"
 
 
@@ -201,7 +201,12 @@ def _series(ax, pts: list, method: str, style, lo: float, hi: float, records: di
     return drawn
 
 
-def _finish_axes(axes, panels, values: list, lo: float, hi: float) -> float:
+def _per(rows: list) -> str:
+    """What the rows' rev is: their ``per`` (a sweep with ``--per mm``), else rev."""
+    return rows[0].get("per") or "rev" if rows else "rev"
+
+
+def _finish_axes(axes, panels, values: list, lo: float, hi: float, rows=()) -> float:
     """The shared log error axis (its floor returned) and each panel's speed axis."""
     from matplotlib.ticker import NullFormatter, ScalarFormatter
 
@@ -217,7 +222,7 @@ def _finish_axes(axes, panels, values: list, lo: float, hi: float) -> float:
             ax.xaxis.set_minor_formatter(NullFormatter())
             ax.set_xticks([t for t in (1, 2, 3, 5, 10, 20, 30, 50, 100, 200) if lo <= t <= hi])
         ax.set_xlim(lo, hi)
-        ax.set_xlabel("reference speed (rev/s)", fontsize=8)
+        ax.set_xlabel(f"reference speed ({_per(rows)}/s)", fontsize=8)
         if i % axes.shape[1] == 0:
             ax.set_ylabel("max |relative error|", fontsize=8)
         ax.grid(True, which="major", alpha=0.25)

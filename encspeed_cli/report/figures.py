@@ -6,6 +6,7 @@ import os
 
 from encspeed_cli.files import atomic_output, extension
 from encspeed_cli.report import FIGURE_FORMATS, check_figure_path
+from encspeed_cli.units import per_text
 
 
 def _pyplot():
@@ -26,14 +27,14 @@ def save(fig, path: str) -> None:
     _pyplot().close(fig)
 
 
-def bounds_figure(bt, path: str) -> None:
+def bounds_figure(bt, path: str, per: str = "rev") -> None:
     """Every method's paper (dotted) and sampled (solid) bound against speed, with the
     segment edges n omega_lim and omega_lim / N marked (the paper's Fig. 3 and 7), for a
-    :class:`~encspeed_cli.bounds.BoundsTable`."""
+    :class:`~encspeed_cli.bounds.BoundsTable`; speeds in ``per`` units per second."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(9, 5.5))
-    _bounds_panel(ax, bt, plt.get_cmap("tab10"))
-    ax.set_title(bt.title + " (grey: segment edges)", fontsize=10)
+    _bounds_panel(ax, bt, plt.get_cmap("tab10"), per)
+    ax.set_title(per_text(bt.title, per) + " (grey: segment edges)", fontsize=10)
     ax.legend(fontsize=7, ncol=2)
     save(fig, path)
 
@@ -42,10 +43,11 @@ def bounds_figure(bt, path: str) -> None:
 MOST_PANELS = 12
 
 
-def bounds_list_figure(bl, path: str) -> None:
+def bounds_list_figure(bl, path: str, per: str = "rev") -> None:
     """:func:`bounds_figure`'s curves for each (dt, k) pair of a
     :class:`~encspeed_cli.bounds.BoundsList`, a panel per pair (at most
-    :data:`MOST_PANELS`), three to a row, one legend under them all."""
+    :data:`MOST_PANELS`), three to a row, one legend under them all; speeds in ``per``
+    units per second."""
     from encspeed_cli.errors import InputError
 
     if len(bl.tables) > MOST_PANELS:
@@ -59,9 +61,9 @@ def bounds_list_figure(bl, path: str) -> None:
     for ax in axes.ravel()[len(bl.tables):]:
         ax.set_visible(False)
     for ax, bt in zip(axes.ravel(), bl.tables):
-        _bounds_panel(ax, bt, plt.get_cmap("tab10"))
-        ax.set_title(f"dt {bt.dt * 1e3:g} ms, k {bt.k}: omega_lim {bt.omega_lim:.4g} rev/s",
-                     fontsize=9)
+        _bounds_panel(ax, bt, plt.get_cmap("tab10"), per)
+        ax.set_title(f"dt {bt.dt * 1e3:g} ms, k {bt.k}: omega_lim {bt.omega_lim:.4g} "
+                     f"{per_text('rev/s', per)}", fontsize=9)
     shown = {}  # a method without a bound in one panel may have one in the next
     for ax in axes.ravel()[:len(bl.tables)]:
         for handle, label in zip(*ax.get_legend_handles_labels()):
@@ -74,7 +76,7 @@ def bounds_list_figure(bl, path: str) -> None:
     save(fig, path)
 
 
-def _bounds_panel(ax, bt, colors) -> None:
+def _bounds_panel(ax, bt, colors, per: str = "rev") -> None:
     """One BoundsTable's curves and segment edges on ``ax`` (log error axis)."""
     import numpy as np
 
@@ -91,7 +93,7 @@ def _bounds_panel(ax, bt, colors) -> None:
     for edge in segment_edges(lo, hi, bt.omega_lim):
         ax.axvline(edge, color="grey", lw=0.6, alpha=0.5)
     ax.set_yscale("log")
-    ax.set_xlabel("speed (rev/s)")
+    ax.set_xlabel(per_text("speed (rev/s)", per))
     ax.set_ylabel("max relative error")
     ax.grid(True, which="both", alpha=0.25)
 
@@ -127,11 +129,11 @@ def trace_figure(capture, channel, pulses, path: str, span: float | None = None)
     save(fig, path)
 
 
-def accel_figure(study, path: str) -> None:
+def accel_figure(study, path: str, per: str = "rev") -> None:
     """Worst error over bound against acceleration, for the cycle's mean speed and for the
     speed when the estimate is known; the bound is the line at 1 (an
-    :class:`~encspeed_cli.accel.AccelStudy`)."""
-    rows, title = study.rows, study.title
+    :class:`~encspeed_cli.accel.AccelStudy`; accelerations in ``per`` units per s²)."""
+    rows, title = study.rows, per_text(study.title, per)
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.8))
     a = [r["accel"] for r in rows]
@@ -140,7 +142,7 @@ def accel_figure(study, path: str) -> None:
     ax.axhline(1.0, color="black", lw=1, label="the bound")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("acceleration (rev/s²)")
+    ax.set_xlabel(per_text("acceleration (rev/s²)", per))
     ax.set_ylabel("worst |error| / bound")
     ax.set_title(title, fontsize=9)
     ax.grid(True, which="both", alpha=0.3)

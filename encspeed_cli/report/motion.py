@@ -39,9 +39,13 @@ def moves_lines(motion, units: str = "rev/s", unit_of_angle: str = "rev") -> lis
     return lines
 
 
-def write_moves(path: str, motion, origin_s: float = 0.0) -> None:
+def write_moves(path: str, motion, origin_s: float = 0.0, per: str = "rev") -> None:
     """The moves and stops as CSV, one row each in time order (a move with several plateaus:
-    one row per plateau); times of the file (``origin_s`` added), s."""
+    one row per plateau); times of the file (``origin_s`` added), s; distances and speeds in
+    rev and rev/s, a rev one ``per`` unit (said on a first line ``# per = mm`` when not
+    rev)."""
+    from encspeed_cli.report.rows import per_line
+
     from encspeed_cli.errors import InputError
 
     if motion is None:
@@ -63,7 +67,7 @@ def write_moves(path: str, motion, origin_s: float = 0.0) -> None:
                          "established_s": stop.established_s + origin_s,
                          "bound_rev_s": stop.bound_rev_s})
     with atomic_output(path, mode="w") as f:
-        f.write(",".join(MOVES_COLUMNS) + "\n")
+        f.write(per_line(per) + ",".join(MOVES_COLUMNS) + "\n")
         for row in rows:
             f.write(",".join(_cell(row.get(c)) for c in MOVES_COLUMNS) + "\n")
 

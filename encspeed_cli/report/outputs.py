@@ -24,6 +24,15 @@ def report_format(fmt: str | None, output: str | None) -> str:
     return fmt or (kind_for(output, REPORT_FORMATS) if output else "table")
 
 
+def table_units(units: str | None, per: str = "rev"):
+    """The speed unit of an estimate's table and figure (a
+    :class:`~encspeed_cli.units.SpeedUnit`): ``units`` if it is a speed of ``per``'s kind
+    (else an InputError), else ``per`` per second (rev/s, mm/s, ...)."""
+    from encspeed_cli.units import speed_unit
+
+    return speed_unit(units, per)
+
+
 def emit_text(text: str, output: str | None, echo=_stdout) -> list[str]:
     """Write ``text`` to ``output``, or give it to ``echo`` (stdout); the paths written."""
     if output:
@@ -41,8 +50,10 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
     ----------
     result : EstimateResult
     fmt : {"table", "csv", "json"}
-    units : {"rev/s", "rpm", "rad/s"}
-        Of the table and the figure.
+    units : str or SpeedUnit
+        Of the table and the figure: ``rev/s``, ``rpm``, ``rad/s``, ... or, for settings
+        ``per`` other than rev, a :class:`~encspeed_cli.units.SpeedUnit` of
+        :func:`table_units` (``mm/s``, ``mm/min``...).
     output, series, plot, position, moves : str, optional
         Paths of the report, every estimate, the figure, the position log and the moves
         list.
@@ -60,6 +71,7 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
     from encspeed_cli.report.tables import estimate_table
 
     written = []
+    units = table_units(units, result.settings.per)
     if result.warnings and (output or fmt != "table"):  # the table shows them itself
         say(*(f"warning: {w}" for w in result.warnings))
     report = estimate_text(result, fmt, units) if output or fmt != "table" else None
@@ -78,23 +90,23 @@ def _estimate_files(result, units: str, series=None, position=None, moves=None,
                     plot=None) -> list[str]:
     """The series, the position log, the moves list and the figure of an estimate, those
     asked for; the paths written."""
-    written = []
+    written, per = [], result.settings.per
     if series:
         from encspeed_cli.report.rows import write_series
 
-        write_series(series, result.series(), result.capture.fs, result.capture.start_s)
+        write_series(series, result.series(), result.capture.fs, result.capture.start_s, per)
         written.append(series)
     if position:
         from encspeed_cli.report.rows import write_position
 
         ticks, counts = result.pulses.position
         write_position(position, ticks, counts, result.capture.fs,
-                       result.settings.edge_angle, result.capture.start_s)
+                       result.settings.edge_angle, result.capture.start_s, per)
         written.append(position)
     if moves:
         from encspeed_cli.report.motion import write_moves
 
-        write_moves(moves, result.reference.motion, result.capture.start_s)
+        write_moves(moves, result.reference.motion, result.capture.start_s, per)
         written.append(moves)
     if plot:
         from encspeed_cli.report.speed_figure import estimate_figure
@@ -104,10 +116,12 @@ def _estimate_files(result, units: str, series=None, position=None, moves=None,
     return written
 
 
-def study_outputs(study, fmt: str, output=None, plot=None, echo=_stdout) -> list[str]:
+def study_outputs(study, fmt: str, output=None, plot=None, echo=_stdout,
+                  per: str = "rev") -> list[str]:
     """What ``encspeed bounds`` writes for a BoundsTable, a BoundsList (several dt, k), a
     Design or an AccelStudy: its text in ``fmt`` (to ``output`` or ``echo``) and, where it
-    has one, its figure. The paths written."""
+    has one, its figure, speeds in ``per`` units per second (rev/s, mm/s...). The paths
+    written."""
     from encspeed_cli.report import documents, figures
 
     texts = {"BoundsTable": (documents.bounds_text, figures.bounds_figure),
@@ -118,23 +132,26 @@ def study_outputs(study, fmt: str, output=None, plot=None, echo=_stdout) -> list
     written = []
     with together():
         if plot and figure is not None:
-            figure(study, plot)
+            figure(study, plot, per)
             written.append(plot)
         if fmt == "table" and not output and sys.stdout.isatty():
-            print_rich(text(study, "terminal"))  # fitted to the terminal, no number cut
+            print_rich(text(study, "terminal", per))  # fitted to the terminal, no number cut
             return written
-        return written + emit_text(text(study, fmt), output, echo)
+        return written + emit_text(text(study, fmt, per), output, echo)
 
 
-def info_outputs(description, fmt: str, plot=None, span=None, echo=_stdout) -> list[str]:
-    """What ``encspeed info`` prints and draws for a Description; the paths written."""
-    from encspeed_cli.report.documents import json_text
+def info_outputs(description, fmt: str, plot=None, span=None, echo=_stdout,
+                 per: str = "rev") -> list[str]:
+    """What ``encspeed info`` prints and draws for a Description (its speed in ``per`` units
+    per second: rev/s, mm/s...); the paths written."""
+    from encspeed_cli.report.documents import json_text, with_per
     from encspeed_cli.report.tables import info_table
 
+    doc = with_per(description.json, per)
     if fmt == "json":
-        echo(json_text(description.json, indent=2))
+        echo(json_text(doc, indent=2))
     else:
-        print_rich(info_table(description.json))
+        print_rich(info_table(doc))
     if not plot:
         return []
     if description.pulses is None:

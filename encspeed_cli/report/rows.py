@@ -28,7 +28,20 @@ SWEEP_FIELDS = ("capture", "voltage_v", "dt_s", "k", "method", "reference_rev_s"
                 "edges_used", "rms_rel_error", "max_abs_rel_error_when_known", "mean_delay_s",
                 "segment", "segment_start_s", "segment_end_s")
 _INTS = ("k", "count", "edges", "edges_used", "segment")
-_STRS = ("capture", "method", "reference_method", "channel")
+_STRS = ("capture", "method", "reference_method", "channel", "per")
+
+
+def per_line(per: str = "rev") -> str:
+    """The first line of a CSV file whose rev is another unit: ``# per = mm`` (none for
+    rev); the (time, speed) reference reader skips ``#`` lines."""
+    return "" if per == "rev" else f"# per = {per}\n"
+
+
+def sweep_fields(rows: list = (), per: str = "rev") -> tuple:
+    """The columns of sweep rows: :data:`SWEEP_FIELDS`, and ``per`` last when the rows (or
+    ``per``) count in another unit than rev."""
+    other = per != "rev" or any("per" in row for row in rows[:1])
+    return SWEEP_FIELDS + ("per",) * other
 
 
 def rows_csv(rows: list[dict], fields=None, header: bool = True) -> str:
@@ -42,13 +55,16 @@ def rows_csv(rows: list[dict], fields=None, header: bool = True) -> str:
     return buffer.getvalue()
 
 
-def _write_h5_groups(path: str, schema: str, groups: dict) -> None:
+def _write_h5_groups(path: str, schema: str, groups: dict, per: str = "rev") -> None:
     """The one HDF5 table writer: ``groups`` maps a group name to its columns (name ->
-    array, or list of str for variable-length strings). Written atomically."""
+    array, or list of str for variable-length strings); a ``per`` attribute beside the
+    schema when the rev is another unit. Written atomically."""
     import h5py
 
     def fill(f):
         f.attrs["schema"] = schema
+        if per != "rev":
+            f.attrs["per"] = per
         for group, columns in groups.items():
             g = f.create_group(group)
             for name, values in columns.items():
@@ -70,7 +86,7 @@ def _pieces(rows: list, fmt: str, failed, skipped, blocks: dict):
     from ``blocks`` (capture -> (its rows, their text), :func:`_block_text`) when they are the
     very rows given, in the same order, else encoded here."""
     if fmt == "csv":
-        yield rows_csv([], SWEEP_FIELDS)
+        yield rows_csv([], sweep_fields(rows))
         for _, _, text in _capture_texts(rows, fmt, blocks):
             yield text
         return
@@ -114,7 +130,7 @@ def _block_text(rows: list, fmt: str) -> str:
     """The rows of one capture as they stand in a rows file: CSV lines, or the JSON texts
     of the rows list's items, joined as in the list."""
     if fmt == "csv":
-        return rows_csv(rows, SWEEP_FIELDS, header=False)
+        return rows_csv(rows, sweep_fields(rows), header=False)
     return jsontext.items_text(rows, 1)
 
 
@@ -139,10 +155,10 @@ def write_rows(path: str, rows: list, failed=(), skipped=(), blocks=None) -> Non
             for piece in _pieces(rows, fmt, failed, skipped, blocks or {}):
                 f.write(piece)
     else:
-        table = zip(*[list(map(r.get, SWEEP_FIELDS)) for r in rows]) if rows else \
-            [()] * len(SWEEP_FIELDS)
+        fields = sweep_fields(rows)
+        table = zip(*[list(map(r.get, fields)) for r in rows]) if rows else [()] * len(fields)
         columns = {}
-        for name, values in zip(SWEEP_FIELDS, table):  # None is NaN in a float array
+        for name, values in zip(fields, table):  # None is NaN in a float array
             columns[name] = [str(v) for v in values] if name in _STRS else np.array(
                 values, dtype=np.float64)
         _write_h5_groups(path, SWEEP_SCHEMA, {"rows": columns})
@@ -169,9 +185,11 @@ class RowsLog:
         ``.csv``, ``.json``, ``.h5`` or ``.hdf5``.
     rows : list of dict
         Rows already finished (kept by a resume).
+    per : str
+        What the rows' rev is (``per`` column when not rev).
     """
 
-    def __init__(self, path: str, rows: list):
+    def __init__(self, path: str, rows: list, per: str = "rev"):
         from encspeed_cli.files import write_text
 
         self.path, self.kind = path, kind_for(path, ROWS_FORMATS)
@@ -180,7 +198,7 @@ class RowsLog:
         #: while the sweep runs, and put together by :meth:`close` (CSV and JSON).
         self.blocks: dict = {}
         if self.kind == "csv":
-            write_text(path, rows_csv([], SWEEP_FIELDS) + self._keep(rows))
+            write_text(path, rows_csv([], sweep_fields(rows, per)) + self._keep(rows))
         else:
             write_text(self.journal, json.dumps({"rows": rows}) + "\n" if rows else "")
             if self.kind == "json":
@@ -302,7 +320,8 @@ def _typed(row: dict) -> dict:
     return out
 
 
-def write_series(path: str, estimates: dict, fs: float, origin_s: float = 0.0) -> None:
+def write_series(path: str, estimates: dict, fs: float, origin_s: float = 0.0,
+                 per: str = "rev") -> None:
     """Every estimate of every method: CSV long form (``method,time_s,speed_rev_s``) or HDF5
     (one group per method with ``time_s`` and ``speed_rev_s``), by extension. Where honest
     zero speed added bounds, a ``bound_rev_s`` column (dataset) holds each one (the estimate
@@ -316,6 +335,9 @@ def write_series(path: str, estimates: dict, fs: float, origin_s: float = 0.0) -
         Sample rate, Hz (estimate times are samples).
     origin_s : float
         The time of sample 0 in the file, s (a window's start): added to every time.
+    per : str
+        What a rev is: when not rev, the CSV's first line ``# per = mm`` (:func:`per_line`),
+        the HDF5 file's ``per`` attribute.
     """
     fmt = kind_for(path, SERIES_FORMATS)
     bounded = any(est.bound is not None for est in estimates.values())
@@ -323,10 +345,11 @@ def write_series(path: str, estimates: dict, fs: float, origin_s: float = 0.0) -
         _write_h5_groups(path, SERIES_SCHEMA, {
             name: {"time_s": origin_s + est.time / fs, "speed_rev_s": est.speed,
                    **({"bound_rev_s": _bounds(est)} if bounded else {})}
-            for name, est in estimates.items()})
+            for name, est in estimates.items()}, per)
         return
     with atomic_output(path, mode="w") as f:
-        f.write("method,time_s,speed_rev_s" + (",bound_rev_s\n" if bounded else "\n"))
+        f.write(per_line(per) + "method,time_s,speed_rev_s"
+                + (",bound_rev_s\n" if bounded else "\n"))
         for name, est in estimates.items():
             if not len(est):
                 continue
@@ -347,10 +370,11 @@ def _bounds(est) -> np.ndarray:
 
 
 def write_position(path: str, ticks: np.ndarray, counts: np.ndarray, fs: float,
-                   angle: float, origin_s: float = 0.0) -> None:
+                   angle: float, origin_s: float = 0.0, per: str = "rev") -> None:
     """A signed run's position at every dt tick as CSV: ``time_s,position_counts,position_rev``
-    (counts: the run's events, x4/x2/x1 quadrature events or steps; ``angle`` rev each)."""
+    (counts: the run's events, x4/x2/x1 quadrature events or steps; ``angle`` rev each, a rev
+    one ``per`` unit, said on a first line ``# per = mm`` when not rev)."""
     with atomic_output(path, mode="w") as f:
-        f.write("time_s,position_counts,position_rev\n")
+        f.write(per_line(per) + "time_s,position_counts,position_rev\n")
         for t, c in zip((origin_s + ticks / fs).tolist(), counts.tolist()):
             f.write(f"{t:.10g},{c},{c * angle:.12g}\n")

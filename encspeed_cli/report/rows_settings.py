@@ -33,7 +33,7 @@ FLAGS = {"pul": "--pul", "dt_s": "--dt", "k": "-k", "methods": "--method",
          "step_dir": "--step-dir", "dir_invert": "--dir-invert", "segments": "--segments",
          "fs_hz": "--fs", "ts_s": "--ts", "start_s": "--start", "stop_s": "--stop",
          "allow_truncated": "--allow-truncated", "encspeed": "encspeed version",
-         "gray": "--gray", "gray_binary": "--gray-binary"}
+         "gray": "--gray", "gray_binary": "--gray-binary", "per": "--per"}
 
 
 def sidecar_path(rows_path: str) -> str:
@@ -172,7 +172,7 @@ def differences(recorded: dict, wanted: dict, rows_name: str) -> list[str]:
 
 def _text(key: str, value) -> str:
     if value is None:
-        return "not given"
+        return "rev" if key == "per" else "not given"  # a sidecar without per: rev
     if isinstance(value, bool):
         return "on" if value else "off"
     if isinstance(value, list):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from encspeed_cli.report.console import fmt_value as _fmt
 from encspeed_cli.report.plain import Stack, Table
-from encspeed_cli.units import to_unit
+from encspeed_cli.units import per_text, speed_unit, to_unit
 
 
 def new_table(columns, title: str | None = None, justify: str = "right", pad_edge: bool = True):
@@ -22,10 +22,12 @@ def stack(*parts):
     return Stack(*parts)
 
 
-def estimate_table(result, units: str = "rev/s"):
-    """A Stack (header and per-method table) for an EstimateResult. Against a
+def estimate_table(result, units: str | None = None):
+    """A Stack (header and per-method table) for an EstimateResult, speeds in ``units``
+    (default rev/s, or the settings' ``per`` per second: mm/s...). Against a
     moving reference the bound columns (no single bound applies) give way to the rms error,
     the error against the speed when each estimate is known, and the mean delay."""
+    units = speed_unit(units, result.settings.per)
     doc = result.as_json()
     lines = _estimate_header(result, doc, units)
     parts = [*lines, "", _rows_table(result, doc["estimates"], units)]
@@ -77,7 +79,7 @@ def _estimate_header(result, doc, units) -> list[str]:
         f"levels   {p.low:.3f} V / {p.high:.3f} V  threshold {p.threshold:.3f} V  "
         f"hysteresis {p.hysteresis:.3f} V  {p.edge} edges {doc['edges']}"
         + (f"  glitches rejected {p.glitches}" if doc["conditioning"]["min_pulse_s"] else ""),
-        f"run      pul {doc['pul']}  k {doc['k']}  dt {doc['dt_s']:g} s  "
+        f"run      pul {doc['pul']}{_per_words(doc)}  k {doc['k']}  dt {doc['dt_s']:g} s  "
         f"edges used {doc['edges_used']}  omega_lim {to_unit(doc['omega_lim_rev_s'], units):.6g} "
         f"{units}",
     ]
@@ -100,7 +102,8 @@ def _estimate_header(result, doc, units) -> list[str]:
                          "; each estimate is measured against the reference's mean over its "
                          "own interval" if result.reference.moving else
                          "; errors against one constant reference mean little here"))
-    lines.append(quality_line(doc["quality"]) if doc["quality"] else decode_line(doc))
+    lines.append(quality_line(doc["quality"], result.settings.per) if doc["quality"] else
+                 decode_line(doc))
     left = {r["method"]: r["left_out_reversal"] for r in doc["estimates"]
             if r.get("left_out_reversal")}
     if left:
@@ -111,8 +114,13 @@ def _estimate_header(result, doc, units) -> list[str]:
         lines.append(stops)
     from encspeed_cli.report.motion import moves_lines
 
-    lines += moves_lines(result.reference.motion, units)
+    lines += moves_lines(result.reference.motion, units, result.settings.per)
     return lines + [f"warning  {w}" for w in doc["warnings"]]
+
+
+def _per_words(doc: dict) -> str:
+    """`` per mm`` after the pul of a document whose rev is another unit."""
+    return f" per {doc['per']}" if doc.get("per") else ""
 
 
 def quadrature_line(q: dict) -> str:
@@ -177,8 +185,9 @@ def stops_line(stops: dict | None) -> str | None:
     return "stops    " + "; ".join(parts) if parts else None
 
 
-def quality_line(q: dict) -> str:
-    """One line of diagnostics: duty, missed and extra pulses, pitch error."""
+def quality_line(q: dict, per: str = "rev") -> str:
+    """One line of diagnostics: duty, missed and extra pulses, pitch error (over its count
+    of revolutions, ``per`` units)."""
     parts = [f"duty {q['duty_cycle'] * 100:.1f} %" if q.get("duty_cycle") else "duty —",
              f"missed {q['missed_pulses']}"
              + (f" (put back {q['repaired_pulses']})" if q.get("repaired_pulses") is not None
@@ -187,7 +196,7 @@ def quality_line(q: dict) -> str:
     pitch = q.get("pitch_error")
     if pitch:
         parts.append(f"pitch error rms {pitch['rms'] * 100:.2f} % max {pitch['max_abs'] * 100:.2f} % "
-                     f"over {pitch['revolutions']} rev")
+                     f"over {pitch['revolutions']} {per}")
     return "quality  " + ", ".join(parts)
 
 
@@ -212,18 +221,19 @@ def info_table(doc: dict):
               f"{p['channels'][1]}? {p['why']}" for p in doc["pairs"]]
     if doc["error"]:
         return stack(ch, "", *lines, f"analysed  none: {doc['error']}")
-    c = doc["conditioning"]
+    c, per = doc["conditioning"], doc.get("per", "rev")
     lines += [
         f"channel   {doc['channel']} (* above): {doc['chosen_because']}",
         f"levels    {c['low_v']:.4g} V / {c['high_v']:.4g} V, threshold {c['threshold_v']:.4g} V, "
         f"hysteresis {c['hysteresis_v']:.4g} V",
         f"edges     {doc['edges']} {c['edge']}, glitches rejected {c['glitches_rejected']}",
         f"pulses    {doc['edge_rate_hz']:.6g} per s"
-        + (f", about {doc['speed_rev_s']:.6g} rev/s at pul {doc['pul']}" if doc.get("pul") else
-           " (give --pul for rev/s)")]
+        + (f", about {doc['speed_rev_s']:.6g} {per_text('rev/s', per)} at pul {doc['pul']}"
+           f"{_per_words(doc)}" if doc.get("pul") else
+           f" (give --pul for {per_text('rev/s', per)})")]
     block = _signed(doc)
     if doc["quality"]:
-        lines.append(quality_line(doc["quality"]).replace("quality  ", "quality   "))
+        lines.append(quality_line(doc["quality"], per).replace("quality  ", "quality   "))
     elif block:
         lines.append(decode_line(doc))
     stops = stops_line((doc["quality"] or block or {}).get("stops"))
@@ -260,11 +270,12 @@ def sweep_summary(summary: list):
 
 
 
-def bounds_list_table(bl, rows: list):
-    """The long table of a BoundsList: dt (ms), k, speed, method and the method's paper and
-    sampled bound (%), one row per pair, speed and method (``rows`` as
-    :func:`~encspeed_cli.report.documents.bounds_list_rows` gives them)."""
-    table = new_table(["dt ms", "k", "rev/s", ("method", "left"), "paper %", "sampled %"])
+def bounds_list_table(bl, rows: list, per: str = "rev"):
+    """The long table of a BoundsList: dt (ms), k, speed (``per`` units per second), method
+    and the method's paper and sampled bound (%), one row per pair, speed and method
+    (``rows`` as :func:`~encspeed_cli.report.documents.bounds_list_rows` gives them)."""
+    table = new_table(["dt ms", "k", per_text("rev/s", per), ("method", "left"), "paper %",
+                       "sampled %"])
     methods = bl.tables[0].methods
     for row in rows:
         for m in methods:
