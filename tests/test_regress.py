@@ -267,7 +267,8 @@ def test_every_setting_a_sweep_records_is_a_case_key(tmp_path):
     from encspeed_cli.settings import Settings
 
     read = {"fs", "ts", "start", "stop", "allow_truncated"}
-    changes_no_number = {"segments"}  # plateaus are rows of their own, not the case's
+    changes_no_number = {"segments",  # plateaus are rows of their own, not the case's
+                         "per"}  # what a rev is: the numbers are the same
     assert set(READ_KEYS) == read
     assert set(Settings.__dataclass_fields__) - changes_no_number | read | {"name", "capture"} \
         == set(CASE_KEYS)
