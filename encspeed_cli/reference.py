@@ -188,7 +188,8 @@ class ReferencePlan:
             self.kind, self.truth = self._truth(given, capture)
         self.series = None  # on the capture's clock (a window starts at 0)
         if self.kind == "file":
-            self.series = read_series(given, settings.reference_units, settings.per).shifted(-origin_s)
+            self.series = read_series(given, settings.reference_units,
+                                      settings.per).shifted(-origin_s)
         elif self.truth is not None and not self.truth.constant:
             self.series = self.truth.series().shifted(-origin_s)
         dt_ref = settings.reference_dt or DEFAULT_REFERENCE_DT

@@ -59,8 +59,8 @@ def cli():
     click.option("--reference", default=None, callback=_reference_value,
                  help="mt (whole-capture M/T), track (the capture's own speed against time), "
                       "truth (the capture's .truth.json, as encspeed simulate writes; truth,mt "
-                      "falls back to mt), a .truth.json or (time, speed) CSV file, or a speed in rev/s (--per's "
-                      "unit per second, whatever --units says). Default: "
+                      "falls back to mt), a .truth.json or (time, speed) CSV file, or a speed "
+                      "in rev/s (--per's unit per second, whatever --units says). Default: "
                       "the reference run when the speed is steady, else track."),
     click.option("--reference-units", type=UNITS, default=None,
                  help="Speed unit of a CSV --reference whose header does not say."),

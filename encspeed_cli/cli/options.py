@@ -343,8 +343,8 @@ def _complete_per(ctx, param, incomplete: str):
     return [CompletionItem(u) for u in PER_UNITS if u.startswith(incomplete)]
 
 
-PER = click.option("--per", default="rev", show_default=True, callback=_per_value,
-                   shell_complete=_complete_per,
+PER = click.option("--per", metavar="UNIT", default="rev", show_default=True,
+                   callback=_per_value, shell_complete=_complete_per,
                    help=f"What --pul counts pulses per: {', '.join(PER_UNITS)} (a linear "
                         f"axis: mm; speeds are then mm/s, distances mm).")
 

@@ -201,6 +201,7 @@ def accel_text(study, fmt: str, per: str = "rev") -> str:
     answer = (f"sync-harmonic stays within its bound as a measure of its cycle's mean speed "
               f"{say(s.answers['measured'])}, and as an estimate of the speed when it is known "
               f"{say(s.answers['now'])}")
-    head = (f"pul {s.pul}{_per_words(per)}, k {s.k}, dt {s.dt * 1e3:g} ms, speed swept {s.lo:g}..{s.hi:g} {u} "
+    head = (f"pul {s.pul}{_per_words(per)}, k {s.k}, dt {s.dt * 1e3:g} ms, speed swept "
+            f"{s.lo:g}..{s.hi:g} {u} "
             f"and back at each acceleration (simulated, no imperfections)")
     return _shown(stack(head, "", t, "", answer), fmt, width=120)
