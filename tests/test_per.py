@@ -110,7 +110,7 @@ def test_the_series_and_position_files_say_per(tmp_path):
     position = (tmp_path / "p.csv").read_text().splitlines()
     assert series[0] == position[0] == "# per = mm"
     assert series[1].startswith("method,time_s,speed_rev_s")
-    assert position[1] == "time_s,position_counts,position_rev"
+    assert position[1] == "time_s,position_counts,position_rev,signed"
 
 
 def test_a_csv_reference_in_mm_per_min(tmp_path):
