@@ -53,6 +53,8 @@ METADATA_LIMIT = 1 << 20
 #: A logic chunk larger than this (bytes, inflated) is read piece by piece, not held whole.
 MEMBER_LIMIT = 1 << 26
 #: Word changes beyond which a whole-capture survey gives up (9 bytes each at unitsize 1).
+#: Words read at a time when the changes are listed.
+CHANGES_BLOCK = 1 << 22
 CHANGES_LIMIT = 1 << 23
 _WORDS = {1: np.uint8, 2: np.uint16, 4: np.uint32, 8: np.uint64}
 
@@ -112,21 +114,25 @@ class _Chunks:
         return self._changes
 
     def _all_changes(self):
-        index, words, prev, total = [], [], None, 0
-        for i, name in enumerate(self.names):
-            w = self.words(i, 0, int(self.starts[i + 1] - self.starts[i]))
-            if not w.size:
-                continue
-            at = np.flatnonzero(w[1:] != w[:-1]) + 1
-            if prev is not None and w[0] != prev:
-                at = np.concatenate([[0], at])
-            total += at.size
-            if total > CHANGES_LIMIT:
-                return None
-            index.append(at + self.starts[i])
-            words.append(w[at])
-            first = w[0] if prev is None else first
-            prev = w[-1]
+        """The changes, member by member and a block of CHANGES_BLOCK words at a time (a
+        member's words are never all in memory: a compressed member may declare gigabytes)."""
+        index, words, prev, first, total = [], [], None, None, 0
+        for i in range(len(self.names)):
+            size = int(self.starts[i + 1] - self.starts[i])
+            for off in range(0, size, CHANGES_BLOCK):
+                w = self.words(i, off, min(off + CHANGES_BLOCK, size))
+                if not w.size:
+                    continue
+                at = np.flatnonzero(w[1:] != w[:-1]) + 1
+                if prev is not None and w[0] != prev:
+                    at = np.concatenate([[0], at])
+                total += at.size
+                if total > CHANGES_LIMIT:
+                    return None
+                index.append(at + self.starts[i] + off)
+                words.append(w[at])
+                first = w[0] if first is None else first
+                prev = w[-1]
         if prev is None:
             return None
         return np.concatenate(index).astype(np.int64), np.concatenate(words), first
