@@ -142,14 +142,14 @@ def _rest(last: float, first: float, pace: float, w_last: float, angle: float, f
 def _run_speed(t: np.ndarray, theta: np.ndarray, h: float, floor: float):
     """The spline speed at each edge of one run (angles ``theta``, rev), its relative change
     at half bandwidth, and the bandwidth used (s); a run of fewer than four edges: its mean
-    speed.
+    speed, uncertain by one pitch in the pitches it spans (a lone edge: wholly, 1).
 
     The bandwidth starts at ``h`` and is halved, down to ``floor``, while the track's
     integral strays from the edges by more than ``DRIFT_PITCHES`` somewhere in the run (a
     short move whose speed bends faster than its edge rate lets a wide spline follow)."""
-    if t.size < 4:
+    if t.size < 4:  # no spline: the mean speed, known to a pitch in its pitches (all of one)
         w = np.full(t.size, (theta[-1] - theta[0]) / (t[-1] - t[0]) if t.size > 1 else 0.0)
-        return w, np.full(t.size, np.nan), h
+        return w, np.full(t.size, 1.0 / max(t.size - 1, 1)), h
     rho = (t.size - 1) / (t[-1] - t[0])
     pitch = float(np.abs(np.diff(theta)).max())
     w, w_half = _blocked_speeds(t, theta, h, rho)

@@ -250,3 +250,12 @@ def test_a_long_run_smoothed_in_blocks_is_the_whole_run_s_track(monkeypatch):
     blocked = module.track(edges, 1e5, 0.01)
     rel = np.abs(blocked.w / whole.w - 1)
     assert edges.size > 5000 and rel[50:-50].max() < 1e-9 and rel.max() < 1e-3
+
+
+def test_a_lone_edge_between_two_rests_is_a_move_whose_speed_is_not_known():
+    """Its own run, 0 in the track, and its edge counts wholly in the stated uncertainty."""
+    steady = np.arange(100) * 1e-3
+    t = np.concatenate([steady, [5.0], 10.0 + steady])
+    series = track(t * 1e6, 1e6, 0.01)
+    assert [r.edges for r in series.runs] == [100, 1, 100]
+    assert series.at(5.0) == 0 and series.uncertainty_rel >= np.sqrt(1 / t.size)

@@ -41,7 +41,9 @@ def estimate_figure(result, path: str, units: str = "rev/s") -> None:
 
 def _title(result, units: str) -> str:
     s = result.settings
-    return (f"{os.path.basename(result.capture.path)}: pul {s.pul}, k {s.k}, "
+    per = getattr(s, "per", "rev")
+    return (f"{os.path.basename(result.capture.path)}: pul {s.pul}"
+            + (f" per {per}" if per != "rev" else "") + f", k {s.k}, "
             f"dt {s.dt * 1e3:g} ms, omega_lim {to_unit(result.omega_lim, units):.4g} {units}")
 
 
