@@ -393,4 +393,4 @@ def plateau_windows(reference: Reference) -> list[tuple[float, float]]:
 def plateau_settings(settings: Settings) -> Settings:
     """The settings of the run on a plateau: no plateaus within, and mt over the plateau as
     the reference unless one was given."""
-    return settings.replace(segments=None, reference=settings.reference or "mt")
+    return settings.replace(segments=None, moves=False, reference=settings.reference or "mt")

@@ -15,99 +15,7 @@ from dataclasses import dataclass, field
 from encspeed_cli.collection import SIDECAR, Collection, collect, voltage_from_name  # noqa: F401
 from encspeed_cli.errors import InputError, Interrupted
 from encspeed_cli.settings import Settings
-
-
-@dataclass(frozen=True)
-class Plan:
-    """What every capture of a sweep is run with: one Settings (conditioning, methods,
-    reference; its own dt and k unused), the dt (s) and k lists, and ``fs`` (Hz) or ``ts``
-    (s) overriding the files' sample rate."""
-
-    settings: Settings
-    dts: tuple
-    ks: tuple
-    fs: float | None = None
-    ts: float | None = None
-    start: float | None = None
-    stop: float | None = None
-    allow_truncated: bool = False
-    table: object = None  # a ReferenceTable: each capture's reference speed
-    identify: bool = False  # record each capture's file identity (a rows file is written)
-
-    @property
-    def methods(self) -> tuple:
-        return tuple(self.settings.methods)
-
-    def recorded(self) -> dict:
-        """Every setting that changes a number, as a rows file's sidecar records it."""
-        from encspeed_cli import __version__
-
-        s = self.settings
-        return {"pul": s.pul, "dt_s": sorted(set(self.dts)), "k": sorted(set(self.ks)),
-                "methods": list(s.methods),  # their order is the rows' order; dt's and k's not
-                "reference": os.path.normpath(self.table.path) if self.table else s.reference,
-                "reference_sha256": self.table.sha256 if self.table else None,
-                "reference_dt_s": s.reference_dt, "reference_units": s.reference_units,
-                "channel": s.channel, "threshold_v": s.threshold, "hysteresis_v": s.hysteresis,
-                "edge": s.edge, "min_pulse_s": s.min_pulse, "subsample": s.subsample,
-                "repair_missing": s.repair_missing, "zero_speed": s.zero_speed,
-                "min_speed_rev_s": s.min_speed, "quadrature": s.quadrature,
-                "channel_a": s.channel_a, "channel_b": s.channel_b, "channel_z": s.channel_z,
-                "step_dir": list(s.step_dir) if s.step_dir else None,
-                "dir_invert": s.dir_invert, "segments": s.segments, "fs_hz": self.fs,
-                "ts_s": self.ts, "start_s": self.start, "stop_s": self.stop,
-                "allow_truncated": self.allow_truncated, "encspeed": __version__,
-                **({"gray": list(s.gray), "gray_binary": s.gray_binary} if s.gray else {}),
-                **({"per": s.per} if s.per != "rev" else {})}
-
-    def settings_for(self, path: str) -> Settings:
-        """The settings of one capture: with a reference table, its own reference."""
-        if self.table is None:
-            return self.settings
-        speed, eps = self.table.lookup(path)
-        return self.settings.replace(reference=speed, reference_rel_error=eps)
-
-
-def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float | None = None,
-         fs: float | None = None, ts: float | None = None, start: float | None = None,
-         stop: float | None = None, allow_truncated: bool = False, reference=None,
-         **conditioning) -> Plan:
-    """A sweep's Plan: every dt (s) and k with the same conditioning and methods.
-
-    Parameters
-    ----------
-    pul : int
-    dts : sequence of float
-        s.
-    ks : sequence of int
-    methods : str or sequence of str
-    reference_dt : float or None
-        s (None: 2 s, or the track for a capture whose speed is not steady).
-    reference : None, "mt", "track", "truth", "truth,mt", "truth,track", float or str
-        As :class:`~encspeed_cli.settings.Settings` has it, or the path of a reference table
-        (:mod:`~encspeed_cli.reference_table`: a CSV of ``capture,reference_rev_s``).
-    fs, ts : float, optional
-        Sample rate (Hz) or period (s) overriding the files'.
-    start, stop : float, optional
-        The same time window of every capture, s.
-    allow_truncated : bool
-        Read captures cut short as far as they go (each with a warning) instead of failing.
-    **conditioning
-        :class:`~encspeed_cli.settings.Settings` fields (``channel``, ``edge``, ...).
-    """
-    from encspeed_cli.truth import TRUTH_REFERENCES
-
-    table = None
-    if isinstance(reference, str) and reference not in ("mt", "track", *TRUTH_REFERENCES):
-        from encspeed_cli.reference_table import read_table
-
-        if not os.path.isfile(reference):
-            raise InputError(f"{reference}: no such reference table (a CSV of capture,"
-                             f"reference_rev_s), nor mt, track, truth or a speed")
-        table, reference = read_table(reference), None
-    settings = Settings(pul=pul, dt=dts[0], methods=methods, reference_dt=reference_dt,
-                        reference=reference, **conditioning)  # its dt is not used
-    return Plan(settings, tuple(dts), tuple(ks), fs, ts, start, stop, allow_truncated, table)
+from encspeed_cli.sweep_plan import Plan, moves_path, plan, prepare_moves_folder  # noqa: F401
 
 
 def sweep_capture(path: str, plan: Plan) -> tuple[list[dict], dict]:
@@ -127,8 +35,10 @@ def sweep_capture(path: str, plan: Plan) -> tuple[list[dict], dict]:
     settings = plan.settings_for(path)
     if not settings.segments:
         rows, reference, pulses = _rows(path, voltage, capture, settings, pairs)
+        _moves_file(plan, path, capture, reference)
         return rows, _record(pulses, {"": reference.error_rel})
     pulses, reference, _, _ = analysis.scan_capture(capture, settings, [])
+    _moves_file(plan, path, capture, reference)
     windows = analysis.plateau_windows(reference)
     if not windows:
         raise InputError(f"{path}: no plateau (a steady stretch of at least "
@@ -140,6 +50,15 @@ def sweep_capture(path: str, plan: Plan) -> tuple[list[dict], dict]:
         rows += part
         errors[str(i)] = ref.error_rel
     return rows, _record(pulses, errors)
+
+
+def _moves_file(plan: Plan, path: str, capture, reference) -> None:
+    """With ``moves_dir``: the capture's moves list, ``NAME.moves.csv`` in that folder."""
+    if plan.moves_dir:
+        from encspeed_cli.report.motion import write_moves
+
+        write_moves(moves_path(plan.moves_dir, path), reference.motion, capture.start_s,
+                    plan.settings.per)
 
 
 def _record(pulses, errors: dict) -> dict:

@@ -30,7 +30,8 @@ LAYERS = {
     "truth": 6, "reference_table": 6, "verdict": 6,
     "analysis": 7, "simulate": 7, "accel": 7, "info": 7, "segments": 6, "moves": 6, "caveats": 6,
     "report": 8,
-    "sweep": 9, "workers": 9, "regress": 9, "collection": 9, "resume": 9, "sweep_summary": 9,
+    "sweep": 9, "sweep_plan": 9,
+    "workers": 9, "regress": 9, "collection": 9, "resume": 9, "sweep_summary": 9,
     "cli": 10, "__main__": 10,
 }
 #: Calls that write a file: they must stand inside ``with atomic_output(...)``.

@@ -259,3 +259,24 @@ def test_a_lone_edge_between_two_rests_is_a_move_whose_speed_is_not_known():
     series = track(t * 1e6, 1e6, 0.01)
     assert [r.edges for r in series.runs] == [100, 1, 100]
     assert series.at(5.0) == 0 and series.uncertainty_rel >= np.sqrt(1 / t.size)
+
+
+def test_a_sweep_writes_each_capture_s_moves_list(tmp_path):
+    caps, lists = tmp_path / "caps", tmp_path / "moves"
+    caps.mkdir()
+    for name, motion in (("go.h5", ("--profile", "stopgo:20:1:1.5")), ("run.h5", ("--speed", 10))):
+        assert encspeed("simulate", "-o", caps / name, *motion, "--duration", "6s").returncode == 0
+    done = encspeed("sweep", caps, "--pul", 160, "--dt", "1ms", "--method", "mt", "--moves", lists,
+                    "--jobs", 1)
+    assert done.returncode == 0, done.stderr
+    with open(lists / "go.h5.moves.csv") as f:
+        go = list(csv.DictReader(f))
+    with open(lists / "run.h5.moves.csv") as f:
+        run = list(csv.DictReader(f))
+    assert [r["kind"] for r in go] == ["move", "stop", "move"]  # at 1.5 and 4 s
+    assert all(abs(float(r["distance_rev"]) - 18) <= 1 / 160 for r in go if r["kind"] == "move")
+    assert [r["kind"] for r in run] == ["move"] and abs(float(run[0]["plateau_rev_s"]) - 10) < 0.01
+    again = encspeed("sweep", caps, "--pul", 160, "--dt", "1ms", "--method", "mt", "--moves",
+                     lists, "--jobs", 1)
+    assert again.returncode == 2 and "use --force" in again.stderr
+    assert again.stderr.count("\n") == 1

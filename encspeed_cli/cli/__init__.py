@@ -232,6 +232,8 @@ def regress(folder, update, init, fmt, force, conditioning, rate, dts, ks, from_
 @click.option("--resume", is_flag=True, help="Keep the rows in -o and skip finished captures.")
 @click.option("--segments", type=click.Choice(["auto"]), default=None,
               help="Rows for every plateau (steady stretch) of each capture instead.")
+@click.option("--moves", type=click.Path(file_okay=False), default=None,
+              help="A folder: each capture's moves and stops list as NAME.moves.csv there.")
 @click.option("--scheduler", default=None,
               help="Run the captures on a Dask cluster: its scheduler's address "
                    "(tcp://host:8786), or local:N for a local cluster of N workers (needs "
@@ -255,14 +257,16 @@ def regress(folder, update, init, fmt, force, conditioning, rate, dts, ks, from_
                 plot=f"The error-versus-speed figure ({extension_list(FIGURE_FORMATS)}).",
                 force="Replace an existing -o or --plot.")
 def sweep(inputs, pul, per, dts, ks, methods, conditioning, rate, reference_dt, reference, jobs,
-          output, resume, segments, scheduler, recursive, fmt, force, plot, **figure):
+          output, resume, segments, moves, scheduler, recursive, fmt, force, plot, **figure):
     """One row per capture x dt x k x method over folders, files or patterns of captures."""
     from encspeed_cli import report, sweep as sw
     from encspeed_cli.report import outputs
 
     plan = sw.plan(pul, dts, ks, methods, reference_dt, reference=reference,
-                   segments=segments, per=per, **rate, **conditioning)
+                   segments=segments, per=per, moves_dir=moves, **rate, **conditioning)
     collection = sw.collect(inputs, recursive)
+    if moves:
+        sw.prepare_moves_folder(moves, collection.captures, force, resume)
     output, fmt = outputs.sweep_destinations(output, fmt, resume, plan, plot, figure)
     report.check_outputs(rows=output, figure=plot, force=force, replace=(output,) * resume,
                          inputs=tuple(c for c in collection.captures if c != output))
