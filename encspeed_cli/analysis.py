@@ -147,8 +147,9 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
     log = Position(samples_per(position, 1.0 / fs, "dt"), direction) if position else None
     plan = ReferencePlan(settings, fs, angle, capture.n, direction, capture.start_s,
                          capture.path)
-    estimations = [make_estimation(fs, settings, dt, k, keep, direction, plan.observer())
-                   for dt, k in pairs]
+    later = plan.decided_after()  # the estimators run on the kept edges once it is known
+    estimations = [] if later else [make_estimation(fs, settings, dt, k, keep, direction,
+                                                    plan.observer()) for dt, k in pairs]
     pulses = _scan_pulses(capture, settings, estimations + plan.sinks() + ([log] if log else []),
                           direction, plan.keep_edges or keep)
     if log is not None:
@@ -156,8 +157,9 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
 
         pulses = replace(pulses, position=log.ticks())
     reference, steady = plan.decide(pulses)
-    if reference.moving and plan.observer() is None:  # found only now: count again
-        observe = lambda method: MovingErrors(reference.series, fs)  # noqa: E731
+    if later:
+        observe = (lambda method: MovingErrors(reference.series, fs)) if reference.moving \
+            else None
         estimations = [make_estimation(fs, settings, dt, k, keep, direction, observe)
                        for dt, k in pairs]
         if direction is not None:  # the whole run at once: its events' signs

@@ -21,6 +21,8 @@ The duty itself (:class:`DutyTally`) leaves out the periods that are stops, at l
 
 from __future__ import annotations
 
+import math
+
 import re
 
 import numpy as np
@@ -55,8 +57,6 @@ def repetition(sums: np.ndarray, counts: np.ndarray) -> tuple[float, float] | No
     revolutions (``sums``, ``counts``: shape (2, slots), the ratios summed per slot and
     half) and the one-sided p of it under no repetition; None with under 3 slots or a half
     that has not seen every slot."""
-    from scipy.stats import t as student
-
     slots = sums.shape[1]
     if slots < 3 or counts.min() == 0:
         return None
@@ -67,7 +67,34 @@ def repetition(sums: np.ndarray, counts: np.ndarray) -> tuple[float, float] | No
     r = float(np.sum(a * b) / norm) if norm > 0 else 0.0
     r = min(r, 1 - 1e-12)
     stat = r * np.sqrt((slots - 2) / (1 - r * r))
-    return r, float(student.sf(stat, slots - 2))
+    return r, student_sf(float(stat), slots - 2)
+
+
+def student_sf(t: float, nu: int) -> float:
+    """P(T > t) for Student's t with ``nu`` (a whole number, at least 1) degrees of freedom.
+
+    The closed forms of Abramowitz and Stegun 26.7.3 and 26.7.4 for whole ``nu``: with
+    ``theta = atan(t / sqrt(nu))``, ``A = P(|T| < |t|)`` is a finite sum of powers of
+    ``cos theta``. scipy.stats gives the same to rounding (tested), but importing it costs
+    1.1 s and 50 MB of the 2.3 s and 174 MB of a steady 300 s estimate, which asks for this one
+    number per capture (docs/performance.md).
+    """
+    theta = math.atan(abs(t) / math.sqrt(nu))
+    c2, s = math.cos(theta) ** 2, math.sin(theta)
+    if nu % 2:  # odd: (2 / pi) (theta + sin cos (1 + 2/3 cos^2 + 2 4 / (3 5) cos^4 ...))
+        term, total = 1.0, 1.0 if nu > 1 else 0.0
+        for k in range(1, (nu - 3) // 2 + 1):
+            term *= c2 * (2 * k) / (2 * k + 1)
+            total += term
+        inside = 2 / math.pi * (theta + (s * math.cos(theta) * total if nu > 1 else 0.0))
+    else:  # even: sin (1 + 1/2 cos^2 + 1 3 / (2 4) cos^4 ...)
+        term, total = 1.0, 1.0
+        for k in range(1, (nu - 2) // 2 + 1):
+            term *= c2 * (2 * k - 1) / (2 * k)
+            total += term
+        inside = s * total
+    tail = 0.5 * max(1.0 - inside, 0.0)
+    return tail if t >= 0 else 1.0 - tail
 
 
 def not_repeating(found, revolutions: int) -> str | None:

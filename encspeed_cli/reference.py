@@ -219,6 +219,12 @@ class ReferencePlan:
             out.append(lambda e, upto, fine: self.bank.feed(e, upto))
         return out
 
+    def decided_after(self) -> bool:
+        """Whether the reference is known only after the scan (the steady run or the track
+        of the edges kept), so the estimators run then, once, on the kept edges: against the
+        track when it is one, and never twice."""
+        return self.kind in ("auto", "track") and self.series is None and self.keep_edges
+
     def observer(self):
         """``observe`` for the Banks, when the reference is known before the scan."""
         if self.series is None:

@@ -300,3 +300,16 @@ def test_no_pitch_error_on_step_lines_or_a_changing_speed(tmp_path):
     steady = json.loads(encspeed("info", os.path.join(SAMPLE, "capture_7V.h5"), "--pul", 160,
                                  "--format", "json").stdout)["quality"]
     assert steady["pitch_error"]["revolutions"] > 10 and steady["pitch_error_reason"] is None
+
+
+@settings(max_examples=300, deadline=None)
+@given(t=st.floats(-60, 60, allow_nan=False), nu=st.integers(1, 700))
+def test_the_student_tail_is_scipy_s(t, nu):
+    """The closed form the pitch test's p-value takes (no scipy.stats import at run time):
+    scipy's to 1e-9 relative, and to 1e-15 absolute in the tails rounding loses."""
+    from scipy.stats import t as student
+
+    from encspeed_cli.pitch import student_sf
+
+    want = float(student.sf(t, nu))
+    assert abs(student_sf(t, nu) - want) <= 1e-15 + 1e-9 * want
