@@ -95,6 +95,7 @@ class SpeedSeries:
         angle = np.concatenate([[0.0], np.cumsum(0.5 * (self.w[1:] + self.w[:-1]) *
                                                 np.diff(self.t))])
         object.__setattr__(self, "_angle", angle)
+        object.__setattr__(self, "_slope", np.diff(self.w) / np.diff(self.t))  # per interval
         if self.span is None:
             object.__setattr__(self, "span", (float(self.t[0]), float(self.t[-1])))
         object.__setattr__(self, "peak", float(np.abs(self.w).max()))
@@ -118,17 +119,22 @@ class SpeedSeries:
         t0, t1 = np.asarray(t0, np.float64), np.asarray(t1, np.float64)
         a0, a1 = self.angle(t0), self.angle(t1)
         span = t1 - t0
+        empty = ~(span > 0)
         with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(span > 0, (a1 - a0) / np.where(span > 0, span, 1.0), self.at(t0))
+            out = (a1 - a0) / np.where(empty, 1.0, span)
+        if empty.any():  # the speed at t0, read only there (not one interpolation per estimate)
+            if out.ndim == 0:
+                return np.asarray(self.at(t0), np.float64)
+            out[empty] = self.at(t0[empty])
+        return out
 
     def angle(self, t) -> np.ndarray:
         """The angle turned from the first time to ``t`` (s), rev: the exact integral of the
         speed taken linear between samples (constant beyond the ends)."""
         t = np.clip(np.asarray(t, np.float64), self.t[0], self.t[-1])
         i = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, self.t.size - 2)
-        tau, span = t - self.t[i], self.t[i + 1] - self.t[i]
-        slope = (self.w[i + 1] - self.w[i]) / span
-        return self._angle[i] + self.w[i] * tau + 0.5 * slope * tau * tau
+        tau = t - self.t[i]
+        return self._angle[i] + self.w[i] * tau + 0.5 * self._slope[i] * tau * tau
 
     def mean(self) -> float:
         """The mean speed over the whole series, rev/s."""
