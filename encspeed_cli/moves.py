@@ -92,20 +92,27 @@ def motion(series, t: np.ndarray, angle: float, signs=None) -> Motion:
         Each edge's direction (+1 / -1).
     """
     net = np.cumsum(np.ones(t.size) if signs is None else np.asarray(signs, np.float64))
-    cruises = plateaus(series)
+    runs = series.runs or ()
+    if not runs:
+        return Motion((), ())
+    starts = np.array([r.start_s for r in runs])
+    ends = np.array([r.end_s for r in runs])
+    first = np.searchsorted(t, starts, side="left")  # each run's edges: first .. last
+    last = np.searchsorted(t, ends, side="left") + 1
+    lo = np.searchsorted(series.t, starts, side="left")  # its points of the track
+    hi = np.searchsorted(series.t, ends, side="right")
+    speeds = np.abs(series.w)
+    owner = {}  # plateau -> the run it lies in (plateaus are found inside runs)
+    for c0, c1 in plateaus(series):
+        owner.setdefault(int(np.searchsorted(starts, c0, side="right")) - 1, []).append((c0, c1))
     moves, stops = [], []
-    for i, run in enumerate(series.runs or ()):
-        a, b = np.searchsorted(t, [run.start_s, run.end_s], side="left")
-        b += 1  # the run's last edge included
-        inside = (series.t >= run.start_s) & (series.t <= run.end_s)
-        peak = float(np.abs(series.w[inside]).max()) if inside.any() else 0.0
-        mine = tuple(_plateau(t, net, angle, c0, c1) for c0, c1 in cruises
-                     if run.start_s <= c0 and c1 <= run.end_s)
-        mean = _mean(t, net, angle, a, b)
-        moves.append(Move(run.start_s, run.end_s, run.edges, run.distance_rev, peak, mean,
-                          mine))
-        if run.rest_from_s is not None and i + 1 < len(series.runs):
-            end = series.runs[i + 1].start_s
+    for i, run in enumerate(runs):
+        peak = float(speeds[lo[i]:hi[i]].max()) if hi[i] > lo[i] else 0.0
+        mine = tuple(_plateau(t, net, angle, c0, c1) for c0, c1 in owner.get(i, ()))
+        moves.append(Move(run.start_s, run.end_s, run.edges, run.distance_rev, peak,
+                          _mean(t, net, angle, int(first[i]), int(last[i])), mine))
+        if run.rest_from_s is not None and i + 1 < len(runs):
+            end = runs[i + 1].start_s
             stops.append(Stop(run.end_s, end, run.rest_from_s, angle / (end - run.end_s)))
     return Motion(tuple(moves), tuple(stops))
 
@@ -119,6 +126,6 @@ def _mean(t: np.ndarray, net: np.ndarray, angle: float, a: int, b: int) -> float
 
 def _plateau(t, net, angle, t0: float, t1: float) -> Plateau:
     """A plateau from ``t0`` to ``t1`` (s), its speed that of the edges inside it."""
-    a, b = np.searchsorted(t, [t0, t1], side="right")
     a = int(np.searchsorted(t, t0, side="left"))
-    return Plateau(float(t0), float(t1), _mean(t, net, angle, a, int(b)))
+    b = int(np.searchsorted(t, t1, side="right"))
+    return Plateau(float(t0), float(t1), _mean(t, net, angle, a, b))

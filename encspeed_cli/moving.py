@@ -79,6 +79,9 @@ class SpeedSeries:
         (default: all of it).
     runs : tuple of Run or None
         A track's runs between stops, in time order (None for a series from a file).
+
+    The ``stops`` attribute holds, made once, the starts and the ends (s) of the stops between
+    the runs (two empty arrays without runs).
     """
 
     t: np.ndarray
@@ -99,6 +102,9 @@ class SpeedSeries:
         if self.span is None:
             object.__setattr__(self, "span", (float(self.t[0]), float(self.t[-1])))
         object.__setattr__(self, "peak", float(np.abs(self.w).max()))
+        runs = self.runs or ()
+        object.__setattr__(self, "stops", (np.array([r.end_s for r in runs[:-1]], np.float64),
+                                           np.array([r.start_s for r in runs[1:]], np.float64)))
 
     def shifted(self, by: float) -> "SpeedSeries":
         """The same series with every time moved by ``by`` s."""
@@ -334,10 +340,8 @@ def _at_a_stop(series: SpeedSeries, t0: np.ndarray, t1: np.ndarray) -> np.ndarra
     """Whether each interval ``[t0, t1]`` (s) reaches into a stop of a track (between a run's
     last edge and the next run's first), where the track knows the motion only to a pitch:
     no relative error there is measured against anything."""
-    runs = series.runs or ()
-    if len(runs) < 2:
+    g0, g1 = series.stops
+    if not g0.size:
         return np.zeros(t0.shape, bool)
-    g0 = np.array([r.end_s for r in runs[:-1]])
-    g1 = np.array([r.start_s for r in runs[1:]])
     i = np.searchsorted(g0, t1, side="left") - 1  # the last stop that starts before t1
     return (i >= 0) & (g1[np.maximum(i, 0)] > t0)

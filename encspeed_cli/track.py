@@ -12,7 +12,7 @@ import numpy as np
 from encspeed_cli.errors import InputError
 from encspeed_cli.moving import Run, SpeedSeries
 from encspeed_cli.spline import smoothing_slopes
-from encspeed_cli.stops import STOP_RATIO, find_stops
+from encspeed_cli.stops import find_stops
 
 #: Edges a track's smoothing bandwidth holds at least, and samples it spans at least.
 TRACK_EDGES, TRACK_SAMPLES = 8, 25
@@ -70,7 +70,9 @@ def track(edges: np.ndarray, fs: float, angle: float, signs=None,
     steps = np.ones(t.size) if signs is None else np.asarray(signs, np.float64)
     places = np.cumsum(steps) if steps_are_moves else _positions(steps)
     runs = stops.runs(t.size)
-    pieces = [_run_track(t, places, steps, stops, i, a, b, angle, fs, i + 1 < len(runs))
+    rest_from = stops.established(t)  # s, each stop's
+    pieces = [_run_track(t, places, steps, stops, i, a, b, angle, fs,
+                         float(rest_from[i]) if i + 1 < len(runs) else None)
               for i, (a, b) in enumerate(runs)]  # a spline a run
     times = [part for piece in pieces for part in piece[0]]
     speeds = [part for piece in pieces for part in piece[1]]
@@ -83,13 +85,14 @@ def track(edges: np.ndarray, fs: float, angle: float, signs=None,
 
 
 def _run_track(t, places, steps, stops, i: int, a: int, b: int, angle: float, fs: float,
-               stop_after: bool):
-    """One run's part of the track, edges ``[a, b)``: its times and speeds (and, with
-    ``stop_after``, the rest after it), its relative change at half bandwidth, its Run."""
+               rest_from: float | None):
+    """One run's part of the track, edges ``[a, b)``: its times and speeds (and, when a stop
+    follows, established at ``rest_from`` s, the rest after it), its relative change at half
+    bandwidth, its Run."""
     theta = (places[a:b] - places[a]) * angle  # rev from a
     w, rel, h = _run_speed(t[a:b], theta, _bandwidth(t[a:b], fs), TRACK_SAMPLES / fs)
     times, speeds = [t[a:b]], [w]
-    rest_from = float(t[b - 1] + STOP_RATIO * stops.pace[i]) if stop_after else None
+    stop_after = rest_from is not None
     run = Run(float(t[a]), float(t[b - 1]), b - a, float(np.sum(steps[a:b]) * angle),
               float(h), rest_from)
     if stop_after:  # the stop after this run: at rest, 0

@@ -9,7 +9,11 @@ the time since the last pulse, ``omega_lim * D / (t - e_last)`` rev/s; below ``m
 shaft is reported as stopped (0). Once the gap is a stop by the rule of
 :mod:`encspeed_cli.stops` (``STOP_RATIO`` paces after the last pulse, the pace the median of
 the three intervals before it within the run), the estimate is 0 and the bound is kept beside
-it (``Estimates.bound``). Overdue is judged on the pulses, not on an estimate (an upper
+it (``Estimates.bound``). This is that rule as a live observer applies it, chunk by chunk:
+the one difference is a run's first interval, which :func:`~encspeed_cli.stops.find_stops`
+judges on the interval after it and a live observer cannot: here the gap after a lone edge
+that follows a stop is never established as a stop, and the estimates keep what the methods
+measured at that edge (one pulse over the rest before it, near 0). Overdue is judged on the pulses, not on an estimate (an upper
 estimate may be twice the speed), so at steady speed nothing is added.
 """
 
