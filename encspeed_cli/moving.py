@@ -122,24 +122,39 @@ class SpeedSeries:
     def mean_over(self, t0, t1) -> np.ndarray:
         """The mean speed over each interval ``[t0, t1]`` (s), rev/s; the speed at ``t0`` where
         the interval is empty."""
+        return self.mean_and_speed(t0, t1)[0]
+
+    def mean_and_speed(self, t0, t1):
+        """The mean speed over each interval ``[t0, t1]`` (s) and the speed at each ``t1``,
+        rev/s (each ``t1`` found in the series once for both); the speed at ``t0`` where the
+        interval is empty."""
         t0, t1 = np.asarray(t0, np.float64), np.asarray(t1, np.float64)
-        a0, a1 = self.angle(t0), self.angle(t1)
+        i1, tau1 = self._place(t1)
+        a0, a1 = self.angle(t0), self._angle_at(i1, tau1)
+        now = self.w[i1] + self._slope[i1] * tau1
         span = t1 - t0
         empty = ~(span > 0)
         with np.errstate(invalid="ignore", divide="ignore"):
             out = (a1 - a0) / np.where(empty, 1.0, span)
         if empty.any():  # the speed at t0, read only there (not one interpolation per estimate)
             if out.ndim == 0:
-                return np.asarray(self.at(t0), np.float64)
+                return np.asarray(self.at(t0), np.float64), now
             out[empty] = self.at(t0[empty])
-        return out
+        return out, now
 
     def angle(self, t) -> np.ndarray:
         """The angle turned from the first time to ``t`` (s), rev: the exact integral of the
         speed taken linear between samples (constant beyond the ends)."""
+        return self._angle_at(*self._place(t))
+
+    def _place(self, t):
+        """The interval of the series each time falls in, and the time into it, s (the times
+        clipped to the series' ends)."""
         t = np.clip(np.asarray(t, np.float64), self.t[0], self.t[-1])
         i = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, self.t.size - 2)
-        tau = t - self.t[i]
+        return i, t - self.t[i]
+
+    def _angle_at(self, i, tau) -> np.ndarray:
         return self._angle[i] + self.w[i] * tau + 0.5 * self._slope[i] * tau * tau
 
     def mean(self) -> float:
@@ -325,8 +340,7 @@ def relative_errors(series: SpeedSeries, est, fs: float):
     inside = (t0 >= series.span[0]) & (t1 <= series.span[1])
     outside = int(np.count_nonzero(~inside))
     t0, t1, speed = t0[inside], t1[inside], est.speed[inside]
-    ref = series.mean_over(t0, t1)
-    now = series.at(t1)
+    ref, now = series.mean_and_speed(t0, t1)
     with np.errstate(invalid="ignore", divide="ignore"):
         e = speed / ref - 1
         known = speed / now - 1
