@@ -67,8 +67,9 @@ def track(edges: np.ndarray, fs: float, angle: float, signs=None,
     if t.size < 4:
         raise InputError(f"a track needs at least four edges, the capture has {t.size}")
     stops = find_stops(t)
-    steps = np.ones(t.size) if signs is None else np.asarray(signs, np.float64)
-    places = np.cumsum(steps) if steps_are_moves else _positions(steps)
+    steps = None if signs is None else np.asarray(signs, np.float64)  # None: all forward
+    places = None if steps is None else np.cumsum(steps) if steps_are_moves else \
+        _positions(steps)
     runs = stops.runs(t.size)
     rest_from = stops.established(t)  # s, each stop's
     pieces = [_run_track(t, places, steps, stops, i, a, b, angle, fs,
@@ -76,9 +77,9 @@ def track(edges: np.ndarray, fs: float, angle: float, signs=None,
               for i, (a, b) in enumerate(runs)]  # a spline a run
     times = [part for piece in pieces for part in piece[0]]
     speeds = [part for piece in pieces for part in piece[1]]
-    rel = np.concatenate([piece[2] for piece in pieces])
+    squares, counted = (sum(piece[2][k] for piece in pieces) for k in (0, 1))
     found = tuple(piece[3] for piece in pieces)
-    u = float(np.sqrt(np.nanmean(rel ** 2))) if np.isfinite(rel).any() else None
+    u = float(np.sqrt(squares / counted)) if counted else None
     return SpeedSeries(np.concatenate(times), np.concatenate(speeds), _bandwidth_text(found),
                        u, (float(t[0] + 2 * found[0].bandwidth_s),
                            float(t[-1] - 2 * found[-1].bandwidth_s)), found)
@@ -87,14 +88,17 @@ def track(edges: np.ndarray, fs: float, angle: float, signs=None,
 def _run_track(t, places, steps, stops, i: int, a: int, b: int, angle: float, fs: float,
                rest_from: float | None):
     """One run's part of the track, edges ``[a, b)``: its times and speeds (and, when a stop
-    follows, established at ``rest_from`` s, the rest after it), its relative change at half
-    bandwidth, its Run."""
-    theta = (places[a:b] - places[a]) * angle  # rev from a
+    follows, established at ``rest_from`` s, the rest after it), the sum of the squares of its
+    relative changes at half bandwidth and how many were summed, its Run. ``places`` and
+    ``steps`` None: every edge forward."""
+    counts = np.arange(b - a, dtype=np.float64) if places is None else places[a:b] - places[a]
+    theta = counts * angle  # rev from a
+    del counts
     w, rel, h = _run_speed(t[a:b], theta, _bandwidth(t[a:b], fs), TRACK_SAMPLES / fs)
     times, speeds = [t[a:b]], [w]
     stop_after = rest_from is not None
-    run = Run(float(t[a]), float(t[b - 1]), b - a, float(np.sum(steps[a:b]) * angle),
-              float(h), rest_from)
+    net = b - a if steps is None else np.sum(steps[a:b])
+    run = Run(float(t[a]), float(t[b - 1]), b - a, float(net * angle), float(h), rest_from)
     if stop_after:  # the stop after this run: at rest, 0
         rest = _rest(t[b - 1], t[b], stops.pace[i], w[-1], angle, fs)
         if rest is not None:
@@ -143,34 +147,50 @@ def _rest(last: float, first: float, pace: float, w_last: float, angle: float, f
 
 
 def _run_speed(t: np.ndarray, theta: np.ndarray, h: float, floor: float):
-    """The spline speed at each edge of one run (angles ``theta``, rev), its relative change
-    at half bandwidth, and the bandwidth used (s); a run of fewer than four edges: its mean
-    speed, uncertain by one pitch in the pitches it spans (a lone edge: wholly, 1).
+    """The spline speed at each edge of one run (angles ``theta``, rev), the sum of the
+    squares of its finite relative changes at half bandwidth and their count, and the
+    bandwidth used (s); a run of fewer than four edges: its mean speed, uncertain by one pitch
+    in the pitches it spans (a lone edge: wholly, 1).
 
     The bandwidth starts at ``h`` and is halved, down to ``floor``, while the track's
     integral strays from the edges by more than ``DRIFT_PITCHES`` somewhere in the run (a
     short move whose speed bends faster than its edge rate lets a wide spline follow)."""
     if t.size < 4:  # no spline: the mean speed, known to a pitch in its pitches (all of one)
         w = np.full(t.size, (theta[-1] - theta[0]) / (t[-1] - t[0]) if t.size > 1 else 0.0)
-        return w, np.full(t.size, 1.0 / max(t.size - 1, 1)), h
+        return w, (t.size / max(t.size - 1, 1) ** 2, t.size), h
     rho = (t.size - 1) / (t[-1] - t[0])
     pitch = float(np.abs(np.diff(theta)).max())
-    w, w_half = _blocked_speeds(t, theta, h, rho)
+    w = _blocked_speeds(t, theta, h, rho)
     while h / 2 >= floor and _drift(t, theta, w) > DRIFT_PITCHES * pitch:
         h /= 2
-        w, w_half = _blocked_speeds(t, theta, h, rho)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return w, (w_half - w) / np.where(w != 0, w, np.nan), h
+        w = _blocked_speeds(t, theta, h, rho)
+    squares, counted = 0.0, 0
+    for start, stop, half in _block_slopes(t, theta, h, rho, h / 2):  # block by block: no copy
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rel = (half - w[start:stop]) / np.where(w[start:stop] != 0, w[start:stop], np.nan)
+        finite = rel[np.isfinite(rel)]
+        squares, counted = squares + float(np.dot(finite, finite)), counted + finite.size
+    return w, (squares, counted), h
 
 
-def _blocked_speeds(t: np.ndarray, theta: np.ndarray, h: float, rho: float):
-    """The spline's slopes at bandwidth ``h`` and ``h / 2`` (penalty ``rho h^4``) at every
-    edge of a run; a run of more than BLOCK_EDGES edges in blocks of that many, each solved
-    with BLOCK_OVERLAP edges of the run on either side (padded only at the run's own ends),
-    so that memory stays that of one block: the spline's reach is a few bandwidths, so the
-    blocks' slopes are the whole run's to rounding."""
+def _blocked_speeds(t: np.ndarray, theta: np.ndarray, h: float, rho: float) -> np.ndarray:
+    """The spline's slopes at bandwidth ``h`` at every edge of a run (:func:`_block_slopes`)."""
+    w = np.empty(t.size)
+    for start, stop, slopes in _block_slopes(t, theta, h, rho):
+        w[start:stop] = slopes
+    return w
+
+
+def _block_slopes(t: np.ndarray, theta: np.ndarray, h: float, rho: float,
+                  width: float | None = None):
+    """The spline's slopes at bandwidth ``width`` (penalty ``rho width^4``; default ``h``),
+    padded for bandwidth ``h`` (:func:`_padded`), at the edges of a run,
+    yielded as ``(start, stop, slopes)`` for edges ``[start, stop)``: a run of more than
+    BLOCK_EDGES edges in blocks of that many, each solved with BLOCK_OVERLAP edges of the run
+    on either side (padded only at the run's own ends), so that memory stays that of one
+    block: the spline's reach is a few bandwidths, so the blocks' slopes are the whole run's
+    to rounding."""
     n = t.size
-    w, w_half = np.empty(n), np.empty(n)
     for start in range(0, n, BLOCK_EDGES):
         stop = min(start + BLOCK_EDGES, n)
         lo, hi = (0, n) if n <= BLOCK_EDGES + 2 * BLOCK_OVERLAP else \
@@ -180,19 +200,26 @@ def _blocked_speeds(t: np.ndarray, theta: np.ndarray, h: float, rho: float):
         tp, thp = _padded(t[lo:hi], theta[lo:hi], h, (lo == 0, hi == n),
                           None if (lo, hi) == (0, n) else (t[-1] - t[0]) / (n - 1))
         first = int(np.searchsorted(tp, t[lo])) + start - lo  # the padding, the overlap
-        for out, width in ((w, h), (w_half, h / 2)):
-            out[start:stop] = smoothing_slopes(tp, thp, rho * width ** 4)[first:first + stop
+        yield start, stop, smoothing_slopes(tp, thp, rho * (width or h) ** 4)[first:first + stop
                                                                            - start]
         if stop == n:
             break
-    return w, w_half
 
 
 def _drift(t: np.ndarray, theta: np.ndarray, w: np.ndarray) -> float:
     """The range over a run's edges of the track's angle (trapezoids of ``w``) less the
     edges' own, rev: how far the track strays from the edges over any stretch."""
-    off = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(t))]) - theta
-    return float(off.max() - off.min())
+    low = high = 0.0  # the first edge's: theta 0, no angle yet
+    carry = 0.0
+    for a in range(0, t.size - 1, BLOCK_EDGES):  # a block at a time: memory of one block
+        b = min(a + BLOCK_EDGES, t.size - 1)
+        off = 0.5 * (w[a + 1:b + 1] + w[a:b]) * np.diff(t[a:b + 1])
+        off[0] += carry  # the running sum carried on, as one cumsum adds it
+        np.cumsum(off, out=off)
+        carry = float(off[-1])
+        off -= theta[a + 1:b + 1]
+        low, high = min(low, float(off.min())), max(high, float(off.max()))
+    return high - low
 
 
 def _padded(t: np.ndarray, theta: np.ndarray, h: float, sides=(True, True),

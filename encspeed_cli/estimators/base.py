@@ -81,12 +81,14 @@ class BlockSum:
 
     def add(self, x: np.ndarray) -> None:
         while x.size:
-            take = SUM_BLOCK - self._in_block
-            self._block.append(x[:take])
-            self._in_block += min(take, x.size)
-            x = x[take:]
+            piece = x[:SUM_BLOCK - self._in_block]
+            x = x[piece.size:]
+            self._in_block += piece.size
             if self._in_block == SUM_BLOCK:
+                self._block.append(piece)
                 self._flush()
+            else:  # kept past this call: a copy, not a view that keeps all of the caller's x
+                self._block.append(piece.copy())
 
     def _flush(self) -> None:
         if self._block:
