@@ -27,7 +27,8 @@ each. The machine's core count and its load before and after are stated.
 (j) the moving path: `encspeed estimate` of a 300 s capture at 100 kS/s, 160 pulses, whose
     speed moves (a 20 +- 10 rev/s sine, and stop-and-go: 2 s moves at 20 rev/s, 3 s rests)
     against the same capture at a steady 20 rev/s, time and peak memory; and the sine against
-    its own estimate with --reference-dt 2s (no track).
+    its own estimate with --reference-dt 2s (no track); the same for an hour of each (one run
+    of each, the captures made once).
 Writes bench/results.json and prints a table.
 """
 
@@ -60,6 +61,8 @@ TARGETS = {"a": ("<=", 3.0), "b": (">=", 100.0), "c": ("<=", 1.5), "d": ("<", 40
            "i_flat": ("<=", 1.1), "i_csv": ("<=", 24.0),
            "j_sine_t": ("<=", 1.5), "j_stopgo_t": ("<=", 1.5), "j_sine_m": ("<=", 1.3),
            "j_stopgo_m": ("<=", 1.3), "j_track": ("<=", 2.0)}
+TARGETS.update({f"{key}_hour": TARGETS[key] for key in ("j_sine_t", "j_stopgo_t", "j_sine_m",
+                                                      "j_stopgo_m", "j_track")})
 
 
 def median_time(fn, repeat=REPEAT):
@@ -134,23 +137,23 @@ def make_sweeps():
     return folders
 
 
-def moving_path() -> dict:
-    """(j): the moving captures against the steady one, paired runs."""
+def moving_path(duration: float = 300.0, repeat: int | None = None) -> dict:
+    """(j): the moving captures of ``duration`` s against the steady one, paired runs."""
     made = {}
     for name, speed in (("steady", ("--speed", "20")),
                         ("sine", ("--profile", "sine:20:10:0.2")),
                         ("stopgo", ("--profile", "stopgo:20:2:3"))):
-        path = os.path.join(DATA, f"moving_{name}_300s.h5")
+        path = os.path.join(DATA, f"moving_{name}_{int(duration)}s.h5")
         if not os.path.exists(path):
-            print(f"making the 300 s {name} capture (once) ...", flush=True)
-            run(*ENCSPEED, "simulate", "-o", path, *speed, "--duration", "300s")
+            print(f"making the {duration:g} s {name} capture (once) ...", flush=True)
+            run(*ENCSPEED, "simulate", "-o", path, *speed, "--duration", f"{duration}s")
         made[name] = path
     argv = lambda path, *extra: [*ENCSPEED, "estimate", path, "--pul", "160", "--dt", "1ms",  # noqa: E731
                                  "--format", "json", *extra]
     runs = paired({"steady": argv(made["steady"]), "sine": argv(made["sine"]),
                    "stopgo": argv(made["stopgo"]),
                    "sine_ref2s": argv(made["sine"], "--reference-dt", "2s")},
-                  max(3, REPEAT // 2))
+                  repeat or max(3, REPEAT // 2))
     out = {name: spread(r) for name, r in runs.items()}
     for name in ("sine", "stopgo"):
         out[f"{name}_time"] = out[name]["median_s"] / out["steady"]["median_s"]
@@ -481,6 +484,7 @@ def main():
     hi = against_minimal(make_formats())
     results["h"] = hi
     results["j"] = moving_path()
+    results["j_hour"] = moving_path(HOUR_S, 1)
     results["machine"]["load_1min_after"] = os.getloadavg()[0]
     measured = {"a": results["a"]["ratio"], "b": results["b"]["speedup"],
                 "c": results["c"]["help_ratio"], "d": results["d"]["peak_rss_mb"],
@@ -495,7 +499,11 @@ def main():
                 "i_csv": max(hi["csv_bytes_per_row"], hi["csv_tree_bytes_per_row"]),
                 "j_sine_t": results["j"]["sine_time"], "j_stopgo_t": results["j"]["stopgo_time"],
                 "j_sine_m": results["j"]["sine_memory"],
-                "j_stopgo_m": results["j"]["stopgo_memory"], "j_track": results["j"]["track"]}
+                "j_stopgo_m": results["j"]["stopgo_memory"], "j_track": results["j"]["track"],
+                **{f"{key}_hour": results["j_hour"][name] for key, name in (
+                    ("j_sine_t", "sine_time"), ("j_stopgo_t", "stopgo_time"),
+                    ("j_sine_m", "sine_memory"), ("j_stopgo_m", "stopgo_memory"),
+                    ("j_track", "track"))}}
     results["targets"] = {}
     for key, (op, target) in TARGETS.items():
         ok = measured[key] <= target if op == "<=" else measured[key] >= target if op == ">=" \
@@ -562,16 +570,17 @@ def table(r):
     rows.append(("(i) peak RSS per row, CSV of 1e7 rows", f"{h['csv_bytes_per_row']:.0f} B",
                  f"with the second parser process {h['csv_tree_bytes_per_row']:.0f} B; the "
                  f"pandas script {h['minimal_csv_bytes_per_row']:.0f} B", [t["i_csv"]]))
-    j = r["j"]
-    for name in ("sine", "stopgo"):
-        rows.append((f"(j) {name} / steady, 300 s at 100 kS/s: time, peak memory",
-                     f"{j[f'{name}_time']:.2f}x, {j[f'{name}_memory']:.2f}x",
-                     f"{j[name]['median_s']:.2f} s vs {j['steady']['median_s']:.2f} s, "
-                     f"{j[name]['peak_rss_mb']:.0f} MB vs {j['steady']['peak_rss_mb']:.0f} MB",
-                     [t[f"j_{name}_t"], t[f"j_{name}_m"]]))
-    rows.append(("(j) sine / the same with --reference-dt 2s (no track)", f"{j['track']:.2f}x",
-                 f"{j['sine']['median_s']:.2f} s vs {j['sine_ref2s']['median_s']:.2f} s",
-                 [t["j_track"]]))
+    for j, length, end in ((r["j"], "300 s", ""), (r["j_hour"], f"{HOUR_S:g} s", "_hour")):
+        for name in ("sine", "stopgo"):
+            rows.append((f"(j) {name} / steady, {length} at 100 kS/s: time, peak memory",
+                         f"{j[f'{name}_time']:.2f}x, {j[f'{name}_memory']:.2f}x",
+                         f"{j[name]['median_s']:.2f} s vs {j['steady']['median_s']:.2f} s, "
+                         f"{j[name]['peak_rss_mb']:.0f} MB vs {j['steady']['peak_rss_mb']:.0f} MB",
+                         [t[f"j_{name}_t{end}"], t[f"j_{name}_m{end}"]]))
+        rows.append((f"(j) sine / the same with --reference-dt 2s (no track), {length}",
+                     f"{j['track']:.2f}x",
+                     f"{j['sine']['median_s']:.2f} s vs {j['sine_ref2s']['median_s']:.2f} s",
+                     [t[f"j_track{end}"]]))
     m = r["machine"]
     lines = [f"machine: {m['cpu']}, {m['cores']} cores, load {m.get('load_1min', 0):.2f} before "
              f"and {m.get('load_1min_after', 0):.2f} after, Python {m['python']}, "
