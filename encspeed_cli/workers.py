@@ -1,12 +1,14 @@
 """Where a sweep's captures run: in this process, in a pool of worker processes started
-once (the readers imported before they fork, the largest captures first, each worker ending
-with its parent), or on a Dask distributed cluster. Only the parent writes output."""
+once (by multiprocessing's start method, whichever it is: fork, forkserver or spawn; the
+largest captures first, each worker ending with the sweep), or on a Dask distributed
+cluster. Only the parent writes output."""
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.heap import WORKER, keep_freed
@@ -23,15 +25,20 @@ def run(todo: list, task, plan, jobs: int, scheduler, finish) -> None:
             finish(*task(path, plan))
     else:
         with _forking(todo), ProcessPoolExecutor(
-                max_workers=jobs, initializer=start_worker,
-                initargs=(os.getpid(),)) as pool:  # the largest first
+                max_workers=jobs, initializer=start_worker) as pool:  # the largest first
             futures = {pool.submit(task, p, plan): p for p in _largest_first(todo)}
             for future in as_completed(futures):
                 finish(*_outcome(future, futures[future]))
 
 
-@contextmanager
 def _forking(todo: list):
+    """While workers start: under the fork start method, :func:`_preloaded` (what they
+    inherit, ready); under any other, nothing (each worker imports what its work needs)."""
+    return _preloaded(todo) if multiprocessing.get_start_method() == "fork" else nullcontext()
+
+
+@contextmanager
+def _preloaded(todo: list):
     """While workers are forked from this process: what every capture's work needs is
     imported here first (the readers of ``todo``'s formats and the analysis), so they start
     with it, and the heap is frozen (``gc.freeze``), so that their collections leave what
@@ -49,33 +56,33 @@ def _forking(todo: list):
         gc.unfreeze()
 
 
-def start_worker(parent: int) -> None:
-    """A pool worker's start: it ends with its parent, keeps the memory a capture frees for
+def start_worker() -> None:
+    """A pool worker's start: it ends with the sweep, keeps the memory a capture frees for
     the next one, and ends at once, silently, at Ctrl-C (SIGINT to the process group): the
     parent, interrupted too, says what was kept. Without that, an interrupt landing between
     two tasks (while a result is sent back) printed multiprocessing's traceback."""
     import signal
 
-    die_with_parent(parent)
+    die_with_sweep()
     keep_freed(*WORKER)
     signal.signal(signal.SIGINT, lambda signum, frame: os._exit(130))
 
 
-def die_with_parent(parent: int) -> None:
+def die_with_sweep() -> None:
     """In a worker: end when the sweep that started it is gone, even killed with SIGKILL
-    (which lets it clean up nothing). Linux is asked to kill the worker with its parent; a
-    thread also watches the parent, everywhere, every quarter of a second."""
+    (which lets it clean up nothing). A thread waits on the sentinel multiprocessing gives
+    every child of its parent (``parent_process().sentinel``), which is ready once the
+    sweep has ended under every start method: the sweep itself is the parent under fork
+    and spawn, and under forkserver the sentinel is the sweep's end of the connection that
+    asked for the worker, not the server's."""
     import threading
 
-    from encspeed_cli.forked import ask_to_die_with_parent
-
-    ask_to_die_with_parent()  # not Linux: the thread below does it
+    parent = multiprocessing.parent_process()
+    if parent is None:  # not started by multiprocessing
+        return
 
     def watch():
-        import time
-
-        while os.getppid() == parent:
-            time.sleep(0.25)
+        parent.join()
         os._exit(1)
 
     threading.Thread(target=watch, daemon=True).start()
@@ -130,7 +137,8 @@ def run_on_dask(scheduler: str, todo: list, task, plan, finish) -> None:
                 raise InputError(f"scheduler={scheduler!r}: give local:N with N workers")
             import dask
             with _forking(todo), dask.config.set(
-                    {"distributed.worker.multiprocessing-method": "fork",
+                    {"distributed.worker.multiprocessing-method":
+                         multiprocessing.get_start_method(),
                      "distributed.worker.profile.enabled": False}):
                 cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1,
                                        processes=True, dashboard_address=None,

@@ -8,10 +8,26 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SAMPLE = os.path.join(ROOT, "sample_data")
 
 
-def encspeed(*args, **kw):
-    """``python -m encspeed_cli ARGS`` in a subprocess: the exit code, stdout and stderr."""
-    return subprocess.run([sys.executable, "-m", "encspeed_cli", *map(str, args)],
-                          capture_output=True, text=True, **kw)
+#: multiprocessing's start methods a POSIX system has.
+START_METHODS = ("fork", "forkserver", "spawn")
+
+
+def command(*args, start_method: str | None = None) -> list:
+    """The argv of ``python -m encspeed_cli ARGS``; with ``start_method``, the same command
+    line run after ``multiprocessing.set_start_method(start_method)`` (as Python 3.14 sets
+    forkserver, and macOS and Windows spawn, by default)."""
+    if start_method is None:
+        return [sys.executable, "-m", "encspeed_cli", *map(str, args)]
+    code = (f"import multiprocessing, sys; multiprocessing.set_start_method({start_method!r}); "
+            f"sys.argv[0] = 'encspeed'; from encspeed_cli.cli import main; main()")
+    return [sys.executable, "-c", code, *map(str, args)]
+
+
+def encspeed(*args, start_method: str | None = None, **kw):
+    """``python -m encspeed_cli ARGS`` in a subprocess (under ``start_method``, see
+    :func:`command`): the exit code, stdout and stderr."""
+    return subprocess.run(command(*args, start_method=start_method), capture_output=True,
+                          text=True, **kw)
 
 
 def invoke(*args):

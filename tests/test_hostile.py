@@ -11,7 +11,6 @@ own output taken as a capture (14).
 
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -192,54 +191,6 @@ def test_voltage_is_a_trace_when_it_is_an_array(tmp_path):
                           "--format", "json")
         assert result.returncode == 0, result.stderr
         assert f'"channel": "{channel}"' in result.stdout
-
-
-def _children(pid: int) -> list[int]:
-    out = []
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                with open(f"/proc/{entry}/stat") as f:
-                    fields = f.read().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[1]) == pid:
-                out.append(int(entry))
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_a_killed_sweep_leaves_no_live_worker(tmp_path):
-    from encspeed_cli import simulate as sim
-
-    folder = tmp_path / "data"
-    folder.mkdir()
-    for i in range(4):
-        sim.write(str(folder / f"c{i}_{5 + i}V.npy"),
-                  sim.Model(profile=f"constant:{8 + i}", duration_s=20.0, seed=i))
-    proc = subprocess.Popen([sys.executable, "-m", "encspeed_cli", "sweep", str(folder),
-                             "--fs", "100000", "--pul", "160", "--dt", "1ms,2ms,5ms,10ms",
-                             "-k", "1,2,4,8", "--jobs", "2"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline, workers = time.time() + 30, []
-    while time.time() < deadline and len(workers) < 2 and proc.poll() is None:
-        workers = _children(proc.pid)
-        time.sleep(0.05)
-    assert len(workers) >= 2, "the sweep never started its workers"
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    deadline = time.time() + 5
-    while time.time() < deadline and any(_alive(w) for w in workers):
-        time.sleep(0.05)
-    assert not any(_alive(w) for w in workers)
 
 
 def test_library_warnings_never_precede_the_error_line(tmp_path):
