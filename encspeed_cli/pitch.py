@@ -27,6 +27,8 @@ import re
 
 import numpy as np
 
+from encspeed_cli.fastpaths import library_path
+
 #: A line whose duty is under this is a step line (a step pulse is short).
 STEP_DUTY = 0.10
 #: The chance that two unrelated half profiles pass the repetition test.
@@ -77,8 +79,13 @@ def student_sf(t: float, nu: int) -> float:
     ``theta = atan(t / sqrt(nu))``, ``A = P(|T| < |t|)`` is a finite sum of powers of
     ``cos theta``. scipy.stats gives the same to rounding (tested), but importing it costs
     1.1 s and 50 MB of the 2.3 s and 174 MB of a steady 300 s estimate, which asks for this one
-    number per capture (docs/performance.md).
+    number per capture (docs/performance.md); scipy's with ``ENCSPEED_LIBRARY_PATHS``
+    (:mod:`~encspeed_cli.fastpaths`).
     """
+    if library_path("student-t"):
+        from scipy.stats import t as student
+
+        return float(student.sf(t, nu))
     theta = math.atan(abs(t) / math.sqrt(nu))
     c2, s = math.cos(theta) ** 2, math.sin(theta)
     if nu % 2:  # odd: (2 / pi) (theta + sin cos (1 + 2/3 cos^2 + 2 4 / (3 5) cos^4 ...))

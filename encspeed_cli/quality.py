@@ -24,6 +24,7 @@ during the scan.
 from __future__ import annotations
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from encspeed_cli.pitch import DutyTally, not_repeating, repetition, step_reason
 
@@ -188,8 +189,8 @@ class Quality:
         if n is not None and fs and self.opening.size and self.history.size:
             last = int(self.pending[-1])
             first = self.first_edge
-            rest_before = first >= STOP_RATIO * median(self.opening)
-            rest_after = n - 1 - last >= STOP_RATIO * median(self.history)
+            rest_before = first >= STOP_RATIO * float(np.median(self.opening))
+            rest_after = n - 1 - last >= STOP_RATIO * float(np.median(self.history))
             out["before_first_s"] = first / fs if rest_before else 0.0
             out["after_last_s"] = (n - 1 - last) / fs if rest_after else 0.0
         return out
@@ -247,13 +248,13 @@ def _paces(context: np.ndarray, h: int, count: int, final: bool):
     i = np.arange(count) + h
     if context.size <= N:
         return pred, slow, np.zeros(count, bool)
-    med = sliding_median(context)  # entry r: the median of intervals [r, r + N)
+    med = np.median(sliding_window_view(context, N), axis=1)  # r: of intervals [r, r + N)
     before = np.where(i >= N, med[np.clip(i - N, 0, med.size - 1)], np.nan)
     after_ok = i + 1 + N <= context.size
     after = np.where(after_ok, med[np.clip(i + 1, 0, med.size - 1)], np.nan)
     if final:  # the last intervals: the ones after them there are, at least 3
         for k in np.flatnonzero(~after_ok & (context.size - i - 1 >= 3)).tolist():
-            after[k] = median(context[i[k] + 1:])
+            after[k] = np.median(context[i[k] + 1:])
     with np.errstate(invalid="ignore"):
         agree = np.maximum(before, after) <= AGREE_RATIO * np.minimum(before, after)
         pred = np.where(agree, np.sqrt(before * after), np.nan)
@@ -264,48 +265,3 @@ def _paces(context: np.ndarray, h: int, count: int, final: bool):
         at_pace = lambda r: np.abs(np.log(r)) <= np.log(AGREE_RATIO)  # noqa: E731
         alone = ((i >= 1) & at_pace(prev)) | ((i + 1 < context.size) & at_pace(nxt))
     return pred, slow, alone
-
-
-def median(values: np.ndarray) -> float:
-    """``np.median`` of a 1-D array of float64, the same number, without the import of
-    numpy.ma that np.median's NaN check makes on its first call (10-15 ms of a process): the
-    middle value in order, or the mean of the two middle ones; NaN when one is NaN."""
-    v = np.sort(values)
-    if not v.size or np.isnan(v[-1]):
-        return float("nan")
-    h = v.size // 2
-    middle = v[h] if v.size % 2 else v[h - 1] + v[h]
-    return float((middle + 0.0) / (1 if v.size % 2 else 2))  # numpy's mean: +0.0 for -0.0
-
-
-#: A sorting network for 8 values (19 compare-exchanges, checked on every 0/1 input in
-#: tests/test_quality.py): after it, the values are in order.
-NETWORK_8 = ((0, 2), (1, 3), (4, 6), (5, 7), (0, 4), (1, 5), (2, 6), (3, 7), (0, 1), (2, 3),
-             (4, 5), (6, 7), (2, 4), (3, 5), (1, 4), (3, 6), (1, 2), (3, 4), (5, 6))
-#: Windows sorted at once: 9 buffers of this many float64 stay in the core's cache.
-MEDIAN_BLOCK = 1 << 14
-
-
-def sliding_median(x: np.ndarray) -> np.ndarray:
-    """The median of every NEIGHBOURS (8) consecutive values of ``x`` (float64, no NaN):
-    entry r is that of ``x[r:r + 8]``, the mean of its 4th and 5th smallest, equal bit for
-    bit to ``np.median(sliding_window_view(x, 8), axis=1)``. Each block of windows is put
-    in order by a sorting network of elementwise minima and maxima on 8 shifted copies,
-    in buffers reused from block to block: 7-8 ms for 230 000 windows where numpy's
-    partition of a copy of every window took 52-60 ms (and 15 MB)."""
-    assert NEIGHBOURS == 8
-    n = x.size - 7
-    out = np.empty(max(n, 0))
-    buffers = [np.empty(min(MEDIAN_BLOCK, max(n, 0))) for _ in range(9)]
-    for start in range(0, n, MEDIAN_BLOCK):
-        m = min(MEDIAN_BLOCK, n - start)
-        *v, spare = [b[:m] for b in buffers]
-        for j in range(8):
-            v[j][...] = x[start + j:start + j + m]
-        for a, b in NETWORK_8:
-            np.minimum(v[a], v[b], out=spare)
-            np.maximum(v[a], v[b], out=v[b])
-            v[a], spare = spare, v[a]
-        np.add(v[3], v[4], out=out[start:start + m])
-        out[start:start + m] /= 2
-    return out

@@ -11,7 +11,6 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager, nullcontext
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.heap import WORKER, keep_freed
 
 
 def run(todo: list, task, plan, jobs: int, scheduler, finish) -> None:
@@ -57,14 +56,12 @@ def _preloaded(todo: list):
 
 
 def start_worker() -> None:
-    """A pool worker's start: it ends with the sweep, keeps the memory a capture frees for
-    the next one, and ends at once, silently, at Ctrl-C (SIGINT to the process group): the
+    """A pool worker's start: it ends with the sweep, and ends at once, silently, at Ctrl-C (SIGINT to the process group): the
     parent, interrupted too, says what was kept. Without that, an interrupt landing between
     two tasks (while a result is sent back) printed multiprocessing's traceback."""
     import signal
 
     die_with_sweep()
-    keep_freed(*WORKER)
     signal.signal(signal.SIGINT, lambda signum, frame: os._exit(130))
 
 
@@ -144,7 +141,6 @@ def run_on_dask(scheduler: str, todo: list, task, plan, finish) -> None:
                                        processes=True, dashboard_address=None,
                                        silence_logs=logging.ERROR)
             client = Client(cluster)
-            client.run(keep_freed, *WORKER)  # its workers are this sweep's own, as a pool's
         else:
             client = Client(scheduler, timeout=30)
     except OSError as exc:

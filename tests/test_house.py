@@ -7,6 +7,7 @@ module or a command past its size fails here.
 """
 
 import ast
+import re
 import os
 
 import pytest
@@ -18,7 +19,7 @@ PACKAGE = os.path.join(ROOT, "encspeed_cli")
 #: The layer of each module (by the first two name parts); imports go to the same or a
 #: lower layer. The package's own __init__ (lazy names for notebooks) stands outside.
 LAYERS = {
-    "errors": 0, "units": 0, "files": 0, "modes": 0, "limits": 0, "forked": 0, "heap": 0,
+    "errors": 0, "units": 0, "files": 0, "modes": 0, "limits": 0, "forked": 0, "fastpaths": 0,
     "spline": 0, "stops": 3,
     "capture": 1,
     "io": 2,
@@ -247,3 +248,33 @@ def test_help_imports_no_numpy():
             "print('numpy' in sys.modules)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert r.stdout.strip() == "False", r.stderr
+
+
+#: A private name of a library the package may not use: numpy's, rich's, scipy's, h5py's,
+#: matplotlib's, click's (a module or attribute whose name starts with one underscore).
+PRIVATE = re.compile(r"\b(?:numpy|np|rich|scipy|h5py|matplotlib|click)(?:\.[A-Za-z]\w*)*"
+                     r"\._[A-Za-z]\w*")
+
+
+def test_no_private_name_of_a_library_is_used():
+    """No import of, or attribute access to, a private module or name of numpy, rich, scipy,
+    h5py, matplotlib or click (they change without notice between the versions that
+    pyproject.toml admits)."""
+    found = []
+    for name, path, tree in modules():
+        for node in ast.walk(tree):
+            text = None
+            if isinstance(node, ast.ImportFrom) and node.module:
+                text = f"{node.module}." + ",".join(a.name for a in node.names)
+                if node.module.split(".")[0] in {"numpy", "rich", "scipy", "h5py",
+                                                 "matplotlib", "click"} and \
+                        any(a.name.startswith("_") for a in node.names):
+                    found.append((path, node.lineno, text))
+            elif isinstance(node, ast.Import):
+                text = ",".join(a.name for a in node.names)
+            elif isinstance(node, ast.Attribute):
+                text = ast.unparse(node)
+            if text and PRIVATE.search(text):
+                found.append((path, node.lineno, text))
+    assert found == []
+

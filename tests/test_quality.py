@@ -180,58 +180,6 @@ def test_a_stop_does_not_pollute_the_pitch_error():
     assert np.abs(got - pitch).max() < 1e-3, np.abs(got - pitch).max()
 
 
-def test_the_sorting_network_sorts_every_input_of_zeros_and_ones():
-    """The 0-1 principle: a network that sorts all 2^8 inputs of 0s and 1s sorts any 8
-    values."""
-    import itertools
-
-    from encspeed_cli.quality import NETWORK_8
-
-    for bits in itertools.product((0, 1), repeat=8):
-        v = list(bits)
-        for a, b in NETWORK_8:
-            v[a], v[b] = min(v[a], v[b]), max(v[a], v[b])
-        assert v == sorted(bits)
-
-
-@settings(max_examples=200, deadline=None)
-@given(x=st.lists(st.one_of(st.integers(1, 40).map(float),
-                            st.floats(-1e6, 1e6, allow_nan=False, allow_subnormal=True)
-                            .map(lambda v: v + 0.0)),  # no -0.0: a zero's sign is moot
-                  min_size=8, max_size=300),
-       block=st.integers(1, 70))
-def test_the_sliding_median_is_numpy_s_bit_for_bit(x, block):
-    """Against np.median of every window of 8, in blocks of any size (the last one short)."""
-    from numpy.lib.stride_tricks import sliding_window_view
-
-    from encspeed_cli import quality
-
-    x = np.array(x)
-    saved = quality.MEDIAN_BLOCK
-    quality.MEDIAN_BLOCK = block
-    try:
-        got = quality.sliding_median(x)
-    finally:
-        quality.MEDIAN_BLOCK = saved
-    want = np.median(sliding_window_view(x, 8), axis=1)
-    assert got.tobytes() == want.tobytes()
-
-
-@settings(max_examples=300, deadline=None)
-@given(x=st.lists(st.floats(allow_infinity=True, allow_subnormal=True), min_size=1,
-                  max_size=40))
-def test_the_median_is_numpy_s(x):
-    """quality.median against np.median, NaN and infinities included."""
-    from encspeed_cli.quality import median
-
-    x = np.array(x, dtype=np.float64)
-    with np.errstate(over="ignore"):  # two huge middle values overflow in both, alike
-        want = float(np.median(x))
-        got = median(x)
-    assert (np.isnan(want) and np.isnan(got)) or np.float64(got).tobytes() == \
-        np.float64(want).tobytes()
-
-
 def test_a_quality_that_only_looks_runs_beside_the_scan_with_the_same_report(monkeypatch):
     """Without repair the diagnostics run on a thread of their own, chunk by chunk in order:
     the report is the one of running them in the scan's own thread, and an error in them is
@@ -306,10 +254,11 @@ def test_no_pitch_error_on_step_lines_or_a_changing_speed(tmp_path):
 @given(t=st.floats(-60, 60, allow_nan=False), nu=st.integers(1, 700))
 def test_the_student_tail_is_scipy_s(t, nu):
     """The closed form the pitch test's p-value takes (no scipy.stats import at run time):
-    scipy's to 1e-9 relative, and to 1e-15 absolute in the tails rounding loses."""
+    scipy's to 1e-9 relative, and to 1e-14 absolute in the tails, where ``1 - A`` loses
+    the digits of A's rounding (1.9e-15 at worst over nu 1-700, t -60..60 on a grid)."""
     from scipy.stats import t as student
 
     from encspeed_cli.pitch import student_sf
 
     want = float(student.sf(t, nu))
-    assert abs(student_sf(t, nu) - want) <= 1e-15 + 1e-9 * want
+    assert abs(student_sf(t, nu) - want) <= 1e-14 + 1e-9 * want

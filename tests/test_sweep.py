@@ -338,42 +338,6 @@ def test_a_scheduler_without_dask_says_how_to_install_it(folder, monkeypatch):
         sw.sweep(sw.collect([str(folder / "capture_4V.mat")]), plan, scheduler="local:x")
 
 
-@pytest.mark.parametrize("setting, size", [("WORKER", 20 << 20), ("COMMAND", 20 << 20)])
-def test_the_heap_keeps_the_memory_an_array_frees(setting, size):
-    """After keep_freed(*WORKER) (a pool worker's start), a freed 20 MB array stays in
-    malloc's heap for the next capture, as after keep_freed(*COMMAND) (every command's
-    start) for the next array (glibc's mallinfo2 counts it free there); by default glibc maps
-    the first such array apart and gives it back at once."""
-    import subprocess
-    import sys
-
-    code = """
-import ctypes, sys
-class Info(ctypes.Structure):
-    _fields_ = [(n, ctypes.c_size_t) for n in ("arena", "ordblks", "smblks", "hblks",
-                "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]
-libc = ctypes.CDLL(None)
-if not hasattr(libc, "mallinfo2"):
-    print("skip"); sys.exit()
-libc.mallinfo2.restype = Info
-libc.malloc.restype, libc.free.argtypes = ctypes.c_void_p, [ctypes.c_void_p]
-size = int(sys.argv[2])
-if sys.argv[1] != "default":
-    from encspeed_cli import heap
-    heap.keep_freed(*getattr(heap, sys.argv[1]))
-block = libc.malloc(size)
-ctypes.memset(block, 1, size)
-libc.free(block)
-print(libc.mallinfo2().fordblks >= size)
-"""
-    out = {how: subprocess.run([sys.executable, "-c", code, how, str(size)],
-                               capture_output=True, text=True, check=True).stdout.strip()
-           for how in (setting, "default")}
-    if "skip" in out.values():
-        pytest.skip("not glibc")
-    assert out == {setting: "True", "default": "False"}
-
-
 @pytest.mark.parametrize("ext", ["csv", "json"])
 def test_rows_log_encodes_each_capture_once_to_the_text_of_the_stdlib(tmp_path, ext):
     """The rows file put together from the text of each capture's rows, encoded as they

@@ -32,9 +32,7 @@ from encspeed_cli.report import FIGURE_FORMATS, REPORT_FORMATS, ROWS_FORMATS, SE
     bounds.""")
 @click.version_option(__version__, prog_name="encspeed")
 def cli():
-    from encspeed_cli import heap
-
-    heap.keep_freed(*heap.COMMAND)  # a command's chunk-sized arrays reuse their pages
+    pass
 
 
 @cli.command(short_help="The speed in a capture by every method, with errors and bounds.")

@@ -109,7 +109,8 @@ class SettingsLog:
             os.remove(_journal(rows_path))  # its records are in the sidecar now
 
     def _doc(self) -> dict:
-        return {"schema": SCHEMA, "settings": self.settings, "captures": self.captures}
+        return {"schema": SCHEMA, "settings": self.settings,  # in path order, not finish order
+                "captures": dict(sorted(self.captures.items()))}
 
     def add(self, capture: str, record: dict) -> None:
         """A finished capture's record, appended in one write."""
