@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from encspeed_cli.report import jsontext
+import json
+
 from encspeed_cli.report.console import fmt_value as _fmt
 from encspeed_cli.report.console import render_text
 from encspeed_cli.report.rows import per_line, rows_csv
@@ -12,7 +13,7 @@ from encspeed_cli.units import per_text
 
 def json_text(doc: dict, indent: int = 1) -> str:
     """A JSON document as text with a final newline (``json.dumps``'s text)."""
-    return jsontext.dumps(doc, indent) + "\n"
+    return json.dumps(doc, indent=indent) + "\n"
 
 
 def with_per(doc: dict, per: str = "rev") -> dict:

@@ -16,7 +16,7 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.files import atomic_output, kind_for, write_hdf5
-from encspeed_cli.report import ROWS_FORMATS, SERIES_FORMATS, jsontext
+from encspeed_cli.report import ROWS_FORMATS, SERIES_FORMATS
 
 SWEEP_SCHEMA = "encspeed.sweep/1"
 SERIES_SCHEMA = "encspeed.series/1"
@@ -82,32 +82,20 @@ def rows_text(rows: list, fmt: str, failed=(), skipped=()) -> str:
 
 
 def _pieces(rows: list, fmt: str, failed, skipped, blocks: dict):
-    """The text of a ``.csv`` or ``.json`` rows file in pieces, each capture's rows taken
+    """The text of a ``.csv`` or ``.json`` rows file in pieces, each capture's CSV lines taken
     from ``blocks`` (capture -> (its rows, their text), :func:`_block_text`) when they are the
-    very rows given, in the same order, else encoded here."""
+    very rows given, in the same order, else encoded here; the JSON by ``json`` at once."""
     if fmt == "csv":
         yield rows_csv([], sweep_fields(rows))
-        for _, _, text in _capture_texts(rows, fmt, blocks):
+        for _, _, text in _capture_texts(rows, blocks):
             yield text
         return
-    doc = jsontext.dumps({"schema": SWEEP_SCHEMA, "rows": jsontext.Raw("\0"),
-                          "failed": [{"capture": c, "error": e} for c, e in failed],
-                          "skipped": list(skipped)})
-    head, tail = doc.split("\0")  # a string's NUL is written \u0000: only the mark is raw
-    yield head
-    if not rows:
-        yield "[]"
-    else:
-        opening, closing = jsontext.brackets(1)  # the rows list is one level deep
-        yield opening
-        between = jsontext.joiner(1)
-        for i, (_, _, text) in enumerate(_capture_texts(rows, fmt, blocks)):
-            yield between + text if i else text
-        yield closing
-    yield tail + "\n"
+    yield json.dumps({"schema": SWEEP_SCHEMA, "rows": rows,
+                      "failed": [{"capture": c, "error": e} for c, e in failed],
+                      "skipped": list(skipped)}, indent=1) + "\n"
 
 
-def _capture_texts(rows: list, fmt: str, blocks: dict):
+def _capture_texts(rows: list, blocks: dict):
     """``(capture, its rows, their text)`` for each run of consecutive rows of one capture:
     the text from ``blocks`` when it holds those very rows (the same objects, in the same
     order), else encoded here."""
@@ -122,16 +110,13 @@ def _capture_texts(rows: list, fmt: str, blocks: dict):
                 a is b for a, b in zip(kept[0], group)):
             yield capture, group, kept[1]
         else:
-            yield capture, group, _block_text(group, fmt)
+            yield capture, group, _block_text(group)
         i = j
 
 
-def _block_text(rows: list, fmt: str) -> str:
-    """The rows of one capture as they stand in a rows file: CSV lines, or the JSON texts
-    of the rows list's items, joined as in the list."""
-    if fmt == "csv":
-        return rows_csv(rows, sweep_fields(rows), header=False)
-    return jsontext.items_text(rows, 1)
+def _block_text(rows: list) -> str:
+    """The rows of one capture as CSV lines, as they stand in a rows file."""
+    return rows_csv(rows, sweep_fields(rows), header=False)
 
 
 def write_rows(path: str, rows: list, failed=(), skipped=(), blocks=None) -> None:
@@ -194,15 +179,13 @@ class RowsLog:
 
         self.path, self.kind = path, kind_for(path, ROWS_FORMATS)
         self.journal = journal_path(path)
-        #: capture -> (its rows, their text in the output's format): encoded once, here
-        #: while the sweep runs, and put together by :meth:`close` (CSV and JSON).
+        #: capture -> (its rows, their CSV lines): encoded once, here while the sweep runs,
+        #: and put together by :meth:`close`.
         self.blocks: dict = {}
         if self.kind == "csv":
             write_text(path, rows_csv([], sweep_fields(rows, per)) + self._keep(rows))
         else:
             write_text(self.journal, json.dumps({"rows": rows}) + "\n" if rows else "")
-            if self.kind == "json":
-                self._keep(rows)
 
     def add(self, rows: list, failed=None) -> None:
         """One finished capture: its ``rows`` (in their order in the output), or its failure
@@ -213,21 +196,17 @@ class RowsLog:
             if rows:
                 append_record(self.path, self._keep(rows))
             return
-        if failed is not None:
-            record = json.dumps({"failed": list(failed)})
-        elif self.kind == "json":  # the rows' text in the output, on one line
-            record = '{"rows": [' + self._keep(rows, jsontext.joiner(1)).replace("\n", "") + "]}"
-        else:
-            record = json.dumps({"rows": rows})
+        record = json.dumps({"failed": list(failed)} if failed is not None else
+                            {"rows": rows})
         append_record(self.journal, record + "\n")
 
-    def _keep(self, rows: list, between: str = "") -> str:
-        """The text of ``rows``, encoded capture by capture and kept in :attr:`blocks`."""
+    def _keep(self, rows: list) -> str:
+        """The CSV lines of ``rows``, encoded capture by capture and kept in :attr:`blocks`."""
         texts = []
-        for capture, group, text in _capture_texts(rows, self.kind, {}):
+        for capture, group, text in _capture_texts(rows, {}):
             self.blocks[capture] = (group, text)
             texts.append(text)
-        return between.join(texts)
+        return "".join(texts)
 
     def close(self, rows: list, failed=(), skipped=()) -> None:
         """The finished output, rows in order, written once; the journal removed."""
