@@ -36,9 +36,8 @@ def test_the_quick_bound_never_calls_a_cut_table_whole(headers, rows, data, widt
 
 
 def test_a_sweep_summary_passes_the_quick_bound_at_132_columns():
-    """The table a sweep prints into a pipe is judged whole without being drawn twice (on a
-    terminal; into a pipe it is drawn plain, tests/test_plain.py)."""
-    from encspeed_cli.report.plain import draw, to_rich
+    """The table a sweep prints is judged whole without being drawn twice."""
+    from encspeed_cli.report.plain import to_rich
     from encspeed_cli.report.tables import sweep_summary
 
     summary = [{"dt_s": dt, "k": k, "method": m, "captures": 20, "worst": 0.051234,
@@ -46,5 +45,4 @@ def test_a_sweep_summary_passes_the_quick_bound_at_132_columns():
                for dt in (1e-3, 1e-1) for k in (1, 40) for m in ("fixed-time", "sync-harmonic")]
     table = to_rich(sweep_summary(summary))
     assert console._fits(table, 132) and drawn_whole(table, 132)
-    assert draw(sweep_summary(summary), 132) is not None  # and needs no rich at all
     assert not console._fits(table, 60) and not drawn_whole(table, 60)

@@ -1,6 +1,5 @@
-"""Rendering for the terminal and for files: tables and text as plain text (drawn without
-rich where rich would draw them plainly, :mod:`~encspeed_cli.report.plain`), styled on a
-terminal, fitted to its width; progress bars."""
+"""Rendering for the terminal and for files, by rich: tables and text as plain text, styled
+on a terminal, fitted to its width; progress bars."""
 
 from __future__ import annotations
 
@@ -15,11 +14,6 @@ def fmt_value(value, spec: str, scale: float = 1.0) -> str:
 
 def render_text(renderable, width: int = 132) -> str:
     """A table, stack or rich renderable as plain text (no colour), for files and pipes."""
-    from encspeed_cli.report.plain import draw
-
-    text = draw(renderable, width)
-    if text is not None:  # what rich would print, without importing or running it
-        return text
     from rich.console import Console
 
     buffer = io.StringIO()
