@@ -5,7 +5,7 @@ or bounds its memory on large files (each with its measured gain in docs/perform
 
 ``ENCSPEED_LIBRARY_PATHS=1`` in the environment turns every one of them off: the library's
 own function runs instead, and every output stays the same. A comma-separated list of
-their names (``ENCSPEED_LIBRARY_PATHS=sliding-median,inflate``) turns off only those, to
+their names (``ENCSPEED_LIBRARY_PATHS=histogram,wav``) turns off only those, to
 measure one at a time.
 """
 
@@ -17,6 +17,9 @@ import os
 ENV = "ENCSPEED_LIBRARY_PATHS"
 #: Every fast path by name, and the library function it stands beside.
 FAST_PATHS = {
+    "csv-blocks": "numpy.loadtxt in one process (a large CSV's blocks parsed on two)",
+    "wav": "scipy.io.wavfile.read (memory-mapped)",
+    "histogram": "numpy.histogram (the fine histogram of a float trace's levels)",
     "student-t": "scipy.stats.t.sf (the pitch test's p-value)",
 }
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from encspeed_cli.capture import chunks
 from encspeed_cli.errors import InputError
+from encspeed_cli.fastpaths import library_path
 
 HISTOGRAM_BINS = 100
 #: Samples for the noise estimate (spread evenly over the capture).
@@ -78,7 +79,9 @@ def histogram(x: np.ndarray, bins: int, range_: tuple) -> np.ndarray:
     Each sample is put in its bin as numpy's ``histogram`` puts it: its edges from the
     public ``np.histogram_bin_edges``, the same index arithmetic and the same corrections at
     an edge, on the samples converted to the edges' float type (so no integer difference can
-    wrap)."""
+    wrap). ``np.histogram`` itself with ``ENCSPEED_LIBRARY_PATHS`` (:mod:`~encspeed_cli.fastpaths`)."""
+    if library_path("histogram"):
+        return np.histogram(x, bins=bins, range=range_)[0]
     edges = np.histogram_bin_edges(x[:0], bins=bins, range=range_)  # checks the range too
     first, last = range_  # as numpy takes them (the tally's are Python floats)
     if first == last:  # as numpy widens an empty range
@@ -100,21 +103,10 @@ def histogram(x: np.ndarray, bins: int, range_: tuple) -> np.ndarray:
 
 
 def exact_counts(raw, chunk: int | None, bins: int, range_: tuple) -> np.ndarray:
-    """``np.histogram(raw, bins, range_)[0]`` (as float64), reading ``raw`` chunk by chunk
-    and counting each chunk's two halves on two threads: numpy lets go of the GIL in the
-    passes of its histogram, so a 1e7-row CSV's second read took 71-80 ms in place of
-    91-99 ms on this project's two cores. The counts are whole numbers, the same in any
-    order of addition."""
-    from concurrent.futures import ThreadPoolExecutor
-
+    """``np.histogram(raw, bins, range_)[0]`` (as float64), reading ``raw`` chunk by chunk."""
     counts = np.zeros(bins)
-    with ThreadPoolExecutor(2) as pool:
-        for _, x in chunks(raw, chunk):
-            x = _wide(x)
-            half = x.size // 2
-            for part in pool.map(lambda a: np.histogram(a, bins=bins, range=range_)[0],
-                                 (x[:half], x[half:])):
-                counts += part
+    for _, x in chunks(raw, chunk):
+        counts += np.histogram(_wide(x), bins=bins, range=range_)[0]
     return counts
 
 

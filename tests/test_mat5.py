@@ -268,17 +268,12 @@ def _flip_that_still_inflates(data: bytes, stream_at: int, stream_len: int) -> i
     raise AssertionError("no flip inflates to as many bytes")
 
 
-@pytest.mark.parametrize("engine", ["isal", "zlib"])
 @pytest.mark.parametrize("lazy", [False, True])
 def test_a_flip_that_still_inflates_is_damage_not_other_samples(small_files, monkeypatch,
-                                                                  engine, lazy):
+                                                                  lazy):
     """zlib's checksum of a compressed variable is checked once its samples are read (at
     once, or by the pass reaching a lazy column's end): a flipped bit that inflates to other
     samples is one error line, never a capture with those samples."""
-    from encspeed_cli.io import inflate
-
-    if engine == "zlib":
-        monkeypatch.setattr(inflate, "ENGINE", zlib)
     monkeypatch.setattr(mat5, "EAGER_LIMIT", 100 if lazy else 1 << 24)
     d, files = small_files
     whole = files[True]
@@ -292,7 +287,7 @@ def test_a_flip_that_still_inflates_is_damage_not_other_samples(small_files, mon
     flip = _flip_that_still_inflates(whole, *first)
     damaged = bytearray(whole)
     damaged[flip // 8] ^= 1 << (flip % 8)
-    path = d / f"inflates_{lazy}_{engine}.mat"
+    path = d / f"inflates_{lazy}.mat"
     path.write_bytes(bytes(damaged))
     with pytest.raises(InputError, match="damaged"):
         for c in read_mat(str(path)).channels:

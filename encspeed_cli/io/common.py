@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import os
 import struct
+import zlib
 
 import numpy as np
 
 from encspeed_cli.capture import Capture, Channel, Column, chunks
 from encspeed_cli.errors import InputError
-from encspeed_cli.io import inflate
 
 #: Names of a scalar sample rate in Hz, and of a scalar sample period in s (docs/method.md §7).
 RATE_NAMES = ("fs", "Fs", "sample_rate", "sampling_rate", "samplerate")
@@ -28,7 +28,7 @@ TRUTH_GROUP = "truth"
 #: Anything else is a defect of encspeed and shows as one. The readers of zip archives (.npz,
 #: sigrok) add ``zipfile.BadZipFile`` themselves, so that only they import zipfile.
 CORRUPT = (OSError, EOFError, ValueError, TypeError, IndexError, KeyError, OverflowError,
-           NotImplementedError, MemoryError, struct.error, *inflate.ERRORS)
+           NotImplementedError, MemoryError, struct.error, zlib.error)
 
 #: Whether a capture shorter than its header says is read (``--allow-truncated``): set by
 #: :func:`~encspeed_cli.io.read_capture` while it reads.
@@ -97,13 +97,10 @@ class LazyArray:
         True for MATLAB v7.3, which stores an N x C matrix as C x N.
     n : int, optional
         The samples of a vector cut short (its first ``n``).
-    chunks : hdf5inflate.Chunks, optional
-        A deflated vector's chunks, read on two threads (else h5py reads).
     """
 
-    def __init__(self, dataset, transposed: bool = False, n: int | None = None,
-                 chunks=None):
-        self.dataset, self.transposed, self.chunks = dataset, transposed, chunks
+    def __init__(self, dataset, transposed: bool = False, n: int | None = None):
+        self.dataset, self.transposed = dataset, transposed
         shape = list(dataset.shape[::-1] if transposed else dataset.shape)
         if n is not None:  # a vector cut short: its first n samples
             shape[int(np.argmax(shape))] = n
@@ -118,7 +115,7 @@ class LazyArray:
 class LazyColumn(Column):
     """One trace of a :class:`LazyArray` (an HDF5 dataset)."""
 
-    read_ahead = True  # ISA-L, zlib and h5py inflate chunks outside the GIL
+    read_ahead = True  # h5py inflates chunks outside the GIL
 
     def __init__(self, array: LazyArray, j: int | None):
         self.array, self.j = array, j
@@ -129,33 +126,16 @@ class LazyColumn(Column):
             self.n = shape[0]
         self.dtype = array.dtype
 
-    @property
-    def reads_into(self) -> bool:  # a deflated vector's chunks are inflated into the buffer
-        return self.array.chunks is not None and self.j is None
-
-    def _read(self, a: int, b: int, out: np.ndarray | None = None) -> np.ndarray:
+    def _read(self, a: int, b: int) -> np.ndarray:
         try:
-            return self._slice(a, b, out)
-        except (OSError, RuntimeError, ValueError, *inflate.ERRORS) as exc:  # a chunk damaged
+            return self._slice(a, b)
+        except (OSError, RuntimeError, ValueError) as exc:  # a chunk damaged
             ds = self.array.dataset
             raise InputError(f"{ds.file.filename}: dataset {ds.name!r} is damaged where it is "
                              f"read ({exc})") from None
 
-    _read_into = _read
-
-    def _room(self, size: int) -> int:
-        return size + 2 * self.array.chunks.width  # whole stored chunks are read
-
-    def _slice(self, a: int, b: int, out: np.ndarray | None) -> np.ndarray:
+    def _slice(self, a: int, b: int) -> np.ndarray:
         ds, shape = self.array.dataset, self.array.shape
-        if self.array.chunks is not None and self.j is None:  # a deflated vector
-            from encspeed_cli.io.hdf5inflate import Unfiltered
-
-            try:
-                return self.array.chunks.read(a, b, out)
-            except Unfiltered:  # a chunk stored as it is: h5py reads this dataset from now
-                self.array.chunks.close()
-                self.array.chunks = None
         if len(shape) == 1:
             return ds[a:b]
         j = self.j

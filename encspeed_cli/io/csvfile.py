@@ -12,6 +12,7 @@ import re
 import numpy as np
 
 from encspeed_cli.errors import InputError
+from encspeed_cli.fastpaths import library_path
 from encspeed_cli.io import common, csvblocks
 from encspeed_cli.files import atomic_output
 from encspeed_cli.io.common import build_capture
@@ -101,7 +102,8 @@ def read_csv(path: str):
     delimiter, header, scalars, comma = _layout(path, head)
     skip = _header_row(head) + 1 if header else 0
     columns = None
-    if os.path.getsize(path) >= csvblocks.PARALLEL_BYTES and not comma and csvblocks.usable():
+    if os.path.getsize(path) >= csvblocks.PARALLEL_BYTES and not comma and csvblocks.usable() \
+            and not library_path("csv-blocks"):
         try:
             columns = csvblocks.parse(path, delimiter, skip, _width(head, delimiter))
         except OSError:  # no temporary files to be had: the plain parse needs none

@@ -42,7 +42,7 @@ def read_hdf5(path: str):
         with _closing_unless_lazy(f) as lazy:
             scalars.update(_attrs(f))
 
-            found = []  # read after the visit, which holds h5py's lock (hdf5inflate's threads)
+            found = []  # read after the visit
             f.visititems(lambda name, obj: found.append((name, obj)) if isinstance(
                 obj, h5py.Dataset) else None)
             for name, obj in found:
@@ -85,16 +85,11 @@ def dataset_trace(path: str, name: str, obj, budget: list, transposed: bool = Fa
     if obj.id.get_storage_size() == 0:
         return None
     n = _written(path, name, obj, transposed)
-    from encspeed_cli.io.hdf5inflate import Chunks, read_vector
-
     if obj.size > common.ALWAYS_EAGER and (obj.size > common.EAGER_LIMIT or
                                            obj.nbytes > budget[0]):
-        return LazyArray(obj, transposed=transposed, n=n,
-                         chunks=Chunks.of(obj) if n is None else None)
+        return LazyArray(obj, transposed=transposed, n=n)
     budget[0] -= obj.nbytes
-
-    fast = read_vector(obj) if n is None else None  # a deflated vector, on two cores
-    data = obj[()] if fast is None else fast.reshape(obj.shape)
+    data = obj[()]
     data = data.T if transposed else data
     if n is not None:
         data = data.reshape(-1)[:n]

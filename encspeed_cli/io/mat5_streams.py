@@ -5,11 +5,12 @@ large variable's samples from them on each pass (:class:`Mat5Column`, :class:`La
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 
 from encspeed_cli.capture import Column
 from encspeed_cli.errors import InputError
-from encspeed_cli.io import inflate
 
 #: Compressed bytes fed to the inflater at a time.
 _IN = 1 << 16
@@ -66,7 +67,7 @@ class _Inflate:
     asked (a stream that would inflate to gigabytes costs only what is read of it)."""
 
     def __init__(self, f, start: int, size: int, whole: bool = True):
-        self.raw, self.z, self.tail, self.used = _Raw(f, start, size), inflate.decompressobj(), \
+        self.raw, self.z, self.tail, self.used = _Raw(f, start, size), zlib.decompressobj(), \
             b"", 0
         self.whole = whole  # False: the element is cut short by the file's end
 
@@ -80,11 +81,11 @@ class _Inflate:
                     raise _Short("the compressed stream ends early: is the file truncated?")
                 if self.raw.left:
                     self.tail = self.raw.read(min(_IN, self.raw.left))
-                else:  # all fed: what the inflater still holds (ISA-L keeps some inside)
+                else:  # all fed: what the inflater still holds
                     drained = True
             try:
                 out = self.z.decompress(self.tail, want)
-            except inflate.ERRORS as exc:
+            except zlib.error as exc:
                 raise _Damaged(f"the compressed stream is damaged ({exc})") from None
             self.tail = self.z.unconsumed_tail
             if out or self.z.eof:  # at the stream's end: nothing (the next call is _Short)
@@ -161,7 +162,7 @@ class Mat5Column(Column):
         (a time window) or a column before it checks nothing.
     """
 
-    read_ahead = True  # ISA-L and zlib inflate outside the GIL
+    read_ahead = True  # zlib inflates outside the GIL
 
     _src = None
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from encspeed_cli.capture import Column
 from encspeed_cli.errors import InputError
+from encspeed_cli.fastpaths import library_path
 from encspeed_cli.files import atomic_output
 from encspeed_cli.io import common
 
@@ -125,7 +126,9 @@ def read_wav(path: str):
     """A WAV file: channels ``ch0``, ``ch1``, ...; full scale is 1.0 (signed PCM over
     2^(bits-1) as read, 8-bit PCM unsigned and offset by half, float as it is)."""
     w = layout(path)
-    if w.frames * w.align <= common.EAGER_BYTES and w.frames <= common.EAGER_LIMIT:
+    if library_path("wav"):  # scipy's reader, memory-mapped where it can be
+        arrays = _scipy_read(path, w)
+    elif w.frames * w.align <= common.EAGER_BYTES and w.frames <= common.EAGER_LIMIT:
         with open(path, "rb") as f:
             f.seek(w.offset)
             data = w.decode(f.read(w.frames * w.align))
@@ -138,6 +141,16 @@ def read_wav(path: str):
     offset = -1.0 if kind == np.uint8 else 0.0
     return common.build_capture(path, arrays, {"fs": float(w.rate), "scale": gain,
                                                "offset": offset}, source="the WAV header")
+
+
+def _scipy_read(path: str, w: Layout) -> dict:
+    """The channels as ``scipy.io.wavfile.read`` gives them (memory-mapped but for 24-bit
+    PCM, which it cannot map)."""
+    import scipy.io.wavfile
+
+    _, data = scipy.io.wavfile.read(path, mmap=w.bits != 24)
+    data = data.reshape(len(data), -1)
+    return {f"ch{j}": data[:, j] for j in range(data.shape[1])}
 
 
 def write_wav(path: str, arrays: dict, scalars: dict, truth: dict | None = None) -> None:
