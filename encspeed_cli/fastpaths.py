@@ -17,6 +17,7 @@ import os
 ENV = "ENCSPEED_LIBRARY_PATHS"
 #: Every fast path by name, and the library function it stands beside.
 FAST_PATHS = {
+    "pyarrow": "numpy.loadtxt for each block of a large CSV (pyarrow's reader, where installed)",
     "csv-blocks": "numpy.loadtxt in one process (a large CSV's blocks parsed on two)",
     "wav": "scipy.io.wavfile.read (memory-mapped)",
     "histogram": "numpy.histogram (the fine histogram of a float trace's levels)",

@@ -23,7 +23,7 @@ from cli_run import ROOT
 
 DOCS = ["README.md"] + sorted(os.path.join("docs", f) for f in os.listdir(os.path.join(ROOT, "docs"))
                               if f.endswith(".md"))
-FENCE = re.compile(r"^```[^\n]*\n(\$ encspeed .*?)^```", re.S | re.M)
+FENCE = re.compile(r"^```[^\n]*\n(\$ (?:[A-Z_]+=\S+ )*encspeed .*?)^```", re.S | re.M)
 
 
 def examples(text: str):
@@ -50,10 +50,16 @@ def scratch(tmp):
 
 
 def run(command: str, cwd) -> str:
+    """What the command prints (``NAME=value`` words before ``encspeed`` set its
+    environment, as a shell does)."""
     args = shlex.split(command)
+    env = dict(os.environ, COLUMNS="132")
+    while "=" in args[0] and args[0].split("=")[0].isupper():
+        name, value = args.pop(0).split("=", 1)
+        env[name] = value
     assert args[0] == "encspeed"
     r = subprocess.run([sys.executable, "-m", "encspeed_cli", *args[1:]], capture_output=True,
-                       text=True, cwd=cwd, env=dict(os.environ, COLUMNS="132"))
+                       text=True, cwd=cwd, env=env)
     assert r.returncode == 0, (command, r.stderr)  # an example shows a command that works
     text = r.stdout + r.stderr
     return "\n".join(line.rstrip() for line in text.rstrip("\n").split("\n"))

@@ -219,7 +219,12 @@ def _block(fd: int, a: int, b: int, delimiter, scratch: int, width: int) -> np.n
 @functools.cache
 def _arrow():
     """pyarrow with its CSV reader (imported by each parser process), or None where pyarrow
-    is not installed (every block then goes to ``loadtxt``)."""
+    is not installed or ``ENCSPEED_LIBRARY_PATHS`` names it (every block then goes to
+    ``loadtxt``)."""
+    from encspeed_cli.fastpaths import library_path
+
+    if library_path("pyarrow"):
+        return None
     try:
         import pyarrow
         import pyarrow.csv
