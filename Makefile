@@ -15,9 +15,9 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/encspeed estimate sample_data/capture_5V.mat --pul 160 --dt 1ms
 
-## make test: set up, then the test suite and the regression run on sample_data/
+## make test: set up, then the test suite (on every core) and the regression run on sample_data/
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto
 	$(BIN)/encspeed regress sample_data
 
 ## make sample-data: remake sample_data/ with the commands its README lists

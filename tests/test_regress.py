@@ -351,8 +351,9 @@ def test_init_is_a_library_call(tmp_path):
         reg.init(str(folder), [], {"pul": 160, "dt": 0.001, "colour": 1}, force=True)
 
 
-def test_a_large_drift_on_a_terminal_is_drawn_plainly_and_quickly(monkeypatch):
-    """Rich took 11 s for 12 642 rows; above RICH_ROWS the same text is drawn without it."""
+def test_a_large_drift_on_a_terminal_is_shown_in_part_quickly(monkeypatch):
+    """Rich took 11 s for 12 642 rows: a terminal is shown the first RICH_ROWS, within its
+    width, and told how many more there are and how to see them all."""
     import io
     import time
 
@@ -363,6 +364,7 @@ def test_a_large_drift_on_a_terminal_is_drawn_plainly_and_quickly(monkeypatch):
             return True
 
     drift = [(f"c{i % 258}", f"m{i}.mean_rev_s", 1.0 + i, 2.0, 1e-9) for i in range(12_642)]
+    last = outputs.RICH_ROWS - 1
     for columns, table in (("200", True), ("30", False)):
         out = Terminal()
         monkeypatch.setattr(sys, "stdout", out)
@@ -371,9 +373,13 @@ def test_a_large_drift_on_a_terminal_is_drawn_plainly_and_quickly(monkeypatch):
         outputs._drift_report(drift, False, out.write)
         took = time.perf_counter() - start
         text = out.getvalue()
-        assert took < 3 and max(map(len, text.splitlines())) <= int(columns)
+        assert took < 3 and max(map(len, text.splitlines()[:-1])) <= int(columns)
+        assert f"m{last + 1}.mean_rev_s" not in text and text.endswith(
+            f"... and {12_642 - outputs.RICH_ROWS} more drifted fields (12642 in all): redirect "
+            f"the output to a file for every one, a line each\n")
         if table:
-            assert [line for line in text.splitlines() if "m12641.mean_rev_s" in line
-                    and "12642.0" in line and "1e-09" in line]
+            assert [line for line in text.splitlines() if f"m{last}.mean_rev_s" in line
+                    and f"{last + 1}.0" in line and "1e-09" in line]
         else:
-            assert "field      m12641.mean_rev_s\nexpected   12642.0\ngot        2.0\n" in text
+            assert f"field      m{last}.mean_rev_s\nexpected   {last + 1}.0\ngot        2.0\n" \
+                in text

@@ -295,8 +295,8 @@ def _verdict(run) -> str:
     return f"regress: {cases}, no drift"
 
 
-#: Rows of drift above which a terminal gets the plain drawing, not rich's (rich takes about
-#: 0.9 ms a row: 11 s for 12 642 rows).
+#: Rows of drift a terminal is shown (rich takes about 0.9 ms a row: 11 s for 12 642 rows);
+#: a longer drift says how many more there are and how to see them all.
 RICH_ROWS = 200
 
 
@@ -305,18 +305,18 @@ def _drift_report(drift, update: bool, echo) -> None:
     import shutil
 
     from encspeed_cli.report import tables
-    from encspeed_cli.report.console import render_text
 
     if not sys.stdout.isatty():
         echo(tables.drift_lines(drift))
         return
     width = shutil.get_terminal_size().columns  # COLUMNS when set, else the terminal's
-    shown = tables.drift_table(drift, update) if tables.drift_width(drift) <= width else \
-        tables.drift_blocks(drift, update)
+    head = drift[:RICH_ROWS]
+    shown = tables.drift_table(head, update) if tables.drift_width(head) <= width else \
+        tables.drift_blocks(head, update)
+    print_rich(shown)
     if len(drift) > RICH_ROWS:
-        echo(render_text(shown, width))  # the same text, unstyled, in milliseconds
-    else:
-        print_rich(shown)
+        echo(f"... and {len(drift) - RICH_ROWS} more drifted fields ({len(drift)} in all): "
+             f"redirect the output to a file for every one, a line each\n")
 
 
 def _count(n: int, noun: str) -> str:
