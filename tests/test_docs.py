@@ -73,12 +73,31 @@ def normal(text: str) -> str:
 JSON_DOCS = {os.path.join("docs", "schemas.md")}
 
 
-@pytest.mark.parametrize("doc", DOCS)
-def test_examples_print_what_the_docs_show(doc, tmp_path):
+def sections(doc: str) -> list:
+    """The titles of the ``## `` sections of ``doc`` that hold examples ("" before the first):
+    each section's examples run together, in order, in a folder of their own (an example may
+    read what one before it in its section wrote), apart from the other sections'."""
     text = open(os.path.join(ROOT, doc)).read()
-    found = examples(text)
+    return list(dict.fromkeys(_section_at(text, span[0]) for *_, span in examples(text)))
+
+
+def _section_at(text: str, at: int) -> str:
+    heads = [m for m in re.finditer(r"^## (.*)$", text[:at], re.M)]
+    return heads[-1].group(1) if heads else ""
+
+
+@pytest.mark.parametrize("doc", DOCS)
+def test_every_doc_has_its_examples(doc):
+    found = examples(open(os.path.join(ROOT, doc)).read())
     assert len(found) >= {"README.md": 8}.get(doc, 0 if doc in JSON_DOCS else 1), \
         "the doc's examples are found"
+
+
+@pytest.mark.parametrize("doc, section", [(d, s) for d in DOCS for s in sections(d)])
+def test_examples_print_what_the_docs_show(doc, section, tmp_path):
+    text = open(os.path.join(ROOT, doc)).read()
+    found = [e for e in examples(text) if _section_at(text, e[2][0]) == section]
+    assert found
     cwd = scratch(tmp_path)
     for command, shown, _ in found:
         assert run(command, cwd) == normal(shown), command
