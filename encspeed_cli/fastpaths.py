@@ -17,6 +17,9 @@ import os
 ENV = "ENCSPEED_LIBRARY_PATHS"
 #: Every fast path by name, and the library function it stands beside.
 FAST_PATHS = {
+    "npy": "numpy.load (a .npy memory-mapped, an .npz member read whole; the own reader "
+           "streams both)",
+    "mat5": "scipy.io.loadmat (a MAT v5 file read whole; the own reader reads it lazily)",
     "pyarrow": "numpy.loadtxt for each block of a large CSV (pyarrow's reader, where installed)",
     "csv-blocks": "numpy.loadtxt in one process (a large CSV's blocks parsed on two)",
     "wav": "scipy.io.wavfile.read (memory-mapped)",

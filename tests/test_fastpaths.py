@@ -13,7 +13,7 @@ from encspeed_cli.fastpaths import ENV, FAST_PATHS, library_path
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     d = tmp_path_factory.mktemp("fast")
-    for name in ("c.wav", "c.csv"):  # a 10 s CSV is 17 MB: over the size parsed in blocks
+    for name in ("c.wav", "c.csv", "c.npz"):  # a 10 s CSV is 17 MB: parsed in blocks
         assert encspeed("simulate", "-o", d / name, "--voltage", 12, "--duration",
                         "10s").returncode == 0
     from encspeed_cli.io import read_capture
@@ -31,6 +31,9 @@ CASES = {
     "wav": lambda d: ["estimate", d / "c.wav"],
     "csv-blocks": lambda d: ["estimate", d / "c.csv"],
     "pyarrow": lambda d: ["estimate", d / "c.csv"],
+    "mat5": lambda d: ["estimate", os.path.join(SAMPLE, "capture_5V.mat"), "--reference",
+                       "truth"],
+    "npy": lambda d: ["estimate", d / "c.npz"],
 }
 
 

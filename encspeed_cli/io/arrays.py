@@ -8,6 +8,7 @@ import zipfile
 import numpy as np
 
 from encspeed_cli.errors import InputError
+from encspeed_cli.fastpaths import library_path
 from encspeed_cli.files import atomic_output
 from encspeed_cli.io.common import CORRUPT, ZIP_SIGNATURE, build_capture
 
@@ -66,6 +67,11 @@ def _array(path: str, member: str | None, budget: list, archive=None):
                          f"never loads: save a NumPy array of numbers")
     if head.dtype.kind not in "biuf":
         return None
+    if library_path("npy"):  # numpy's own: a .npy memory-mapped, an .npz member read whole
+        if member is None:
+            return np.load(path, mmap_mode="r", allow_pickle=False)
+        with archive.open(member) as stream:
+            return np.lib.format.read_array(stream, allow_pickle=False)
     if head.size > common.ALWAYS_EAGER and (head.size > common.EAGER_LIMIT or
                                             head.nbytes > budget[0]):
         return npy_stream.LazyNpy(path, member, head)

@@ -8,6 +8,7 @@ import datetime
 import numpy as np
 
 from encspeed_cli.errors import InputError
+from encspeed_cli.fastpaths import library_path
 from encspeed_cli.io import common
 from encspeed_cli.capture import Blocks
 from encspeed_cli.files import atomic_output, write_hdf5
@@ -39,21 +40,37 @@ def read_mat(path: str):
     from encspeed_cli.io import mat5
 
     arrays, scalars, truth = {}, {}, {}
-    for var in mat5.read_variables(path):
-        value = var.value
-        if not var.name or var.name.startswith("__") or value is None:
+    variables = _scipy_variables(path) if library_path("mat5") else \
+        ((var.name, var.value) for var in mat5.read_variables(path))
+    for name, value in variables:
+        if not name or name.startswith("__") or value is None:
             continue
-        if var.name == TRUTH_GROUP and isinstance(value, dict):
+        if name == TRUTH_GROUP and isinstance(value, dict):
             truth = {f: v.reshape(-1) for f, v in value.items()}
         elif isinstance(value, mat5.LazyMatrix):
-            arrays[var.name] = value
+            arrays[name] = value
         elif isinstance(value, np.ndarray) and value.dtype.kind in "biuf":
             if value.size == 1:
-                scalars[var.name] = float(value.reshape(-1)[0])
+                scalars[name] = float(value.reshape(-1)[0])
             else:
-                arrays[var.name] = value
+                arrays[name] = value
     return build_capture(path, arrays, scalars,
                          extra={TRUTH_GROUP: truth} if truth else None)
+
+
+def _scipy_variables(path: str):
+    """``(name, value)`` of each variable as ``scipy.io.loadmat`` reads them all at once (a
+    struct as a dict of its fields): the library path of :mod:`~encspeed_cli.io.mat5`."""
+    import scipy.io
+
+    try:
+        doc = scipy.io.loadmat(path)
+    except (ValueError, OSError, TypeError, NotImplementedError) as exc:
+        raise InputError(f"{path}: not a readable MAT-file ({exc})") from None
+    for name, value in doc.items():
+        if isinstance(value, np.ndarray) and value.dtype.names and value.size == 1:  # a struct
+            value = {f: np.asarray(value.flat[0][f]) for f in value.dtype.names}
+        yield name, value
 
 
 def _read_v73(path: str):
