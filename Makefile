@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.installed-stamp
 
-.PHONY: run test bench docs sample-data clean
+.PHONY: run test matrix bench docs sample-data clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +19,10 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n auto
 	$(BIN)/encspeed regress sample_data
+
+## make matrix: the suite on the lowest direct versions (Python 3.10) and the newest (3.11, 3.13)
+matrix:
+	.ci/matrix
 
 ## make sample-data: remake sample_data/ with the commands its README lists
 sample-data: $(STAMP)
