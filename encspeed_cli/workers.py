@@ -62,7 +62,8 @@ def start_worker() -> None:
     import signal
 
     die_with_sweep()
-    signal.signal(signal.SIGINT, lambda signum, frame: os._exit(130))
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:  # else the sweep was started
+        signal.signal(signal.SIGINT, lambda signum, frame: os._exit(130))  # ignoring Ctrl-C
 
 
 def die_with_sweep() -> None:

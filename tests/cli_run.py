@@ -41,3 +41,13 @@ def invoke(*args):
     except TypeError:  # click >= 8.2 keeps them apart always
         runner = CliRunner()
     return runner.invoke(cli, [str(a) for a in args], catch_exceptions=False)
+
+
+def default_sigint() -> None:
+    """In a child before it runs (``preexec_fn``): Ctrl-C's default, as a shell's foreground
+    job has it, whatever the test runner's process does with SIGINT (a pytest-xdist worker
+    may ignore it, and a child would inherit that)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+

@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from cli_run import START_METHODS, command, encspeed
+from cli_run import START_METHODS, command, default_sigint, encspeed
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
                                 reason="forkserver and /proc: Linux")
@@ -66,7 +66,7 @@ def test_ctrl_c_then_resume_under_every_start_method(method, captures, in_proces
     proc = subprocess.Popen(command("sweep", captures, *ARGS, "--jobs", 2, "-o", out,
                                     start_method=method),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=default_sigint)
     deadline = time.time() + 60
     while time.time() < deadline and (not out.exists() or out.read_bytes().count(b"\n") < 9):
         time.sleep(0.01)
@@ -175,4 +175,26 @@ def test_a_local_dask_cluster_under_every_start_method(method, captures, in_proc
     r = encspeed("sweep", captures, *ARGS, "--scheduler", "local:2", "-o", out,
                  start_method=method)
     assert r.returncode == 1 and _failed(r.stderr) == in_process[1], r.stderr
+    assert out.read_bytes() == in_process[0]
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@pytest.mark.parametrize("method", START_METHODS)
+def test_a_sweep_started_ignoring_ctrl_c_goes_on_whole(method, captures, in_process, tmp_path):
+    """Started with SIGINT ignored (a background job of a script): a Ctrl-C to its process
+    group leaves its workers alone too, and the sweep ends with every row."""
+    out = tmp_path / "rows.csv"
+    proc = subprocess.Popen(command("sweep", captures, *ARGS, "--jobs", 2, "-o", out,
+                                    start_method=method),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True, preexec_fn=_ignore_sigint)
+    deadline = time.time() + 60
+    while time.time() < deadline and (not out.exists() or out.read_bytes().count(b"\n") < 9):
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1 and _failed(err.decode()) == in_process[1], err.decode()
     assert out.read_bytes() == in_process[0]

@@ -12,7 +12,7 @@ import pytest
 
 from encspeed_cli import sweep as sw
 from encspeed_cli.report.rows import SWEEP_FIELDS, read_rows
-from cli_run import ROOT, SAMPLE, encspeed
+from cli_run import ROOT, SAMPLE, default_sigint, encspeed
 
 
 
@@ -140,7 +140,8 @@ def test_ctrl_c_says_what_was_kept_and_resume_finishes_it(tmp_path, ext):
 
     proc = subprocess.Popen([sys.executable, "-m", "encspeed_cli", "sweep", *map(str, args),
                              "-o", str(out)], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, start_new_session=True)
+                            stderr=subprocess.PIPE, start_new_session=True,
+                            preexec_fn=default_sigint)
     deadline = time.time() + 60
     while time.time() < deadline and len(recorded()) < 2 * 48:
         time.sleep(0.02)
