@@ -74,11 +74,15 @@ def test_ctrl_c_then_resume_under_every_start_method(method, captures, in_proces
     _, err = proc.communicate(timeout=60)
     err = err.decode()
     assert proc.returncode == 130 and "Traceback" not in err, err
-    assert re.fullmatch(r"interrupted: \d+ of 9 captures are recorded in \S+; the same sweep "
-                        r"with --resume does the other \d+.*", err.strip()), err
-    r = encspeed("sweep", captures, *ARGS, "--jobs", 2, "-o", out, "--resume",
-                 start_method=method)
-    assert r.returncode == 1 and "resumed" in r.stderr, r.stderr
+    said = re.fullmatch(r"interrupted: (\d+) of 9 captures are recorded in \S+; the same "
+                        r"sweep with --resume does the other (\d+).*", err.strip())
+    assert said and int(said.group(1)) + int(said.group(2)) == 9, err
+    kept = int(said.group(1))  # recorded whole (rows and settings); a capture caught
+    r = encspeed("sweep", captures, *ARGS, "--jobs", 2, "-o", out, "--resume",  # between
+                 start_method=method)  # the two by the interrupt is done again
+    assert r.returncode == 1, r.stderr
+    assert (f"{kept} captures resumed" in r.stderr) if kept else ("resumed" not in r.stderr), \
+        (err, r.stderr)
     assert out.read_bytes() == in_process[0]
 
 
