@@ -154,8 +154,9 @@ def test_ctrl_c_says_what_was_kept_and_resume_finishes_it(tmp_path, ext):
     kept = re.match(r"interrupted: (\d+) of 15 captures are recorded in (\S+); the same sweep "
                     r"with --resume does the other (\d+)", line[0])
     assert kept and kept.group(2) == record, line
-    n = int(kept.group(1))
-    assert 2 <= n < 15 and int(kept.group(3)) == 15 - n and len(recorded()) == 48 * n
+    n = int(kept.group(1))  # recorded whole (rows and settings): the interrupt may catch
+    assert 1 <= n < 15 and int(kept.group(3)) == 15 - n  # one capture between the two,
+    assert len(recorded()) in (48 * n, 48 * (n + 1))  # and the resume does it again
     r = encspeed("sweep", *args, "-o", out, "--resume")
     assert r.returncode == 0 and "resumed" in r.stderr, r.stderr
     assert read_rows(str(out)) == read_rows(str(clean)) if ext == ".h5" else \
