@@ -56,9 +56,11 @@ def _preloaded(todo: list):
 
 
 def start_worker() -> None:
-    """A pool worker's start: it ends with the sweep, and ends at once, silently, at Ctrl-C (SIGINT to the process group): the
-    parent, interrupted too, says what was kept. Without that, an interrupt landing between
-    two tasks (while a result is sent back) printed multiprocessing's traceback."""
+    """A pool worker's start: it ends with the sweep, and ends at once, silently, at Ctrl-C
+    (SIGINT to the process group): the parent, interrupted too, says what was kept. Without
+    that, an interrupt landing between two tasks (while a result is sent back) printed
+    multiprocessing's traceback. A sweep started with Ctrl-C ignored has workers that
+    ignore it too."""
     import signal
 
     die_with_sweep()

@@ -58,22 +58,29 @@ def test_the_rows_are_the_same_under_every_start_method(method, captures, in_pro
             assert len(read_rows(str(out))) == in_process[0].count(b"\n") - 1
 
 
-@pytest.mark.parametrize("method", START_METHODS)
-def test_ctrl_c_then_resume_under_every_start_method(method, captures, in_process, tmp_path):
-    """SIGINT to the process group halfway: status 130, one ``interrupted:`` line, and
-    --resume ends with the rows of one clean run."""
-    out = tmp_path / "rows.csv"
+def _interrupted(captures, out, method: str, preexec) -> tuple[int, str]:
+    """The sweep of ``captures`` into ``out`` under ``method`` (``preexec`` run in its process
+    first), sent SIGINT to its process group once its first capture's rows are written: its
+    status and stderr."""
     proc = subprocess.Popen(command("sweep", captures, *ARGS, "--jobs", 2, "-o", out,
                                     start_method=method),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True, preexec_fn=default_sigint)
+                            start_new_session=True, preexec_fn=preexec)
     deadline = time.time() + 60
     while time.time() < deadline and (not out.exists() or out.read_bytes().count(b"\n") < 9):
         time.sleep(0.01)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    err = err.decode()
-    assert proc.returncode == 130 and "Traceback" not in err, err
+    return proc.returncode, err.decode()
+
+
+@pytest.mark.parametrize("method", START_METHODS)
+def test_ctrl_c_then_resume_under_every_start_method(method, captures, in_process, tmp_path):
+    """SIGINT to the process group halfway: status 130, one ``interrupted:`` line, and
+    --resume ends with the rows of one clean run."""
+    out = tmp_path / "rows.csv"
+    status, err = _interrupted(captures, out, method, default_sigint)
+    assert status == 130 and "Traceback" not in err, err
     said = re.fullmatch(r"interrupted: (\d+) of 9 captures are recorded in \S+; the same "
                         r"sweep with --resume does the other (\d+).*", err.strip())
     assert said and int(said.group(1)) + int(said.group(2)) == 9, err
@@ -191,14 +198,6 @@ def test_a_sweep_started_ignoring_ctrl_c_goes_on_whole(method, captures, in_proc
     """Started with SIGINT ignored (a background job of a script): a Ctrl-C to its process
     group leaves its workers alone too, and the sweep ends with every row."""
     out = tmp_path / "rows.csv"
-    proc = subprocess.Popen(command("sweep", captures, *ARGS, "--jobs", 2, "-o", out,
-                                    start_method=method),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            start_new_session=True, preexec_fn=_ignore_sigint)
-    deadline = time.time() + 60
-    while time.time() < deadline and (not out.exists() or out.read_bytes().count(b"\n") < 9):
-        time.sleep(0.01)
-    os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1 and _failed(err.decode()) == in_process[1], err.decode()
+    status, err = _interrupted(captures, out, method, _ignore_sigint)
+    assert status == 1 and _failed(err) == in_process[1], err
     assert out.read_bytes() == in_process[0]

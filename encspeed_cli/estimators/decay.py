@@ -13,8 +13,9 @@ it (``Estimates.bound``). This is that rule as a live observer applies it, chunk
 the one difference is a run's first interval, which :func:`~encspeed_cli.stops.find_stops`
 judges on the interval after it and a live observer cannot: here the gap after a lone edge
 that follows a stop is never established as a stop, and the estimates keep what the methods
-measured at that edge (one pulse over the rest before it, near 0). Overdue is judged on the pulses, not on an estimate (an upper
-estimate may be twice the speed), so at steady speed nothing is added.
+measured at that edge (one pulse over the rest before it, near 0). Overdue is judged on the
+pulses, not on an estimate (an upper estimate may be twice the speed), so at steady speed
+nothing is added.
 """
 
 from __future__ import annotations
