@@ -18,22 +18,25 @@ def files(tmp_path_factory):
                         "10s").returncode == 0
     from encspeed_cli.io import read_capture
 
-    c = read_capture(os.path.join(SAMPLE, "capture_5V.mat"))
-    volts = np.asarray(c.channels[0].raw, np.float64) * c.channels[0].gain
-    np.save(d / "float.npy", volts + np.random.default_rng(0).normal(0, 0.01, volts.size))
+    c = read_capture(os.path.join(SAMPLE, "capture_5V.mat"))  # 9e6 float64 samples, 72 MB:
+    volts = np.tile(np.asarray(c.channels[0].raw, np.float64) * c.channels[0].gain, 9)
+    np.save(d / "float.npy",  # read lazily, so its levels take the fine histogram
+            volts + np.random.default_rng(0).normal(0, 0.01, volts.size))
     return d
 
 
-#: Each fast path and a command that takes it.
+#: Each fast path and the commands that take it (a lazy trace for the histogram and the
+#: .npy stream: one over the readers' eager size).
 CASES = {
-    "student-t": lambda d: ["estimate", os.path.join(SAMPLE, "capture_5V.mat")],
-    "histogram": lambda d: ["estimate", d / "float.npy", "--fs", 100000],
-    "wav": lambda d: ["estimate", d / "c.wav"],
-    "csv-blocks": lambda d: ["estimate", d / "c.csv"],
-    "pyarrow": lambda d: ["estimate", d / "c.csv"],
-    "mat5": lambda d: ["estimate", os.path.join(SAMPLE, "capture_5V.mat"), "--reference",
-                       "truth"],
-    "npy": lambda d: ["estimate", d / "c.npz"],
+    "student-t": lambda d: [["estimate", os.path.join(SAMPLE, "capture_5V.mat")]],
+    "histogram": lambda d: [["estimate", d / "float.npy", "--fs", 100000]],
+    "wav": lambda d: [["estimate", d / "c.wav"]],
+    "csv-blocks": lambda d: [["estimate", d / "c.csv"]],
+    "pyarrow": lambda d: [["estimate", d / "c.csv"]],
+    "mat5": lambda d: [["estimate", os.path.join(SAMPLE, "capture_5V.mat"), "--reference",
+                        "truth"]],
+    "npy": lambda d: [["estimate", d / "float.npy", "--fs", 100000],
+                      ["estimate", d / "c.npz"]],
 }
 
 
@@ -43,12 +46,13 @@ def test_every_fast_path_has_a_case():
 
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_a_fast_path_gives_its_library_s_output(name, files):
-    args = [*CASES[name](files), "--pul", 160, "--dt", "1ms", "--format", "json"]
-    fast = encspeed(*args, env={k: v for k, v in os.environ.items() if k != ENV})
-    for off in ("1", name):  # every fast path off, and this one alone
-        library = encspeed(*args, env={**os.environ, ENV: off})
-        assert fast.returncode == library.returncode == 0, library.stderr
-        assert library.stdout == fast.stdout and library.stderr == fast.stderr
+    for command in CASES[name](files):
+        args = [*command, "--pul", 160, "--dt", "1ms", "--format", "json"]
+        fast = encspeed(*args, env={k: v for k, v in os.environ.items() if k != ENV})
+        for off in ("1", name):  # every fast path off, and this one alone
+            library = encspeed(*args, env={**os.environ, ENV: off})
+            assert fast.returncode == library.returncode == 0, library.stderr
+            assert library.stdout == fast.stdout and library.stderr == fast.stderr
 
 
 def test_the_switch_reads_one_or_names(monkeypatch):
