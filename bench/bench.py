@@ -206,8 +206,8 @@ def against_minimal(files: dict) -> dict:
 def sweeps(folders: dict) -> dict:
     """(e): --jobs 1 against --jobs 2 on 20 captures of each size, interleaved; and the
     sweep in this process against the sum of single estimate runs of the same captures."""
-    from encspeed_cli import sweep as sw
-    from encspeed_cli.analysis import Settings, estimate_capture
+    from encspeed_cli.batch import sweep as sw
+    from encspeed_cli.analysis.pipeline import Settings, estimate_capture
     from encspeed_cli.io import read_capture
 
     dts = "1ms,2ms,5ms,10ms,20ms,50ms,100ms"
@@ -266,7 +266,7 @@ def dask_against_jobs(folder: str) -> dict:
 
 def make_small(count: int = SMALL):
     """``count`` captures of 0.2 s (2e4 samples) in one folder, made once."""
-    from encspeed_cli import simulate as sim
+    from encspeed_cli.sim import simulate as sim
 
     folder = os.path.join(DATA, f"small{count}")
     os.makedirs(folder, exist_ok=True)
@@ -424,7 +424,7 @@ def simulink_port(x, lo, hi, D, omega_lim):
 
 
 def main():
-    from encspeed_cli.analysis import Settings, estimate_capture
+    from encspeed_cli.analysis.pipeline import Settings, estimate_capture
     from encspeed_cli.io import read_capture
 
     ten, _, long = make_data()

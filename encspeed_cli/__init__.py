@@ -1,8 +1,8 @@
 """encspeed: speed estimation from sampled incremental-encoder captures.
 
-Data flows one way: file -> :class:`~encspeed_cli.capture.Capture` -> edges
-(:mod:`encspeed_cli.pulses`) -> estimates (:mod:`encspeed_cli.estimators`) -> tables
-(:mod:`encspeed_cli.analysis`, :mod:`encspeed_cli.report`).
+Data flows one way: file -> :class:`~encspeed_cli.capture.records.Capture` -> edges
+(:mod:`encspeed_cli.signal.pulses`) -> estimates (:mod:`encspeed_cli.estimators`) -> tables
+(:mod:`encspeed_cli.analysis.pipeline`, :mod:`encspeed_cli.report`).
 
 For notebooks, the names below are imported on first use (so the command line stays quick):
 
@@ -16,15 +16,15 @@ __version__ = "0.1.0"
 
 _LAZY = {
     "read_capture": ("encspeed_cli.io", "read_capture"),
-    "detect": ("encspeed_cli.pulses", "detect"),
-    "Settings": ("encspeed_cli.analysis", "Settings"),
-    "estimate_capture": ("encspeed_cli.analysis", "estimate_capture"),
+    "detect": ("encspeed_cli.signal.pulses", "detect"),
+    "Settings": ("encspeed_cli.analysis.pipeline", "Settings"),
+    "estimate_capture": ("encspeed_cli.analysis.pipeline", "estimate_capture"),
     "estimate_edges": ("encspeed_cli.estimators.bank", "estimate_edges"),
     "METHODS": ("encspeed_cli.estimators", "METHODS"),
-    "paper_bound": ("encspeed_cli.bounds", "paper_bound"),
-    "sampled_bound": ("encspeed_cli.bounds", "sampled_bound"),
-    "simulate": ("encspeed_cli.simulate", "simulate"),
-    "Model": ("encspeed_cli.simulate", "Model"),
+    "paper_bound": ("encspeed_cli.theory.bounds", "paper_bound"),
+    "sampled_bound": ("encspeed_cli.theory.bounds", "sampled_bound"),
+    "simulate": ("encspeed_cli.sim.simulate", "simulate"),
+    "Model": ("encspeed_cli.sim.simulate", "Model"),
 }
 
 __all__ = ["estimate", *_LAZY]
@@ -56,7 +56,7 @@ def estimate(capture, pul: int, dt: float, **settings):
     dt : float
         Estimator sampling time, s.
     **settings
-        Any :class:`~encspeed_cli.analysis.Settings` field (``k``, ``methods``, ``edge``,
+        Any :class:`~encspeed_cli.analysis.pipeline.Settings` field (``k``, ``methods``, ``edge``,
         ``reference``, ``subsample``, ...), and ``fs``/``ts`` for a path.
 
     Returns
@@ -65,7 +65,7 @@ def estimate(capture, pul: int, dt: float, **settings):
         ``.estimates`` (per method: ``time`` samples and ``speed`` rev/s arrays),
         ``.rows`` and ``.table()`` (columns as arrays), ``.as_json()``.
     """
-    from encspeed_cli.analysis import Settings, estimate_capture
+    from encspeed_cli.analysis.pipeline import Settings, estimate_capture
     from encspeed_cli.io import read_capture
 
     fs, ts = settings.pop("fs", None), settings.pop("ts", None)

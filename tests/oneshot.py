@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from encspeed_cli.comparator import Comparator
+from encspeed_cli.signal.comparator import Comparator
 from encspeed_cli.estimators import counting, sync
 from encspeed_cli.estimators.base import EMPTY, Estimates
-from encspeed_cli.levels import measure_levels
-from encspeed_cli.pulses import Decimator, scan
+from encspeed_cli.signal.levels import measure_levels
+from encspeed_cli.signal.pulses import Decimator, scan
 
 
 def state_levels(raw) -> tuple[float, float]:

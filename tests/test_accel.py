@@ -4,7 +4,7 @@ import json
 import subprocess
 import sys
 
-from encspeed_cli import accel
+from encspeed_cli.analysis import accel
 
 def test_slow_change_stays_in_bound_fast_change_leaves_it():
     study = accel.study(160, 1e-3, [2.0, 25.0], [1.0, 5000.0])

@@ -10,7 +10,7 @@ from hypothesis import assume, given, settings, strategies as st
 
 import oneshot
 from encspeed_cli import estimators
-from encspeed_cli.bounds import design, paper_bound, sampled_bound, segment_edges
+from encspeed_cli.theory.bounds import design, paper_bound, sampled_bound, segment_edges
 from cli_run import encspeed
 from encspeed_cli.estimators import sync
 
@@ -150,9 +150,9 @@ def test_sampled_bound_is_reached_for_some_phase(r):
 
 def test_sync_settles_where_fixed_time_alternates():
     """The paper's headline claim on a simulated capture at 1.2 omega_lim."""
-    from encspeed_cli import simulate
-    from encspeed_cli.analysis import Settings, scan_capture
-    from encspeed_cli.capture import Capture, Channel
+    from encspeed_cli.sim import simulate
+    from encspeed_cli.analysis.pipeline import Settings, scan_capture
+    from encspeed_cli.capture.records import Capture, Channel
 
     arrays, scalars, _ = simulate.simulate(simulate.Model(profile="constant:7.5",
                                                           duration_s=2.0).ideal())

@@ -45,7 +45,7 @@ def test_every_format_gives_the_schema(name):
     # pitch error move the instantaneous speed about +-2 %. At 7 V (1.017 omega_lim) that band
     # crosses omega_lim and a few cycles fall in the lower segment, so the bound that applies
     # is the worst sampled bound over the band, measured against the band's edge.
-    from encspeed_cli.bounds import sampled_bound
+    from encspeed_cli.theory.bounds import sampled_bound
 
     ref, lim = doc["reference"]["speed_rev_s"], doc["omega_lim_rev_s"]
     band = np.linspace(0.98, 1.02, 401) * ref
@@ -349,7 +349,7 @@ def test_ctrl_c_in_an_estimate_is_one_line_and_status_130(tmp_path, monkeypatch)
     """An interrupt (what Python makes of SIGINT) in the middle of an estimate's work: one
     ``interrupted:`` line, status 130, no output file. (A sweep's, by a real SIGINT to its
     process group, is in test_sweep.py.)"""
-    from encspeed_cli import analysis
+    from encspeed_cli.analysis import pipeline as analysis
 
     def stopped(*args, **kwargs):
         raise KeyboardInterrupt

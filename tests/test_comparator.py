@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from captures import square
-from encspeed_cli.capture import Channel
-from encspeed_cli.comparator import transitions
+from encspeed_cli.capture.records import Channel
+from encspeed_cli.signal.comparator import transitions
 from encspeed_cli.errors import InputError
-from encspeed_cli.pulses import detect
+from encspeed_cli.signal.pulses import detect
 from oneshot import merge_glitches
 
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from encspeed_cli import forked
-from encspeed_cli.analysis import Settings, estimate_capture
+from encspeed_cli.base import forked
+from encspeed_cli.analysis.pipeline import Settings, estimate_capture
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import csvblocks, csvfile, read_capture
 
@@ -68,7 +68,7 @@ def test_blocks_give_the_values_of_one_loadtxt(tmp_path_factory, rows, width, se
 
 
 def test_a_simulated_capture_estimates_the_same(tmp_path, monkeypatch, small_blocks):
-    from encspeed_cli import simulate as sim
+    from encspeed_cli.sim import simulate as sim
 
     path = str(tmp_path / "sim.csv")
     sim.write(path, sim.Model(profile="constant:9", duration_s=1.0, seed=2))
@@ -213,7 +213,7 @@ def test_pyarrow_parses_the_blocks_of_a_capture_and_without_it_the_values_are_th
         tmp_path, monkeypatch, small_blocks):
     """A simulated capture's CSV: its blocks go through pyarrow (counted) in the parser
     processes, and with pyarrow missing every block is loadtxt's, with the same values."""
-    from encspeed_cli import simulate as sim
+    from encspeed_cli.sim import simulate as sim
 
     if csvblocks._arrow() is None:
         pytest.skip("pyarrow is not installed")

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from encspeed_cli.bounds import sampled_bound
+from encspeed_cli.theory.bounds import sampled_bound
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 TACHO = os.path.join(HERE, "data", "tachorpm")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cli_run import SAMPLE, encspeed
-from encspeed_cli.fastpaths import ENV, FAST_PATHS, library_path
+from encspeed_cli.base.fastpaths import ENV, FAST_PATHS, library_path
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ import re
 
 import pytest
 
-from encspeed_cli import sweep as sw
+from encspeed_cli.batch import sweep as sw
 from encspeed_cli.errors import InputError
 from encspeed_cli.report.fig11 import sweep_figure
 from cli_run import SAMPLE, encspeed

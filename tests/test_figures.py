@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from cli_run import ROOT, SAMPLE
-from encspeed_cli.analysis import estimate_capture
+from encspeed_cli.analysis.pipeline import estimate_capture
 from encspeed_cli.report import speed_figure
-from encspeed_cli.settings import Settings
+from encspeed_cli.analysis.settings import Settings
 
 SIGROK = os.path.join(ROOT, "tests", "data", "sigrok")
 

@@ -5,7 +5,7 @@ import os
 import pytest
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.files import atomic_output, check_writable, kind_for, write_text
+from encspeed_cli.base.files import atomic_output, check_writable, kind_for, write_text
 
 
 def test_whole_file_or_nothing(tmp_path):
@@ -57,7 +57,7 @@ def test_checks_before_work(tmp_path):
 def test_outputs_written_together_appear_together(tmp_path):
     """A failure after some outputs are written leaves none of them, and the files already
     there as they were; a success renames them all, in the order written."""
-    from encspeed_cli.files import together, write_text
+    from encspeed_cli.base.files import together, write_text
 
     series, report = tmp_path / "s.csv", tmp_path / "o.json"
     series.write_text("old series")

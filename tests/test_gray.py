@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from cli_run import ROOT, encspeed
-from encspeed_cli.analysis import estimate_capture
-from encspeed_cli.capture import Capture, Channel
-from encspeed_cli.direction import Direction
-from encspeed_cli.gray import GrayDecoder, gray_to_binary, scan_gray
+from encspeed_cli.analysis.pipeline import estimate_capture
+from encspeed_cli.capture.records import Capture, Channel
+from encspeed_cli.decode.direction import Direction
+from encspeed_cli.decode.gray import GrayDecoder, gray_to_binary, scan_gray
 from encspeed_cli.io import read_capture
-from encspeed_cli.settings import Settings
+from encspeed_cli.analysis.settings import Settings
 
 DATA = os.path.join(ROOT, "tests", "data", "sigrok", "graycode")
 RAMP, SINE = (os.path.join(DATA, f"graycode-{n}.sr") for n in ("ramp", "sin"))

@@ -209,7 +209,7 @@ def test_library_warnings_never_precede_the_error_line(tmp_path):
 def test_a_killed_run_s_temporaries_are_removed_by_the_next(tmp_path):
     """A run killed with SIGKILL cannot remove its temporary files; the next run writing
     beside them removes those of dead runs, and never one of a live process."""
-    from encspeed_cli.files import TEMP_PREFIX
+    from encspeed_cli.base.files import TEMP_PREFIX
 
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True).stdout.strip()
@@ -246,7 +246,7 @@ def test_a_folder_or_a_pattern_given_to_estimate_points_to_sweep(given, hint, tm
 
 def test_rates_take_si_prefixes():
     from encspeed_cli.errors import InputError
-    from encspeed_cli.units import parse_rate
+    from encspeed_cli.base.units import parse_rate
 
     assert [parse_rate(t) for t in ("100000", "100k", "100 kHz", "1.5MHz", "10MS/s",
                                     "1e5")] == [1e5, 1e5, 1e5, 1.5e6, 1e7, 1e5]
@@ -269,7 +269,7 @@ def test_a_truncated_capture_is_an_error_and_a_sweep_failure(ext, tmp_path):
     refused, alone or in a sweep (where the whole captures still give rows); with
     --allow-truncated it is read as far as it goes, with one warning line, in a sweep
     whichever process reads it."""
-    from encspeed_cli import simulate as sim
+    from encspeed_cli.sim import simulate as sim
 
     work = tmp_path / "work"
     work.mkdir()
@@ -308,7 +308,9 @@ def test_tables_hold_every_digit_at_80_columns():
 
     from rich.console import Console
 
-    from encspeed_cli import analysis, bounds, sweep as sw
+    from encspeed_cli.analysis import pipeline as analysis
+    from encspeed_cli.theory import bounds
+    from encspeed_cli.batch import sweep as sw
     from encspeed_cli.report import console as con, tables
 
     result = analysis.estimate_capture(CAPTURE, analysis.Settings(pul=160, dt=1e-3))
@@ -592,7 +594,7 @@ def test_every_reader_survives_damaged_files_in_a_subprocess(tmp_path):
     """Every registered format (the registry decides, so a new reader joins this), written
     by the simulator and then damaged: each run reads it (exit 0) or refuses it as promised,
     within the memory budget, and a sweep over all of them goes past every failure."""
-    from encspeed_cli import simulate as sim
+    from encspeed_cli.sim import simulate as sim
     from encspeed_cli.io import FORMATS
 
     work = tmp_path / "work"

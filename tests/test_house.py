@@ -19,20 +19,16 @@ PACKAGE = os.path.join(ROOT, "encspeed_cli")
 #: The layer of each module (by the first two name parts); imports go to the same or a
 #: lower layer. The package's own __init__ (lazy names for notebooks) stands outside.
 LAYERS = {
-    "errors": 0, "units": 0, "files": 0, "modes": 0, "limits": 0, "forked": 0, "fastpaths": 0,
-    "spline": 0, "stops": 3,
+    "errors": 0, "base": 0,
     "capture": 1,
-    "io": 2,
-    "levels": 3, "sides": 3, "comparator": 3, "onepass": 3, "estimators": 3,
-    "pulses": 4, "quality": 4, "direction": 4, "probes": 4, "roles": 4, "pitch": 3,
-    "quadrature": 5, "stepdir": 5, "gray": 5,
-    "bounds": 6, "profiles": 6, "seeds": 6, "settings": 6, "reference": 6, "moving": 6,
-    "track": 6,
-    "truth": 6, "reference_table": 6, "verdict": 6,
-    "analysis": 7, "simulate": 7, "accel": 7, "info": 7, "segments": 6, "moves": 6, "caveats": 6,
+    "io": 2, "signal": 2,
+    "estimators": 3,
+    "decode": 4, "theory": 4,
+    "reference": 5,
+    "sim": 6,
+    "analysis": 7,
     "report": 8,
-    "sweep": 9, "sweep_plan": 9,
-    "workers": 9, "regress": 9, "collection": 9, "resume": 9, "sweep_summary": 9,
+    "batch": 9,
     "cli": 10, "__main__": 10,
 }
 #: Calls that write a file: they must stand inside ``with atomic_output(...)``.
@@ -62,8 +58,7 @@ def imports(tree, name):
                 node.module.startswith("encspeed_cli"):
             found.add(node.module)
             found |= {f"{node.module}.{a.name}" for a in node.names}
-    known = {m for m, _, _ in modules()}
-    return {m for m in found if m in known and m != name}
+    return {m for m in found if m in KNOWN and m != name}
 
 
 def layer(module):
@@ -71,7 +66,9 @@ def layer(module):
     return LAYERS[parts[1]] if len(parts) > 1 else None
 
 
-GRAPH = {m: imports(tree, m) for m, _, tree in modules()}
+MODULES = modules()
+KNOWN = {m for m, _, _ in MODULES}
+GRAPH = {m: imports(tree, m) for m, _, tree in MODULES}
 
 
 def test_the_package_is_read():
@@ -92,7 +89,7 @@ def test_imports_follow_the_flow():
 
 def test_readers_do_not_import_conditioning_or_estimators():
     readers = [m for m in GRAPH if m.startswith("encspeed_cli.io")]
-    assert readers and all(not any(t.split(".")[1] in ("levels", "comparator", "pulses",
+    assert readers and all(not any(t.split(".")[1] in ("signal", "decode", "reference",
                                                           "estimators", "analysis", "report")
                                    for t in GRAPH[m]) for m in readers)
 
@@ -144,7 +141,7 @@ def _writes(call):
 def test_every_output_is_opened_through_atomic_output():
     outside = []
     for m, path, tree in modules():
-        if m == "encspeed_cli.files":
+        if m == "encspeed_cli.base.files":
             continue
         parents = {child: node for node in ast.walk(tree) for child in ast.iter_child_nodes(node)}
         for node in ast.walk(tree):
@@ -170,8 +167,8 @@ def test_cli_commands_are_thin():
     """Each command is its options over a body of about ten lines (docstring aside)."""
     from encspeed_cli.cli import cli
 
-    tree = dict((m, t) for m, _, t in modules())["encspeed_cli.cli"]
-    bodies = {node.name: node for node in tree.body if isinstance(node, ast.FunctionDef)}
+    bodies = {node.name: node for m, _, tree in modules() if m.startswith("encspeed_cli.cli")
+              for node in tree.body if isinstance(node, ast.FunctionDef)}
     long = []
     for name in cli.commands:
         node = bodies[name]
@@ -278,3 +275,13 @@ def test_no_private_name_of_a_library_is_used():
                 found.append((path, node.lineno, text))
     assert found == []
 
+
+
+def test_the_top_of_the_package_is_its_entry_points():
+    """The pipeline's stages are subpackages; beside them stand at most three modules: the
+    package itself, ``python -m encspeed_cli`` and the one error every stage raises."""
+    top = sorted(f for f in os.listdir(PACKAGE) if f.endswith(".py"))
+    stages = sorted(f for f in os.listdir(PACKAGE)
+                    if os.path.isfile(os.path.join(PACKAGE, f, "__init__.py")))
+    assert top == ["__init__.py", "__main__.py", "errors.py"]
+    assert set(stages) == set(LAYERS) - {"errors", "__main__"}

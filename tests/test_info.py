@@ -29,8 +29,8 @@ def test_many_probes_are_surveyed_over_the_whole_capture():
     yet the survey of every switch finds the two STEP lines, calls the idle probes
     constant, suggests both STEP/DIR pairs, and the automatic choice takes a STEP line."""
     from encspeed_cli.io import read_capture
-    from encspeed_cli.probes import survey
-    from encspeed_cli.pulses import choose_channel
+    from encspeed_cli.signal.probes import survey
+    from encspeed_cli.signal.pulses import choose_channel
 
     cap = read_capture(SMOOTHIE)
     for ch in cap.channels:  # the beginning says nothing

@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 
 import captures
-from encspeed_cli import simulate as sim
-from encspeed_cli.analysis import Settings, estimate_capture
-from encspeed_cli.capture import Channel
+from encspeed_cli.sim import simulate as sim
+from encspeed_cli.analysis.pipeline import Settings, estimate_capture
+from encspeed_cli.capture.records import Channel
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import FORMATS, HEAD_BYTES, extensions, format_for, read_capture, \
     write_capture
-from encspeed_cli.pulses import choose_channel, detect
+from encspeed_cli.signal.pulses import choose_channel, detect
 
 SIGROK = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "sigrok")
 X = captures.trace()
@@ -56,7 +56,7 @@ SETTINGS = Settings(pul=160, dt=1e-3, reference_dt=0.1)
 
 
 def sim_capture(channel, fs):
-    from encspeed_cli.capture import Capture
+    from encspeed_cli.capture.records import Capture
 
     return Capture("memory", [channel], fs=fs)
 

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from captures import square
-from encspeed_cli import levels as levels_module
+from encspeed_cli.signal import levels as levels_module
 from oneshot import state_levels
 
 

@@ -27,8 +27,8 @@ def sparse(tmp_path_factory):
 
 def test_a_line_pulsing_3_s_in_48_s_is_chosen(sparse):
     from encspeed_cli.io import read_capture
-    from encspeed_cli.probes import BLOCK_SAMPLES, BLOCKS, _blocks, survey
-    from encspeed_cli.pulses import choose_channel
+    from encspeed_cli.signal.probes import BLOCK_SAMPLES, BLOCKS, _blocks, survey
+    from encspeed_cli.signal.pulses import choose_channel
 
     path, words, rises = sparse
     step = (words >> 1) & 1
@@ -111,7 +111,7 @@ def test_the_trace_figure_shows_where_the_line_switches(sparse, tmp_path):
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
 
-    from encspeed_cli.info import describe
+    from encspeed_cli.analysis.info import describe
     from encspeed_cli.report import figures
 
     d = describe(str(sparse[0]))

@@ -2,8 +2,8 @@
 
 import pytest
 
-from encspeed_cli import simulate as sim
-from encspeed_cli.capture import chunks
+from encspeed_cli.sim import simulate as sim
+from encspeed_cli.capture.records import chunks
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import read_capture
 

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from encspeed_cli import levels as levels_module
-from encspeed_cli import onepass
-from encspeed_cli.capture import Channel, Column, chunks
+from encspeed_cli.signal import levels as levels_module
+from encspeed_cli.signal import onepass
+from encspeed_cli.capture.records import Channel, Column, chunks
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import read_capture
-from encspeed_cli.pulses import scan
+from encspeed_cli.signal.pulses import scan
 
 
 class Counted(Column):
@@ -72,7 +72,7 @@ def test_one_read_equals_two(n, period, seed, noise, dtype, chunk, spikes, min_p
 
 def test_a_simulated_capture_is_read_once(tmp_path, monkeypatch):
     """A long int16 capture with noise, spikes and a pitch error: one read, same edges."""
-    from encspeed_cli import simulate as sim
+    from encspeed_cli.sim import simulate as sim
 
     path = str(tmp_path / "c.npy")
     sim.write(path, sim.Model(profile="constant:14", duration_s=3.0, seed=5))

@@ -4,10 +4,10 @@ test_comparator.py, test_subsample.py and test_streaming.py)."""
 import numpy as np
 import pytest
 
-from encspeed_cli.capture import Capture, Channel
+from encspeed_cli.capture.records import Capture, Channel
 from encspeed_cli.errors import InputError
 from captures import square
-from encspeed_cli.pulses import choose_channel
+from encspeed_cli.signal.pulses import choose_channel
 from oneshot import decimate
 
 

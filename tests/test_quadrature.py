@@ -9,12 +9,13 @@ import sys
 import numpy as np
 import pytest
 
-from encspeed_cli import estimators, simulate as sim
-from encspeed_cli.analysis import Settings, estimate_capture
-from encspeed_cli.capture import Capture, Channel
+from encspeed_cli import estimators
+from encspeed_cli.sim import simulate as sim
+from encspeed_cli.analysis.pipeline import Settings, estimate_capture
+from encspeed_cli.capture.records import Capture, Channel
 from encspeed_cli.io import read_capture
-from encspeed_cli.quadrature import scan_quadrature
-from encspeed_cli.quadrature import Decoder, Direction, find_channels
+from encspeed_cli.decode.quadrature import scan_quadrature
+from encspeed_cli.decode.quadrature import Decoder, Direction, find_channels
 
 MOUSE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "sigrok",
                      "avago_adns_2051")
@@ -166,7 +167,7 @@ def test_cli_quadrature_json(tmp_path):
 def test_plateaus_of_a_quadrature_pair_are_signed(tmp_path):
     """Forward at 4 rev/s, then backward at 6: --segments finds both plateaus, the second
     with a negative mt reference, and --reference track is the signed track."""
-    from encspeed_cli import simulate as sim
+    from encspeed_cli.sim import simulate as sim
 
     path = str(tmp_path / "back.h5")
     sim.write(path, sim.Model(profile="step:4:-6:1.5", duration_s=3.0, quadrature=True))
@@ -186,7 +187,7 @@ def test_the_index_passed_both_ways_is_not_a_bad_revolution(tmp_path):
     """An ideal shaft swinging 0 +- 8 rev/s: every index pair passed in opposite directions
     (it reversed in between) reads 0 or 1 steps and is not a bad revolution; the full turns
     read 4 pul exactly."""
-    from encspeed_cli import simulate as sim
+    from encspeed_cli.sim import simulate as sim
 
     path = str(tmp_path / "swing.h5")
     sim.write(path, sim.Model(profile="sine:0:8:0.5", duration_s=4.0, quadrature=True).ideal())

@@ -10,11 +10,11 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from cli_run import ROOT, SAMPLE, encspeed
-from encspeed_cli import simulate as sim
-from encspeed_cli.analysis import Settings, estimate_capture
-from encspeed_cli.capture import Capture, Channel
-from encspeed_cli.pulses import scan
-from encspeed_cli.quality import Quality
+from encspeed_cli.sim import simulate as sim
+from encspeed_cli.analysis.pipeline import Settings, estimate_capture
+from encspeed_cli.capture.records import Capture, Channel
+from encspeed_cli.signal.pulses import scan
+from encspeed_cli.signal.quality import Quality
 
 
 def capture(**kw):
@@ -78,7 +78,7 @@ def test_quality_does_not_depend_on_chunks(monkeypatch, chunk):
     cap, _ = capture(missed=0.01, duration_s=1.0)
     settings = Settings(pul=160, dt=1e-3, repair_missing=True, reference="mt")
     ref = estimate_capture(cap, settings)
-    monkeypatch.setattr("encspeed_cli.capture.CHUNK", chunk)
+    monkeypatch.setattr("encspeed_cli.capture.records.CHUNK", chunk)
     got = estimate_capture(cap, settings)
     assert got.as_json()["quality"] == ref.as_json()["quality"]
     assert got.rows == ref.rows
@@ -186,7 +186,7 @@ def test_a_quality_that_only_looks_runs_beside_the_scan_with_the_same_report(mon
     raised by the scan, with the thread gone."""
     import threading
 
-    from encspeed_cli import pulses
+    from encspeed_cli.signal import pulses
 
     x = np.where((np.arange(60_000) % 41) < 20, 5.0, 0.0)
     x[np.arange(5_000, 60_000, 7_919)[:, None] + np.arange(41)] = 0.0  # pulses lost
@@ -229,7 +229,7 @@ def test_no_pitch_error_on_step_lines_or_a_changing_speed(tmp_path):
     intervals differ by the acceleration, not by a pattern of the slots: both report a null
     pitch error with the reason. The duty leaves the stops out (the disc's 48 %). A steady
     disc's pitch error repeats every revolution and is still reported."""
-    from encspeed_cli.pitch import step_name, step_reason
+    from encspeed_cli.signal.pitch import step_name, step_reason
 
     assert step_name("STEP (Y axis)") and step_name("x_pul") and step_name("Step")
     assert not step_name("stepper") and not step_name("pulse") and not step_name("A")
@@ -258,7 +258,7 @@ def test_the_student_tail_is_scipy_s(t, nu):
     the digits of A's rounding (1.9e-15 at worst over nu 1-700, t -60..60 on a grid)."""
     from scipy.stats import t as student
 
-    from encspeed_cli.pitch import student_sf
+    from encspeed_cli.signal.pitch import student_sf
 
     want = float(student.sf(t, nu))
     assert abs(student_sf(t, nu) - want) <= 1e-14 + 1e-9 * want

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from cli_run import ROOT, SAMPLE, encspeed
-from encspeed_cli import simulate as sim
-from encspeed_cli.analysis import estimate_capture
+from encspeed_cli.sim import simulate as sim
+from encspeed_cli.analysis.pipeline import estimate_capture
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import read_capture
-from encspeed_cli.moving import SpeedSeries, read_series
-from encspeed_cli.settings import Settings
+from encspeed_cli.reference.moving import SpeedSeries, read_series
+from encspeed_cli.analysis.settings import Settings
 
 TACHO = os.path.join(ROOT, "tests", "data", "tachorpm")
 PROFILES = {"ramp": "ramp:4:9", "sine": "sine:6:1.8:1.5"}  # 6 rev/s +- 30 % at 1.5 Hz
@@ -132,7 +132,7 @@ def test_mean_over_an_interval_is_the_integral():
 def test_a_window_is_the_same_as_cutting_the_samples(tmp_path):
     """--start/--stop read only those samples (lazily), every number equals that of the cut
     trace, and the times reported are still times of the file."""
-    from encspeed_cli.capture import Capture, Channel
+    from encspeed_cli.capture.records import Capture, Channel
 
     path = os.path.join(SAMPLE, "capture_5V.mat")
     cap = read_capture(path)
@@ -190,7 +190,7 @@ def test_a_steady_capture_is_one_plateau():
 @pytest.fixture(scope="module")
 def stop_in_the_middle(tmp_path_factory):
     """1 s at 5 rev/s, 1 s at rest, 1 s at 5 rev/s (ideal, pul 160, 100 kS/s)."""
-    from encspeed_cli.capture import Capture, Channel
+    from encspeed_cli.capture.records import Capture, Channel
 
     parts = [sim.simulate(sim.Model(profile="constant:5", duration_s=1.0, seed=s).ideal())[0]
              ["data"] for s in (1, 2)]
@@ -325,7 +325,7 @@ def test_kept_edges_spilled_to_disk_give_the_same_track(moving, monkeypatch):
     """Edges kept for a track go to a temporary file past SPILL_EDGES (a long capture that is
     steady then costs no memory for them): spilled after 1000 edges, the track and every row
     are those of the edges kept in memory."""
-    import encspeed_cli.pulses as pulses_module
+    import encspeed_cli.signal.pulses as pulses_module
 
     result, _, path = moving
     monkeypatch.setattr(pulses_module, "SPILL_EDGES", 1000)

@@ -263,8 +263,8 @@ def test_init_records_the_conditioning_and_the_run_passes(tmp_path):
 
 
 def test_every_setting_a_sweep_records_is_a_case_key(tmp_path):
-    from encspeed_cli.regress import CASE_KEYS, READ_KEYS
-    from encspeed_cli.settings import Settings
+    from encspeed_cli.batch.regress import CASE_KEYS, READ_KEYS
+    from encspeed_cli.analysis.settings import Settings
 
     read = {"fs", "ts", "start", "stop", "allow_truncated"}
     changes_no_number = {"segments", "moves",  # plateaus are rows of their own; moves a list
@@ -339,7 +339,7 @@ def test_a_case_that_fails_to_run_leaves_nothing_written(tmp_path):
 
 def test_init_is_a_library_call(tmp_path):
     """The core of --init, for other sources of settings (a sweep's sidecar)."""
-    from encspeed_cli import regress as reg
+    from encspeed_cli.batch import regress as reg
 
     folder = copy_of_sample_data(tmp_path, ["capture_6V5.csv"])
     run = reg.init(str(folder), [str(folder / "capture_6V5.csv")],

@@ -6,7 +6,7 @@ import pytest
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.estimators import METHODS
-from encspeed_cli.settings import Settings
+from encspeed_cli.analysis.settings import Settings
 
 
 def test_methods_parsed_once_in_order():

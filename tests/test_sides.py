@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from encspeed_cli import sides
+from encspeed_cli.signal import sides
 
 DTYPES = ["int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "float16",
           "float32", "float64", "bool"]

@@ -9,8 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from encspeed_cli import simulate as sim
-from encspeed_cli.analysis import Settings, estimate_capture, scan_capture
+from encspeed_cli.sim import simulate as sim
+from encspeed_cli.analysis.pipeline import Settings, estimate_capture, scan_capture
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import read_capture
 
@@ -123,7 +123,7 @@ def test_params_scheme_disc_from_the_seed_alone():
     np.testing.assert_array_equal(disc[1], sim.simulate(params(seed=1, profile="ramp:2:20"))[2]
                                   ["rise_pitch_error"])
     quad = params(seed=1, profile="constant:5", quadrature=True)
-    from encspeed_cli import seeds
+    from encspeed_cli.sim import seeds
     np.testing.assert_array_equal(seeds.disc_pitch(quad, None, quad.pul), disc[1])
     a, b = (sim.simulate(params(seed=1, profile=p))[0]["data"] for p in ("ramp:2:20",
                                                                          "ramp:2.0:20.0"))
@@ -134,12 +134,12 @@ def test_params_scheme_disc_from_the_seed_alone():
 
 def test_params_key_is_stable():
     """SHA-256 of the parameters, not hash(): the same in every process and Python."""
-    from encspeed_cli import seeds
+    from encspeed_cli.sim import seeds
 
     assert seeds.params_key(sim.Model(profile="constant:5.0")) == (
         633850737, 544387731, 848708389, 2635315957, 1208180537, 863104991, 4276237429,
         3266889711)
-    code = ("from encspeed_cli import simulate as sim; import hashlib; m = sim.Model("
+    code = ("from encspeed_cli.sim import simulate as sim; import hashlib; m = sim.Model("
             "duration_s=0.02, seed_scheme='params', voltage_v=7.0, profile='constant:9.5'); "
             "print(hashlib.sha256(sim.simulate(m)[0]['data'].tobytes()).hexdigest())")
     out = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -204,7 +204,7 @@ def test_ideal_is_clean_square_wave():
 @pytest.mark.parametrize("profile,lo,hi", [("ramp:2:20", 2, 20), ("step:5:10", 5, 10),
                                            ("sine:10:3:2", 7, 13)])
 def test_profiles_follow_truth(profile, lo, hi):
-    from encspeed_cli.capture import Capture, Channel
+    from encspeed_cli.capture.records import Capture, Channel
 
     arrays, scalars, truth = sim.simulate(sim.Model(profile=profile, duration_s=2.0).ideal())
     assert truth["speed_rev_s"].min() == pytest.approx(lo, abs=0.05)
@@ -228,8 +228,8 @@ def test_imperfections_show():
     sigma = 1.4826 * np.median(np.abs(high - np.median(high)))  # a robust sigma skips them
     assert sigma == pytest.approx(0.02, abs=0.003)
     missing = sim.Model(profile="constant:10", duration_s=1.0, missed=0.1, seed=3)
-    from encspeed_cli.capture import Channel
-    from encspeed_cli.pulses import detect
+    from encspeed_cli.capture.records import Channel
+    from encspeed_cli.signal.pulses import detect
 
     n_clean = detect(Channel("c", clean)).edges.size
     n_miss = detect(Channel("m", sim.simulate(missing)[0]["data"], gain=20 / 4096)).edges.size
@@ -255,7 +255,7 @@ def test_bad_options():
 def test_a_stop_and_go_profile(tmp_path):
     """stopgo:W:MOVE:REST: at rest, then trapezoid moves of MOVE s (a tenth ramping up, a
     tenth down) at W, REST s apart: each move turns W * 0.9 * MOVE, and the edges say so."""
-    from encspeed_cli.profiles import speed_profile
+    from encspeed_cli.sim.profiles import speed_profile
     from cli_run import encspeed
 
     t = np.array([0.0, 1.0, 2.9, 3.1, 3.2, 4.0, 4.9, 5.0, 6.0, 8.2])

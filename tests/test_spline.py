@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from scipy.interpolate import make_smoothing_spline
 
-from encspeed_cli.spline import smoothing_slopes
+from encspeed_cli.reference.spline import smoothing_slopes
 
 
 @settings(max_examples=40, deadline=None)

@@ -131,7 +131,7 @@ def _alive(pids) -> set:
 def test_a_killed_sweep_leaves_no_process_under_every_start_method(method, tmp_path):
     """SIGKILL of the sweep (it cleans up nothing): every process it started, its workers
     and under forkserver the server itself, ends within seconds."""
-    from encspeed_cli import simulate as sim
+    from encspeed_cli.sim import simulate as sim
 
     for i in range(4):
         sim.write(str(tmp_path / f"c{i}_{5 + i}V.npy"),

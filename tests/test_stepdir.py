@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from cli_run import ROOT, encspeed
-from encspeed_cli import simulate as sim
-from encspeed_cli.analysis import estimate_capture
-from encspeed_cli.comparator import transitions
+from encspeed_cli.sim import simulate as sim
+from encspeed_cli.analysis.pipeline import estimate_capture
+from encspeed_cli.signal.comparator import transitions
 from encspeed_cli.io import read_capture
-from encspeed_cli.settings import Settings
+from encspeed_cli.analysis.settings import Settings
 
 SMOOTHIE = os.path.join(ROOT, "tests", "data", "sigrok", "smoothieware", "smoothieware.sr")
 MOUSE = os.path.join(ROOT, "tests", "data", "sigrok", "avago_adns_2051")

@@ -18,9 +18,9 @@ from cli_run import encspeed
 from grbl_reports import GRBL, moves_from_reports, status_reports
 
 from encspeed_cli.estimators.decay import Overdue
-from encspeed_cli.profiles import moves_program
-from encspeed_cli.stops import STOP_RATIO, find_stops
-from encspeed_cli.track import track
+from encspeed_cli.sim.profiles import moves_program
+from encspeed_cli.signal.stops import STOP_RATIO, find_stops
+from encspeed_cli.reference.track import track
 
 #: The grbl_cnc_1 job of issue's recording: rest 6 s, 108.8 mm, rest 17 s, 0.35 mm, rest
 #: 17 s, 22.2 mm at 50 mm/s and 500 mm/s^2, 80 steps per mm (one "rev" is one mm).
@@ -39,7 +39,7 @@ def job(tmp_path_factory):
 
 def _edges(path):
     from encspeed_cli.io import read_capture
-    from encspeed_cli.pulses import choose_channel, scan
+    from encspeed_cli.signal.pulses import choose_channel, scan
 
     capture = read_capture(str(path))
     pulses = scan(choose_channel(capture, None), None, None, "rising", 0, [], keep=True)
@@ -238,7 +238,7 @@ def test_moves_csv_lists_moves_and_stops(tmp_path):
 def test_a_long_run_smoothed_in_blocks_is_the_whole_run_s_track(monkeypatch):
     """Blocks of 1000 edges with 300 of overlap on a 6000-edge sine: the same slopes as one
     solve inside (the spline's reach is a few bandwidths), close at the run's very ends."""
-    from encspeed_cli import track as module
+    from encspeed_cli.reference import track as module
 
     tt = np.linspace(0, 3, 300_001)
     w = 20 + 10 * np.sin(2 * np.pi * 0.5 * tt)

@@ -5,10 +5,11 @@ import os
 import numpy as np
 import pytest
 
-from encspeed_cli import pulses, simulate
-from encspeed_cli.analysis import Settings, estimate_capture
-from encspeed_cli.capture import Capture, Channel
-from encspeed_cli.comparator import crossings
+from encspeed_cli.signal import pulses
+from encspeed_cli.sim import simulate
+from encspeed_cli.analysis.pipeline import Settings, estimate_capture
+from encspeed_cli.capture.records import Capture, Channel
+from encspeed_cli.signal.comparator import crossings
 from oneshot import detect_fine
 
 SIGROK = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "sigrok")

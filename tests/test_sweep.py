@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from encspeed_cli import sweep as sw
+from encspeed_cli.batch import sweep as sw
 from encspeed_cli.report.rows import SWEEP_FIELDS, read_rows
 from cli_run import ROOT, SAMPLE, default_sigint, encspeed
 
@@ -208,7 +208,7 @@ def test_progress_bar_on_a_terminal_quiet_otherwise(folder):
 
 
 def test_summary_worst_median_and_over():
-    from encspeed_cli.sweep_summary import summary
+    from encspeed_cli.batch.summary import summary
 
     common = {"capture": "c.mat", "fs_hz": 1e5, "omega_lim_rev_s": 6.25,
               "reference_rev_s": 5.0, "bound_rel_error": None}
@@ -232,8 +232,8 @@ def test_sweep_segments_rows_per_plateau_and_resume(tmp_path):
     estimate on that window (the Smoothieware Y line: its two cruise phases); a steady
     capture is one plateau; a capture without one is a failure the batch goes past; --resume
     keeps the plateau rows."""
-    from encspeed_cli.analysis import estimate_capture
-    from encspeed_cli.settings import Settings
+    from encspeed_cli.analysis.pipeline import estimate_capture
+    from encspeed_cli.analysis.settings import Settings
 
     smoothie = os.path.join(ROOT, "tests", "data", "sigrok", "smoothieware", "smoothieware.sr")
     out = tmp_path / "rows.csv"

@@ -9,7 +9,7 @@ import shutil
 import pytest
 
 from encspeed_cli.report.rows import read_rows
-from encspeed_cli.verdict import judge, worst_near
+from encspeed_cli.theory.verdict import judge, worst_near
 from cli_run import encspeed
 
 PAPER_DTS = "1ms,2ms,5ms,10ms,20ms,50ms,100ms"

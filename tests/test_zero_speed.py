@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from cli_run import ROOT
-from encspeed_cli import simulate as sim
-from encspeed_cli.analysis import Settings, estimate_capture
-from encspeed_cli.capture import Capture, Channel
+from encspeed_cli.sim import simulate as sim
+from encspeed_cli.analysis.pipeline import Settings, estimate_capture
+from encspeed_cli.capture.records import Capture, Channel
 from encspeed_cli.estimators.decay import OVERDUE
 
 METHODS = ["fixed-space", "period", "sync-harmonic", "sync-upper", "s-method", "mt"]
@@ -103,7 +103,7 @@ def test_json_says_which(tmp_path):
 @pytest.mark.parametrize("chunk", [333, 10_007])
 def test_decay_does_not_depend_on_chunks(both, monkeypatch, chunk):
     cap, _, honest, _ = both
-    monkeypatch.setattr("encspeed_cli.capture.CHUNK", chunk)
+    monkeypatch.setattr("encspeed_cli.capture.records.CHUNK", chunk)
     again = estimate_capture(cap, Settings(pul=160, dt=1e-3, methods=["fixed-time", *METHODS],
                                            reference=5.0))
     assert again.rows == honest.rows

@@ -14,8 +14,8 @@ import click
 
 from encspeed_cli.errors import InputError, Interrupted
 from encspeed_cli.estimators import METHODS
-from encspeed_cli.modes import EDGE_MODES, QUADRATURE_MODES
-from encspeed_cli.units import ALL_SPEED_UNITS, PER_UNITS
+from encspeed_cli.base.modes import EDGE_MODES, QUADRATURE_MODES
+from encspeed_cli.base.units import ALL_SPEED_UNITS, PER_UNITS
 
 #: Library messages may begin with one of these argument names; the CLI says its flag.
 _LEADING = ("speeds", "target", "reference_dt", "reference", "min_pulse", "accels",
@@ -93,7 +93,7 @@ class Duration(click.ParamType):
     def convert(self, value, param, ctx):
         if isinstance(value, float):
             return value
-        from encspeed_cli.units import parse_duration
+        from encspeed_cli.base.units import parse_duration
 
         try:  # click names the option itself
             return parse_duration(value, "")
@@ -112,7 +112,7 @@ class Rate(click.ParamType):
     def convert(self, value, param, ctx):
         if isinstance(value, float):
             return value
-        from encspeed_cli.units import parse_rate
+        from encspeed_cli.base.units import parse_rate
 
         try:
             return parse_rate(value, "")
@@ -153,7 +153,7 @@ def _list(item, what):
     """A parameter converter: a comma-separated list, each through ``item``."""
 
     def convert(ctx, param, value):
-        from encspeed_cli.units import parse_list
+        from encspeed_cli.base.units import parse_list
 
         try:
             return tuple(parse_list(value, item, what)) if value is not None else None
@@ -173,7 +173,7 @@ def _positive_int(text):
 
 
 def _duration_item(text):
-    from encspeed_cli.units import parse_duration
+    from encspeed_cli.base.units import parse_duration
 
     return parse_duration(text, "--dt")
 
@@ -330,9 +330,9 @@ PUL_OR_GRAY = click.option("--pul", cls=_PulOption, type=click.IntRange(min=1), 
 
 
 def _per_value(ctx, param, value):
-    """``--per UNIT``: one of :data:`~encspeed_cli.units.PER_UNITS`, else one ``error:``
+    """``--per UNIT``: one of :data:`~encspeed_cli.base.units.PER_UNITS`, else one ``error:``
     line (click's refusal would print the usage text)."""
-    from encspeed_cli.units import check_per
+    from encspeed_cli.base.units import check_per
 
     return value if ctx.resilient_parsing else check_per(value)
 

@@ -7,10 +7,10 @@ pulse is overdue, more than 1.5 times the last pulse interval after the last pul
 estimate is the last one or, if lower, the bound the elapsed time allows: one pulse angle over
 the time since the last pulse, ``omega_lim * D / (t - e_last)`` rev/s; below ``min_speed`` the
 shaft is reported as stopped (0). Once the gap is a stop by the rule of
-:mod:`encspeed_cli.stops` (``STOP_RATIO`` paces after the last pulse, the pace the median of
+:mod:`encspeed_cli.signal.stops` (``STOP_RATIO`` paces after the last pulse, the pace the median of
 the three intervals before it within the run), the estimate is 0 and the bound is kept beside
 it (``Estimates.bound``). This is that rule as a live observer applies it, chunk by chunk:
-the one difference is a run's first interval, which :func:`~encspeed_cli.stops.find_stops`
+the one difference is a run's first interval, which :func:`~encspeed_cli.signal.stops.find_stops`
 judges on the interval after it and a live observer cannot: here the gap after a lone edge
 that follows a stop is never established as a stop, and the estimates keep what the methods
 measured at that edge (one pulse over the rest before it, near 0). Overdue is judged on the
@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from encspeed_cli.estimators.base import Estimates
-from encspeed_cli.stops import PACE_INTERVALS, STOP_RATIO
+from encspeed_cli.signal.stops import PACE_INTERVALS, STOP_RATIO
 
 #: A pulse is overdue once this many of the last pulse intervals have passed since it.
 OVERDUE = 1.5

@@ -4,7 +4,7 @@
 Every format is one row of :data:`FORMATS`: its name and title, its extensions, and by
 function name in its module a cheap signature check (``is_<fmt>(head)`` on the first bytes of
 the file, as ObsPy's ``_is_format``), a reader that returns a
-:class:`~encspeed_cli.capture.Capture` and, for the simulator, a writer. The extension decides
+:class:`~encspeed_cli.capture.records.Capture` and, for the simulator, a writer. The extension decides
 the format; the signature turns a file whose contents do not match its extension into a
 clear refusal. The command line's lists of formats, its help and the reader tests all come
 from this table: a new format is one module and one row.
@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.files import extension
+from encspeed_cli.base.files import extension
 
 
 #: Bytes of a file's head that the signature checks see.

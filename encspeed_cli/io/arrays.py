@@ -8,8 +8,8 @@ import zipfile
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.fastpaths import library_path
-from encspeed_cli.files import atomic_output
+from encspeed_cli.base.fastpaths import library_path
+from encspeed_cli.base.files import atomic_output
 from encspeed_cli.io.common import CORRUPT, ZIP_SIGNATURE, build_capture
 
 

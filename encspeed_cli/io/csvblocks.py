@@ -1,7 +1,7 @@
 """A large CSV parsed on two cores, a block of lines at a time, into spilled columns.
 
 The rows after the header are cut at line ends into blocks of about :data:`BLOCK_BYTES`.
-Two forked processes (:mod:`~encspeed_cli.forked`) each take the next block from a pipe
+Two forked processes (:mod:`~encspeed_cli.base.forked`) each take the next block from a pipe
 of block numbers until none is left, parse it and append its rows to anonymous temporary
 files, one per column; this process waits. A block of plain numbers is parsed by pyarrow's
 reader (:func:`_by_arrow`); any other is copied into an in-memory file (``memfd``) that
@@ -69,7 +69,7 @@ def parse(path: str, delimiter, skip: int, width: int) -> list[JoinedColumn] | N
     blocks = list(zip(cuts[:-1], cuts[1:]))
     if len(blocks) < 2 or not 1 <= width <= MAX_WIDTH:
         return None
-    from encspeed_cli.forked import ChildFailed, Forked
+    from encspeed_cli.base.forked import ChildFailed, Forked
 
     sets = [[FileColumn.on_file() for _ in range(width)] for _ in range(PARSERS)]
     fd, claims, joined = os.open(path, os.O_RDONLY), _claims(len(blocks)), None
@@ -221,7 +221,7 @@ def _arrow():
     """pyarrow with its CSV reader (imported by each parser process), or None where pyarrow
     is not installed or ``ENCSPEED_LIBRARY_PATHS`` names it (every block then goes to
     ``loadtxt``)."""
-    from encspeed_cli.fastpaths import library_path
+    from encspeed_cli.base.fastpaths import library_path
 
     if library_path("pyarrow"):
         return None

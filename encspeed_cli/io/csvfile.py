@@ -12,12 +12,12 @@ import re
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.fastpaths import library_path
+from encspeed_cli.base.fastpaths import library_path
 from encspeed_cli.io import common, csvblocks
-from encspeed_cli.files import atomic_output
+from encspeed_cli.base.files import atomic_output
 from encspeed_cli.io.common import build_capture
 from encspeed_cli.io.spilled import FileColumn
-from encspeed_cli.units import is_number
+from encspeed_cli.base.units import is_number
 
 #: CSV files larger than this are parsed in blocks of about this many bytes and their
 #: columns spilled to temporary files, so memory stays bounded.

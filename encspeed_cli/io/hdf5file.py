@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from encspeed_cli.capture import Blocks
+from encspeed_cli.capture.records import Blocks
 from encspeed_cli.errors import InputError
-from encspeed_cli.files import write_hdf5 as write_hdf5_file
+from encspeed_cli.base.files import write_hdf5 as write_hdf5_file
 from encspeed_cli.io import common
 from encspeed_cli.io.common import (CHUNK_CACHE, CORRUPT, TRUTH_GROUP, LazyArray,
                                     build_capture, has_hdf5_signature)

@@ -14,10 +14,10 @@ import struct
 
 import numpy as np
 
-from encspeed_cli.capture import Column
+from encspeed_cli.capture.records import Column
 from encspeed_cli.errors import InputError
-from encspeed_cli.fastpaths import library_path
-from encspeed_cli.files import atomic_output
+from encspeed_cli.base.fastpaths import library_path
+from encspeed_cli.base.files import atomic_output
 from encspeed_cli.io import common
 
 _PCM, _FLOAT, _EXTENSIBLE = 1, 3, 0xFFFE

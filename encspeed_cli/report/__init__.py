@@ -11,7 +11,7 @@
 * :mod:`~encspeed_cli.report.outputs`: what each command writes, in one call.
 
 Nothing here computes; every function formats what the library produced. Every file is
-written through :func:`encspeed_cli.files.atomic_output`. The dictionaries below are the one
+written through :func:`encspeed_cli.base.files.atomic_output`. The dictionaries below are the one
 list of output kinds by extension; the command line's help and refusals read them.
 """
 
@@ -20,7 +20,7 @@ from __future__ import annotations
 import os
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.files import check_writable, extension, kind_for
+from encspeed_cli.base.files import check_writable, extension, kind_for
 
 #: The report of ``estimate``, ``bounds``: format by extension.
 REPORT_FORMATS = {".json": "json", ".csv": "csv", ".txt": "table"}

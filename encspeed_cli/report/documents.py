@@ -8,7 +8,7 @@ from encspeed_cli.report.console import fmt_value as _fmt
 from encspeed_cli.report.console import render_text
 from encspeed_cli.report.rows import per_line, rows_csv
 from encspeed_cli.report.tables import bounds_list_table, estimate_table, new_table, stack
-from encspeed_cli.units import per_text
+from encspeed_cli.base.units import per_text
 
 
 def json_text(doc: dict, indent: int = 1) -> str:
@@ -81,7 +81,7 @@ def _shown(doc, fmt: str, width: int):
 
 
 def bounds_text(bt, fmt: str, per: str = "rev") -> str:
-    """The bounds table of a :class:`~encspeed_cli.bounds.BoundsTable` in ``fmt``, speeds in
+    """The bounds table of a :class:`~encspeed_cli.theory.bounds.BoundsTable` in ``fmt``, speeds in
     ``per`` units per second (rev/s, mm/s...)."""
     rows, u = bounds_rows(bt), per_text("rev/s", per)
     if fmt == "json":
@@ -103,14 +103,14 @@ def bounds_text(bt, fmt: str, per: str = "rev") -> str:
 
 
 def bounds_list_rows(bl) -> list[dict]:
-    """A :class:`~encspeed_cli.bounds.BoundsList` as one long list of rows: ``dt_s``, ``k``,
+    """A :class:`~encspeed_cli.theory.bounds.BoundsList` as one long list of rows: ``dt_s``, ``k``,
     ``omega_lim_rev_s``, then each pair's :func:`bounds_rows` row."""
     return [{"dt_s": bt.dt, "k": bt.k, "omega_lim_rev_s": bt.omega_lim, **row}
             for bt in bl.tables for row in bounds_rows(bt)]
 
 
 def bounds_list_text(bl, fmt: str, per: str = "rev") -> str:
-    """The bounds of several (dt, k) pairs (a :class:`~encspeed_cli.bounds.BoundsList`) in
+    """The bounds of several (dt, k) pairs (a :class:`~encspeed_cli.theory.bounds.BoundsList`) in
     ``fmt``; the table has a row per pair, speed and method, to read in 80 columns (speeds
     in ``per`` units per second)."""
     rows = bounds_list_rows(bl)
@@ -150,7 +150,7 @@ def _pairs_head(bl, width: int = 80, per: str = "rev") -> list[str]:
 
 
 def design_text(d, fmt: str, per: str = "rev") -> str:
-    """The answer of ``bounds --target`` (a :class:`~encspeed_cli.bounds.Design`) in ``fmt``:
+    """The answer of ``bounds --target`` (a :class:`~encspeed_cli.theory.bounds.Design`) in ``fmt``:
     per k the smallest dt, and the recommendation (speeds in ``per`` units per second)."""
     best, quickest, u = d.smallest_dt, d.shortest_delay, per_text("rev/s", per)
     if fmt == "json":
@@ -183,7 +183,7 @@ def design_text(d, fmt: str, per: str = "rev") -> str:
 
 
 def accel_text(study, fmt: str, per: str = "rev") -> str:
-    """The answer of ``bounds --accel`` (an :class:`~encspeed_cli.accel.AccelStudy`) in
+    """The answer of ``bounds --accel`` (an :class:`~encspeed_cli.analysis.accel.AccelStudy`) in
     ``fmt`` (speeds in ``per`` units per second, accelerations per s²)."""
     s, u = study, per_text("rev/s", per)
     if fmt == "json":

@@ -97,7 +97,7 @@ def sweep_figure(rows: list, path: str, records: dict | None = None, plot_dts=No
         k drawn (default all).
     plot_layout : {"dt", "methods"}
     """
-    from encspeed_cli.verdict import reference_error
+    from encspeed_cli.theory.verdict import reference_error
 
     rows = [r for r in choose(rows, plot_dts, plot_ks) if r["reference_rev_s"]]
     if not rows:
@@ -162,7 +162,7 @@ def _series(ax, pts: list, method: str, style, lo: float, hi: float, records: di
     ``ringed``, ``moving``), for the legend."""
     import numpy as np
 
-    from encspeed_cli.bounds import bound_table
+    from encspeed_cli.theory.bounds import bound_table
 
     if not pts:
         return []

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import os
 
-from encspeed_cli.files import atomic_output, extension
+from encspeed_cli.base.files import atomic_output, extension
 from encspeed_cli.report import FIGURE_FORMATS, check_figure_path
-from encspeed_cli.units import per_text
+from encspeed_cli.base.units import per_text
 
 
 def _pyplot():
@@ -30,7 +30,7 @@ def save(fig, path: str) -> None:
 def bounds_figure(bt, path: str, per: str = "rev") -> None:
     """Every method's paper (dotted) and sampled (solid) bound against speed, with the
     segment edges n omega_lim and omega_lim / N marked (the paper's Fig. 3 and 7), for a
-    :class:`~encspeed_cli.bounds.BoundsTable`; speeds in ``per`` units per second."""
+    :class:`~encspeed_cli.theory.bounds.BoundsTable`; speeds in ``per`` units per second."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(9, 5.5))
     _bounds_panel(ax, bt, plt.get_cmap("tab10"), per)
@@ -45,7 +45,7 @@ MOST_PANELS = 12
 
 def bounds_list_figure(bl, path: str, per: str = "rev") -> None:
     """:func:`bounds_figure`'s curves for each (dt, k) pair of a
-    :class:`~encspeed_cli.bounds.BoundsList`, a panel per pair (at most
+    :class:`~encspeed_cli.theory.bounds.BoundsList`, a panel per pair (at most
     :data:`MOST_PANELS`), three to a row, one legend under them all; speeds in ``per``
     units per second."""
     from encspeed_cli.errors import InputError
@@ -80,7 +80,7 @@ def _bounds_panel(ax, bt, colors, per: str = "rev") -> None:
     """One BoundsTable's curves and segment edges on ``ax`` (log error axis)."""
     import numpy as np
 
-    from encspeed_cli.bounds import segment_edges
+    from encspeed_cli.theory.bounds import segment_edges
 
     speeds, table = bt.curves()
     for i, (method, b) in enumerate(table.items()):
@@ -143,7 +143,7 @@ def trace_figure(capture, channel, pulses, path: str, span: float | None = None)
 def accel_figure(study, path: str, per: str = "rev") -> None:
     """Worst error over bound against acceleration, for the cycle's mean speed and for the
     speed when the estimate is known; the bound is the line at 1 (an
-    :class:`~encspeed_cli.accel.AccelStudy`; accelerations in ``per`` units per s²)."""
+    :class:`~encspeed_cli.analysis.accel.AccelStudy`; accelerations in ``per`` units per s²)."""
     rows, title = study.rows, per_text(study.title, per)
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.8))

@@ -3,9 +3,9 @@
 
 from __future__ import annotations
 
-from encspeed_cli.files import atomic_output
-from encspeed_cli.stops import PACE_INTERVALS, STOP_RATIO
-from encspeed_cli.units import to_unit
+from encspeed_cli.base.files import atomic_output
+from encspeed_cli.signal.stops import PACE_INTERVALS, STOP_RATIO
+from encspeed_cli.base.units import to_unit
 
 #: How a stop is decided, as the report says it.
 STOP_RULE = (f"a stop is a gap over {STOP_RATIO:g} times the median of the {PACE_INTERVALS} "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import sys
 
-from encspeed_cli.files import together, write_text
+from encspeed_cli.base.files import together, write_text
 from encspeed_cli.report import REPORT_FORMATS, kind_for
 from encspeed_cli.report.console import print_rich
 
@@ -26,9 +26,9 @@ def report_format(fmt: str | None, output: str | None) -> str:
 
 def table_units(units: str | None, per: str = "rev"):
     """The speed unit of an estimate's table and figure (a
-    :class:`~encspeed_cli.units.SpeedUnit`): ``units`` if it is a speed of ``per``'s kind
+    :class:`~encspeed_cli.base.units.SpeedUnit`): ``units`` if it is a speed of ``per``'s kind
     (else an InputError), else ``per`` per second (rev/s, mm/s, ...)."""
-    from encspeed_cli.units import speed_unit
+    from encspeed_cli.base.units import speed_unit
 
     return speed_unit(units, per)
 
@@ -52,7 +52,7 @@ def estimate_outputs(result, fmt: str, units: str, output=None, series=None, plo
     fmt : {"table", "csv", "json"}
     units : str or SpeedUnit
         Of the table and the figure: ``rev/s``, ``rpm``, ``rad/s``, ... or, for settings
-        ``per`` other than rev, a :class:`~encspeed_cli.units.SpeedUnit` of
+        ``per`` other than rev, a :class:`~encspeed_cli.base.units.SpeedUnit` of
         :func:`table_units` (``mm/s``, ``mm/min``...).
     output, series, plot, position, moves : str, optional
         Paths of the report, every estimate, the figure, the position log and the moves
@@ -249,7 +249,7 @@ def skipped_line(skipped) -> str | None:
 
 
 def regress_outputs(run, fmt: str = "table", echo=_stdout, say=_stderr) -> int:
-    """What ``encspeed regress`` prints for a :class:`~encspeed_cli.regress.Run`, and its
+    """What ``encspeed regress`` prints for a :class:`~encspeed_cli.batch.regress.Run`, and its
     exit status: 1 when a number drifted (and expected.json was not rewritten).
 
     Parameters

@@ -15,7 +15,7 @@ import os
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.files import atomic_output, kind_for, write_hdf5
+from encspeed_cli.base.files import atomic_output, kind_for, write_hdf5
 from encspeed_cli.report import ROWS_FORMATS, SERIES_FORMATS
 
 SWEEP_SCHEMA = "encspeed.sweep/1"
@@ -175,7 +175,7 @@ class RowsLog:
     """
 
     def __init__(self, path: str, rows: list, per: str = "rev"):
-        from encspeed_cli.files import write_text
+        from encspeed_cli.base.files import write_text
 
         self.path, self.kind = path, kind_for(path, ROWS_FORMATS)
         self.journal = journal_path(path)
@@ -190,7 +190,7 @@ class RowsLog:
     def add(self, rows: list, failed=None) -> None:
         """One finished capture: its ``rows`` (in their order in the output), or its failure
         ``(capture, message)``."""
-        from encspeed_cli.files import append_record
+        from encspeed_cli.base.files import append_record
 
         if self.kind == "csv":
             if rows:

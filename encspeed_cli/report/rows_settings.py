@@ -100,7 +100,7 @@ class SettingsLog:
     kept by a resume, ``add`` each finished capture's record, ``close`` at the end."""
 
     def __init__(self, rows_path: str, settings: dict, kept: dict):
-        from encspeed_cli.files import write_json
+        from encspeed_cli.base.files import write_json
 
         self.rows_path, self.settings = rows_path, settings
         self.captures = dict(kept)
@@ -114,13 +114,13 @@ class SettingsLog:
 
     def add(self, capture: str, record: dict) -> None:
         """A finished capture's record, appended in one write."""
-        from encspeed_cli.files import append_record
+        from encspeed_cli.base.files import append_record
 
         self.captures[capture] = record
         append_record(_journal(self.rows_path), json.dumps({capture: record}) + "\n")
 
     def close(self) -> None:
-        from encspeed_cli.files import write_json
+        from encspeed_cli.base.files import write_json
 
         write_json(sidecar_path(self.rows_path), self._doc())
         if os.path.exists(_journal(self.rows_path)):
@@ -179,7 +179,7 @@ def _text(key: str, value) -> str:
     if isinstance(value, list):
         return ",".join(_text(key, v) for v in value)
     if isinstance(value, float) and key.endswith("_s"):
-        from encspeed_cli.units import duration_text
+        from encspeed_cli.base.units import duration_text
 
         return duration_text(value)
     return f"{value:g}" if isinstance(value, float) else str(value)

@@ -15,7 +15,7 @@ import os
 import numpy as np
 
 from encspeed_cli.report.figures import _pyplot, save
-from encspeed_cli.units import to_unit
+from encspeed_cli.base.units import to_unit
 
 #: Pixel columns of a panel: a series with more points than this many is drawn as an envelope.
 COLUMNS = 900
@@ -48,7 +48,7 @@ def _title(result, units: str) -> str:
 
 
 def _steady_figure(result, path: str, units: str) -> None:
-    from encspeed_cli.bounds import sampled_bound
+    from encspeed_cli.theory.bounds import sampled_bound
 
     plt = _pyplot()
     fig, (top, zoom) = plt.subplots(2, 1, figsize=(9, 7.5), gridspec_kw={"height_ratios": [3, 2]})
@@ -99,12 +99,12 @@ def _drawn(result):
 
 
 def _moving_figure(result, path: str, units: str) -> None:
-    from encspeed_cli.moving import relative_errors
+    from encspeed_cli.reference.moving import relative_errors
 
     plt = _pyplot()
     fig, (top, err) = plt.subplots(2, 1, figsize=(10, 8), sharex=True,
                                    gridspec_kw={"height_ratios": [3, 2]})
-    from encspeed_cli.moving import SpeedSeries
+    from encspeed_cli.reference.moving import SpeedSeries
 
     fs, ref, origin = result.capture.fs, result.reference, result.capture.start_s
     duration = result.capture.n / fs

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from encspeed_cli.report.console import fmt_value as _fmt
 from encspeed_cli.report.plain import Stack, Table
-from encspeed_cli.units import per_text, speed_unit, to_unit
+from encspeed_cli.base.units import per_text, speed_unit, to_unit
 
 
 def new_table(columns, title: str | None = None, justify: str = "right", pad_edge: bool = True):
@@ -96,7 +96,7 @@ def _estimate_header(result, doc, units) -> list[str]:
                      + (f"; its own error up to {ref['error_rel'] * 100:.2g} %"
                         if ref.get("error_rel") else "") + ")")
     if steady and not steady["steady"]:
-        from encspeed_cli.reference import unsteady_reason
+        from encspeed_cli.reference.choice import unsteady_reason
 
         lines.append(f"steady   no: {unsteady_reason(steady)}" + (
                          "; each estimate is measured against the reference's mean over its "
@@ -260,7 +260,7 @@ def _analysed(doc: dict) -> list[str]:
 
 
 def sweep_summary(summary: list):
-    """The table of :func:`encspeed_cli.sweep_summary.summary`: per dt x k x method the
+    """The table of :func:`encspeed_cli.batch.summary.summary`: per dt x k x method the
     captures, the worst and the median max |err|, how many exceed their sampled bound (the
     reference's own error counted in) and, where it is at least 10 % of the bound it checks,
     the reference's own error as a share of that bound."""

@@ -1,0 +1,2 @@
+"""One capture, start to end: its settings, its scan, its estimates and errors, ``info``
+and the acceleration study."""

@@ -1,0 +1,2 @@
+"""The record every reader returns (:class:`~encspeed_cli.capture.records.Capture`) and
+its lazy columns."""

@@ -1,0 +1,1 @@
+"""Decoders of several lines into signed events: quadrature, step/direction, Gray code."""

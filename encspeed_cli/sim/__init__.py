@@ -1,0 +1,1 @@
+"""Simulated DAQ captures of an encoder on a DC motor: profiles, seeds and the simulator."""
