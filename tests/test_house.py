@@ -285,3 +285,12 @@ def test_the_top_of_the_package_is_its_entry_points():
                     if os.path.isfile(os.path.join(PACKAGE, f, "__init__.py")))
     assert top == ["__init__.py", "__main__.py", "errors.py"]
     assert set(stages) == set(LAYERS) - {"errors", "__main__"}
+
+
+def test_the_readme_layout_names_every_folder():
+    """The README's layout section names each stage folder of the package."""
+    text = open(os.path.join(ROOT, "README.md")).read()
+    layout = text[text.index("## Layout"):]
+    folders = [f for f in os.listdir(PACKAGE) if os.path.isdir(os.path.join(PACKAGE, f))
+               and f != "__pycache__"]
+    assert folders and [f for f in folders if f"  {f}/ " not in layout] == []
