@@ -4,8 +4,8 @@
 Every format is one row of :data:`FORMATS`: its name and title, its extensions, and by
 function name in its module a cheap signature check (``is_<fmt>(head)`` on the first bytes of
 the file, as ObsPy's ``_is_format``), a reader that returns a
-:class:`~encspeed_cli.capture.records.Capture` and, for the simulator, a writer. The extension decides
-the format; the signature turns a file whose contents do not match its extension into a
+:class:`~encspeed_cli.capture.records.Capture` and, for the simulator, a writer. The extension
+decides the format; the signature turns a file whose contents do not match its extension into a
 clear refusal. The command line's lists of formats, its help and the reader tests all come
 from this table: a new format is one module and one row.
 """
@@ -60,13 +60,17 @@ class Format:
     writer: str | None
     magic: bool = True
     libraries: tuple[str, ...] = ()
+    #: Its reader can keep what there is of a file cut short (``allow_truncated``).
+    truncates: bool = False
 
     def _get(self, attr: str) -> Callable:
         import importlib
 
         return getattr(importlib.import_module(self.module), attr)
 
-    def read(self, path: str):
+    def read(self, path: str, allow_truncated: bool = False):
+        if self.truncates:
+            return self._get(self.reader)(path, allow_truncated=allow_truncated)
         return self._get(self.reader)(path)
 
     def matches(self, head: bytes) -> bool:
@@ -83,15 +87,16 @@ _IO = "encspeed_cli.io."
 #: The formats, in the order help texts list them.
 FORMATS = (
     Format("mat", "MATLAB MAT-file, v5 or v7.3", (".mat",), _IO + "matfile", "is_mat",
-           "read_mat", "write_mat"),  # v5 by the standard library; v7.3 imports h5py
+           "read_mat", "write_mat", truncates=True),  # v5: the standard library; v7.3: h5py
     Format("csv", "CSV text", (".csv",), _IO + "csvfile", "is_csv", "read_csv", "write_csv",
            magic=False),
     Format("hdf5", "HDF5", (".h5", ".hdf5"), _IO + "hdf5file", "is_hdf5", "read_hdf5",
-           "write_hdf5", libraries=("h5py",)),
+           "write_hdf5", libraries=("h5py",), truncates=True),
     Format("tdms", "LabVIEW TDMS", (".tdms",), _IO + "tdms", "is_tdms", "read_tdms",
-           "write_tdms", libraries=("nptdms",)),
+           "write_tdms", libraries=("nptdms",), truncates=True),
     Format("sigrok", "sigrok session", (".sr",), _IO + "sigrok", "is_sr", "read_sr", None),
-    Format("wav", "WAV audio", (".wav",), _IO + "wavfile", "is_wav", "read_wav", "write_wav"),
+    Format("wav", "WAV audio", (".wav",), _IO + "wavfile", "is_wav", "read_wav", "write_wav",
+           truncates=True),
     Format("numpy", "NumPy array or archive", (".npy", ".npz"), _IO + "arrays",
            "is_npy", "read_npy", "write_npy"),
 )
@@ -189,16 +194,10 @@ def read_capture(path: str, fs: float | None = None, ts: float | None = None,
     InputError
         Missing, empty, truncated or unreadable file; no numeric trace; no sample rate.
     """
-    from encspeed_cli.io import common
-
-    common.ALLOW_TRUNCATED = allow_truncated
-    try:
-        return _read(os.fspath(path), fs, ts)
-    finally:
-        common.ALLOW_TRUNCATED = False
+    return _read(os.fspath(path), fs, ts, allow_truncated)
 
 
-def _read(path: str, fs, ts):
+def _read(path: str, fs, ts, allow_truncated: bool):
     if path == STDIN:
         return _read_stdin().with_rate(fs=fs, ts=ts)
     if os.path.isdir(path):
@@ -213,7 +212,7 @@ def _read(path: str, fs, ts):
     if os.path.getsize(path) == 0:
         raise InputError(f"{path}: the file is empty")
     check_contents(path, fmt)
-    capture = fmt.read(path)
+    capture = fmt.read(path, allow_truncated)
     return capture.with_rate(fs=fs, ts=ts)
 
 

@@ -30,15 +30,11 @@ TRUTH_GROUP = "truth"
 CORRUPT = (OSError, EOFError, ValueError, TypeError, IndexError, KeyError, OverflowError,
            NotImplementedError, MemoryError, struct.error, zlib.error)
 
-#: Whether a capture shorter than its header says is read (``--allow-truncated``): set by
-#: :func:`~encspeed_cli.io.read_capture` while it reads.
-ALLOW_TRUNCATED = False
-
-
-def cut_short(path: str, what: str) -> None:
+def cut_short(path: str, what: str, allowed: bool) -> None:
     """A capture holds fewer samples than its own header says (``what`` says how): an
-    error, or with ``--allow-truncated`` a warning, and the reader keeps what is there."""
-    if not ALLOW_TRUNCATED:
+    error, or where the caller ``allowed`` it (``--allow-truncated``) a warning, and the
+    reader keeps what is there."""
+    if not allowed:
         raise InputError(f"{path}: {what}; is the copy complete? (--allow-truncated reads "
                          f"the samples that are there)")
     import warnings

@@ -8,8 +8,8 @@ from encspeed_cli.capture.records import Blocks
 from encspeed_cli.errors import InputError
 from encspeed_cli.base.files import write_hdf5 as write_hdf5_file
 from encspeed_cli.io import common
-from encspeed_cli.io.common import (CHUNK_CACHE, CORRUPT, TRUTH_GROUP, LazyArray,
-                                    build_capture, has_hdf5_signature)
+from encspeed_cli.io.common import (CHUNK_CACHE, CORRUPT, TRUTH_GROUP, LazyArray, build_capture,
+                                    has_hdf5_signature)
 
 
 def is_hdf5(head: bytes) -> bool:
@@ -27,8 +27,9 @@ def _attrs(obj) -> dict:
     return out
 
 
-def read_hdf5(path: str):
-    """Read every numeric dataset (outside a ``truth`` group) of an HDF5 file.
+def read_hdf5(path: str, allow_truncated: bool = False):
+    """Read every numeric dataset (outside a ``truth`` group) of an HDF5 file (one with
+    chunks never written is refused unless ``allow_truncated``).
 
     Vectors and matrices are traces; scalar datasets and the attributes of the file and of
     each dataset give the sample rate, ``scale``/``offset`` and other metadata.
@@ -52,7 +53,8 @@ def read_hdf5(path: str):
                 elif obj.dtype.kind in "biuf" and obj.size == 1:
                     scalars[name.rsplit("/", 1)[-1]] = float(np.asarray(obj[()]).reshape(-1)[0])
                 elif obj.dtype.kind in "biuf":
-                    trace = dataset_trace(path, name, obj, budget)
+                    trace = dataset_trace(path, name, obj, budget,
+                                          allow_truncated=allow_truncated)
                     if trace is None:
                         unwritten.append(name)
                     else:
@@ -72,7 +74,8 @@ def read_hdf5(path: str):
                          extra={TRUTH_GROUP: truth} if truth else None)
 
 
-def dataset_trace(path: str, name: str, obj, budget: list, transposed: bool = False):
+def dataset_trace(path: str, name: str, obj, budget: list, transposed: bool = False,
+                  allow_truncated: bool = False):
     """The samples of a numeric dataset (HDF5, or MATLAB v7.3 ``transposed``): an array read
     now while ``budget`` (bytes of eager arrays left in this file) lasts, else a LazyArray;
     None for a dataset never written (it holds no samples, only its declared shape).
@@ -84,7 +87,7 @@ def dataset_trace(path: str, name: str, obj, budget: list, transposed: bool = Fa
     """
     if obj.id.get_storage_size() == 0:
         return None
-    n = _written(path, name, obj, transposed)
+    n = _written(path, name, obj, allow_truncated)
     if obj.size > common.ALWAYS_EAGER and (obj.size > common.EAGER_LIMIT or
                                            obj.nbytes > budget[0]):
         return LazyArray(obj, transposed=transposed, n=n)
@@ -106,7 +109,7 @@ def truth_vector(obj, lazy: list, transposed: bool = False):
     return LazyArray(obj, transposed=transposed).column(None)
 
 
-def _written(path: str, name: str, obj, transposed: bool) -> int | None:
+def _written(path: str, name: str, obj, allow_truncated: bool) -> int | None:
     """None for a dataset whose every chunk is written; else (``--allow-truncated``, a
     vector) the samples up to the end of its last written chunk."""
     import math
@@ -119,9 +122,9 @@ def _written(path: str, name: str, obj, transposed: bool) -> int | None:
         return None
     what = f"dataset {name!r} has {have} of its {need} chunks written"
     vector = obj.ndim == 1 or min(obj.shape) == 1
-    if common.ALLOW_TRUNCATED and not vector:
+    if allow_truncated and not vector:
         raise InputError(f"{path}: {what}, and only a vector can be read cut short")
-    common.cut_short(path, what)
+    common.cut_short(path, what, allow_truncated)
     axis = int(np.argmax(obj.shape))
     end = max(obj.id.get_chunk_info(i).chunk_offset[axis] for i in range(have))
     return min(end + obj.chunks[axis], obj.shape[axis])

@@ -96,9 +96,11 @@ def _header(src, order: str) -> Var:
     return Var(name.decode("latin-1"), word & 0xFF, word & 0xFF00, tuple(dims))
 
 
-def _matrix(src, order: str, size: int, budget: list, place=None, depth: int = 0) -> Var:
+def _matrix(src, order: str, size: int, budget: list, place=None, depth: int = 0,
+            cut_ok: bool = False) -> Var:
     """One miMATRIX of ``size`` bytes from ``src``, its end skipped to. Data too large to
-    read now goes to ``place(var, dtype, count)`` (top level), or is skipped (in a struct)."""
+    read now goes to ``place(var, dtype, count)`` (top level), or is skipped (in a struct).
+    A vector that ends early is kept as far as it goes where ``cut_ok`` (raising _Cut)."""
     end = src.used + size
     var = _header(src, order)
     count = 1
@@ -116,27 +118,25 @@ def _matrix(src, order: str, size: int, budget: list, place=None, depth: int = 0
                                                         nbytes <= budget[0]):
             budget[0] -= nbytes
             value = np.frombuffer(small, dtype).copy() if small is not None else _eager(
-                src, dtype, count, var)
+                src, dtype, count, var, cut_ok)
             var.value = value.reshape(var.dims, order="F")
         elif place is not None:
             place(var, dtype, count)
             return var
     elif var.cls == _STRUCT and depth < _DEPTH:
-        var.value = _struct(src, order, budget, var, depth)
+        var.value = _struct(src, order, budget, var, depth, cut_ok)
     if src.used > end:
         raise _Damaged(f"variable {var.name!r} holds more than its size says")
     src.skip(end - src.used)
     return var
 
 
-def _eager(src, dtype: np.dtype, count: int, var: Var) -> np.ndarray:
+def _eager(src, dtype: np.dtype, count: int, var: Var, cut_ok: bool) -> np.ndarray:
     out = np.empty(count, dtype)
     try:
         src.read_into(memoryview(out.reshape(-1).view(np.uint8)))
     except _Short as exc:
-        from encspeed_cli.io import common
-
-        if not common.ALLOW_TRUNCATED or len(var.dims) != 2 or 1 not in var.dims:
+        if not cut_ok or len(var.dims) != 2 or 1 not in var.dims:
             raise
         kept = getattr(exc, "got", 0) // dtype.itemsize  # a vector, as far as it goes
         var.value = out[:kept].reshape((-1, 1) if var.dims[1] == 1 else (1, -1))
@@ -145,7 +145,7 @@ def _eager(src, dtype: np.dtype, count: int, var: Var) -> np.ndarray:
     return out
 
 
-def _struct(src, order: str, budget: list, var: Var, depth: int) -> dict:
+def _struct(src, order: str, budget: list, var: Var, depth: int, cut_ok: bool) -> dict:
     """A 1 x 1 struct's numeric fields by name (a struct array gives no fields)."""
     _, width = _element(src, order)
     width = struct.unpack(order + "i", width[:4].ljust(4, b"\0"))[0]
@@ -163,14 +163,15 @@ def _struct(src, order: str, budget: list, var: Var, depth: int) -> dict:
         if kind != _MI_MATRIX:
             raise _Damaged(f"a field of struct {var.name!r} is not a matrix")
         if size:
-            value = _matrix(src, order, size, budget, None, depth + 1).value
+            value = _matrix(src, order, size, budget, None, depth + 1, cut_ok).value
             if isinstance(value, np.ndarray):
                 out[field] = value
     return out
 
 
-def read_variables(path: str) -> list[Var]:
-    """The variables of a v5 MAT-file, in file order (see the module's notes).
+def read_variables(path: str, allow_truncated: bool = False) -> list[Var]:
+    """The variables of a v5 MAT-file, in file order (see the module's notes); a compressed
+    vector cut short is kept as far as it goes where ``allow_truncated``.
 
     Raises
     ------
@@ -181,12 +182,12 @@ def read_variables(path: str) -> list[Var]:
 
     try:
         with open(path, "rb") as f:
-            return _variables(path, f)
+            return _variables(path, f, allow_truncated)
     except _Short as exc:
-        if common.ALLOW_TRUNCATED:
+        if allow_truncated:
             raise InputError(f"{path}: the MAT-file is truncated ({exc}) where only a whole "
                              f"compressed vector can be read") from None
-        common.cut_short(path, f"the MAT-file is truncated ({exc})")
+        common.cut_short(path, f"the MAT-file is truncated ({exc})", allow_truncated)
         raise AssertionError("cut_short raises unless truncation is allowed") from None
     except _Damaged as exc:
         raise InputError(f"{path}: not a readable MAT-file ({exc}); check that it was "
@@ -195,7 +196,7 @@ def read_variables(path: str) -> list[Var]:
         raise InputError(f"{path}: cannot read it ({exc.strerror or exc})") from None
 
 
-def _variables(path: str, f) -> list[Var]:
+def _variables(path: str, f, allow_truncated: bool) -> list[Var]:
     head = f.read(128)
     total = f.seek(0, 2)
     if len(head) < 128:
@@ -211,9 +212,7 @@ def _variables(path: str, f) -> list[Var]:
             raise _Damaged(f"the element at byte {at} has no size")
         whole = size <= total - at - 8
         if not whole:
-            from encspeed_cli.io import common
-
-            if kind != _MI_COMPRESSED or not common.ALLOW_TRUNCATED:
+            if kind != _MI_COMPRESSED or not allow_truncated:
                 raise _Short(f"the element at byte {at} claims {size} bytes, more than the "
                              f"file holds")
             size = total - at - 8  # inflated as far as it goes
@@ -229,7 +228,7 @@ def _variables(path: str, f) -> list[Var]:
                 var.value = LazyMatrix.at(path, (start, size, isinstance(src, _Inflate),
                                                  src.used, whole), var.dims, dtype)
             try:
-                out.append(_matrix(src, order, inner, budget, place))
+                out.append(_matrix(src, order, inner, budget, place, cut_ok=allow_truncated))
                 if not isinstance(out[-1].value, LazyMatrix):
                     src.check()  # what was read of a compressed variable: its checksum
             except _Cut as cut:
@@ -237,7 +236,7 @@ def _variables(path: str, f) -> list[Var]:
 
                 cut_short(path, f"variable {cut.var.name!r} ends after "
                                 f"{cut.var.value.size} of its {'x'.join(map(str, cut.var.dims))} "
-                                f"samples")
+                                f"samples", allow_truncated)
                 return out + [cut.var]
         at = start + size
     return out

@@ -33,15 +33,16 @@ def is_v73(path: str) -> bool:
                                       head[124:126] in (b"\x00\x02", b"\x02\x00"))
 
 
-def read_mat(path: str):
-    """Read a v5 or v7.3 MAT-file into a Capture (sample rate from the file if it has one)."""
+def read_mat(path: str, allow_truncated: bool = False):
+    """Read a v5 or v7.3 MAT-file into a Capture (sample rate from the file if it has one);
+    one cut short is refused unless ``allow_truncated``."""
     if is_v73(path):
-        return _read_v73(path)
+        return _read_v73(path, allow_truncated)
     from encspeed_cli.io import mat5
 
     arrays, scalars, truth = {}, {}, {}
     variables = _scipy_variables(path) if library_path("mat5") else \
-        ((var.name, var.value) for var in mat5.read_variables(path))
+        ((var.name, var.value) for var in mat5.read_variables(path, allow_truncated))
     for name, value in variables:
         if not name or name.startswith("__") or value is None:
             continue
@@ -73,7 +74,7 @@ def _scipy_variables(path: str):
         yield name, value
 
 
-def _read_v73(path: str):
+def _read_v73(path: str, allow_truncated: bool):
     import h5py
 
     from encspeed_cli.io.hdf5file import _closing_unless_lazy, dataset_trace, truth_vector
@@ -97,7 +98,8 @@ def _read_v73(path: str):
                 if obj.size == 1:
                     scalars[name] = float(np.asarray(obj[()]).reshape(-1)[0])
                     continue
-                trace = dataset_trace(path, name, obj, budget, transposed=True)  # column-major
+                trace = dataset_trace(path, name, obj, budget, transposed=True,  # column-major
+                                      allow_truncated=allow_truncated)
                 if trace is not None:
                     arrays[name] = trace
                     if isinstance(trace, LazyArray):

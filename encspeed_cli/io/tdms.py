@@ -61,8 +61,9 @@ class _TdmsLog:
         return False
 
 
-def read_tdms(path: str):
-    """Every numeric channel of a TDMS file (kept open for lazy reading)."""
+def read_tdms(path: str, allow_truncated: bool = False):
+    """Every numeric channel of a TDMS file (kept open for lazy reading); one cut short is
+    refused unless ``allow_truncated``."""
     try:
         from nptdms import TdmsFile
 
@@ -71,7 +72,7 @@ def read_tdms(path: str):
         if log.truncated:
             try:
                 cut_short(path, f"the TDMS file is truncated ({log.truncated}): its last "
-                                f"segment holds less data than its header says")
+                                f"segment holds less data than its header says", allow_truncated)
             except InputError:
                 f.close()
                 raise

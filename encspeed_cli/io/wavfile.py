@@ -34,7 +34,8 @@ class Layout:
     """Where a WAV file's samples are: ``offset`` and ``frames`` of ``channels`` samples of
     ``bits`` each (``dtype`` as read), at ``rate`` Hz."""
 
-    def __init__(self, path: str, fmt: bytes, offset: int, size: int, total: int):
+    def __init__(self, path: str, fmt: bytes, offset: int, size: int, total: int,
+                 allow_truncated: bool = False):
         if len(fmt) < 16:
             raise InputError(f"{path}: not a readable WAV file (its fmt chunk is {len(fmt)} "
                              f"bytes)")
@@ -56,10 +57,10 @@ class Layout:
         there = max(0, total - offset)
         if size > there:
             common.cut_short(path, f"the WAV file is truncated: its header promises {size} "
-                                   f"bytes of samples and it holds {there}")
+                                   f"bytes of samples and it holds {there}", allow_truncated)
         elif size % align:
             common.cut_short(path, f"the WAV data ({size} bytes) ends inside a frame of "
-                                   f"{align} bytes")
+                                   f"{align} bytes", allow_truncated)
         self.frames = min(size, there) // align
 
     def decode(self, raw: bytes) -> np.ndarray:
@@ -71,8 +72,9 @@ class Layout:
         return wide.view("<i4").reshape(-1, self.channels)
 
 
-def layout(path: str) -> Layout:
-    """The samples' place and format, from the RIFF (or RF64) chunks of ``path``."""
+def layout(path: str, allow_truncated: bool = False) -> Layout:
+    """The samples' place and format, from the RIFF (or RF64) chunks of ``path`` (whose data
+    may end early where ``allow_truncated``)."""
     with open(path, "rb") as f:
         total = f.seek(0, 2)
         f.seek(0)
@@ -98,7 +100,7 @@ def layout(path: str) -> Layout:
                     raise InputError(f"{path}: not a readable WAV file: its data comes before "
                                      f"any fmt chunk")
                 size = big if head[:4] == b"RF64" and size == 0xFFFFFFFF and big else size
-                return Layout(path, fmt, f.tell(), size, total)
+                return Layout(path, fmt, f.tell(), size, total, allow_truncated)
             else:
                 f.seek(size + size % 2, 1)
 
@@ -122,10 +124,11 @@ class WavColumn(Column):
         return np.ascontiguousarray(w.decode(raw)[:, self.j])
 
 
-def read_wav(path: str):
+def read_wav(path: str, allow_truncated: bool = False):
     """A WAV file: channels ``ch0``, ``ch1``, ...; full scale is 1.0 (signed PCM over
-    2^(bits-1) as read, 8-bit PCM unsigned and offset by half, float as it is)."""
-    w = layout(path)
+    2^(bits-1) as read, 8-bit PCM unsigned and offset by half, float as it is); one cut
+    short is refused unless ``allow_truncated``."""
+    w = layout(path, allow_truncated)
     if library_path("wav"):  # scipy's reader, memory-mapped where it can be
         arrays = _scipy_read(path, w)
     elif w.frames * w.align <= common.EAGER_BYTES and w.frames <= common.EAGER_LIMIT:
