@@ -294,3 +294,9 @@ def test_the_readme_layout_names_every_folder():
     folders = [f for f in os.listdir(PACKAGE) if os.path.isdir(os.path.join(PACKAGE, f))
                and f != "__pycache__"]
     assert folders and [f for f in folders if f"  {f}/ " not in layout] == []
+
+
+def test_lines_are_at_most_100_characters():
+    long = [(m, n) for m, path, _ in MODULES
+            for n, line in enumerate(open(path).read().splitlines(), 1) if len(line) > 100]
+    assert long == []

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from encspeed_cli.analysis.pipeline import (Capture, Pulses, Settings, conditioning_block, mt_whole,
-                                   open_capture, scan_capture, window_block)
+                                            open_capture, scan_capture, window_block)
 
 
 #: The quality keys that need ``pul``.

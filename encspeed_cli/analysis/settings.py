@@ -8,7 +8,7 @@ from encspeed_cli.errors import InputError
 from encspeed_cli.estimators import METHODS, parse_methods
 from encspeed_cli.base.limits import check
 from encspeed_cli.base.modes import (EDGE_MODES, EDGES_PER_PULSE, GRAY_MODE, QUADRATURE_MODES,
-                                ZERO_SPEED_MODES)
+                                     ZERO_SPEED_MODES)
 from encspeed_cli.reference.truth import TRUTH_REFERENCES
 from encspeed_cli.base.units import check_per, speed_units
 

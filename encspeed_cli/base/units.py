@@ -186,7 +186,8 @@ def parse_range(text: str, what: str = "range") -> list[float]:
     except ValueError as exc:
         if isinstance(exc, InputError):
             raise
-        raise InputError(f"{what} {text!r} is not a range: write start:stop:step or a,b,c") from None
+        raise InputError(f"{what} {text!r} is not a range: write start:stop:step or "
+                         f"a,b,c") from None
 
 
 def to_unit(rev_s, unit: str):

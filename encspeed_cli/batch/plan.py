@@ -78,8 +78,8 @@ def plan(pul: int, dts, ks=(1,), methods="all", reference_dt: float | None = Non
     reference_dt : float or None
         s (None: 2 s, or the track for a capture whose speed is not steady).
     reference : None, "mt", "track", "truth", "truth,mt", "truth,track", float or str
-        As :class:`~encspeed_cli.analysis.settings.Settings` has it, or the path of a reference table
-        (:mod:`~encspeed_cli.reference.table`: a CSV of ``capture,reference_rev_s``).
+        As :class:`~encspeed_cli.analysis.settings.Settings` has it, or the path of a reference
+        table (:mod:`~encspeed_cli.reference.table`: a CSV of ``capture,reference_rev_s``).
     fs, ts : float, optional
         Sample rate (Hz) or period (s) overriding the files'.
     start, stop : float, optional

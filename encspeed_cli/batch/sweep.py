@@ -12,7 +12,8 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
-from encspeed_cli.batch.collection import SIDECAR, Collection, collect, voltage_from_name  # noqa: F401
+from encspeed_cli.batch.collection import SIDECAR, Collection, collect  # noqa: F401
+from encspeed_cli.batch.collection import voltage_from_name  # noqa: F401
 from encspeed_cli.errors import InputError, Interrupted
 from encspeed_cli.analysis.settings import Settings
 from encspeed_cli.batch.plan import Plan, moves_path, plan, prepare_moves_folder  # noqa: F401

@@ -44,7 +44,8 @@ def _preloaded(todo: list):
     they inherit alone and copy no page of it; unfrozen after."""
     import gc
 
-    from encspeed_cli.analysis import pipeline as analysis  # noqa: F401 - the per-capture work (40 ms)
+    # the per-capture work (40 ms)
+    from encspeed_cli.analysis import pipeline as analysis  # noqa: F401
     from encspeed_cli.io import preload
 
     preload(todo)

@@ -60,7 +60,8 @@ class Column:
     #: ``_read_into`` fills the buffers :meth:`chunks` gives (see above).
     reads_into = False
     #: ``(low, high)`` state levels the trace has by definition, raw units (a logic probe's
-    #: 0 and 1), or None: measured from the samples (:func:`~encspeed_cli.signal.levels.measure_levels`).
+    #: 0 and 1), or None: measured from the samples
+    #: (:func:`~encspeed_cli.signal.levels.measure_levels`).
     known_levels = None
 
     @property

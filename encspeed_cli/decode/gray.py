@@ -2,13 +2,14 @@
 into signed steps of 1/2^N turn, chunk by chunk (docs/method.md §1.11).
 
 Each line has its own levels and hysteresis comparator, as a quadrature line has, and the
-lines' switches come out in time order across them (:class:`~encspeed_cli.signal.comparator.Aligned`).
-After every sample at which a line switched, the code word (line k is bit k, least significant
-first) is turned into its position 0 .. 2^N - 1; the change from the position before, taken
-modulo 2^N (so 2^N - 1 to 0 is a step forward), is a step of +1 or -1. Any other change (two
-lines switching at the same sample in a Gray code, a carry read half-way in a binary one) is
-an invalid transition: counted, never stepped; the decoder takes the new word as its position
-and goes on. The steps feed the estimators as a quadrature pair's events do.
+lines' switches come out in time order across them
+(:class:`~encspeed_cli.signal.comparator.Aligned`). After every sample at which a line switched,
+the code word (line k is bit k, least significant first) is turned into its position 0 .. 2^N - 1;
+the change from the position before, taken modulo 2^N (so 2^N - 1 to 0 is a step forward), is a
+step of +1 or -1. Any other change (two lines switching at the same sample in a Gray code, a carry
+read half-way in a binary one) is an invalid transition: counted, never stepped; the decoder takes
+the new word as its position and goes on. The steps feed the estimators as a quadrature pair's
+events do.
 
 A code line must be a logic line: its samples take at most two values over the whole capture
 (one: a bit that never changed), as a logic analyser records it. A trace with a third value

@@ -8,8 +8,8 @@ position crosses a multiple of 2 or 4, so reversals stay consistent at every res
 
 The events feed the estimators like edges. Every estimate then takes the direction of its run
 (the events between two reversals), and an estimate whose measurement spans a reversal is not a
-speed and is left out (:class:`Direction`). :func:`scan_quadrature` runs the channels through their comparators and
-the decoder in one pass (docs/method.md §1.7, the index §1.8).
+speed and is left out (:class:`Direction`). :func:`scan_quadrature` runs the channels through their
+comparators and the decoder in one pass (docs/method.md §1.7, the index §1.8).
 """
 
 from __future__ import annotations

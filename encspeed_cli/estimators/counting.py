@@ -15,12 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from encspeed_cli.estimators.base import (EMPTY, Estimates, floor_, sampled_lengths,
-                                          window_counts)
+from encspeed_cli.estimators.base import (EMPTY, Estimates, floor_, sampled_lengths, window_counts)
 
 
 class FixedTime:
-    """M method (docs/method.md §2.1): ``Nep_j * omega_lim`` over windows ``[jD, (j+1)D)``, known at ``(j+1)D``.
+    """M method (docs/method.md §2.1): ``Nep_j * omega_lim`` over windows ``[jD, (j+1)D)``, known
+    at ``(j+1)D``.
 
     Notes
     -----
@@ -75,7 +75,8 @@ class FixedTime:
 
 
 class Intervals:
-    """Fixed-space and period (docs/method.md §2.2, §2.3): one estimate per pair of consecutive edges, known at the later.
+    """Fixed-space and period (docs/method.md §2.2, §2.3): one estimate per pair of consecutive
+    edges, known at the later.
 
     Notes
     -----

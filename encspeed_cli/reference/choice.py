@@ -2,8 +2,8 @@
 
 :class:`ReferencePlan` decides, from the settings and, after the scan, from the capture:
 a given speed, mt over the whole capture, the paper's sync-harmonic run at a long dt, a file
-or the track of :mod:`~encspeed_cli.reference.moving`. :class:`Steadiness` says whether the speed was
-steady.
+or the track of :mod:`~encspeed_cli.reference.moving`. :class:`Steadiness` says whether the speed
+was steady.
 """
 
 from __future__ import annotations

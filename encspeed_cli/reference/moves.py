@@ -1,8 +1,8 @@
 """Moves and stops as a list (docs/method.md §4.8).
 
 A machine that stops and goes is read as what it did: each **move** (a run of edges between
-two stops, :mod:`encspeed_cli.signal.stops`) with its times, its distance, its peak and mean speed and
-the plateaus inside it, and each **stop** between two moves, with the time it was established
+two stops, :mod:`encspeed_cli.signal.stops`) with its times, its distance, its peak and mean speed
+and the plateaus inside it, and each **stop** between two moves, with the time it was established
 (from then on the estimates read 0).
 """
 

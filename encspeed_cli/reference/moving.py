@@ -5,7 +5,8 @@ angle is the running integral of w, so the mean speed over any interval is
 ``(angle(t1) - angle(t0)) / (t1 - t0)``: the figure every estimate is compared with over its
 own measurement interval. It comes from a file (:func:`read_series`: a CSV of time and speed,
 or the ``.truth.json`` of a simulated capture) or from the capture's own edges
-(:func:`encspeed_cli.reference.track.track`: a smoothing spline of angle against time, differentiated).
+(:func:`encspeed_cli.reference.track.track`: a smoothing spline of angle against time,
+differentiated).
 """
 
 from __future__ import annotations
@@ -331,8 +332,8 @@ def relative_errors(series: SpeedSeries, est, fs: float):
         the series at ``t_known`` (fractions; ``e_known`` NaN where the series is near rest
         then); how many estimates were outside the series' span, and how many were near rest
         (the series' mean over the interval under NEAR_REST of its peak |speed|, or the
-        interval reaching into a stop of a track): neither is scored; and when each scored estimate's measurement began (s). None when ``est`` is
-        empty or has no starts.
+        interval reaching into a stop of a track): neither is scored; and when each scored
+        estimate's measurement began (s). None when ``est`` is empty or has no starts.
     """
     if len(est) == 0 or est.start is None:
         return None

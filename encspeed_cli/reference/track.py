@@ -1,8 +1,8 @@
 """The track: the speed of a capture's own edges (docs/method.md §4.2).
 
 A smoothing spline of angle against time, differentiated, one for each run of edges between
-stops (:mod:`encspeed_cli.signal.stops`), each with the bandwidth of its own edge rate, and 0 through
-every stop.
+stops (:mod:`encspeed_cli.signal.stops`), each with the bandwidth of its own edge rate, and 0
+through every stop.
 """
 
 from __future__ import annotations

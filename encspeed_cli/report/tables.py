@@ -195,7 +195,8 @@ def quality_line(q: dict, per: str = "rev") -> str:
              f"extra {q['extra_pulses']}"]
     pitch = q.get("pitch_error")
     if pitch:
-        parts.append(f"pitch error rms {pitch['rms'] * 100:.2f} % max {pitch['max_abs'] * 100:.2f} % "
+        parts.append(f"pitch error rms {pitch['rms'] * 100:.2f} % "
+                     f"max {pitch['max_abs'] * 100:.2f} % "
                      f"over {pitch['revolutions']} {per}")
     why = q.get("pitch_error_reason")
     return "quality  " + ", ".join(parts) + (f"; no pitch error: {why}" if why else "")

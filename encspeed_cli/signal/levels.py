@@ -79,7 +79,8 @@ def histogram(x: np.ndarray, bins: int, range_: tuple) -> np.ndarray:
     Each sample is put in its bin as numpy's ``histogram`` puts it: its edges from the
     public ``np.histogram_bin_edges``, the same index arithmetic and the same corrections at
     an edge, on the samples converted to the edges' float type (so no integer difference can
-    wrap). ``np.histogram`` itself with ``ENCSPEED_LIBRARY_PATHS`` (:mod:`~encspeed_cli.base.fastpaths`)."""
+    wrap). ``np.histogram`` itself with ``ENCSPEED_LIBRARY_PATHS``
+    (:mod:`~encspeed_cli.base.fastpaths`)."""
     if library_path("histogram"):
         return np.histogram(x, bins=bins, range=range_)[0]
     edges = np.histogram_bin_edges(x[:0], bins=bins, range=range_)  # checks the range too

@@ -175,11 +175,11 @@ def best(looks: list[Look]) -> int | None:
 def pairs(looks: list[Look]) -> list[dict]:
     """Suggested pairs: for a pulse-like channel beside one that switches rarely,
     ``{"kind": "step-dir", "channels": [STEP, DIR], "why"}`` or, for channels seen whole,
-    ``{"kind": "enable", ...}`` for a line that frames the moves (:func:`~encspeed_cli.signal.roles.role`);
-    ``{"kind": "quadrature", ...}`` for two pulse-like channels at the same rate whose rising
-    edges interleave one for one, and ``{"kind": "gray", "channels": [bit 0, bit 1, ...]}``
-    for the code lines of an absolute encoder (:func:`gray_bank`), whose top two lines are
-    then no quadrature pair."""
+    ``{"kind": "enable", ...}`` for a line that frames the moves
+    (:func:`~encspeed_cli.signal.roles.role`); ``{"kind": "quadrature", ...}`` for two pulse-like
+    channels at the same rate whose rising edges interleave one for one, and ``{"kind": "gray",
+    "channels": [bit 0, bit 1, ...]}`` for the code lines of an absolute encoder
+    (:func:`gray_bank`), whose top two lines are then no quadrature pair."""
     bank = gray_bank(looks)
     inside = set(bank["channels"]) if bank else set()
     out = [bank] if bank else []

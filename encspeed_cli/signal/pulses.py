@@ -313,8 +313,9 @@ class _Ordered:
 
 def _conditioned(channel, threshold, hysteresis, min_pulse_samples, chunk, subsample):
     """The channel's conditioner and what to feed its comparator: ``(offset, samples,
-    indices or None, upto)`` per chunk. A lazy trace is read once (:mod:`~encspeed_cli.signal.onepass`)
-    unless sub-sample crossings need the samples around every edge."""
+    indices or None, upto)`` per chunk. A lazy trace is read once
+    (:mod:`~encspeed_cli.signal.onepass`) unless sub-sample crossings need the samples around every
+    edge."""
     got = None
     if isinstance(channel.raw, Column) and not subsample:
         got = read_once(channel, threshold, hysteresis, min_pulse_samples, chunk)

@@ -30,7 +30,8 @@ from encspeed_cli.capture.records import Blocks
 from encspeed_cli.errors import InputError
 from encspeed_cli.base.files import write_json
 from encspeed_cli.reference.truth import truth_document
-from encspeed_cli.sim.profiles import ANGLE_POINTS, check_model, motor_speed, shaft_angle, speed_profile
+from encspeed_cli.sim.profiles import (ANGLE_POINTS, check_model, motor_speed, shaft_angle,
+                                       speed_profile)
 
 ADC_BITS, ADC_RANGE_V = 12, 10.0
 #: Volts per ADC code.

@@ -19,11 +19,11 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.batch.regress.cases import (CASE_KEYS, DEFAULT_REL_TOL, READ_KEYS, case_name,
-                                        case_result, case_settings)
+                                              case_result, case_settings)
 from encspeed_cli.batch.regress.write import captures_in, toml_text
 
-__all__ = ["CASE_KEYS", "DEFAULT_REL_TOL", "READ_KEYS", "Run", "captures_in", "case_name", "case_result",
-           "case_settings", "compare", "init", "regress", "toml_text"]
+__all__ = ["CASE_KEYS", "DEFAULT_REL_TOL", "READ_KEYS", "Run", "captures_in", "case_name",
+           "case_result", "case_settings", "compare", "init", "regress", "toml_text"]
 
 SCHEMA = "encspeed.regress/1"
 REPORT_SCHEMA = "encspeed.regress-report/1"

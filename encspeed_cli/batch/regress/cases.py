@@ -1,8 +1,8 @@
 """The cases of a regression: what each key of ``regress.toml`` may hold, and one case run.
 
 A case is a capture and any setting of an estimate: every
-:class:`~encspeed_cli.analysis.settings.Settings` field that changes a number, and how the capture is
-read (:data:`READ_KEYS`). Each key has its reader (:data:`CASE_KEYS`), which refuses a value of
+:class:`~encspeed_cli.analysis.settings.Settings` field that changes a number, and how the capture
+is read (:data:`READ_KEYS`). Each key has its reader (:data:`CASE_KEYS`), which refuses a value of
 the wrong kind with one line naming the case and the key.
 """
 
@@ -120,7 +120,8 @@ CASE_KEYS = {
     "name": _text, "capture": _text, "pul": _whole, "dt": _duration, "k": _whole,
     "methods": _methods, "channel": _channel, "threshold": _threshold, "hysteresis": _number,
     "edge": _text, "min_pulse": _duration, "reference_dt": _duration, "reference": _reference,
-    "reference_rel_error": _number, "reference_units": _text, "subsample": _flag, "repair_missing": _flag,
+    "reference_rel_error": _number, "reference_units": _text, "subsample": _flag,
+    "repair_missing": _flag,
     "zero_speed": _text, "min_speed": _number, "quadrature": _text, "channel_a": _channel,
     "channel_b": _channel, "channel_z": _channel, "step_dir": _pair, "dir_invert": _flag,
     "fs": _rate, "ts": _duration, "start": _number, "stop": _number, "allow_truncated": _flag,
