@@ -159,7 +159,7 @@ def test_sync_settles_where_fixed_time_alternates():
     cap = Capture("sim", [Channel("data", arrays["data"])], fs=scalars["fs"])
     settings = Settings(pul=160, dt=1e-3, methods=["fixed-time", "sync-harmonic"],
                         reference="mt")
-    _, _, (run,), _ = scan_capture(cap, settings, [(1e-3, 1)], keep=True)
+    (run,) = scan_capture(cap, settings, [(1e-3, 1)], keep=True).estimations
     omega_lim, est = run.omega_lim, run.bank.estimates()
     assert omega_lim == pytest.approx(6.25)
     assert sorted(set(est["fixed-time"].speed.tolist())) == [6.25, 12.5]

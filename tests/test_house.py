@@ -300,3 +300,31 @@ def test_lines_are_at_most_100_characters():
     long = [(m, n) for m, path, _ in MODULES
             for n, line in enumerate(open(path).read().splitlines(), 1) if len(line) > 100]
     assert long == []
+
+
+def test_messages_name_parameters_as_data():
+    """No message of the package writes a parameter as text (``give channel=NAME``): each is
+    an ``errors.Param``, which the command line renders as its flag and the library as a
+    keyword, wherever the message is shown (``info``'s ``analysed none:`` line too)."""
+    from encspeed_cli.cli import cli
+
+    named = re.compile(r"\b([a-z][a-z0-9_]*)=(True\b|[A-Z][A-Z_/]*\b|(?=[\s,;:.)]|$))")
+    flags = set(cli.flags())
+    found = []
+    for m, _, tree in MODULES:
+        skip = {id(node.body[0].value) for node in ast.walk(tree)  # docstrings
+                if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef))
+                and node.body and isinstance(node.body[0], ast.Expr)}
+        texts = []
+        for node in ast.walk(tree):
+            if isinstance(node, ast.JoinedStr):  # an f-string: a value stands in as \0
+                skip |= {id(v) for v in node.values}
+                texts.append((node, "".join(v.value if isinstance(v, ast.Constant) else "\0"
+                                            for v in node.values)))
+            elif isinstance(node, ast.Constant) and isinstance(node.value, str) and \
+                    id(node) not in skip:
+                texts.append((node, node.value))
+        found += [(m, node.lineno, hit.group(0)) for node, text in texts if id(node) not in skip
+                  or isinstance(node, ast.JoinedStr)
+                  for hit in named.finditer(text) if hit.group(1) in flags]
+    assert found == []

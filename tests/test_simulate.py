@@ -210,8 +210,8 @@ def test_profiles_follow_truth(profile, lo, hi):
     assert truth["speed_rev_s"].min() == pytest.approx(lo, abs=0.05)
     assert truth["speed_rev_s"].max() == pytest.approx(hi, abs=0.05)
     cap = Capture("p", [Channel("data", arrays["data"])], fs=scalars["fs"])
-    _, _, (run,), _ = scan_capture(cap, Settings(pul=160, dt=0.01, methods=["mt"]), [(0.01, 1)],
-                                keep=True)
+    (run,) = scan_capture(cap, Settings(pul=160, dt=0.01, methods=["mt"]), [(0.01, 1)],
+                          keep=True).estimations
     est = run.bank.estimates()
     # an mt estimate is the mean speed over its 10 ms window: compare it with the truth at
     # the window's middle, half a window before it is known

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from encspeed_cli.theory.bounds import checked, paper_bound, positive_speeds, sampled_bound
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.base.units import samples_per
 
 #: Simulated time per acceleration, s: at least MIN_S, about CYCLES estimator cycles.
@@ -52,7 +52,7 @@ def triangle_errors(pul: int, dt: float, k: int, lo: float, hi: float, accel: fl
     cap = Capture("triangle", [Channel("data", arrays["data"])], fs=scalars["fs"])
     settings = Settings(pul=pul, dt=dt, k=k, methods=["sync-harmonic"], reference="mt",
                         zero_speed="strict")  # the estimator itself, as the paper has it
-    _, _, (estimation,), _ = scan_capture(cap, settings, [(dt, k)], keep=True)
+    (estimation,) = scan_capture(cap, settings, [(dt, k)], keep=True).estimations
     est = estimation.bank.estimates()["sync-harmonic"]
     grid, angle = shaft_angle(profile, duration, 400_000)
     t1 = est.time[1:] / fs
@@ -137,12 +137,12 @@ def study(pul: int, dt: float | None, speeds, accels, k: int | None = 1,
     from encspeed_cli.base.units import parse_range
 
     if dt is None:
-        raise InputError("accel=True needs dt=")
+        raise InputError(Param("accel", "True"), " needs ", Param("dt"))
     checked(pul, k, fs, dt)
     speeds, k = positive_speeds(speeds), k or 1
-    accels = parse_range(accels, "accels") if isinstance(accels, str) else accels
+    accels = parse_range(accels, Param("accels", None)) if isinstance(accels, str) else accels
     if not any(a > 0 for a in accels):
-        raise InputError("accels= has no positive acceleration (rev/s^2)")
+        raise InputError(Param("accels"), " has no positive acceleration (rev/s^2)")
     samples_per(dt, 1 / fs, "dt")
     lo, hi = min(speeds), max(speeds)
     rows = [triangle_errors(pul, dt, k, lo, hi, a, fs) for a in sorted(a for a in accels if a > 0)]

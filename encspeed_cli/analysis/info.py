@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from encspeed_cli.analysis.pipeline import (Capture, Pulses, Settings, conditioning_block, mt_whole,
-                                            open_capture, scan_capture, window_block)
+from encspeed_cli.analysis.pipeline import (Capture, Pulses, Settings, mt_whole, open_capture,
+                                            scan_capture)
+from encspeed_cli.analysis.result import conditioning_block, window_block
 
 
 #: The quality keys that need ``pul``.
@@ -21,6 +22,8 @@ class Description:
     capture: Capture
     channel: object
     pulses: Pulses
+    #: Why no channel was analysed (its parameters as data), or None.
+    error: InputError | None = None
 
 
 def describe(source, pul: int | None = None, fs: float | None = None, ts: float | None = None,
@@ -55,21 +58,22 @@ def describe(source, pul: int | None = None, fs: float | None = None, ts: float 
     settings, pul = _settings(pul, conditioning)
     looks = survey(capture)
     try:
-        pulses, _, _, _ = scan_capture(capture, settings, [])
+        pulses = scan_capture(capture, settings, []).pulses
         error = None
     except InputError as exc:  # a readable file is still described: its channels, and why
-        pulses, error = None, str(exc)
+        pulses, error = None, exc
     doc = {
         "schema": "encspeed.info/1", "capture": capture.path, "fs_hz": capture.fs,
         "fs_source": capture.fs_source, "duration_s": capture.n / capture.fs,
         "window": window_block(capture), "samples": capture.n,
         "channels": [_channel_row(c, lk) for c, lk in zip(capture.channels, looks)],
         "sampled": _sampled(capture, looks), "pairs": pairs(looks),
-        "chosen_because": _because(capture, settings, looks), "error": error, "pul": pul}
+        "chosen_because": _because(capture, settings, looks),
+        "error": None if error is None else str(error), "pul": pul}
     if pulses is None:
         doc.update(channel=None, conditioning=None, edges=None, edge_rate_hz=None,
                    quality=None, speed_rev_s=None)
-        return Description(doc, capture, None, None)
+        return Description(doc, capture, None, None, error)
     rate = mt_whole(pulses.count, pulses.first, pulses.last, capture.fs, 1.0)  # edges per s
     doc.update({
         "channel": pulses.channel, "conditioning": conditioning_block(pulses, settings),
@@ -111,7 +115,7 @@ def _sampled(capture: Capture, looks) -> dict:
 def _because(capture: Capture, settings: Settings, looks) -> str:
     """Why the channel analysed is that one."""
     if settings.quadrature:
-        return "quadrature pair (channel_a=, channel_b=, else found by name or pulses)"
+        return "quadrature pair (its channels as given, else found by name or pulses)"
     if settings.step_dir:
         return "step/direction pair given"
     if settings.gray:

@@ -7,24 +7,22 @@ and to an :class:`Estimation` per (dt, k); :func:`estimate_capture` is the main 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from encspeed_cli.theory import bounds
 from encspeed_cli.analysis import caveats
-from encspeed_cli.capture.records import Capture, Window
-from encspeed_cli.errors import InputError
+from encspeed_cli.capture.records import Capture
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.estimators.bank import Bank
 from encspeed_cli.estimators.base import Accumulator
 from encspeed_cli.signal.pulses import EDGES_PER_PULSE, Decimator, Pulses, choose_channel, scan
 from encspeed_cli.signal.quality import Quality
 from encspeed_cli.reference.choice import MovingErrors, Reference, ReferencePlan, mt_whole
+from encspeed_cli.analysis.result import EstimateResult, conditioning_block, window_block
 from encspeed_cli.analysis.settings import Settings
 from encspeed_cli.base.units import samples_per
-
-SCHEMA = "encspeed.estimate/1"
-
 
 @dataclass
 class Estimation:
@@ -112,12 +110,33 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: b
         raise InputError(
             f"{capture.path}: channel {name!r} has {pulses.count} "
             f"{settings.mode} edge(s) between {pulses.low:.3g} V and {pulses.high:.3g} V: "
-            f"check channel= and threshold=")
+            "check ", Param("channel"), " and ", Param("threshold"))
     return pulses
 
 
+@dataclass
+class Scan:
+    """What one pass over a capture gives.
+
+    Attributes
+    ----------
+    pulses : Pulses
+        Its edges, with ``pulses.quality``, the diagnostics block.
+    reference : Reference
+    estimations : list of Estimation
+        One per (dt, k) asked for.
+    steady : dict
+        ``steady``, ``spread_rel``, ``window_s``, ``windows`` (docs/method.md §4).
+    """
+
+    pulses: Pulses
+    reference: Reference
+    estimations: list
+    steady: dict
+
+
 def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False,
-                 position=None):
+                 position=None) -> Scan:
     """One pass over a capture: its edges, its reference run and an Estimation per (dt, k).
 
     Parameters
@@ -134,12 +153,7 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
 
     Returns
     -------
-    pulses : Pulses
-        With ``pulses.quality``, the diagnostics block.
-    reference : Reference
-    estimations : list of Estimation
-    steady : dict
-        ``steady``, ``spread_rel``, ``window_s``, ``windows`` (docs/method.md §4).
+    Scan
     """
     from encspeed_cli.decode.direction import Direction, Position
 
@@ -166,7 +180,7 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
         if direction is not None:  # the whole run at once: its events' signs
             direction.replay(pulses.edges)
         _replay(estimations, pulses, capture.n)
-    return pulses, reference, estimations, steady
+    return Scan(pulses, reference, estimations, steady)
 
 
 def _replay(estimations, pulses: Pulses, n: int) -> None:
@@ -180,22 +194,6 @@ def _replay(estimations, pulses: Pulses, n: int) -> None:
     for est in estimations:
         for a, b, upto in bounds_:
             est(edges[a:b], upto, None if fine is None else fine[a:b])
-
-
-def window_block(capture: Capture) -> dict | None:
-    """``{"start_s", "stop_s"}`` of a windowed capture (times in the file, s), else None."""
-    if not capture.start_s and not isinstance(capture.channels[0].raw, Window):
-        return None
-    return {"start_s": capture.start_s, "stop_s": capture.start_s + capture.n / capture.fs}
-
-
-def conditioning_block(pulses: Pulses, settings: Settings) -> dict:
-    """The ``conditioning`` block of the JSON reports: levels, threshold and hysteresis (V),
-    the edge mode, the glitch length (s) and the glitches merged."""
-    p = pulses
-    return {"low_v": p.low, "high_v": p.high, "threshold_v": p.threshold,
-            "hysteresis_v": p.hysteresis, "edge": p.edge,
-            "min_pulse_s": settings.min_pulse or None, "glitches_rejected": p.glitches}
 
 
 def summarize(method: str, stats: Accumulator, reference: float, omega_lim: float,
@@ -236,85 +234,6 @@ def summary_rows(estimation: Estimation, reference: Reference) -> list[dict]:
     for row in rows if bank.left_out else ():  # signed events: what spanned a reversal
         row["left_out_reversal"] = bank.left_out[row["method"]]
     return rows
-
-
-@dataclass
-class EstimateResult:
-    """Everything ``encspeed estimate`` reports about one capture."""
-
-    capture: Capture
-    settings: Settings
-    pulses: Pulses
-    reference: Reference
-    D: int
-    omega_lim: float
-    edges_used: int
-    estimates: dict
-    rows: list
-    decayed: dict = field(default_factory=dict)
-    warnings: list = field(default_factory=list)
-    steady: dict = field(default_factory=dict)
-    segments: list | None = None
-
-    def table(self) -> dict:
-        """The per-method table as columns: ``method`` (str array) and each statistic as a
-        float array (NaN where a figure does not exist), rev/s and fractions."""
-        columns = {"method": np.array([r["method"] for r in self.rows])}
-        for key in self.rows[0] if self.rows else ():
-            if key != "method":
-                columns[key] = np.array([np.nan if r[key] is None else r[key]
-                                         for r in self.rows], dtype=np.float64)
-        return columns
-
-    def times_s(self, method: str) -> np.ndarray:
-        """When each estimate of ``method`` became known, s (times of the file)."""
-        return self.capture.start_s + self.estimates[method].time / self.capture.fs
-
-    def series(self) -> dict:
-        """Every method's estimates and, against a moving reference, the reference at every
-        dt tick inside the times it covers (method ``reference``): for ``--series``."""
-        out = dict(self.estimates)
-        if self.reference.moving:
-            from encspeed_cli.estimators.base import Estimates
-
-            ref = self.reference.series
-            fs = self.capture.fs
-            ticks = np.arange(self.D, self.capture.n, self.D, dtype=np.int64)
-            ticks = ticks[(ticks / fs >= ref.t[0]) & (ticks / fs <= ref.t[-1])]
-            out["reference"] = Estimates("reference", ticks, ref.at(ticks / fs))
-        return out
-
-    def as_json(self) -> dict:
-        """The ``encspeed.estimate/1`` object (docs/schemas.md)."""
-        c, s, p = self.capture, self.settings, self.pulses
-        return {
-            "schema": SCHEMA,
-            "capture": c.path, "channel": p.channel,
-            "fs_hz": c.fs, "fs_source": c.fs_source, "duration_s": c.n / c.fs,
-            "window": window_block(c),
-            "edges": p.count, "edges_used": self.edges_used,
-            "pul": s.pul, **({"per": s.per} if s.per != "rev" else {}),  # what rev is
-            "k": s.k, "dt_s": s.dt, "omega_lim_rev_s": self.omega_lim,
-            "conditioning": {**conditioning_block(p, s), "subsample": s.subsample},
-            "reference": self.reference.as_dict(),
-            "steady": self.steady,
-            "quality": p.quality or None,
-            "quadrature": p.quadrature,
-            **{k: v for k, v in (("step_dir", p.step_dir), ("gray", p.gray)) if v is not None},
-            "zero_speed": {"mode": s.zero_speed, "min_speed_rev_s": s.min_speed,
-                           "decay_estimates": self.decayed},
-            "estimates": self.rows,
-            "warnings": self.warnings,
-            **(self.reference.motion.as_json() if self.reference.motion is not None
-               else {"moves": None, "stops": None}),
-            "segments": None if self.segments is None else [
-                {"start_s": seg.capture.start_s,
-                 "end_s": seg.capture.start_s + seg.capture.n / seg.capture.fs,
-                 "reference_rev_s": seg.reference.speed_rev_s,
-                 "reference_method": seg.reference.method, "edges": seg.pulses.count,
-                 "edges_used": seg.edges_used, "estimates": seg.rows}
-                for seg in self.segments],
-        }
 
 
 def open_capture(source, fs: float | None = None, ts: float | None = None,
@@ -362,18 +281,19 @@ def estimate_capture(source, settings: Settings, keep: bool = True, fs: float | 
     """
     capture = open_capture(source, fs, ts, start, stop, allow_truncated)
     samples_per(settings.dt, capture.ts, "dt")  # refuse a bad dt before any work
-    pulses, reference, (est,), steady = scan_capture(capture, settings,
-                                                     [(settings.dt, settings.k)], keep,
-                                                     settings.dt if position else None)
+    scan = scan_capture(capture, settings, [(settings.dt, settings.k)], keep,
+                        settings.dt if position else None)
+    (est,), reference = scan.estimations, scan.reference
     rows = summary_rows(est, reference)
     near_rest = {m: obs[0].near_rest for m, obs in (est.bank.observers or {}).items()}
-    result = EstimateResult(capture, settings, pulses, reference, est.D, est.omega_lim,
-                            est.edges_used, est.bank.estimates() if keep else {}, rows,
-                            est.bank.decayed(),
-                            caveats.degraded(capture, settings, reference, rows, near_rest),
-                            steady)
+    result = EstimateResult(
+        capture=capture, settings=settings, pulses=scan.pulses, reference=reference, D=est.D,
+        omega_lim=est.omega_lim, edges_used=est.edges_used,
+        estimates=est.bank.estimates() if keep else {}, rows=rows, decayed=est.bank.decayed(),
+        warnings=caveats.degraded(capture, settings, reference, rows, near_rest),
+        steady=scan.steady)
     if settings.segments:
-        result.segments = _on_plateaus(capture, settings, reference, pulses, keep)
+        result.segments = _on_plateaus(capture, settings, reference, scan.pulses, keep)
     return result
 
 

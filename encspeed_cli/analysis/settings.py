@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.estimators import METHODS, parse_methods
 from encspeed_cli.base.limits import check
 from encspeed_cli.base.modes import (EDGE_MODES, EDGES_PER_PULSE, GRAY_MODE, QUADRATURE_MODES,
@@ -127,11 +127,11 @@ class Settings:
         if not self.dt > 0:
             raise InputError(f"dt must be positive, got {self.dt!r}")
         for name in ("pul", "k", "dt", "min_pulse"):
-            check(name, getattr(self, name), f"{name}=")
+            check(name, getattr(self, name), Param(name))
         for name, limit in (("reference_dt", "reference_dt"), ("threshold", "threshold"),
                             ("hysteresis", "hysteresis"), ("min_speed", "speed")):
             if getattr(self, name) is not None:
-                check(limit, getattr(self, name), f"{name}=")
+                check(limit, getattr(self, name), Param(name))
         if self.zero_speed not in ZERO_SPEED_MODES:
             raise InputError(f"zero speed mode {self.zero_speed!r}: use honest or strict")
         if self.edge not in EDGE_MODES:
@@ -141,18 +141,21 @@ class Settings:
         if self.step_dir is not None:
             pair = tuple(self.step_dir)
             if len(pair) != 2 or pair[0] == pair[1]:
-                raise InputError(f"step_dir= must be two different channels (STEP, DIR), got "
+                raise InputError(Param("step_dir"),
+                                 " must be two different channels (STEP, DIR), got "
                                  f"{self.step_dir!r}")
             object.__setattr__(self, "step_dir", pair)
             if self.quadrature:
-                raise InputError("step_dir= and quadrature= exclude each other")
+                raise InputError(Param("step_dir"), " and ", Param("quadrature"),
+                                 " exclude each other")
         given = self.reference
         if isinstance(given, bool) or not (given is None or isinstance(given, str) or (
                 isinstance(given, (int, float)) and 0 < given < float("inf"))):
-            raise InputError(f"reference= must be mt, track, a file or a positive speed in "
+            raise InputError(Param("reference"),
+                             " must be mt, track, a file or a positive speed in "
                              f"rev/s, got {given!r}")
         if isinstance(given, (int, float)):
-            check("speed", given, "reference=", open_low=True)
+            check("speed", given, Param("reference"), open_low=True)
         if isinstance(given, str) and given.startswith("truth") and \
                 given not in TRUTH_REFERENCES:
             raise InputError(f"reference={given!r}: use truth, or truth,mt or truth,track to "
@@ -163,24 +166,26 @@ class Settings:
             raise InputError(f"reference_rel_error= must be a fraction from 0 to 1, got "
                              f"{eps!r}")
         if self.segments not in (None, "auto"):
-            raise InputError(f"segments= must be auto, got {self.segments!r}")
+            raise InputError(Param("segments"), f" must be auto, got {self.segments!r}")
         allowed = speed_units(check_per(self.per))
         if self.reference_units is not None and self.reference_units not in allowed:
-            raise InputError(f"reference_units= must be one of {', '.join(allowed)}"
-                             + (f" (per= {self.per})" if self.per != "rev" else ""))
+            raise InputError(Param("reference_units"), f" must be one of {', '.join(allowed)}",
+                             *((" (", Param("per"), f" {self.per})") if self.per != "rev" else ()))
 
     def _check_gray(self) -> None:
         """The code lines checked (:func:`~encspeed_cli.decode.gray.check_gray_keys`), alone among
         the decoders, and ``pul`` 2^N when not given."""
         if self.gray is None:
             if self.gray_binary:
-                raise InputError("gray_binary=True is for code lines: give gray= too")
+                raise InputError(Param("gray_binary", "True"), " is for code lines: give ",
+                                 Param("gray"), " too")
             return
         from encspeed_cli.decode.gray import check_gray_keys
 
         object.__setattr__(self, "gray", check_gray_keys(self.gray))
         if self.quadrature or self.step_dir:
-            raise InputError("gray= excludes quadrature= and step_dir=")
+            raise InputError(Param("gray"), " excludes ", Param("quadrature"), " and ",
+                             Param("step_dir"))
         if self.pul is None:
             object.__setattr__(self, "pul", 1 << len(self.gray))
 

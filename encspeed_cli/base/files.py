@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 from contextlib import contextmanager
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 
 
 #: Temporary files of a run are named ``TEMP_PREFIX<pid>-...``: a run killed with SIGKILL
@@ -243,7 +243,8 @@ def check_writable(paths, force: bool) -> None:
         if os.path.isdir(path):
             raise InputError(f"{path}: is a folder; give a file name")
         if os.path.exists(path) and not force:
-            raise InputError(f"{path} exists: add force=True to replace it, or choose another name")
+            raise InputError(f"{path} exists: add ", Param("force", "True"),
+                             " to replace it, or choose another name")
         folder = os.path.dirname(os.path.abspath(path))
         if not os.path.isdir(folder):
             raise InputError(f"{path}: folder {folder} does not exist")

@@ -42,13 +42,13 @@ def check(name: str, value, what: str | None = None, open_low: bool = False):
     try:
         number = float(value)
     except (TypeError, ValueError, OverflowError):
-        raise InputError(f"{label} must be a number, got {value!r}") from None
+        raise InputError(label, f" must be a number, got {value!r}") from None
     inside = math.isfinite(number) and (number > low if open_low else number >= low) and \
         number <= high
     if not inside:
         unit = f" {unit}" if unit else ""
         low_word = f"above {_num(low)}" if open_low else f"at least {_num(low)}"
-        raise InputError(f"{label} must be {low_word} and at most {_num(high)}{unit} ({why}), "
+        raise InputError(label, f" must be {low_word} and at most {_num(high)}{unit} ({why}), "
                          f"got {value!r}")
     return value
 

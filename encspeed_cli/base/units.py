@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import re
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param, lead
 
 _DURATION = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(s|ms|us|µs|μs|ns|min)?\s*$")
 _SCALE = {None: 1.0, "s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "μs": 1e-6, "ns": 1e-9,
@@ -49,8 +49,8 @@ class SpeedUnit(str):
 def check_per(per: str) -> str:
     """``per`` if it is one of :data:`PER_UNITS`, else an InputError naming them."""
     if per not in PER_UNITS:
-        raise InputError(f"per= {per!r} is not a unit: use {_either(PER_UNITS)} (what "
-                         f"pul= pulses are counted per)")
+        raise InputError(Param("per"), f" {per!r} is not a unit: use {_either(PER_UNITS)} (what ",
+                         Param("pul"), " pulses are counted per)")
     return per
 
 
@@ -70,7 +70,8 @@ def speed_unit(units: str | None, per: str = "rev") -> SpeedUnit:
     if units is None:
         return SpeedUnit(allowed[0], per)
     if units not in allowed:
-        raise InputError(f"units= {units} is not a speed in {per} (per= {per}): use "
+        raise InputError(Param("units"), f" {units} is not a speed in {per} (", Param("per"),
+                         f" {per}): use "
                          f"{_either(allowed)}")
     return SpeedUnit(units, per)
 
@@ -102,13 +103,13 @@ def parse_duration(text: str, what: str = "duration") -> float:
     """
     m = _DURATION.match(str(text))
     if not m:
-        raise InputError(f"{what} {text!r} is not a duration: write it like 1ms, 10us, 2s or "
-                         f"0.001".lstrip())
+        raise InputError(*lead(what, f" {text!r} is not a duration: write it like 1ms, 10us, "
+                                     f"2s or 0.001"))
     value = float(m.group(1)) * _SCALE[m.group(2)]
     if not math.isfinite(value):
-        raise InputError(f"{what} {text!r} is not a finite duration".lstrip())
+        raise InputError(*lead(what, f" {text!r} is not a finite duration"))
     if not value > 0:
-        raise InputError(f"{what} must be positive, got {text!r}".lstrip())
+        raise InputError(*lead(what, f" must be positive, got {text!r}"))
     return value
 
 
@@ -126,11 +127,11 @@ def parse_rate(text: str, what: str = "rate") -> float:
     """
     m = _RATE.match(str(text))
     if not m:
-        raise InputError(f"{what} {text!r} is not a rate: write it like 100000, 100k, 1.5MHz "
-                         f"or 10MS/s".lstrip())
+        raise InputError(*lead(what, f" {text!r} is not a rate: write it like 100000, 100k, "
+                                     f"1.5MHz or 10MS/s"))
     value = float(m.group(1)) * _PREFIX[m.group(2)]
     if not math.isfinite(value) or not value > 0:
-        raise InputError(f"{what} must be a positive, finite rate, got {text!r}".lstrip())
+        raise InputError(*lead(what, f" must be a positive, finite rate, got {text!r}"))
     return value
 
 
@@ -147,7 +148,7 @@ def parse_list(text: str, item, what: str) -> list:
     """Parse a comma-separated list, each item through ``item(str)``."""
     parts = [p for p in str(text).split(",") if p.strip()]
     if not parts:
-        raise InputError(f"{what} is empty: give one value or a comma-separated list")
+        raise InputError(what, f" is empty: give one value or a comma-separated list")
     return [item(p.strip()) for p in parts]
 
 
@@ -168,25 +169,25 @@ def parse_range(text: str, what: str = "range") -> list[float]:
                 raise ValueError
             start, stop, step = parts
             if not all(math.isfinite(x) for x in parts):
-                raise InputError(f"{what} {text!r}: start, stop and step must be finite")
+                raise InputError(what, f" {text!r}: start, stop and step must be finite")
             if step <= 0 or stop < start:
-                raise InputError(f"{what} {text!r}: needs start <= stop and a positive step")
+                raise InputError(what, f" {text!r}: needs start <= stop and a positive step")
             count = (stop - start) / step + 1e-9
             if count >= MAX_VALUES:
-                raise InputError(f"{what} {text!r} would be {count:.3g} values: at most "
+                raise InputError(what, f" {text!r} would be {count:.3g} values: at most "
                                  f"{MAX_VALUES:,} (a larger step?)")
             count = int(math.floor(count)) + 1
             return [round(start + i * step, 12) for i in range(count)]
         values = [float(p) for p in text.split(",") if p.strip()]
         if not all(math.isfinite(x) for x in values):
-            raise InputError(f"{what} {text!r}: every value must be a finite number")
+            raise InputError(what, f" {text!r}: every value must be a finite number")
         if len(values) > MAX_VALUES:
-            raise InputError(f"{what}: {len(values):,} values, at most {MAX_VALUES:,}")
+            raise InputError(what, f": {len(values):,} values, at most {MAX_VALUES:,}")
         return values
     except ValueError as exc:
         if isinstance(exc, InputError):
             raise
-        raise InputError(f"{what} {text!r} is not a range: write start:stop:step or "
+        raise InputError(what, f" {text!r} is not a range: write start:stop:step or "
                          f"a,b,c") from None
 
 
@@ -210,7 +211,7 @@ def samples_per(duration_s: float, ts: float, what: str = "dt") -> int:
     r = round(d)
     if r < 1 or abs(d - r) > 1e-6 * max(1.0, d):
         raise InputError(
-            f"{what} = {duration_s:g} s is {d:.6g} samples at ts = {ts:g} s, not a whole number: "
+            what, f" = {duration_s:g} s is {d:.6g} samples at ts = {ts:g} s, not a whole number: "
             f"choose a multiple of the sample period")
     return int(r)
 

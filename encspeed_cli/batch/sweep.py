@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 from encspeed_cli.batch.collection import SIDECAR, Collection, collect  # noqa: F401
 from encspeed_cli.batch.collection import voltage_from_name  # noqa: F401
-from encspeed_cli.errors import InputError, Interrupted
+from encspeed_cli.errors import InputError, Interrupted, Param
 from encspeed_cli.analysis.settings import Settings
 from encspeed_cli.batch.plan import Plan, moves_path, plan, prepare_moves_folder  # noqa: F401
 
@@ -38,7 +38,8 @@ def sweep_capture(path: str, plan: Plan) -> tuple[list[dict], dict]:
         rows, reference, pulses = _rows(path, voltage, capture, settings, pairs)
         _moves_file(plan, path, capture, reference)
         return rows, _record(pulses, {"": reference.error_rel})
-    pulses, reference, _, _ = analysis.scan_capture(capture, settings, [])
+    scan = analysis.scan_capture(capture, settings, [])
+    pulses, reference = scan.pulses, scan.reference
     _moves_file(plan, path, capture, reference)
     windows = analysis.plateau_windows(reference)
     if not windows:
@@ -73,7 +74,8 @@ def _rows(path: str, voltage, capture, settings: Settings, pairs, segment=None):
     Reference and its Pulses."""
     from encspeed_cli.analysis import pipeline as analysis
 
-    pulses, reference, estimations, _ = analysis.scan_capture(capture, settings, pairs)
+    scan = analysis.scan_capture(capture, settings, pairs)
+    pulses, reference, estimations = scan.pulses, scan.reference, scan.estimations
     where = {"segment": segment, "segment_start_s": None, "segment_end_s": None}
     if segment is not None:
         where.update(segment_start_s=capture.start_s,
@@ -135,8 +137,8 @@ def _attempt(path: str, plan: Plan):
     try:
         rows, record = sweep_capture(path, plan)
         return path, rows, None, record
-    except InputError as exc:
-        return path, None, str(exc), None
+    except InputError as exc:  # its parameters named as data, for the CLI to render
+        return path, None, exc, None
     except OSError as exc:  # unreadable (permissions, a disk error)
         return path, None, f"{path}: cannot read it ({exc.strerror or exc})", None
     except MemoryError:
@@ -232,7 +234,7 @@ def sweep(collection: Collection, plan: Plan, output: str | None = None,
         else:
             result.failed.append((path, error))
         if log is not None:  # a constant cost per capture, whatever the rows so far
-            log.add(rows, None if error is None else (path, error))
+            log.add(rows, None if error is None else (path, str(error)))
             if error is None and record is not None:  # after its rows: a record vouches
                 record_log.add(path, record)
         done[0] += 1  # recorded
@@ -283,21 +285,21 @@ def _run(todo: list, plan: Plan, jobs, scheduler, finish, kept) -> None:
     try:
         run(todo, _sweep_one, plan, jobs or os.cpu_count() or 1, scheduler, finish)
     except KeyboardInterrupt:
-        raise Interrupted(kept()) from None
+        raise Interrupted(*kept()) from None
 
 
-def _kept(output: str | None, total: int, todo: int, done: int) -> str:
+def _kept(output: str | None, total: int, todo: int, done: int) -> tuple:
     """What an interrupted sweep of ``total`` captures leaves (``todo`` of them to do in this
-    run, ``done`` of those finished), and how to finish it."""
+    run, ``done`` of those finished), and how to finish it: a message's parts."""
     before = total - todo  # kept by a resume
     if not output:
-        return f"{done} of {total} captures were done, and nothing was written"
+        return (f"{done} of {total} captures were done, and nothing was written",)
     from encspeed_cli.base.files import extension
     from encspeed_cli.report.rows import journal_path
 
     where = output if extension(output) == ".csv" else journal_path(output)
     return (f"{before + done} of {total} captures are recorded in {where}; the same sweep "
-            f"with resume=True does the other {total - before - done}"
+            f"with ", Param("resume", "True"), f" does the other {total - before - done}"
             f"{'' if where == output else f' and writes {output}'}")
 
 

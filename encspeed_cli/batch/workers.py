@@ -10,7 +10,7 @@ import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager, nullcontext
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 
 
 def run(todo: list, task, plan, jobs: int, scheduler, finish) -> None:
@@ -126,7 +126,8 @@ def run_on_dask(scheduler: str, todo: list, task, plan, finish) -> None:
     try:
         from distributed import Client, LocalCluster, as_completed as completed
     except ImportError:
-        raise InputError("scheduler= needs dask.distributed: pip install 'encspeed[dask]'") \
+        raise InputError(Param("scheduler"),
+                         " needs dask.distributed: pip install 'encspeed[dask]'") \
             from None
     if not todo:
         return

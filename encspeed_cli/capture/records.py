@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 
 #: Samples per chunk (4 Mi: 8 MB of int16, 32 MB of float64).
 CHUNK = 1 << 22
@@ -320,9 +320,10 @@ class Capture:
         if self.fs is None:
             raise InputError(
                 f"{self.path}: no sample rate in the file (no fs, ts or time vector): "
-                f"give it with fs=HZ or ts=DURATION")
+                "give it with ", Param("fs", "HZ"), " or ", Param("ts", "DURATION"))
         if not (np.isfinite(self.fs) and self.fs > 0):
-            raise InputError(f"{self.path}: sample rate {self.fs!r} Hz is not positive: give fs=HZ")
+            raise InputError(f"{self.path}: sample rate {self.fs!r} Hz is not positive: give ",
+                             Param("fs", "HZ"))
         from encspeed_cli.base.limits import check
 
         check("fs", self.fs, f"{self.path}: the sample rate ({self.fs_source})")
@@ -364,4 +365,4 @@ class Capture:
         if index is not None and -len(names) <= index < len(names):
             return self.channels[index]
         raise InputError(f"{self.path}: no channel {key!r}; the channels are "
-                         f"{', '.join(names)} (give channel=NAME or INDEX)")
+                         f"{', '.join(names)} (give ", Param("channel", "NAME"), " or INDEX)")

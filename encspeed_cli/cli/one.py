@@ -7,8 +7,8 @@ import click
 
 from encspeed_cli.base.modes import ZERO_SPEED_MODES
 from encspeed_cli.cli.options import (DURATION, METHOD, PER, PUL_OR_GRAY, UNITS, _reference_value,
-                                      capture_options, echo_text, extension_list, options,
-                                      output_options, say, say_written)
+                                      capture_options, cli_words, echo_text, extension_list,
+                                      options, output_options, say, say_written)
 from encspeed_cli.report import FIGURE_FORMATS, REPORT_FORMATS, SERIES_FORMATS
 
 
@@ -89,4 +89,5 @@ def info(capture, conditioning, rate, pul, per, span, fmt, plot, force):
 
     report.check_outputs(figure=plot, force=force)
     description = info_.describe(capture, pul=pul, **rate, **conditioning)
-    say_written(outputs.info_outputs(description, fmt, plot, span, echo_text, per))
+    say_written(outputs.info_outputs(description, fmt, plot, span, echo_text, per,
+                                     cli_words()))

@@ -8,36 +8,42 @@ line's words for the library's: a message naming ``fs=HZ`` reads ``--fs HZ`` her
 from __future__ import annotations
 
 import functools
-import re
 
 import click
 
-from encspeed_cli.errors import InputError, Interrupted
+from encspeed_cli.errors import InputError, Interrupted, Param, Said
 from encspeed_cli.estimators import METHODS
 from encspeed_cli.base.modes import EDGE_MODES, QUADRATURE_MODES
 from encspeed_cli.base.units import ALL_SPEED_UNITS, PER_UNITS
 
-#: Library messages may begin with one of these argument names; the CLI says its flag.
-_LEADING = ("speeds", "target", "reference_dt", "reference", "min_pulse", "accels",
-            "voltages")
-_INLINE = re.compile(r"\b([a-z][a-z0-9_]*)=(True\b|[A-Z][A-Z_/]*\b|(?=[\s,;:.)]|$))")
+def flag_words(message, flags: dict) -> str:
+    """A library message in the command line's words: each parameter it names
+    (:class:`~encspeed_cli.errors.Param`) as its flag, ``--name VALUE`` (a switch, or a
+    name alone, just ``--name``), for the names in ``flags`` (Python name -> flag); text as
+    it is."""
+    if not isinstance(message, Said):
+        return str(message)
+    return message.words(lambda p: _flag(p, flags))
 
 
-def flag_words(message: str, flags: dict) -> str:
-    """A library message in the command line's words: ``name=VALUE`` becomes ``--name
-    VALUE`` (``name=True`` just ``--name``), and a leading argument name its flag, for the
-    names in ``flags`` (Python name -> flag)."""
-    def inline(m):
-        flag = flags.get(m.group(1))
-        if flag is None:
-            return m.group(0)
-        return flag if m.group(2) in ("", "True") else f"{flag} {m.group(2)}"
+def _flag(p: Param, flags: dict) -> str:
+    flag = flags.get(p.name)
+    if flag is None:
+        return str(p)
+    return flag if p.value in (None, "", "True") else f"{flag} {p.value}"
 
-    message = _INLINE.sub(inline, message)
-    first = message.split(" ", 1)[0]
-    if first in _LEADING and first in flags:
-        message = flags[first] + message[len(first):]
-    return message
+
+def _flags() -> dict:
+    """Every option's Python name and its flag, of the command line being run."""
+    ctx = click.get_current_context(silent=True)
+    return ctx.find_root().command.flags() if ctx is not None else {}
+
+
+def cli_words():
+    """How the command line names a parameter (a :data:`~encspeed_cli.errors.Words`): by its
+    flag, for a report that renders a library message itself."""
+    flags = _flags()
+    return lambda p: _flag(p, flags)
 
 
 class InputFailure(click.ClickException):
@@ -71,12 +77,12 @@ class Cli(click.Group):
             try:
                 result = super().invoke(ctx)
             except InputError as exc:
-                raise InputFailure(flag_words(str(exc), self.flags())) from None
+                raise InputFailure(flag_words(exc, self.flags())) from None
             except OSError as exc:
                 where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
                 raise InputFailure(f"{where}{exc.strerror or exc}") from None
             except KeyboardInterrupt as exc:  # Ctrl-C: one line, the shell's status
-                said = flag_words(str(exc), self.flags()) if isinstance(exc, Interrupted) \
+                said = flag_words(exc, self.flags()) if isinstance(exc, Interrupted) \
                     else "every output file is whole or absent"
                 click.echo(f"\ninterrupted: {said}", err=True)
                 raise click.exceptions.Exit(130) from None
@@ -287,9 +293,9 @@ def output_options(formats=("table", "csv", "json"), default=None, output=None, 
 
 
 def say(*lines) -> None:
-    """Lines on stderr (None: nothing), library messages in the command line's words."""
-    ctx = click.get_current_context(silent=True)
-    flags = ctx.find_root().command.flags() if ctx is not None else {}
+    """Lines on stderr (None: nothing): text as it is, library messages
+    (:class:`~encspeed_cli.errors.Said`) in the command line's words."""
+    flags = _flags()
     for line in lines:
         if line is not None:
             click.echo(flag_words(line, flags), err=True)

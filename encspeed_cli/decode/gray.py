@@ -24,7 +24,7 @@ import numpy as np
 from encspeed_cli.capture.records import Capture, Channel, chunks
 from encspeed_cli.signal.comparator import Aligned, channel_comparator
 from encspeed_cli.decode.direction import Direction
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.signal.pulses import EdgeTally, Pulses
 from encspeed_cli.signal.quality import Quality
 
@@ -44,13 +44,14 @@ def check_gray_keys(keys) -> tuple:
     """
     keys = tuple(keys)
     if len(keys) < 2:
-        raise InputError(f"gray= needs at least two code lines (least significant bit first), "
+        raise InputError(Param("gray"),
+                         " needs at least two code lines (least significant bit first), "
                          f"got {len(keys)}: {','.join(map(str, keys))}")
     if len(keys) > MAX_BITS:
-        raise InputError(f"gray= takes at most {MAX_BITS} code lines, got {len(keys)}")
+        raise InputError(Param("gray"), f" takes at most {MAX_BITS} code lines, got {len(keys)}")
     twice = [k for i, k in enumerate(keys) if k in keys[:i]]
     if twice:
-        raise InputError(f"gray= names line {twice[0]!r} twice: give each code line once")
+        raise InputError(Param("gray"), f" names line {twice[0]!r} twice: give each code line once")
     return keys
 
 
@@ -67,7 +68,8 @@ def gray_channels(capture: Capture, keys) -> list[Channel]:
     names = [c.name for c in lines]
     twice = [n for i, n in enumerate(names) if n in names[:i]]
     if twice:
-        raise InputError(f"{capture.path}: gray= names channel {twice[0]!r} twice (by name "
+        raise InputError(f"{capture.path}: ", Param("gray"),
+                         f" names channel {twice[0]!r} twice (by name "
                          f"and by index): give each code line once")
     return lines
 
@@ -146,7 +148,8 @@ class _TwoValues:
         self.values |= {lo.item(), hi.item()}
         if third or len(self.values) > 2:
             raise InputError(f"channel {self.name!r} is not a logic line: its samples take "
-                             f"more than two values (an analog trace?); gray= reads code "
+                             "more than two values (an analog trace?); ", Param("gray"),
+                             " reads code "
                              f"lines recorded as two levels, by a logic analyser")
 
 
@@ -189,7 +192,7 @@ def scan_gray(lines: list, binary: bool = False, threshold: float | None = None,
     """
     n = len(lines[0].raw)
     if any(len(c.raw) != n for c in lines):
-        raise InputError("the code lines of gray= have different lengths")
+        raise InputError("the code lines of ", Param("gray"), " have different lengths")
     conds = [channel_comparator(c, threshold, hysteresis, min_pulse_samples, chunk,
                                 allow_constant=True) for c in lines]
     decoder = GrayDecoder([c.comparator.state > 0 for c in conds], binary)

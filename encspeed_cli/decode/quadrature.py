@@ -21,7 +21,7 @@ import numpy as np
 from encspeed_cli.capture.records import Capture, Channel, chunks
 from encspeed_cli.signal.comparator import Aligned, channel_comparator
 from encspeed_cli.decode.direction import Direction
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.base.modes import STEPS_PER_EVENT as MODES  # x4 steps per event
 from encspeed_cli.signal.pulses import EdgeTally, Pulses, pulse_likeness
 from encspeed_cli.signal.quality import Quality
@@ -154,7 +154,7 @@ def quadrature_channels(capture: Capture, a=None, b=None, z=None):
         b = b if b is not None else ranked.pop(0)
     if a == b:
         raise InputError(f"{capture.path}: channels A and B are both {a!r}: give two "
-                         f"different channels (channel_a=, channel_b=)")
+                         "different channels (", Param("channel_a"), ", ", Param("channel_b"), ")")
     z = z if z is not None else guess_z
     return capture.channel(a), capture.channel(b), (capture.channel(z) if z is not None else None)
 

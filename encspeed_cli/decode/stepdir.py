@@ -16,7 +16,7 @@ import numpy as np
 from encspeed_cli.capture.records import Capture, Channel, chunks
 from encspeed_cli.signal.comparator import Aligned, channel_comparator
 from encspeed_cli.decode.direction import Direction
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.signal.pulses import EdgeTally, Pulses
 from encspeed_cli.signal.quality import Quality
 
@@ -32,7 +32,7 @@ def step_dir_channels(capture: Capture, pair) -> tuple[Channel, Channel]:
     step, direction = (capture.channel(key) for key in pair)
     if step.name == direction.name:
         raise InputError(f"{capture.path}: STEP and DIR are both {step.name!r}: give two "
-                         f"different channels (step_dir=STEP,DIR)")
+                         "different channels (", Param("step_dir", "STEP"), ",DIR)")
     return step, direction
 
 

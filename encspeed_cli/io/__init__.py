@@ -247,7 +247,7 @@ def _read_stdin():
                                  f"read from standard input: give the file's name instead")
             capture = fmt.read(tmp.name)
         except InputError as exc:
-            raise InputError(str(exc).replace(tmp.name, STDIN)) from None
+            raise exc.replaced(tmp.name, STDIN) from None
     return dataclasses.replace(capture, path=STDIN)
 
 

@@ -9,7 +9,7 @@ import zlib
 import numpy as np
 
 from encspeed_cli.capture.records import Capture, Channel, Column, chunks
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 
 #: Names of a scalar sample rate in Hz, and of a scalar sample period in s (docs/method.md §7).
 RATE_NAMES = ("fs", "Fs", "sample_rate", "sampling_rate", "samplerate")
@@ -192,12 +192,13 @@ def rate_from_time(path: str, name: str, t) -> float:
     first, last = float(np.asarray(t[0:1])[0]), float(np.asarray(t[n - 1:n])[0])
     span = last - first
     if not span > 0:
-        raise InputError(f"{path}: time vector {name!r} does not increase: give fs=HZ")
+        raise InputError(f"{path}: time vector {name!r} does not increase: give ",
+                         Param("fs", "HZ"))
     ts = span / (n - 1)
     lo, hi = _step_range(t)
     if max(abs(hi - ts), abs(lo - ts)) > 0.01 * ts:
         raise InputError(f"{path}: time vector {name!r} is not uniform (steps from "
-                         f"{lo:g} to {hi:g} s): resample it or give fs=HZ")
+                         f"{lo:g} to {hi:g} s): resample it or give ", Param("fs", "HZ"))
     return snap_rate(1.0 / ts)
 
 

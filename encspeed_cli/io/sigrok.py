@@ -13,7 +13,7 @@ import zipfile
 
 import numpy as np
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.capture.records import Column
 from encspeed_cli.io.common import CORRUPT, ZIP_SIGNATURE, build_capture, skip_forward
 
@@ -32,7 +32,8 @@ def parse_samplerate(text: str) -> float:
     try:
         return float(m.group(1)) * _SCALE[m.group(2).lower()]
     except (AttributeError, ValueError):  # no match, or "1.2.3"
-        raise InputError(f"sigrok samplerate {text!r} is not a rate: give fs=HZ") from None
+        raise InputError(f"sigrok samplerate {text!r} is not a rate: give ",
+                         Param("fs", "HZ")) from None
 
 
 def _metadata(text: str) -> dict:

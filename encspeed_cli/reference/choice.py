@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.reference.moving import MovingErrors, SpeedSeries, read_series
 from encspeed_cli.reference.track import track
 from encspeed_cli.reference.truth import TRUTH_REFERENCES, read_truth
@@ -193,7 +193,7 @@ class ReferencePlan:
         elif self.truth is not None and not self.truth.constant:
             self.series = self.truth.series().shifted(-origin_s)
         dt_ref = settings.reference_dt or DEFAULT_REFERENCE_DT
-        self.D_ref = D_ref = samples_per(dt_ref, 1.0 / fs, "reference_dt")
+        self.D_ref = D_ref = samples_per(dt_ref, 1.0 / fs, Param("reference_dt", None))
         self.bank = Bank(["sync-harmonic"], D_ref, angle * fs / D_ref, keep=False,
                          direction=direction) if self.kind in ("auto", "window") else None
         self.steadiness = Steadiness(D_ref, n)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.base.units import ALL_SPEED_UNITS, SpeedUnit, is_number, speed_units
 
 #: Header words naming a speed column's unit, lower case, to rev/s.
@@ -229,7 +229,7 @@ def _csv_series(path: str, units: str | None, per: str = "rev") -> SpeedSeries:
     unit = units or (_unit_of(header[1]) if header and len(header) > 1 else None)
     if unit is None:
         raise InputError(f"{path}: the speed column's unit is not in its header ("
-                         f"{', '.join(UNIT_WORDS)}): give reference_units=")
+                         f"{', '.join(UNIT_WORDS)}): give ", Param("reference_units"))
     try:
         data = np.array([[float(r[0]), float(r[1])] for r in rows[1 if header else 0:]])
     except (ValueError, IndexError):
@@ -243,7 +243,8 @@ def _csv_series(path: str, units: str | None, per: str = "rev") -> SpeedSeries:
 
     if unit not in speed_units(per):
         raise InputError(f"{path}: its speed column is in {unit}, not a speed in {per} "
-                         f"(per= {per}): give reference_units= or another per=")
+                         "(", Param("per"), f" {per}): give ", Param("reference_units"),
+                         " or another ", Param("per"))
     return SpeedSeries(data[:, 0], data[:, 1] / SpeedUnit(unit, per).factor,
                        f"{path} ({unit})")
 
@@ -284,10 +285,10 @@ class MovingErrors:
         scored = relative_errors(self.series, est, self.fs)
         if scored is None:
             return
-        t_known, e, known, outside, near_rest, t_start = scored
-        self.outside += outside
-        self.near_rest += near_rest
-        self._spans.add(t_known - t_start)
+        e, known = scored.error, scored.error_known
+        self.outside += scored.outside
+        self.near_rest += scored.near_rest
+        self._spans.add(scored.t_known - scored.t_start)
         known = known[np.isfinite(known)]
         if not e.size:
             return
@@ -311,7 +312,37 @@ class MovingErrors:
                 "mean_delay_s": 0.5 * self._spans.value / self.count}
 
 
-def relative_errors(series: SpeedSeries, est, fs: float):
+@dataclass(frozen=True)
+class Scored:
+    """The relative errors of a set of estimates against a moving reference.
+
+    Attributes
+    ----------
+    t_known : ndarray
+        When each estimate scored became known, s.
+    error : ndarray
+        Its error against the series' mean over its measurement interval (fraction).
+    error_known : ndarray
+        Its error against the series at ``t_known`` (fraction; NaN where the series is near
+        rest then).
+    t_start : ndarray
+        When its measurement began, s.
+    outside : int
+        Estimates outside the series' span: not scored.
+    near_rest : int
+        Estimates whose interval's mean is under NEAR_REST of the peak |speed|, or that
+        reach into a stop of a track: not scored.
+    """
+
+    t_known: np.ndarray
+    error: np.ndarray
+    error_known: np.ndarray
+    t_start: np.ndarray
+    outside: int
+    near_rest: int
+
+
+def relative_errors(series: SpeedSeries, est, fs: float) -> Scored | None:
     """Each estimate's relative error against the series (docs/method.md §4.5).
 
     Parameters
@@ -326,14 +357,8 @@ def relative_errors(series: SpeedSeries, est, fs: float):
 
     Returns
     -------
-    tuple or None
-        ``(t_known, e, e_known, outside, near_rest, t_start)``: for every estimate scored, when it
-        became known (s), its error against the series' mean over its interval and against
-        the series at ``t_known`` (fractions; ``e_known`` NaN where the series is near rest
-        then); how many estimates were outside the series' span, and how many were near rest
-        (the series' mean over the interval under NEAR_REST of its peak |speed|, or the
-        interval reaching into a stop of a track): neither is scored; and when each scored
-        estimate's measurement began (s). None when ``est`` is empty or has no starts.
+    Scored or None
+        None when ``est`` is empty or has no starts.
     """
     if len(est) == 0 or est.start is None:
         return None
@@ -348,7 +373,7 @@ def relative_errors(series: SpeedSeries, est, fs: float):
     floor = NEAR_REST * series.peak
     ok = (np.abs(ref) >= floor) & np.isfinite(e) & ~_at_a_stop(series, t0, t1)
     known = np.where(np.abs(now) >= floor, known, np.nan)
-    return t1[ok], e[ok], known[ok], outside, int(np.count_nonzero(~ok)), t0[ok] - 1 / fs
+    return Scored(t1[ok], e[ok], known[ok], t0[ok] - 1 / fs, outside, int(np.count_nonzero(~ok)))
 
 
 def _at_a_stop(series: SpeedSeries, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import os
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.base.files import check_writable, extension, kind_for
 
 #: The report of ``estimate``, ``bounds``: format by extension.
@@ -62,7 +62,7 @@ def check_outputs(report: str | None = None, series: str | None = None,
     for path in inputs:
         if path and os.path.realpath(path) in seen:
             raise InputError(f"{path} is the capture being read: an output cannot replace it, "
-                             f"even with force=True; choose another name")
+                             "even with ", Param("force", "True"), "; choose another name")
     for path, kinds in ((report, REPORT_FORMATS), (series, SERIES_FORMATS),
                         (rows, ROWS_FORMATS), (position, POSITION_FORMATS),
                         (moves, POSITION_FORMATS)):
@@ -73,7 +73,8 @@ def check_outputs(report: str | None = None, series: str | None = None,
     check_writable([p for p in given if p not in replace], force)
     if rows and rows not in replace and not force and os.path.exists(rows + ".journal"):
         raise InputError(f"{rows}.journal holds the rows of a sweep that did not finish: "
-                         f"resume it (resume=True), or start again (force=True)")
+                         "resume it (", Param("resume", "True"), "), or start again (",
+                         Param("force", "True"), ")")
 
 
 def check_figure_path(path: str) -> None:

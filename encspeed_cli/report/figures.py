@@ -48,11 +48,11 @@ def bounds_list_figure(bl, path: str, per: str = "rev") -> None:
     :class:`~encspeed_cli.theory.bounds.BoundsList`, a panel per pair (at most
     :data:`MOST_PANELS`), three to a row, one legend under them all; speeds in ``per``
     units per second."""
-    from encspeed_cli.errors import InputError
+    from encspeed_cli.errors import InputError, Param
 
     if len(bl.tables) > MOST_PANELS:
-        raise InputError(f"plot= draws a panel per (dt, k) pair, at most {MOST_PANELS}: "
-                         f"{len(bl.tables)} pairs given (fewer dt or k, or no plot=)")
+        raise InputError(Param("plot"), f" draws a panel per (dt, k) pair, at most {MOST_PANELS}: "
+                         f"{len(bl.tables)} pairs given (fewer dt or k, or no ", Param("plot"), ")")
     plt = _pyplot()
     cols = min(3, len(bl.tables))
     rows = -(-len(bl.tables) // cols)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import sys
 
+from encspeed_cli.errors import Message, parts_of
 from encspeed_cli.base.files import together, write_text
 from encspeed_cli.report import REPORT_FORMATS, kind_for
 from encspeed_cli.report.console import print_rich
@@ -151,9 +152,10 @@ def unsigned_position_line(counts, angle: float, per: str = "rev") -> str:
 
 
 def info_outputs(description, fmt: str, plot=None, span=None, echo=_stdout,
-                 per: str = "rev") -> list[str]:
+                 per: str = "rev", words=str) -> list[str]:
     """What ``encspeed info`` prints and draws for a Description (its speed in ``per`` units
-    per second: rev/s, mm/s...); the paths written."""
+    per second: rev/s, mm/s...; why no channel was analysed with its parameters named by
+    ``words``, an :data:`~encspeed_cli.errors.Words`); the paths written."""
     from encspeed_cli.report.documents import json_text, with_per
     from encspeed_cli.report.tables import info_table
 
@@ -161,14 +163,15 @@ def info_outputs(description, fmt: str, plot=None, span=None, echo=_stdout,
     if fmt == "json":
         echo(json_text(doc, indent=2))
     else:
-        print_rich(info_table(doc))
+        error = description.error
+        print_rich(info_table(doc, None if error is None else error.words(words)))
     if not plot:
         return []
     if description.pulses is None:
         from encspeed_cli.errors import InputError
 
-        raise InputError(f"{plot}: no trace to draw, no channel could be analysed "
-                         f"({description.json['error']})")
+        raise InputError(f"{plot}: no trace to draw, no channel could be analysed (",
+                         *parts_of(description.error), ")")
     from encspeed_cli.report.figures import trace_figure
 
     trace_figure(description.capture, description.channel, description.pulses, plot, span)
@@ -204,8 +207,8 @@ def sweep_outputs(result, captures: int, output=None, plot=None, fmt: str = "tab
 
     lines = [f"warning: {message}" if message.startswith(f"{path}:") else
              f"warning: {path}: {message}" for path, message in result.warnings]
-    lines += [f"failed {message}" if message.startswith(f"{path}:") else
-              f"failed {path}: {message}" for path, message in result.failed]
+    lines += [Message("failed ", *parts_of(message)) if str(message).startswith(f"{path}:") else
+              Message(f"failed {path}: ", *parts_of(message)) for path, message in result.failed]
     if fmt != "table":
         from encspeed_cli.report.rows import rows_text
 

@@ -14,7 +14,7 @@ import os
 
 import numpy as np
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.base.files import atomic_output, kind_for, write_hdf5
 from encspeed_cli.report import ROWS_FORMATS, SERIES_FORMATS
 
@@ -91,7 +91,7 @@ def _pieces(rows: list, fmt: str, failed, skipped, blocks: dict):
             yield text
         return
     yield json.dumps({"schema": SWEEP_SCHEMA, "rows": rows,
-                      "failed": [{"capture": c, "error": e} for c, e in failed],
+                      "failed": [{"capture": c, "error": str(e)} for c, e in failed],
                       "skipped": list(skipped)}, indent=1) + "\n"
 
 
@@ -250,7 +250,7 @@ def read_rows(path: str) -> list[dict]:
             rows = _read_h5_rows(path)
     except (OSError, KeyError, ValueError, TypeError, IndexError) as exc:
         raise InputError(f"{path}: not a readable sweep output ({type(exc).__name__}: {exc}); "
-                         f"remove it or use force=True") from None
+                         "remove it or use ", Param("force", "True")) from None
     return checked_rows(path, rows)
 
 
@@ -264,7 +264,7 @@ def checked_rows(path: str, rows) -> list[dict]:
     if not isinstance(rows, list) or not all(
             isinstance(r, dict) and all(k in r for k in ROW_KEYS) for r in rows):
         raise InputError(f"{path}: not a sweep output: expected rows with "
-                         f"{', '.join(ROW_KEYS)}; remove it or use force=True")
+                         f"{', '.join(ROW_KEYS)}; remove it or use ", Param("force", "True"))
     return rows
 
 

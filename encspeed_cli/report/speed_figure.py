@@ -117,8 +117,8 @@ def _moving_figure(result, path: str, units: str) -> None:
         banded |= draw_series(top, origin + est.time / fs, to_unit(est.speed, units), f"C{i}",
                               name, rank=_rank(est.speed))
         scored = relative_errors(series, est, fs)
-        if scored is not None and scored[1].size:
-            t_known, e = origin + scored[0], 100 * scored[1]
+        if scored is not None and scored.error.size:
+            t_known, e = origin + scored.t_known, 100 * scored.error
             draw_series(err, t_known, e, f"C{i}", name, dots=True, rank=_rank(e))
             errors[name] = np.abs(e)
     top.plot(origin + series.t, to_unit(series.w, units), color="black",

@@ -202,9 +202,10 @@ def quality_line(q: dict, per: str = "rev") -> str:
     return "quality  " + ", ".join(parts) + (f"; no pitch error: {why}" if why else "")
 
 
-def info_table(doc: dict):
+def info_table(doc: dict, error: str | None = None):
     """A Stack for ``encspeed info``: every channel as its sampled blocks show it,
-    the one analysed (marked *), the suggested pairs, and the analysed channel's figures."""
+    the one analysed (marked *), the suggested pairs, and the analysed channel's figures (or
+    ``error``, the document's own in the reader's words, when none was analysed)."""
     title = ("channels (rising/s from the first rising edge to the last, duty over the whole "
              "capture)" if doc["sampled"].get("whole") else
              f"channels (rising/s and duty over {doc['sampled']['blocks']} block(s) spread over "
@@ -222,7 +223,7 @@ def info_table(doc: dict):
              + _window(doc)]
     lines += [_pair_line(p) for p in doc["pairs"]]
     if doc["error"]:
-        return stack(ch, "", *lines, f"analysed  none: {doc['error']}")
+        return stack(ch, "", *lines, f"analysed  none: {error or doc['error']}")
     c, per = doc["conditioning"], doc.get("per", "rev")
     lines += [
         f"channel   {doc['channel']} (* above): {doc['chosen_because']}",

@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 
 from encspeed_cli.capture.records import Channel, Window
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.signal.levels import Levels, measure_levels
 from encspeed_cli.signal.sides import changes
 
@@ -241,7 +241,25 @@ def _refuse_still(name: str, raw, gain: float, offset: float, allowed: bool) -> 
     got = listed() if listed is not None else None
     if got is not None and not got[0].size:
         raise InputError(f"channel {name!r} is constant at {got[2] * gain + offset:g} V over "
-                         f"the whole capture: no edges (wrong channel? give channel=NAME)")
+                         "the whole capture: no edges (wrong channel? give ",
+                         Param("channel", "NAME"), ")")
+
+
+def _refuse_flat(name: str, raw, low: float, swing: float, noise: float, gain: float,
+                 threshold: float | None) -> None:
+    """Refuse a channel whose levels (``low`` V, ``swing`` V apart, ``noise`` V rms) show no
+    pulses: constant, or (unless a ``threshold`` is given) two levels within the noise or
+    within a few ADC codes of ``raw``."""
+    if not swing > 0:
+        raise InputError(f"channel {name!r} is constant at {low:g} V: no edges "
+                         "(wrong channel? give ", Param("channel", "NAME"), ")")
+    codes = np.dtype(raw.dtype).kind in "iu" and np.dtype(raw.dtype).itemsize >= 2
+    if threshold is None and (swing < NOISE_SWINGS * noise or
+                              (codes and swing <= ADC_NOISE_CODES * abs(gain))):
+        raise InputError(f"channel {name!r} has no pulses: its two levels are "
+                         f"{swing:.3g} V apart, within its noise ({noise:.3g} V rms); a shaft "
+                         "at rest, or the wrong channel (give ", Param("channel", "NAME"), " or ",
+                         Param("threshold", "V"), ")")
 
 
 def channel_comparator(channel: Channel, threshold: float | None = None,
@@ -273,16 +291,8 @@ def channel_comparator(channel: Channel, threshold: float | None = None,
     low, high = _volts(channel.name, levels, gain, offset)
     _refuse_still(channel.name, raw, gain, offset, allow_constant)
     swing = high - low
-    if not swing > 0 and not allow_constant:
-        raise InputError(f"channel {channel.name!r} is constant at {low:g} V: no edges "
-                         f"(wrong channel? give channel=NAME)")
-    noise = levels.sigma * abs(gain)
-    codes = np.dtype(raw.dtype).kind in "iu" and np.dtype(raw.dtype).itemsize >= 2
-    if swing > 0 and not allow_constant and threshold is None and (
-            swing < NOISE_SWINGS * noise or (codes and swing <= ADC_NOISE_CODES * abs(gain))):
-        raise InputError(f"channel {channel.name!r} has no pulses: its two levels are "
-                         f"{swing:.3g} V apart, within its noise ({noise:.3g} V rms); a shaft "
-                         f"at rest, or the wrong channel (give channel=NAME or threshold=V)")
+    if not allow_constant:
+        _refuse_flat(channel.name, raw, low, swing, levels.sigma * abs(gain), gain, threshold)
     constant = not swing > 0
     if constant and isinstance(raw, Window):  # a window of a line that moves elsewhere
         whole = measure_levels(raw.raw, chunk=chunk, name=channel.name)

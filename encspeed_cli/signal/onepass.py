@@ -21,11 +21,13 @@ from the whole trace, so the plain way reads it twice. :func:`read_once` reads i
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
+from typing import Iterator
 
 import numpy as np
 
 from encspeed_cli.capture.records import Channel, Spill, chunks
-from encspeed_cli.signal.comparator import channel_comparator
+from encspeed_cli.signal.comparator import Conditioner, channel_comparator
 from encspeed_cli.errors import InputError
 from encspeed_cli.signal.levels import LevelsTally
 from encspeed_cli.signal.sides import changes
@@ -94,31 +96,40 @@ def _guess(channel: Channel, x: np.ndarray, threshold, hysteresis, min_pulse_sam
     return guess if guess.high > guess.low else None
 
 
-def read_once(channel: Channel, threshold: float | None, hysteresis: float | None,
-              min_pulse_samples: int, chunk: int | None):
-    """The conditioner of a lazy channel and what to feed its comparator, from one read.
+@dataclass(frozen=True)
+class FirstRead:
+    """What the one read of a lazy channel gave.
 
-    Returns
-    -------
-    (Conditioner, iterator or None) or None
-        The iterator yields ``(offset, values, indices, upto)`` (see :meth:`BandRecord.replay`);
-        None for it means the trace must be read again with this conditioner. None instead
-        of the pair: this trace takes the plain two reads (a negative gain, an empty or
-        constant first chunk, one the provisional comparator cannot set up, or known levels:
-        then the levels take no read).
+    Attributes
+    ----------
+    conditioner : Conditioner or None
+        The channel's, from that read; None: this trace takes the plain two reads (a negative
+        gain, an empty or constant first chunk, one the provisional comparator cannot set
+        up, or known levels: then the levels take no read).
+    samples : iterator or None
+        What to feed the comparator, ``(offset, values, indices, upto)`` (see
+        :meth:`BandRecord.replay`); None: the trace must be read again with the conditioner.
     """
+
+    conditioner: Conditioner | None = None
+    samples: Iterator | None = None
+
+
+def read_once(channel: Channel, threshold: float | None, hysteresis: float | None,
+              min_pulse_samples: int, chunk: int | None) -> FirstRead:
+    """The conditioner of a lazy channel and what to feed its comparator, from one read."""
     raw = channel.raw
     if channel.gain < 0 or getattr(raw, "known_levels", None) is not None:
-        return None
+        return FirstRead()
     pieces = chunks(raw, chunk)
     first = next(pieces, None)
     if first is None or not first[1].size:
-        return None
+        return FirstRead()
     guess = _guess(channel, first[1][::GUESS_STRIDE], threshold, hysteresis, min_pulse_samples)
     if guess is None and GUESS_STRIDE > 1:  # pulses the stride steps over: the whole chunk
         guess = _guess(channel, first[1], threshold, hysteresis, min_pulse_samples)
     if guess is None:
-        return None
+        return FirstRead()
     margin = BAND_MARGIN * (guess.high - guess.low) / channel.gain
     band = BandRecord(guess.comparator.lo - margin, guess.comparator.hi + margin, raw.dtype,
                       int(RECORD_LIMIT * len(raw)) + 1)
@@ -130,4 +141,4 @@ def read_once(channel: Channel, threshold: float | None, hysteresis: float | Non
     cond = channel_comparator(channel, threshold, hysteresis, min_pulse_samples, chunk,
                               levels=tally.result(raw, chunk))
     covered = band.a <= cond.comparator.lo and cond.comparator.hi <= band.b
-    return cond, band.replay() if covered and not band.given_up else None
+    return FirstRead(cond, band.replay() if covered and not band.given_up else None)

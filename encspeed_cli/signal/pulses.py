@@ -17,9 +17,9 @@ import numpy as np
 
 from encspeed_cli.capture.records import Capture, Channel, Column, Spill, chunks
 from encspeed_cli.signal.comparator import SUBSAMPLE_LOOKBACK, channel_comparator, crossings
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.base.modes import EDGE_MODES, EDGES_PER_PULSE
-from encspeed_cli.signal.onepass import read_once
+from encspeed_cli.signal.onepass import FirstRead, read_once
 
 #: Samples from the start that decide which channel is the most pulse-like.
 #: Edges kept in :attr:`Pulses.head` for figures.
@@ -316,12 +316,12 @@ def _conditioned(channel, threshold, hysteresis, min_pulse_samples, chunk, subsa
     indices or None, upto)`` per chunk. A lazy trace is read once
     (:mod:`~encspeed_cli.signal.onepass`) unless sub-sample crossings need the samples around every
     edge."""
-    got = None
+    got = FirstRead()
     if isinstance(channel.raw, Column) and not subsample:
         got = read_once(channel, threshold, hysteresis, min_pulse_samples, chunk)
-    if got is not None and got[1] is not None:
-        return got
-    cond = got[0] if got is not None else channel_comparator(
+    if got.samples is not None:
+        return got.conditioner, got.samples
+    cond = got.conditioner or channel_comparator(
         channel, threshold, hysteresis, min_pulse_samples, chunk)
     return cond, ((offset, x, None, None) for offset, x in chunks(cond.raw, chunk))
 
@@ -377,5 +377,6 @@ def choose_channel(capture: Capture, key: str | int | None = None) -> Channel:
         names = ", ".join(c.name for c in looks[:8]) + (
             f" and {len(looks) - 8} more" if len(looks) > 8 else "")
         raise InputError(f"{capture.path}: none of its {len(looks)} channels ({names}) has "
-                         f"pulses in blocks spread over the capture: give channel=NAME")
+                         "pulses in blocks spread over the capture: give ",
+                         Param("channel", "NAME"))
     return capture.channels[chosen]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.base.limits import check
 from encspeed_cli.sim.seeds import check as check_seed
 
@@ -85,7 +85,7 @@ def speed_profile(profile: str, t: np.ndarray, duration: float,
         w = a[0] + (a[1] - a[0]) * (1 - np.abs(2 * phase - 1))
     if not signed and np.any(w < 0):
         raise InputError(f"profile {profile!r} goes below 0 rev/s; a single channel cannot "
-                         f"show a reversal (use quadrature=True)")
+                         "show a reversal (use ", Param("quadrature", "True"), ")")
     return w
 
 
@@ -173,7 +173,7 @@ def peak_speed(profile: str) -> float:
     elif kind in ("stopgo", "moves") and len(values) >= 3:
         values = values[:1]
     for w in values:
-        check("speed", abs(w), "speed=")
+        check("speed", abs(w), Param("speed"))
     return max((abs(w) for w in values), default=0.0)
 
 
@@ -187,10 +187,10 @@ def check_model(model) -> None:
                               ("low_v", "threshold"), ("high_v", "threshold")):
         if getattr(model, field_name) is not None:
             label = "voltage" if field_name == "voltage_v" else field_name  # the CLI's names
-            check(limit, getattr(model, field_name), f"{label}=")
+            check(limit, getattr(model, field_name), Param(label))
     peak = peak_speed(model.profile)
     if peak * model.pul * 2 > model.fs_hz / 2:
         raise InputError(f"{peak:g} rev/s with {model.pul} pulses per revolution is "
                          f"{peak * model.pul:.3g} pulses/s: more than fs/4 = "
                          f"{model.fs_hz / 4:.3g} Hz, too fast for the sample rate to show "
-                         f"(a higher fs= or a lower speed)")
+                         "(a higher ", Param("fs"), " or a lower speed)")

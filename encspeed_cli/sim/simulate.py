@@ -27,7 +27,7 @@ import numpy as np
 
 from encspeed_cli.sim import seeds
 from encspeed_cli.capture.records import Blocks
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.base.files import write_json
 from encspeed_cli.reference.truth import truth_document
 from encspeed_cli.sim.profiles import (ANGLE_POINTS, check_model, motor_speed, shaft_angle,
@@ -371,12 +371,13 @@ def plan_captures(output: str, speed: float | None = None, voltage: float | None
 
     model.setdefault("seed_scheme", "params")
     if sum(x is not None for x in (speed, voltage, voltages, profile)) != 1:
-        raise InputError("give exactly one of speed=, voltage=, voltages= or profile=")
+        raise InputError("give exactly one of ", Param("speed"), ", ", Param("voltage"), ", ",
+                         Param("voltages"), " or ", Param("profile"))
     jobs = []
     if voltages is not None:
         if os.path.exists(output) and not os.path.isdir(output):
-            raise InputError(f"{output} is a file: voltages= writes a folder")
-        for v, seed in seeds.folder_seeds(parse_range(voltages, "voltages"),
+            raise InputError(f"{output} is a file: ", Param("voltages"), " writes a folder")
+        for v, seed in seeds.folder_seeds(parse_range(voltages, Param("voltages", None)),
                                           model.pop("seed", 0), model["seed_scheme"]):
             jobs.append((os.path.join(output, sweep_name(v, ext)),
                          Model(**model, seed=seed, voltage_v=v,

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.base.limits import check
 from encspeed_cli.estimators import method as method_row, parse_methods
 from encspeed_cli.estimators.base import floor_
@@ -222,7 +222,7 @@ def bounds_over(pul: int, dt: float | None, speeds, k: int | None = 1, methods="
     BoundsTable
     """
     if dt is None:
-        raise InputError("give dt= (or target= to choose one)")
+        raise InputError("give ", Param("dt"), " (or ", Param("target"), " to choose one)")
     checked(pul, k, fs, dt)
     speeds, k = positive_speeds(speeds), k or 1
     D = samples_per(dt, 1.0 / fs, "dt")
@@ -258,32 +258,33 @@ def bounds_list(pul: int, dts, speeds, ks=None, methods="all", fs: float = 1e5) 
     pairs = list(dict.fromkeys((float(dt), int(k)) for dt in dts for k in (ks or [1])))
     rows = len(pairs) * len(positive_speeds(speeds))
     if not pairs or rows > MAX_VALUES:
-        raise InputError(f"dt= and k= give {len(pairs)} (dt, k) pairs, {rows:,} rows with "
-                         f"speeds=: give 1 to {MAX_VALUES:,} rows")
+        raise InputError(Param("dt"), " and ", Param("k"),
+                         f" give {len(pairs)} (dt, k) pairs, {rows:,} rows with ",
+                         Param("speeds"), f": give 1 to {MAX_VALUES:,} rows")
     return BoundsList(pul, fs, [bounds_over(pul, dt, speeds, k, methods, fs) for dt, k in pairs])
 
 
 def positive_speeds(speeds) -> list[float]:
     """Speeds given as ``start:stop:step``, ``a,b,c`` or a sequence, checked positive, rev/s."""
     if isinstance(speeds, str):
-        speeds = parse_range(speeds, "speeds")
+        speeds = parse_range(speeds, Param("speeds", None))
     speeds = [float(w) for w in speeds]
     if not speeds or not all(w > 0 for w in speeds):
-        raise InputError("speeds must be positive rev/s")
+        raise InputError(Param("speeds", None), " must be positive rev/s")
     for w in speeds:
-        check("speed", w, "speeds", open_low=True)
+        check("speed", w, Param("speeds", None), open_low=True)
     return speeds
 
 
 def checked(pul, k, fs, dt=None) -> None:
     """The numbers every table of bounds starts from, in their physical ranges."""
-    check("pul", pul, "pul=")
+    check("pul", pul, Param("pul"))
     if k is not None:
         for one in (k if isinstance(k, (list, tuple)) else [k]):
-            check("k", one, "k=")
-    check("fs", fs, "fs=", open_low=True)
+            check("k", one, Param("k"))
+    check("fs", fs, Param("fs"), open_low=True)
     if dt is not None:
-        check("dt", dt, "dt=")
+        check("dt", dt, Param("dt"))
 
 
 @dataclass(frozen=True)
@@ -315,9 +316,10 @@ def parse_target(text) -> float:
         value = float(text) if not isinstance(text, str) else \
             float(text.rstrip("%")) / (100 if text.endswith("%") else 1)
     except (TypeError, ValueError):
-        raise InputError(f"target {text!r} is not an error: write it like 1% or 0.01") from None
+        raise InputError(Param("target", None), f" {text!r} is not an error: write it like 1% or "
+                         f"0.01") from None
     if not 0 < value < 1:
-        raise InputError(f"target {text!r} must be an error between 0 and 100 %")
+        raise InputError(Param("target", None), f" {text!r} must be an error between 0 and 100 %")
     return value
 
 
@@ -358,7 +360,7 @@ def design(pul: int, speeds, target, fs: float = 100_000.0, ks=None) -> Design:
     speeds, target = positive_speeds(speeds), parse_target(target)
     lo, hi = min(speeds), max(speeds)
     if not lo < hi:
-        raise InputError(f"speeds needs 0 < lo < hi, got {lo:g}..{hi:g} rev/s")
+        raise InputError(Param("speeds", None), f" needs 0 < lo < hi, got {lo:g}..{hi:g} rev/s")
     M = math.ceil((1 / target - 1) / 2)
     ks = [ks] if isinstance(ks, int) else list(ks) if ks else \
         [d for d in range(1, pul + 1) if pul % d == 0]

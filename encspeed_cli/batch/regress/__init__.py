@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.batch.regress.cases import (CASE_KEYS, DEFAULT_REL_TOL, READ_KEYS, case_name,
                                               case_result, case_settings)
 from encspeed_cli.batch.regress.write import captures_in, toml_text
@@ -144,7 +144,8 @@ def _expected(folder: str) -> dict:
         with open(path) as f:
             return json.load(f).get("cases", {})
     except (OSError, ValueError, AttributeError) as exc:
-        raise InputError(f"{path}: unreadable ({exc}); rewrite it with update=True") from None
+        raise InputError(f"{path}: unreadable ({exc}); rewrite it with ",
+                         Param("update", "True")) from None
 
 
 def regress(folder: str, update: bool = False, spec: dict | None = None,

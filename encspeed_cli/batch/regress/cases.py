@@ -181,12 +181,18 @@ def case_error(name: str, exc: InputError) -> InputError:
     """A library message about a case, in regress.toml's words: ``hysteresis= must be``
     (which the command line would turn into ``--hysteresis``) reads ``hysteresis must be``,
     ``fs=HZ`` ``fs = HZ``."""
+    return InputError(f"regress case {name!r}: {exc.words(_toml_words)}")
+
+
+def _toml_words(p) -> str:
+    """A case key as regress.toml writes it (other parameters as the library does)."""
     import re
 
-    keys = "|".join(CASE_KEYS)
-    text = re.sub(rf"\b({keys})=(?=[\s,;:.)]|$)", r"\1", str(exc))
-    text = re.sub(rf"\b({keys})=([A-Z][A-Z_/]*)\b", r"\1 = \2", text)
-    return InputError(f"regress case {name!r}: {text}")
+    if p.name not in CASE_KEYS or p.value is None:
+        return str(p)
+    if p.value == "":
+        return p.name
+    return f"{p.name} = {p.value}" if re.fullmatch(r"[A-Z][A-Z_/]*", p.value) else str(p)
 
 
 def case_result(folder: str, case: dict, defaults: dict) -> dict:

@@ -10,7 +10,7 @@ from dataclasses import fields
 
 import numpy as np
 
-from encspeed_cli.errors import InputError
+from encspeed_cli.errors import InputError, Param
 from encspeed_cli.batch.regress.cases import CASE_KEYS, DEFAULT_REL_TOL, is_reference_file
 from encspeed_cli.base.units import duration_text
 
@@ -52,7 +52,8 @@ def toml_text(folder: str, captures, settings: dict) -> str:
     if settings.get("pul") is None and settings.get("gray"):  # code lines: 2^N positions
         settings = {**settings, "pul": 1 << len(settings["gray"])}
     if settings.get("pul") is None or not dts:
-        raise InputError("regress init needs pul= and dt= (the cases' pulses per revolution "
+        raise InputError("regress init needs ", Param("pul"), " and ", Param("dt"),
+                         " (the cases' pulses per revolution "
                          "and their dt)")
     if not captures:
         raise InputError(f"regress init: no captures for {folder}")
