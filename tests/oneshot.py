@@ -35,7 +35,7 @@ def detect_fine(channel, threshold=None, hysteresis=None, edge="rising", min_pul
     """Every edge and its interpolated crossing time: ``(Pulses, fine)`` (float64 samples)."""
     fine = []
     pulses = scan(channel, threshold, hysteresis, edge, min_pulse_samples,
-                  sinks=[lambda e, upto, f: fine.append(f)], keep=True, chunk=chunk,
+                  feed=lambda e, upto, f: fine.append(f), keep=True, chunk=chunk,
                   subsample=True)
     return pulses, np.concatenate(fine) if fine else np.zeros(0)
 

@@ -57,6 +57,23 @@ class Estimation:
         self.bank.feed(kept, upto, kept_fine)
 
 
+@dataclass
+class EdgeReaders:
+    """What the one pass over a capture gives its edges to, in this order, as they become
+    final: the estimators of each (dt, k), the reference run, and the position log."""
+
+    estimations: list
+    reference: ReferencePlan
+    position: object = None  # a decode.direction.Position, with --position
+
+    def __call__(self, edges: np.ndarray, upto: int, fine=None) -> None:
+        for estimation in self.estimations:
+            estimation(edges, upto, fine)
+        self.reference(edges, upto, fine)
+        if self.position is not None:
+            self.position(edges, upto, fine)
+
+
 def make_estimation(fs: float, settings: Settings, dt: float, k: int, keep: bool,
                     direction=None, observe=None) -> Estimation:
     """An Estimation with ``D = dt * fs`` (checked whole) and ``omega_lim = k / (pul e dt)``;
@@ -69,9 +86,10 @@ def make_estimation(fs: float, settings: Settings, dt: float, k: int, keep: bool
     return Estimation(dt, k, D, omega_lim, bank, Decimator(k))
 
 
-def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: bool) -> Pulses:
+def _scan_pulses(capture: Capture, settings: Settings, readers: EdgeReaders, direction,
+                 keep: bool) -> Pulses:
     """The one pass over the samples: one channel, a quadrature pair, a step/direction
-    pair or the code lines of an absolute encoder, feeding ``sinks``."""
+    pair or the code lines of an absolute encoder, its edges given to ``readers``."""
     min_samples = int(round(settings.min_pulse * capture.fs)) if settings.min_pulse else 0
     if settings.quadrature:
         from encspeed_cli.decode.quadrature import quadrature_channels, scan_quadrature
@@ -80,7 +98,7 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: b
                                       settings.channel_z)
         name = f"{a.name}+{b.name}"
         pulses = scan_quadrature(a, b, z, settings.quadrature, settings.threshold,
-                                 settings.hysteresis, sinks, direction, keep=keep,
+                                 settings.hysteresis, readers, direction, keep=keep,
                                  pul=settings.pul, fs=capture.fs,
                                  min_pulse_samples=min_samples)
     elif settings.step_dir:
@@ -89,13 +107,13 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: b
         step, dir_line = step_dir_channels(capture, settings.step_dir)
         name = f"{step.name}/{dir_line.name}"
         pulses = scan_step_dir(step, dir_line, settings.dir_invert, settings.threshold,
-                               settings.hysteresis, sinks, direction, keep=keep, fs=capture.fs,
+                               settings.hysteresis, readers, direction, keep=keep, fs=capture.fs,
                                min_pulse_samples=min_samples)
     elif settings.gray:
         from encspeed_cli.decode.gray import gray_channels, scan_gray
 
         pulses = scan_gray(gray_channels(capture, settings.gray), settings.gray_binary,
-                           settings.threshold, settings.hysteresis, sinks, direction, keep=keep,
+                           settings.threshold, settings.hysteresis, readers, direction, keep=keep,
                            fs=capture.fs, min_pulse_samples=min_samples)
         name = pulses.channel
     else:
@@ -104,7 +122,7 @@ def _scan_pulses(capture: Capture, settings: Settings, sinks, direction, keep: b
         quality = Quality(slots=settings.pul * EDGES_PER_PULSE[settings.edge],
                           repair=settings.repair_missing, fs=capture.fs, name=channel.name)
         pulses = scan(channel, settings.threshold, settings.hysteresis, settings.edge,
-                      min_samples, sinks, keep=keep, subsample=settings.subsample,
+                      min_samples, readers, keep=keep, subsample=settings.subsample,
                       quality=quality)
     if pulses.count < 2:
         raise InputError(
@@ -165,8 +183,8 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
     later = plan.decided_after()  # the estimators run on the kept edges once it is known
     estimations = [] if later else [make_estimation(fs, settings, dt, k, keep, direction,
                                                     plan.observer()) for dt, k in pairs]
-    pulses = _scan_pulses(capture, settings, estimations + plan.sinks() + ([log] if log else []),
-                          direction, plan.keep_edges or keep)
+    pulses = _scan_pulses(capture, settings, EdgeReaders(estimations, plan, log), direction,
+                          plan.keep_edges or keep)
     if log is not None:
         from dataclasses import replace
 

@@ -57,7 +57,7 @@ class Direction:
 
     def replay(self, events: np.ndarray) -> None:
         """Make ``events`` (every event of the run so far, as kept) the latest chunk, for
-        sinks fed the whole run again at once."""
+        readers fed the whole run again at once."""
         self.chunk = (events, self.signs_at(events))
 
     def signs_of(self, events: np.ndarray) -> np.ndarray:
@@ -87,7 +87,7 @@ class Direction:
 
 
 class Position:
-    """The signed event count at every tick ``i D`` (a scan sink): the position after the
+    """The signed event count at every tick ``i D`` (a reader of the scan): the position after the
     tick's last event, that is counting the events before sample ``i D``.
 
     Parameters
@@ -95,7 +95,7 @@ class Position:
     D : int
         Samples between ticks.
     direction : Direction or None
-        The scan's, already fed each chunk before the sinks see it; None for one channel
+        The scan's, already fed each chunk before the readers see it; None for one channel
         without direction: every event counts +1 (the unsigned count).
     """
 

@@ -154,10 +154,10 @@ class _TwoValues:
 
 
 def scan_gray(lines: list, binary: bool = False, threshold: float | None = None,
-              hysteresis: float | None = None, sinks=(), direction: Direction | None = None,
+              hysteresis: float | None = None, feed=None, direction: Direction | None = None,
               keep: bool = False, chunk: int | None = None, fs: float | None = None,
               min_pulse_samples: int = 0) -> Pulses:
-    """Decode the code lines of an absolute encoder and feed the steps to ``sinks``.
+    """Decode the code lines of an absolute encoder and give the steps to ``feed``.
 
     Parameters
     ----------
@@ -167,10 +167,10 @@ def scan_gray(lines: list, binary: bool = False, threshold: float | None = None,
         A plain binary code (default: a reflected Gray code).
     threshold, hysteresis : float, optional
         Of every line's comparator, V (default: from each line's own levels).
-    sinks : iterable of callables
-        ``sink(steps, upto, None)``.
+    feed : callable, optional
+        What reads the steps as they become final: ``feed(steps, upto, None)``.
     direction : Direction, optional
-        Records the runs before the sinks see the steps.
+        Records the runs before ``feed`` sees the steps.
     keep : bool
         Keep every step in the result's ``edges``.
     chunk : int, optional
@@ -196,7 +196,7 @@ def scan_gray(lines: list, binary: bool = False, threshold: float | None = None,
     conds = [channel_comparator(c, threshold, hysteresis, min_pulse_samples, chunk,
                                 allow_constant=True) for c in lines]
     decoder = GrayDecoder([c.comparator.state > 0 for c in conds], binary)
-    run = _GrayRun(decoder, direction, keep, fs, sinks)
+    run = _GrayRun(decoder, direction, keep, fs, feed)
     logic = [_TwoValues(c) for c in lines]
     aligned = Aligned([c.comparator for c in conds])
     for pieces in zip(*[chunks(c.raw, chunk) for c in conds]):
@@ -214,12 +214,12 @@ def scan_gray(lines: list, binary: bool = False, threshold: float | None = None,
 
 
 class _GrayRun:
-    """The state of one code-line scan: the decoder, tallies and the sinks."""
+    """The state of one code-line scan: the decoder, tallies and what it feeds."""
 
-    def __init__(self, decoder: GrayDecoder, direction, keep: bool, fs, sinks):
+    def __init__(self, decoder: GrayDecoder, direction, keep: bool, fs, feed):
         self.decoder = decoder
         self.direction = direction if direction is not None else Direction()
-        self.tally, self.pace, self.sinks = EdgeTally(keep), Quality(fs=fs), list(sinks)
+        self.tally, self.pace, self.feed = EdgeTally(keep), Quality(fs=fs), feed
 
     def emit(self, switches: list, upto: int) -> None:
         """Decode the switches that can go and pass the valid steps on."""
@@ -228,8 +228,8 @@ class _GrayRun:
         self.tally.found(steps)
         self.tally.passed(steps)
         self.pace.edges(steps)
-        for sink in self.sinks:
-            sink(steps, upto, None)
+        if self.feed is not None:
+            self.feed(steps, upto, None)
 
 
 def _report(lines, decoder: GrayDecoder, direction: Direction, fs) -> dict:

@@ -161,14 +161,14 @@ def quadrature_channels(capture: Capture, a=None, b=None, z=None):
 
 def scan_quadrature(a: Channel, b: Channel, z: Channel | None = None, mode: str = "x4",
                     threshold: float | None = None, hysteresis: float | None = None,
-                    sinks=(), direction: Direction | None = None, keep: bool = False,
+                    feed=None, direction: Direction | None = None, keep: bool = False,
                     chunk: int | None = None, pul: int | None = None,
                     fs: float | None = None, min_pulse_samples: int = 0) -> Pulses:
-    """Decode quadrature channels A and B (and index Z) and feed the events to ``sinks``.
+    """Decode quadrature channels A and B (and index Z) and give the events to ``feed``.
 
     Each channel has its own levels and comparator; the :class:`Decoder` turns their
     switches into x1, x2 or x4 events with a direction. ``direction`` records the runs
-    before the sinks see the events, so estimates can be signed as they come.
+    before ``feed`` sees the events, so estimates can be signed as they come.
 
     Parameters
     ----------
@@ -177,8 +177,8 @@ def scan_quadrature(a: Channel, b: Channel, z: Channel | None = None, mode: str 
     mode : {"x1", "x2", "x4"}
     threshold, hysteresis : float, optional
         As for :func:`~encspeed_cli.signal.pulses.scan`, V (A and B; Z uses its own levels).
-    sinks : iterable of callables
-        ``sink(events, upto, None)``.
+    feed : callable, optional
+        What reads the events as they become final: ``feed(events, upto, None)``.
     direction : Direction, optional
     keep : bool
         Keep every event in the result's ``edges``.
@@ -204,7 +204,7 @@ def scan_quadrature(a: Channel, b: Channel, z: Channel | None = None, mode: str 
     if mode not in MODES:
         raise InputError(f"unknown quadrature mode {mode!r}: use x1, x2 or x4")
     conds = _conditioners(a, b, z, threshold, hysteresis, chunk, min_pulse_samples)
-    run = _Run(conds, mode, direction, keep, fs, sinks)
+    run = _Run(conds, mode, direction, keep, fs, feed)
     aligned = Aligned([c.comparator for c in conds])
     for pieces in zip(*[chunks(c.raw, chunk) for c in conds]):
         run.emit(*aligned.feed([x for _, x in pieces], pieces[0][0]))
@@ -220,15 +220,15 @@ def scan_quadrature(a: Channel, b: Channel, z: Channel | None = None, mode: str 
 
 
 class _Run:
-    """The decoding state of one quadrature scan: decoder, index, tallies and the sinks."""
+    """The decoding state of one quadrature scan: decoder, index, tallies and what it feeds."""
 
-    def __init__(self, conds, mode, direction, keep, fs, sinks):
+    def __init__(self, conds, mode, direction, keep, fs, feed):
         self.decoder = Decoder(conds[0].comparator.state > 0, conds[1].comparator.state > 0,
                                mode)
         self.direction = direction if direction is not None else Direction()
         self.index, self.tally = Index(), EdgeTally(keep)
         self.pace = Quality(fs=fs)  # only its stops: x4 events are not evenly spaced
-        self.sinks = list(sinks)
+        self.feed = feed
 
     def emit(self, switches: list, upto: int) -> None:
         """Decode the switches of A, B (and Z) that can go and pass the events on."""
@@ -241,8 +241,8 @@ class _Run:
         self.tally.found(events)
         self.tally.passed(events)
         self.pace.edges(events)
-        for sink in self.sinks:
-            sink(events, upto, None)
+        if self.feed is not None:
+            self.feed(events, upto, None)
 
 
 def _conditioners(a, b, z, threshold, hysteresis, chunk, min_samples: int = 0) -> list:

@@ -60,10 +60,10 @@ class _DirLevel:
 
 def scan_step_dir(step: Channel, direction_line: Channel, invert: bool = False,
                   threshold: float | None = None, hysteresis: float | None = None,
-                  sinks=(), direction: Direction | None = None, keep: bool = False,
+                  feed=None, direction: Direction | None = None, keep: bool = False,
                   chunk: int | None = None, fs: float | None = None,
                   min_pulse_samples: int = 0) -> Pulses:
-    """The signed steps of a STEP/DIR pair, fed to ``sinks`` as a quadrature pair's events.
+    """The signed steps of a STEP/DIR pair, given to ``feed`` as a quadrature pair's events.
 
     Parameters
     ----------
@@ -73,10 +73,10 @@ def scan_step_dir(step: Channel, direction_line: Channel, invert: bool = False,
         DIR low is forward.
     threshold, hysteresis : float, optional
         Of the STEP line's comparator, V (DIR uses its own levels).
-    sinks : iterable of callables
-        ``sink(steps, upto, None)``.
+    feed : callable, optional
+        What reads the steps as they become final: ``feed(steps, upto, None)``.
     direction : Direction, optional
-        Records the runs before the sinks see the steps.
+        Records the runs before ``feed`` sees the steps.
     keep : bool
         Keep every step in the result's ``edges``.
     chunk : int, optional
@@ -97,7 +97,7 @@ def scan_step_dir(step: Channel, direction_line: Channel, invert: bool = False,
     conds = [channel_comparator(step, threshold, hysteresis, min_pulse_samples, chunk),
              channel_comparator(direction_line, None, None, min_pulse_samples, chunk,
                                 allow_constant=True)]
-    run = _StepRun(conds[1].comparator.state > 0, invert, direction, keep, fs, sinks)
+    run = _StepRun(conds[1].comparator.state > 0, invert, direction, keep, fs, feed)
     aligned = Aligned([c.comparator for c in conds])
     n = len(step.raw)
     for pieces in zip(*[chunks(c.raw, chunk) for c in conds]):
@@ -116,12 +116,12 @@ def scan_step_dir(step: Channel, direction_line: Channel, invert: bool = False,
 
 
 class _StepRun:
-    """The state of one step/direction scan: the DIR level, tallies and the sinks."""
+    """The state of one step/direction scan: the DIR level, tallies and what it feeds."""
 
-    def __init__(self, dir_high: bool, invert: bool, direction, keep: bool, fs, sinks):
+    def __init__(self, dir_high: bool, invert: bool, direction, keep: bool, fs, feed):
         self.level, self.invert = _DirLevel(dir_high), invert
         self.direction = direction if direction is not None else Direction()
-        self.tally, self.pace, self.sinks = EdgeTally(keep), Quality(fs=fs), list(sinks)
+        self.tally, self.pace, self.feed = EdgeTally(keep), Quality(fs=fs), feed
 
     def emit(self, switches: list, upto: int) -> None:
         """Sign the rising STEP edges that can go by the DIR level and pass them on."""
@@ -133,5 +133,5 @@ class _StepRun:
         self.tally.found(steps)
         self.tally.passed(steps)
         self.pace.edges(steps)
-        for sink in self.sinks:
-            sink(steps, upto, None)
+        if self.feed is not None:
+            self.feed(steps, upto, None)

@@ -165,8 +165,8 @@ def _kind(given, reference_dt) -> str:
 
 
 class ReferencePlan:
-    """How the reference of one scan is found: what it needs during the scan (sinks, kept
-    edges, errors against a known series) and, after it, :meth:`decide`.
+    """How the reference of one scan is found: what it needs during the scan (it reads the edges,
+    kept edges, errors against a known series) and, after it, :meth:`decide`.
 
     The rule (docs/method.md §4): an explicit ``reference`` (a speed, ``mt``, ``track``, a
     file, or ``truth``: the truth file of ``capture``) or an explicit ``reference_dt`` is
@@ -213,11 +213,12 @@ class ReferencePlan:
         truth = read_truth(capture, fallback=bool(fallback))
         return ("truth", truth) if truth is not None else (fallback, None)
 
-    def sinks(self) -> list:
-        out = [self.steadiness]
+    def __call__(self, edges: np.ndarray, upto: int, fine=None) -> None:
+        """The reference run's share of the one pass: its steadiness windows and, for an mt
+        reference, its long-dt bank read the edges."""
+        self.steadiness(edges, upto, fine)
         if self.bank is not None:
-            out.append(lambda e, upto, fine: self.bank.feed(e, upto))
-        return out
+            self.bank.feed(edges, upto)
 
     def decided_after(self) -> bool:
         """Whether the reference is known only after the scan (the steady run or the track

@@ -2,10 +2,10 @@
 
 :func:`scan` runs one channel through its state levels (:mod:`~encspeed_cli.signal.levels`), a
 hysteresis comparator (:mod:`~encspeed_cli.signal.comparator`) and edge selection, feeding the edges
-to sinks as they become final; :class:`Decimator` keeps every k-th edge; :func:`choose_channel`
-picks the most pulse-like channel. Everything runs on the raw samples with the thresholds
-mapped into raw units, so int16 captures are never converted to float, and chunk by chunk
-with the state carried across chunk boundaries: the results do not depend on the chunk size.
+to the one reader given as they become final; :class:`Decimator` keeps every k-th edge;
+:func:`choose_channel` picks the most pulse-like channel. Everything runs on the raw samples with
+the thresholds mapped into raw units, so int16 captures are never converted to float, and chunk by
+chunk with the state carried across chunk boundaries: the results do not depend on the chunk size.
 """
 
 from __future__ import annotations
@@ -146,8 +146,8 @@ SPILL_EDGES = 1 << 20
 class _Scan:
     """The state of one single-channel scan between chunks (see :func:`scan`)."""
 
-    def __init__(self, cond, edge, sinks, keep, subsample, quality):
-        self.cond, self.edge, self.sinks = cond, edge, list(sinks)
+    def __init__(self, cond, edge, feed, keep, subsample, quality):
+        self.cond, self.edge, self.feed = cond, edge, feed
         self.subsample, self.quality = subsample, quality
         self.tally = EdgeTally(keep)
         self.tail = np.zeros(0, np.asarray(cond.raw[0:1]).dtype)  # for the look-back
@@ -158,7 +158,7 @@ class _Scan:
     @contextmanager
     def observed(self):
         """While the scan runs: a Quality that does not repair sees the switches and edges
-        on a thread of its own, in order, while this one feeds the sinks (numpy lets go of
+        on a thread of its own, in order, while this one feeds the edges on (numpy lets go of
         the GIL in most of both); its last chunk is seen, or its error raised, on leaving."""
         if self.quality is None or self.quality.repair:
             yield
@@ -202,8 +202,8 @@ class _Scan:
                 if q.held is not None and not self.final:
                     upto = min(upto, q.held)  # the edges held back are passed later
         self.tally.passed(e, fine)
-        for sink in self.sinks:
-            sink(e, upto, fine)
+        if self.feed is not None:
+            self.feed(e, upto, fine)
 
 
     def _fine_of(self, out, e, fine):
@@ -225,9 +225,9 @@ class _Scan:
 
 
 def scan(channel: Channel, threshold: float | None = None, hysteresis: float | None = None,
-         edge: str = "rising", min_pulse_samples: int = 0, sinks=(), keep: bool = False,
+         edge: str = "rising", min_pulse_samples: int = 0, feed=None, keep: bool = False,
          chunk: int | None = None, subsample: bool = False, quality=None) -> Pulses:
-    """Levels, comparator and edges of one channel, feeding the edges to ``sinks``.
+    """Levels, comparator and edges of one channel, feeding the edges to ``feed``.
 
     Parameters
     ----------
@@ -239,10 +239,10 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
     edge : {"rising", "falling", "both"}
     min_pulse_samples : int
         Runs shorter than this many samples are glitches (0: off).
-    sinks : iterable of callables
-        Each is called as ``sink(edges, upto, fine)`` with the edges (int64) of the samples
-        before ``upto`` not passed before, in order, and with ``subsample`` their interpolated
-        threshold crossings (float64 samples; else None).
+    feed : callable, optional
+        What reads the edges as they become final: called as ``feed(edges, upto, fine)`` with
+        the edges (int64) of the samples before ``upto`` not passed before, in order, and with
+        ``subsample`` their interpolated threshold crossings (float64 samples; else None).
     keep : bool
         Keep every edge in the result's ``edges``.
     chunk : int, optional
@@ -260,12 +260,12 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
     """
     if edge not in EDGE_MODES:
         raise InputError(f"unknown edge mode {edge!r}: use rising, falling or both")
-    cond, feed = _conditioned(channel, threshold, hysteresis, min_pulse_samples, chunk,
-                              subsample)
-    state = _Scan(cond, edge, sinks, keep, subsample, quality)
+    cond, samples = _conditioned(channel, threshold, hysteresis, min_pulse_samples, chunk,
+                                 subsample)
+    state = _Scan(cond, edge, feed, keep, subsample, quality)
     n = 0
     with state.observed():
-        for offset, x, at, upto in feed:
+        for offset, x, at, upto in samples:
             if subsample:
                 state.remember(offset, x)
             state.emit(*cond.comparator.feed(x, offset, at, upto))
