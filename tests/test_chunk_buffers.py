@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 import captures
-from encspeed_cli.capture import records as capture_module
+from encspeed_cli.capture import columns as capture_module
 from encspeed_cli.sim import simulate as sim
 from encspeed_cli.analysis.pipeline import estimate_capture
-from encspeed_cli.capture.records import Capture, Channel, Column, chunks
+from encspeed_cli.capture.columns import Column, chunks
+from encspeed_cli.capture.records import Capture, Channel
 from encspeed_cli.estimators import METHODS
 from encspeed_cli.analysis.settings import Settings
 

@@ -3,7 +3,7 @@
 import pytest
 
 from encspeed_cli.sim import simulate as sim
-from encspeed_cli.capture.records import chunks
+from encspeed_cli.capture.columns import chunks
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import read_capture
 

@@ -10,7 +10,8 @@ from hypothesis import given, settings, strategies as st
 
 from encspeed_cli.signal import levels as levels_module
 from encspeed_cli.signal import onepass
-from encspeed_cli.capture.records import Channel, Column, chunks
+from encspeed_cli.capture.columns import Column, chunks
+from encspeed_cli.capture.records import Channel
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import read_capture
 from encspeed_cli.signal.pulses import scan

@@ -78,7 +78,7 @@ def test_quality_does_not_depend_on_chunks(monkeypatch, chunk):
     cap, _ = capture(missed=0.01, duration_s=1.0)
     settings = Settings(pul=160, dt=1e-3, repair_missing=True, reference="mt")
     ref = estimate_capture(cap, settings)
-    monkeypatch.setattr("encspeed_cli.capture.records.CHUNK", chunk)
+    monkeypatch.setattr("encspeed_cli.capture.columns.CHUNK", chunk)
     got = estimate_capture(cap, settings)
     assert got.as_json()["quality"] == ref.as_json()["quality"]
     assert got.rows == ref.rows

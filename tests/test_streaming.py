@@ -77,7 +77,7 @@ def test_lazy_files_equal_in_memory(tmp_path, monkeypatch, ext, chunk):
                         reference_dt=0.5)
     eager = estimate_capture(read_capture(path), settings)
     monkeypatch.setattr(common, "EAGER_LIMIT", 0)
-    monkeypatch.setattr("encspeed_cli.capture.records.CHUNK", chunk)
+    monkeypatch.setattr("encspeed_cli.capture.columns.CHUNK", chunk)
     cap = read_capture(path)
     assert type(cap.channels[0].raw).__name__ == "LazyColumn"
     lazy = estimate_capture(cap, settings)
@@ -126,7 +126,7 @@ def test_large_csv_spilled_equals_in_memory(tmp_path, monkeypatch):
     eager = estimate_capture(read_capture(path), settings)
     monkeypatch.setattr(csvfile, "EAGER_BYTES", 0)
     monkeypatch.setattr(csvfile, "BLOCK_BYTES", 4096)  # blocks of ~300 rows
-    monkeypatch.setattr("encspeed_cli.capture.records.CHUNK", 777)
+    monkeypatch.setattr("encspeed_cli.capture.columns.CHUNK", 777)
     cap = read_capture(path)
     assert type(cap.channels[0].raw).__name__ == "FileColumn"
     assert cap.fs == 10_000.0 and cap.metadata["voltage"] == 7

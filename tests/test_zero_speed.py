@@ -103,7 +103,7 @@ def test_json_says_which(tmp_path):
 @pytest.mark.parametrize("chunk", [333, 10_007])
 def test_decay_does_not_depend_on_chunks(both, monkeypatch, chunk):
     cap, _, honest, _ = both
-    monkeypatch.setattr("encspeed_cli.capture.records.CHUNK", chunk)
+    monkeypatch.setattr("encspeed_cli.capture.columns.CHUNK", chunk)
     again = estimate_capture(cap, Settings(pul=160, dt=1e-3, methods=["fixed-time", *METHODS],
                                            reference=5.0))
     assert again.rows == honest.rows

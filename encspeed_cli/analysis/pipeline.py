@@ -204,7 +204,7 @@ def scan_capture(capture: Capture, settings: Settings, pairs, keep: bool = False
 def _replay(estimations, pulses: Pulses, n: int) -> None:
     """The kept edges again through each Estimation, a chunk of samples at a time as in the
     pass (an hour given at once held every dt tick's estimates of every method: 1.3 GB)."""
-    from encspeed_cli.capture.records import CHUNK
+    from encspeed_cli.capture.columns import CHUNK
 
     edges, fine = pulses.edges, pulses.fine
     cuts = np.searchsorted(edges, np.arange(CHUNK, n, CHUNK))

@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from encspeed_cli.analysis.settings import Settings
-from encspeed_cli.capture.records import Capture, Window
+from encspeed_cli.capture.columns import Window
+from encspeed_cli.capture.records import Capture
 from encspeed_cli.reference.choice import Reference
 from encspeed_cli.signal.pulses import Pulses
 

@@ -21,7 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from encspeed_cli.capture.records import Capture, Channel, chunks
+from encspeed_cli.capture.columns import chunks
+from encspeed_cli.capture.records import Capture, Channel
 from encspeed_cli.signal.comparator import Aligned, channel_comparator
 from encspeed_cli.decode.direction import Direction
 from encspeed_cli.errors import InputError, Param

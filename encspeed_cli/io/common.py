@@ -8,7 +8,8 @@ import zlib
 
 import numpy as np
 
-from encspeed_cli.capture.records import Capture, Channel, Column, chunks
+from encspeed_cli.capture.columns import Column, chunks
+from encspeed_cli.capture.records import Capture, Channel
 from encspeed_cli.errors import InputError, Param
 
 #: Names of a scalar sample rate in Hz, and of a scalar sample period in s (docs/method.md §7).

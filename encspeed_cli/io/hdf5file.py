@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from encspeed_cli.capture.records import Blocks
+from encspeed_cli.capture.columns import Blocks
 from encspeed_cli.errors import InputError
 from encspeed_cli.base.files import write_hdf5 as write_hdf5_file
 from encspeed_cli.io import common

@@ -9,7 +9,7 @@ import zlib
 
 import numpy as np
 
-from encspeed_cli.capture.records import Column
+from encspeed_cli.capture.columns import Column
 from encspeed_cli.errors import InputError
 
 #: Compressed bytes fed to the inflater at a time.

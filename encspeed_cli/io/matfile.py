@@ -10,7 +10,7 @@ import numpy as np
 from encspeed_cli.errors import InputError
 from encspeed_cli.base.fastpaths import library_path
 from encspeed_cli.io import common
-from encspeed_cli.capture.records import Blocks
+from encspeed_cli.capture.columns import Blocks
 from encspeed_cli.base.files import atomic_output, write_hdf5
 from encspeed_cli.io.common import CHUNK_CACHE, CORRUPT, TRUTH_GROUP, LazyArray, build_capture
 

@@ -13,7 +13,7 @@ import zipfile
 
 import numpy as np
 
-from encspeed_cli.capture.records import Column
+from encspeed_cli.capture.columns import Column
 from encspeed_cli.errors import InputError
 from encspeed_cli.io.common import CORRUPT, skip_forward
 

@@ -14,7 +14,7 @@ import zipfile
 import numpy as np
 
 from encspeed_cli.errors import InputError, Param
-from encspeed_cli.capture.records import Column
+from encspeed_cli.capture.columns import Column
 from encspeed_cli.io.common import CORRUPT, ZIP_SIGNATURE, build_capture, skip_forward
 
 _RATE = re.compile(r"^\s*([0-9.]+)\s*([kMG]?)(?:Hz)?\s*$", re.IGNORECASE)

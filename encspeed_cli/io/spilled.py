@@ -2,18 +2,18 @@
 back on demand (:mod:`~encspeed_cli.io.csvfile`, :mod:`~encspeed_cli.io.csvblocks`): a
 :class:`FileColumn` per column of one parsing process, a :class:`JoinedColumn` of the pieces
 the processes wrote, in file order. Both read into the buffers of
-:meth:`~encspeed_cli.capture.records.Column.chunks` (a ``preadv`` out of the page cache)."""
+:meth:`~encspeed_cli.capture.columns.Column.chunks` (a ``preadv`` out of the page cache)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from encspeed_cli.capture.records import Column, Spill
+from encspeed_cli.capture.columns import Column, Spill
 
 
 class FileColumn(Column):
     """A float64 trace spilled to an anonymous temporary file (a large CSV's columns), a
-    :class:`~encspeed_cli.capture.records.Spill` that goes to its file at once."""
+    :class:`~encspeed_cli.capture.columns.Spill` that goes to its file at once."""
 
     reread_cheap = True  # its file stays in the page cache
     read_ahead = True  # a pread (a copy out of the page cache) releases the GIL

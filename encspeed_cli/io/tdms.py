@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from encspeed_cli.errors import InputError
-from encspeed_cli.capture.records import Column
+from encspeed_cli.capture.columns import Column
 from encspeed_cli.base.files import atomic_output
 from encspeed_cli.io.common import CORRUPT, build_capture, cut_short
 

@@ -14,7 +14,7 @@ import struct
 
 import numpy as np
 
-from encspeed_cli.capture.records import Column
+from encspeed_cli.capture.columns import Column
 from encspeed_cli.errors import InputError
 from encspeed_cli.base.fastpaths import library_path
 from encspeed_cli.base.files import atomic_output

@@ -13,7 +13,8 @@ from typing import Callable
 
 import numpy as np
 
-from encspeed_cli.capture.records import Channel, Window
+from encspeed_cli.capture.columns import Window
+from encspeed_cli.capture.records import Channel
 from encspeed_cli.errors import InputError, Param
 from encspeed_cli.signal.levels import Levels, measure_levels
 from encspeed_cli.signal.sides import changes

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from encspeed_cli.capture.records import chunks
+from encspeed_cli.capture.columns import chunks
 from encspeed_cli.errors import InputError
 from encspeed_cli.base.fastpaths import library_path
 

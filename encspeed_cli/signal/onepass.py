@@ -26,7 +26,8 @@ from typing import Iterator
 
 import numpy as np
 
-from encspeed_cli.capture.records import Channel, Spill, chunks
+from encspeed_cli.capture.columns import Spill, chunks
+from encspeed_cli.capture.records import Channel
 from encspeed_cli.signal.comparator import Conditioner, channel_comparator
 from encspeed_cli.errors import InputError
 from encspeed_cli.signal.levels import LevelsTally

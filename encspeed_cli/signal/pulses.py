@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from encspeed_cli.capture.records import Capture, Channel, Column, Spill, chunks
+from encspeed_cli.capture.columns import Column, Spill, chunks
+from encspeed_cli.capture.records import Capture, Channel
 from encspeed_cli.signal.comparator import SUBSAMPLE_LOOKBACK, channel_comparator, crossings
 from encspeed_cli.errors import InputError, Param
 from encspeed_cli.base.modes import EDGE_MODES, EDGES_PER_PULSE
@@ -246,7 +247,7 @@ def scan(channel: Channel, threshold: float | None = None, hysteresis: float | N
     keep : bool
         Keep every edge in the result's ``edges``.
     chunk : int, optional
-        Samples per chunk (default :data:`~encspeed_cli.capture.records.CHUNK`).
+        Samples per chunk (default :data:`~encspeed_cli.capture.columns.CHUNK`).
     subsample : bool
         Interpolate each edge's crossing of the threshold between samples.
     quality : Quality, optional

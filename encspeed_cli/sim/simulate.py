@@ -26,7 +26,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from encspeed_cli.sim import seeds
-from encspeed_cli.capture.records import Blocks
+from encspeed_cli.capture.columns import Blocks
 from encspeed_cli.errors import InputError, Param
 from encspeed_cli.base.files import write_json
 from encspeed_cli.reference.truth import truth_document
