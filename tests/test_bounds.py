@@ -11,7 +11,7 @@ from hypothesis import assume, given, settings, strategies as st
 import oneshot
 from encspeed_cli import estimators
 from encspeed_cli.theory.bounds import design, paper_bound, sampled_bound, segment_edges
-from cli_run import encspeed
+from cli_run import encspeed, encspeed_here
 from encspeed_cli.estimators import sync
 
 
@@ -170,8 +170,8 @@ def test_sync_settles_where_fixed_time_alternates():
 
 class TestBoundsCommand:
     def test_table_json(self):
-        r = encspeed("bounds", "--pul", 160, "--dt", "1ms", "-k", 40, "--speeds", "5:30:5",
-                     "--format", "json", "--method", "sync-harmonic,fixed-time")
+        r = encspeed_here("bounds", "--pul", 160, "--dt", "1ms", "-k", 40, "--speeds", "5:30:5",
+                          "--format", "json", "--method", "sync-harmonic,fixed-time")
         assert r.returncode == 0, r.stderr
         doc = json.loads(r.stdout)
         assert doc["omega_lim_rev_s"] == pytest.approx(250)
@@ -182,7 +182,7 @@ class TestBoundsCommand:
 
     def test_plot(self, tmp_path):
         png = tmp_path / "b.png"
-        r = encspeed("bounds", "--pul", 160, "--dt", "1ms", "--speeds", "1:30:1", "--plot", png)
+        r = encspeed_here("bounds", "--pul", 160, "--dt", "1ms", "--speeds", "1:30:1", "--plot", png)
         assert r.returncode == 0 and png.stat().st_size > 20_000
 
     def test_target_design(self):
@@ -200,7 +200,7 @@ class TestBoundsCommand:
         worse = 15624
         omega_lim = 1 / (160 * worse * 1e-5)
         assert max(paper_bound("sync-harmonic", w, omega_lim) for w in [2.0]) > 0.01
-        r = encspeed("bounds", "--pul", 160, "--target", "1%", "--speeds", "2:25", "-k", 40)
+        r = encspeed_here("bounds", "--pul", 160, "--target", "1%", "--speeds", "2:25", "-k", 40)
         assert r.returncode == 0 and "smallest dt" in r.stdout
 
     def test_segment_edges(self):
@@ -247,7 +247,7 @@ PAIRS = [("1ms", 1), ("1ms", 40), ("10ms", 1), ("10ms", 40)]
 def single(dt, k, *more):
     """The single-pair run of LIST's pair (dt, k)."""
     args = [*LIST[:3], "--dt", dt, "-k", k, *LIST[7:], *more]
-    r = encspeed(*args)
+    r = encspeed_here(*args)
     assert r.returncode == 0, r.stderr
     return r.stdout
 
@@ -257,14 +257,14 @@ class TestBoundsLists:
         import hashlib
 
         for fmt, text in MAIN_SMALL.items():
-            r = encspeed(*SMALL, "--format", fmt)
+            r = encspeed_here(*SMALL, "--format", fmt)
             assert r.returncode == 0 and r.stderr == "" and r.stdout == text, fmt
         for args, digest in MAIN_SHA256.items():
-            r = encspeed("bounds", "--pul", 160, *args)
+            r = encspeed_here("bounds", "--pul", 160, *args)
             assert hashlib.sha256(r.stdout.encode()).hexdigest() == digest, args
 
     def test_json_gives_four_pairs_whose_rows_are_the_single_runs(self):
-        r = encspeed(*LIST, "--format", "json")
+        r = encspeed_here(*LIST, "--format", "json")
         assert r.returncode == 0 and r.stderr == "", r.stderr
         doc = json.loads(r.stdout)
         assert doc["schema"] == "encspeed.bounds-list/1"
@@ -286,7 +286,7 @@ class TestBoundsLists:
         import csv
         import io
 
-        r = encspeed(*LIST, "--format", "csv")
+        r = encspeed_here(*LIST, "--format", "csv")
         assert r.returncode == 0, r.stderr
         got = list(csv.reader(io.StringIO(r.stdout)))
         assert got[0][:4] == ["dt_s", "k", "omega_lim_rev_s", "speed_rev_s"]
@@ -300,7 +300,7 @@ class TestBoundsLists:
             assert [row[3:] for row in mine] == one[1:]
 
     def test_the_table_reads_in_80_columns_in_a_pipe(self):
-        r = encspeed(*LIST[:7])  # every method, the default speeds
+        r = encspeed_here(*LIST[:7])  # every method, the default speeds
         assert r.returncode == 0, r.stderr
         lines = r.stdout.splitlines()
         assert max(map(len, lines)) <= 80 and "…" not in r.stdout
@@ -314,16 +314,16 @@ class TestBoundsLists:
         assert ["10", "40", "25", "sync-harmonic", "33.33", "33.33"] in body
 
     def test_a_pair_given_twice_is_one_and_one_pair_is_the_single_table(self):
-        r = encspeed(*SMALL[:3], "--dt", "1ms,0.001", "-k", "1,1", *SMALL[5:])
+        r = encspeed_here(*SMALL[:3], "--dt", "1ms,0.001", "-k", "1,1", *SMALL[5:])
         assert r.returncode == 0 and r.stdout == MAIN_SMALL["table"]
 
     def test_plot_draws_a_panel_per_pair(self, tmp_path):
         png = tmp_path / "b.png"
-        r = encspeed(*LIST, "--plot", png)
+        r = encspeed_here(*LIST, "--plot", png)
         assert r.returncode == 0 and png.stat().st_size > 50_000, r.stderr
         assert r.stderr == f"wrote {png}\n"
         many = tmp_path / "many.png"
-        r = encspeed(*LIST[:3], "--dt", "1ms,2ms,5ms,10ms,20ms", "-k", "1,2,40", "--plot", many)
+        r = encspeed_here(*LIST[:3], "--dt", "1ms,2ms,5ms,10ms,20ms", "-k", "1,2,40", "--plot", many)
         assert r.returncode == 2 and not many.exists()
         assert r.stderr == ("error: --plot draws a panel per (dt, k) pair, at most 12: 15 "
                             "pairs given (fewer dt or k, or no --plot)\n")
@@ -357,12 +357,12 @@ class TestBoundsLists:
          "--target chooses dt itself (the smallest that meets it): leave out --dt"),
     ])
     def test_every_bad_value_is_one_error_line(self, args, line):
-        r = encspeed("bounds", "--pul", 160, *args)
+        r = encspeed_here("bounds", "--pul", 160, *args)
         assert (r.returncode, r.stdout, r.stderr) == (2, "", f"error: {line}\n")
 
     def test_target_tries_the_k_of_a_list(self):
-        r = encspeed("bounds", "--pul", 160, "--target", "1%", "--speeds", "2:25", "-k", "1,40",
-                     "--format", "json")
+        r = encspeed_here("bounds", "--pul", 160, "--target", "1%", "--speeds", "2:25", "-k", "1,40",
+                          "--format", "json")
         assert r.returncode == 0, r.stderr
         doc = json.loads(r.stdout)
         assert [c["k"] for c in doc["candidates"]] == [1, 40]
@@ -381,6 +381,6 @@ class TestBoundsLists:
         section = text[text.index("## encspeed.bounds-list/1"):]
         command = re.search(r"Example \(`encspeed (bounds [^`]*)`\)", section).group(1)
         shown = json.loads(re.search(r"^```json\n(.*?)^```", section, re.S | re.M).group(1))
-        r = encspeed(*shlex.split(command))
+        r = encspeed_here(*shlex.split(command))
         assert shown["schema"] == "encspeed.bounds-list/1"
         assert like(shown, json.loads(r.stdout)) == []

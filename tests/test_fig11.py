@@ -7,7 +7,7 @@ import pytest
 from encspeed_cli.batch import sweep as sw
 from encspeed_cli.errors import InputError
 from encspeed_cli.report.fig11 import sweep_figure
-from cli_run import SAMPLE, encspeed
+from cli_run import SAMPLE, encspeed, encspeed_here
 
 CAPTURES = [f"{SAMPLE}/capture_{v}V.mat" for v in (3, 8, 16, 24)]
 
@@ -82,8 +82,8 @@ def test_svg_and_pdf_hold_no_raster_image(tmp_path):
 
 
 def test_a_plot_dt_the_sweep_lacks_is_refused_before_it_runs(tmp_path):
-    r = encspeed("sweep", CAPTURES[0], "--pul", 160, "--dt", "1ms", "--plot",
-                 tmp_path / "f.png", "--plot-dt", "2ms", "-o", tmp_path / "rows.csv")
+    r = encspeed_here("sweep", CAPTURES[0], "--pul", 160, "--dt", "1ms", "--plot",
+                      tmp_path / "f.png", "--plot-dt", "2ms", "-o", tmp_path / "rows.csv")
     assert r.returncode == 2 and r.stderr.strip().splitlines()[-1] == \
         "error: --plot-dt 2ms: not a dt of this sweep (1 ms)"
     assert not (tmp_path / "rows.csv").exists()

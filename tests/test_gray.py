@@ -9,7 +9,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from cli_run import ROOT, encspeed
+from cli_run import ROOT, encspeed, encspeed_here
 from encspeed_cli.analysis.pipeline import estimate_capture
 from encspeed_cli.capture.records import Capture, Channel
 from encspeed_cli.decode.direction import Direction
@@ -80,8 +80,8 @@ def test_the_sine_reverses_at_its_turning_points_and_comes_back():
 def test_the_position_file_is_the_raw_decode_at_every_tick(tmp_path):
     truth = raw_positions(SINE)
     out = tmp_path / "p.csv"
-    r = encspeed("estimate", SINE, "--gray", LINES, "--dt", "1ms", "--method", "mt",
-                 "--position", out)
+    r = encspeed_here("estimate", SINE, "--gray", LINES, "--dt", "1ms", "--method", "mt",
+                      "--position", out)
     assert r.returncode == 0, r.stderr
     assert "0 invalid transitions" in r.stdout and "4 reversals" in r.stdout
     with open(out) as f:
@@ -126,8 +126,8 @@ def test_two_bits_flipped_at_once_are_counted_not_stepped():
 
 def test_a_sweep_reads_the_code_lines_and_records_them(tmp_path):
     rows = tmp_path / "rows.csv"
-    r = encspeed("sweep", DATA, "--gray", LINES, "--dt", "10ms", "--method", "mt", "-o", rows,
-                 "--jobs", "1")
+    r = encspeed_here("sweep", DATA, "--gray", LINES, "--dt", "10ms", "--method", "mt", "-o", rows,
+                      "--jobs", "1")
     assert r.returncode == 0, r.stderr
     import json
 
@@ -162,7 +162,7 @@ def test_gray_to_binary_inverts_the_reflected_code():
 
 def test_info_suggests_the_bank_with_its_rule():
     for path in (RAMP, SINE):
-        r = encspeed("info", path, "--format", "json")
+        r = encspeed_here("info", path, "--format", "json")
         assert r.returncode == 0, r.stderr
         import json
 
@@ -171,21 +171,21 @@ def test_info_suggests_the_bank_with_its_rule():
         assert [b["channels"] for b in banks] == [LINES.split(",")]
         assert not [p for p in doc["pairs"] if p["kind"] == "quadrature"]
         assert "half as often" in banks[0]["why"] or "0.33 .. 0.67" in banks[0]["why"]
-    r = encspeed("info", RAMP)
+    r = encspeed_here("info", RAMP)
     assert f"--gray {LINES}?" in r.stdout and "--quadrature" not in r.stdout
 
 
 def test_info_finds_no_bank_in_a_quadrature_pair():
     path = os.path.join(ROOT, "tests", "data", "sigrok", "avago_adns_2051",
                         "avago_adns_2051_move_mouse_left_right.sr")
-    r = encspeed("info", path)
+    r = encspeed_here("info", path)
     assert "--gray" not in r.stdout and "--quadrature x4 --channel-a XA" in r.stdout
 
 
 @pytest.fixture(scope="module")
 def analog(tmp_path_factory):
     path = tmp_path_factory.mktemp("analog") / "ab.mat"
-    r = encspeed("simulate", "--quadrature", "--speed", "2", "--duration", "0.2s", "-o", path)
+    r = encspeed_here("simulate", "--quadrature", "--speed", "2", "--duration", "0.2s", "-o", path)
     assert r.returncode == 0, r.stderr
     return path
 
@@ -201,14 +201,14 @@ def analog(tmp_path_factory):
     ((SINE, "--gray", LINES, "--quadrature", "x4"), "error: --gray excludes --quadrature"),
 ])
 def test_bad_code_lines_are_one_error_line(args, says):
-    r = encspeed("estimate", *args, "--dt", "10ms")
+    r = encspeed_here("estimate", *args, "--dt", "10ms")
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and r.stderr.startswith("error: ")
     assert says in r.stderr
 
 
 def test_an_analog_trace_is_no_code_line(analog):
-    r = encspeed("estimate", analog, "--gray", "A,B", "--dt", "10ms")
+    r = encspeed_here("estimate", analog, "--gray", "A,B", "--dt", "10ms")
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr.strip().splitlines() == [
         "error: channel 'A' is not a logic line: its samples take more than two values (an "
@@ -216,10 +216,10 @@ def test_an_analog_trace_is_no_code_line(analog):
 
 
 def test_pul_stays_required_without_gray():
-    r = encspeed("estimate", SINE, "--dt", "10ms")
+    r = encspeed_here("estimate", SINE, "--dt", "10ms")
     assert r.returncode == 2 and "Missing option '--pul'" in r.stderr
-    r = encspeed("estimate", SINE, "--dt", "10ms", "--gray", LINES, "--pul", "128",
-                 "--format", "json")
+    r = encspeed_here("estimate", SINE, "--dt", "10ms", "--gray", LINES, "--pul", "128",
+                      "--format", "json")
     assert r.returncode == 0, r.stderr
     import json
 

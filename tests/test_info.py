@@ -6,17 +6,17 @@ import os
 import numpy as np
 import pytest
 
-from cli_run import ROOT, SAMPLE, encspeed
+from cli_run import ROOT, SAMPLE, encspeed, encspeed_here
 
 
 def test_info_table_json_plot(tmp_path):
     png = tmp_path / "t.png"
-    r = encspeed("info", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", 160, "--plot", png)
+    r = encspeed_here("info", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", 160, "--plot", png)
     assert r.returncode == 0, r.stderr
     assert "int16" in r.stdout and "fs = 100000 Hz in the file" in r.stdout
     assert png.stat().st_size > 20_000
-    doc = json.loads(encspeed("info", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", 160,
-                              "--format", "json").stdout)
+    doc = json.loads(encspeed_here("info", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", 160,
+                                   "--format", "json").stdout)
     assert doc["edges"] == 8047 and doc["speed_rev_s"] == pytest.approx(5.03, rel=2e-3)
     assert doc["conditioning"]["low_v"] == pytest.approx(0, abs=0.05)
 
@@ -40,7 +40,7 @@ def test_many_probes_are_surveyed_over_the_whole_capture():
     assert {n for n, lk in looks.items() if lk.pulse_like} == {"0", "3", "5"}
     assert all(looks[n].duty is None for n in ("1", "2", "7"))
     assert choose_channel(cap).name in ("3", "5")
-    doc = json.loads(encspeed("info", SMOOTHIE, "--format", "json").stdout)
+    doc = json.loads(encspeed_here("info", SMOOTHIE, "--format", "json").stdout)
     assert [p["channels"] for p in doc["pairs"] if p["kind"] == "step-dir"] == [["3", "4"],
                                                                                 ["5", "6"]]
     assert doc["channel"] in ("3", "5") and "most pulse-like" in doc["chosen_because"]
@@ -48,21 +48,21 @@ def test_many_probes_are_surveyed_over_the_whole_capture():
 
 
 def test_info_never_fails_on_a_readable_file():
-    r = encspeed("info", SMOOTHIE, "--channel", "7")
+    r = encspeed_here("info", SMOOTHIE, "--channel", "7")
     assert r.returncode == 0, r.stderr
     assert "analysed  none: channel '7' is constant" in r.stdout and "constant" in r.stdout
-    doc = json.loads(encspeed("info", SMOOTHIE, "--channel", "7", "--format", "json").stdout)
+    doc = json.loads(encspeed_here("info", SMOOTHIE, "--channel", "7", "--format", "json").stdout)
     assert doc["channel"] is None and "constant" in doc["error"] and len(doc["channels"]) == 8
 
 
 def test_info_reads_step_dir_and_quadrature():
-    r = encspeed("info", SMOOTHIE, "--step-dir", "5,6", "--dir-invert", "--pul", "80")
+    r = encspeed_here("info", SMOOTHIE, "--step-dir", "5,6", "--dir-invert", "--pul", "80")
     assert r.returncode == 0, r.stderr
     assert "16000 forward, 16000 backward, 1 reversals, position +0 steps" in r.stdout
     mouse = os.path.join(ROOT, "tests", "data", "sigrok", "avago_adns_2051",
                          "avago_adns_2051_move_mouse_left_right.sr")
-    doc = json.loads(encspeed("info", mouse, "--format", "json").stdout)
+    doc = json.loads(encspeed_here("info", mouse, "--format", "json").stdout)
     assert {"kind": "quadrature", "channels": ["XA", "XB"]}.items() <= \
         [p for p in doc["pairs"] if p["kind"] == "quadrature"][0].items()
-    q = json.loads(encspeed("info", mouse, "--quadrature", "x4", "--format", "json").stdout)
+    q = json.loads(encspeed_here("info", mouse, "--quadrature", "x4", "--format", "json").stdout)
     assert q["quadrature"]["position_x4"] == 29 and q["quadrature"]["reversals"] == 5

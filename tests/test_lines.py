@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from captures import sparse_step_words, write_sr
-from cli_run import ROOT, encspeed
+from cli_run import ROOT, encspeed, encspeed_here
 
 GRBL = os.path.join(ROOT, "tests", "data", "sigrok", "grbl_cnc", "grbl_cnc_2.sr")
 NAMES = ["EN", "STEP", "IDLE", "SLOW"]
@@ -41,7 +41,7 @@ def test_a_line_pulsing_3_s_in_48_s_is_chosen(sparse):
     assert looks["STEP"].whole and looks["STEP"].switches == np.count_nonzero(np.diff(step))
     assert [n for n, lk in looks.items() if lk.pulse_like] == ["STEP"]
     assert looks["IDLE"].duty is None and looks["SLOW"].switches == 2
-    doc = json.loads(encspeed("info", path, "--format", "json").stdout)
+    doc = json.loads(encspeed_here("info", path, "--format", "json").stdout)
     assert doc["channel"] == "STEP" and doc["edges"] == rises.size
     row = [c for c in doc["channels"] if c["name"] == "STEP"][0]
     assert row["rising_per_s"] == doc["edge_rate_hz"]  # one number for one quantity
@@ -51,25 +51,25 @@ def test_a_probe_levels_are_0_and_1_whatever_is_read(sparse):
     """A window at rest is not 'constant': its probe moves elsewhere; it has no edges. A
     probe that never switches is constant."""
     path, _, rises = sparse
-    r = encspeed("estimate", path, "--pul", 80, "--dt", "10ms", "--channel", "STEP",
-                 "--stop", 20)
+    r = encspeed_here("estimate", path, "--pul", 80, "--dt", "10ms", "--channel", "STEP",
+                      "--stop", 20)
     assert r.returncode == 2 and "constant" not in r.stderr and "0 rising" in r.stderr, r.stderr
-    r = encspeed("estimate", path, "--pul", 80, "--dt", "10ms", "--channel", "STEP",
-                 "--start", 20, "--method", "mt", "--format", "json")
+    r = encspeed_here("estimate", path, "--pul", 80, "--dt", "10ms", "--channel", "STEP",
+                      "--start", 20, "--method", "mt", "--format", "json")
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
     assert doc["conditioning"]["low_v"] == 0 and doc["conditioning"]["high_v"] == 1
     assert doc["edges"] == rises.size
-    r = encspeed("estimate", path, "--pul", 80, "--dt", "10ms", "--channel", "IDLE")
+    r = encspeed_here("estimate", path, "--pul", 80, "--dt", "10ms", "--channel", "IDLE")
     assert r.returncode == 2 and "constant at 1 V over the whole capture" in r.stderr
 
 
 def test_grbl_step_line_is_chosen_and_its_levels_do_not_depend_on_the_window():
-    doc = json.loads(encspeed("info", GRBL, "--pul", 80, "--format", "json").stdout)
+    doc = json.loads(encspeed_here("info", GRBL, "--pul", 80, "--format", "json").stdout)
     assert doc["channel"] == "STEP (Y axis)" and doc["sampled"]["whole"]
     for window in (("--stop", 2), ("--start", 10, "--stop", 50)):  # at rest, then moving
-        r = encspeed("estimate", GRBL, "--pul", 80, "--dt", "10ms", "--channel",
-                     "STEP (Y axis)", "--method", "mt", *window, "--segments", "auto")
+        r = encspeed_here("estimate", GRBL, "--pul", 80, "--dt", "10ms", "--channel",
+                          "STEP (Y axis)", "--method", "mt", *window, "--segments", "auto")
         assert "constant" not in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
@@ -78,22 +78,22 @@ def test_an_enable_line_is_not_proposed_as_dir(sparse):
     called enables; Smoothieware's DIR lines (steps at both levels, one reversal inside the
     pulse train) are still proposed as DIR."""
     for path, step, en in ((GRBL, "STEP (Y axis)", "EN"), (sparse[0], "STEP", "EN")):
-        doc = json.loads(encspeed("info", path, "--format", "json").stdout)
+        doc = json.loads(encspeed_here("info", path, "--format", "json").stdout)
         kinds = {p["kind"]: p for p in doc["pairs"]}
         assert "step-dir" not in kinds and kinds["enable"]["channels"] == [step, en]
         assert "guess" in kinds["enable"]["why"]
-        text = encspeed("info", path).stdout
+        text = encspeed_here("info", path).stdout
         assert f"enable    {en} beside {step}, an enable?" in text and "--step-dir" not in text
     smoothie = os.path.join(ROOT, "tests", "data", "sigrok", "smoothieware", "smoothieware.sr")
-    doc = json.loads(encspeed("info", smoothie, "--format", "json").stdout)
+    doc = json.loads(encspeed_here("info", smoothie, "--format", "json").stdout)
     assert [p["channels"] for p in doc["pairs"] if p["kind"] == "step-dir"] == [["3", "4"],
                                                                                 ["5", "6"]]
 
 
 def test_position_of_a_step_line_alone_is_the_unsigned_count(tmp_path):
     out = tmp_path / "p.csv"
-    r = encspeed("estimate", GRBL, "--pul", 80, "--dt", "100ms", "--method", "mt",
-                 "--position", out, "--format", "json")
+    r = encspeed_here("estimate", GRBL, "--pul", 80, "--dt", "100ms", "--method", "mt",
+                      "--position", out, "--format", "json")
     assert r.returncode == 0, r.stderr
     edges = json.loads(r.stdout)["edges"]
     rows = np.genfromtxt(out, delimiter=",", names=True, dtype=None, encoding="ascii")

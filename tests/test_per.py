@@ -7,7 +7,7 @@ import os
 
 import pytest
 
-from cli_run import ROOT, SAMPLE, encspeed
+from cli_run import ROOT, SAMPLE, encspeed, encspeed_here
 
 GRBL = os.path.join(ROOT, "tests", "data", "sigrok", "grbl_cnc", "grbl_cnc_2.sr")
 CAPTURE = os.path.join(SAMPLE, "capture_12V.mat")
@@ -15,7 +15,7 @@ RUN = ("estimate", GRBL, "--pul", 80, "--dt", "10ms")
 
 
 def _ok(*args):
-    r = encspeed(*args)
+    r = encspeed_here(*args)
     assert r.returncode == 0, r.stderr
     return r
 
@@ -63,7 +63,7 @@ def test_mm_per_min_is_60_times_mm_per_s(tmp_path):
 
 @pytest.mark.parametrize("units", ["rpm", "rad/s", "rev/s"])
 def test_an_angle_speed_is_refused_for_a_length(units):
-    r = encspeed(*RUN, "--per", "mm", "--units", units)
+    r = encspeed_here(*RUN, "--per", "mm", "--units", units)
     assert r.returncode == 2 and r.stdout == "" and "Traceback" not in r.stderr
     lines = r.stderr.strip().splitlines()
     assert lines == [f"error: --units {units} is not a speed in mm (--per mm): use mm/s, "
@@ -71,7 +71,7 @@ def test_an_angle_speed_is_refused_for_a_length(units):
 
 
 def test_a_length_speed_is_refused_for_revolutions():
-    r = encspeed("estimate", CAPTURE, "--pul", 160, "--dt", "1ms", "--units", "mm/s")
+    r = encspeed_here("estimate", CAPTURE, "--pul", 160, "--dt", "1ms", "--units", "mm/s")
     assert r.returncode == 2 and r.stderr.startswith("error: --units mm/s is not a speed in "
                                                      "rev (--per rev): use rev/s, rpm")
 
@@ -120,7 +120,7 @@ def test_a_csv_reference_in_mm_per_min(tmp_path):
             "json", "--reference", ref)
     doc = json.loads(_ok(*args, "--per", "mm").stdout)
     assert doc["reference"]["speed_rev_s"] == pytest.approx(14.2)
-    r = encspeed(*args)  # mm/min against revolutions
+    r = encspeed_here(*args)  # mm/min against revolutions
     assert r.returncode == 2 and "is in mm/min, not a speed in rev" in r.stderr
 
 
@@ -133,7 +133,7 @@ def test_a_sweep_records_per_and_refuses_a_resume_with_another(tmp_path):
     assert side["settings"]["per"] == "mm"
     table = list(csv.DictReader(rows.open()))
     assert [r["per"] for r in table] == ["mm"]
-    r = encspeed(*sweep, "--resume")
+    r = encspeed_here(*sweep, "--resume")
     assert r.returncode == 2 and r.stderr.strip().splitlines() == [
         "error: cannot resume rows.csv: --per rev here, mm in rows.csv (resume with the "
         "settings of rows.csv, or start again with --force and no --resume)"]
@@ -158,7 +158,7 @@ def test_bounds_and_info_speak_the_unit():
     ("info", CAPTURE),
     ("sweep", CAPTURE, "--pul", 160, "--dt", "1ms")], ids=lambda a: a[0])
 def test_an_unknown_unit_is_one_error_line(args, tmp_path):
-    r = encspeed(*args, "--per", "furlong", cwd=tmp_path)
+    r = encspeed_here(*args, "--per", "furlong", cwd=tmp_path)
     assert r.returncode == 2 and r.stdout == "" and os.listdir(tmp_path) == []
     assert r.stderr.strip().splitlines() == [
         "error: --per 'furlong' is not a unit: use rev, deg, mm, um or in (what --pul pulses "

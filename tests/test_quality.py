@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from cli_run import ROOT, SAMPLE, encspeed
+from cli_run import ROOT, SAMPLE, encspeed, encspeed_here
 from encspeed_cli.sim import simulate as sim
 from encspeed_cli.analysis.pipeline import Settings, estimate_capture
 from encspeed_cli.capture.records import Capture, Channel
@@ -236,17 +236,17 @@ def test_no_pitch_error_on_step_lines_or_a_changing_speed(tmp_path):
     assert "duty 0.2 % < 10 %" in step_reason("5", False, 0.002)
     assert step_reason("A", False, 0.48) is None
     grbl = os.path.join(ROOT, "tests", "data", "sigrok", "grbl_cnc", "grbl_cnc_2.sr")
-    q = json.loads(encspeed("info", grbl, "--pul", 80, "--format", "json").stdout)["quality"]
+    q = json.loads(encspeed_here("info", grbl, "--pul", 80, "--format", "json").stdout)["quality"]
     assert q["pitch_error"] is None and q["pitch_error_reason"].startswith("step line (its name")
     stopgo = tmp_path / "stopgo.h5"
-    assert encspeed("simulate", "--profile", "stopgo:10:2:3", "--duration", "20s", "-o",
-                    stopgo).returncode == 0
-    r = encspeed("info", stopgo, "--pul", 160)
+    assert encspeed_here("simulate", "--profile", "stopgo:10:2:3", "--duration", "20s", "-o",
+                         stopgo).returncode == 0
+    r = encspeed_here("info", stopgo, "--pul", 160)
     assert "no pitch error: no pattern repeating every revolution" in r.stdout, r.stdout
-    q = json.loads(encspeed("info", stopgo, "--pul", 160, "--format", "json").stdout)["quality"]
+    q = json.loads(encspeed_here("info", stopgo, "--pul", 160, "--format", "json").stdout)["quality"]
     assert q["pitch_error"] is None and abs(q["duty_cycle"] - 0.48) < 0.01
-    steady = json.loads(encspeed("info", os.path.join(SAMPLE, "capture_7V.h5"), "--pul", 160,
-                                 "--format", "json").stdout)["quality"]
+    steady = json.loads(encspeed_here("info", os.path.join(SAMPLE, "capture_7V.h5"), "--pul", 160,
+                                      "--format", "json").stdout)["quality"]
     assert steady["pitch_error"]["revolutions"] > 10 and steady["pitch_error_reason"] is None
 
 

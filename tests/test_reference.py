@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-from cli_run import ROOT, SAMPLE, encspeed
+from cli_run import ROOT, SAMPLE, encspeed, encspeed_here
 from encspeed_cli.sim import simulate as sim
 from encspeed_cli.analysis.pipeline import estimate_capture
 from encspeed_cli.errors import InputError
@@ -87,8 +87,8 @@ def test_tachorpm_against_matlab_and_against_the_track():
     capture = os.path.join(TACHO, "test_input.csv")
     rows = {}
     for ref in (os.path.join(TACHO, "matlab_ref_output.csv"), "track"):
-        doc = json.loads(encspeed("estimate", capture, "--pul", 1, "--dt", "10ms", "--method",
-                                  "period", "--reference", ref, "--format", "json").stdout)
+        doc = json.loads(encspeed_here("estimate", capture, "--pul", 1, "--dt", "10ms", "--method",
+                                       "period", "--reference", ref, "--format", "json").stdout)
         rows[ref] = doc["estimates"][0]
         assert doc["steady"]["steady"] is False
     matlab, track = rows.values()
@@ -115,8 +115,8 @@ def test_truth_json_of_a_format_without_stored_truth(tmp_path):
     sim.write(path, sim.Model(profile="constant:5", duration_s=0.3))
     with pytest.raises(InputError, match="holds no true speed series"):
         read_series(sim.truth_path(path))
-    r = encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--reference",
-                 sim.truth_path(path))
+    r = encspeed_here("estimate", path, "--pul", 160, "--dt", "1ms", "--reference",
+                      sim.truth_path(path))
     assert r.returncode == 2 and r.stderr.startswith("error: ") and "--" not in r.stderr[:8]
 
 
@@ -147,14 +147,14 @@ def test_a_window_is_the_same_as_cutting_the_samples(tmp_path):
     assert windowed.times_s("period")[0] > 2.0 and windowed.times_s("period")[-1] < 6.0
     assert estimate_capture(path, settings).as_json()["window"] is None
     series = tmp_path / "s.csv"
-    r = encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--method", "period",
-                 "--start", "2", "--stop", "6", "--series", series)
+    r = encspeed_here("estimate", path, "--pul", 160, "--dt", "1ms", "--method", "period",
+                      "--start", "2", "--stop", "6", "--series", series)
     assert r.returncode == 0 and "(window 2 .. 6 s)" in r.stdout
     times = np.genfromtxt(series, delimiter=",", skip_header=1, usecols=1)
     assert 2.0 < times.min() and times.max() < 6.0
     for start, stop in ((9, 20), (5, 4), (3, 3.00001)):
-        bad = encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--start", start,
-                       "--stop", stop)
+        bad = encspeed_here("estimate", path, "--pul", 160, "--dt", "1ms", "--start", start,
+                            "--stop", stop)
         assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "window" in bad.stderr
 
 
@@ -213,24 +213,24 @@ def test_references_that_cannot_score_are_refused_or_say_so(tmp_path):
     path = os.path.join(SAMPLE, "capture_5V.mat")
     zero = tmp_path / "zero.csv"
     zero.write_text("Time,RPM\n0,0\n10,0\n")
-    doc = json.loads(encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--reference",
-                              zero, "--format", "json").stdout)  # valid JSON: no NaN
+    doc = json.loads(encspeed_here("estimate", path, "--pul", 160, "--dt", "1ms", "--reference",
+                                   zero, "--format", "json").stdout)  # valid JSON: no NaN
     assert all(r["max_abs_rel_error"] is None for r in doc["estimates"])
     part = tmp_path / "part.csv"
     part.write_text("Time (ms),RPM\n2000,301.8\n4000,301.8\n")  # ms in the header: 2 .. 4 s
-    doc = json.loads(encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--reference",
-                              part, "--format", "json").stdout)
+    doc = json.loads(encspeed_here("estimate", path, "--pul", 160, "--dt", "1ms", "--reference",
+                                   part, "--format", "json").stdout)
     assert any("covers 2 .. 4 s" in w for w in doc["warnings"])
     assert doc["reference"]["speed_rev_s"] == pytest.approx(5.03)
     for bad in ("inf", "1e400"):
-        r = encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--reference", bad)
+        r = encspeed_here("estimate", path, "--pul", 160, "--dt", "1ms", "--reference", bad)
         assert r.returncode == 2 and r.stderr.startswith("error: ")
 
 
 def test_a_shaft_at_rest_is_not_read_as_pulses(tmp_path):
     path = str(tmp_path / "step.mat")
     sim.write(path, sim.Model(profile="step:5:0:1", duration_s=2.5))
-    r = encspeed("estimate", path, "--pul", 160, "--dt", "10ms", "--start", "1.2")
+    r = encspeed_here("estimate", path, "--pul", 160, "--dt", "10ms", "--start", "1.2")
     assert r.returncode == 2 and "no pulses" in r.stderr and "within its noise" in r.stderr
 
 
@@ -269,8 +269,8 @@ def test_series_holds_the_reference_at_every_dt_tick(moving, tmp_path):
     steady capture has none."""
     _, truth, path = moving
     out = tmp_path / "series.csv"
-    r = encspeed("estimate", path, "--pul", 160, "--dt", "1ms", "--method", "mt",
-                 "--start", "0.5", "--series", out)
+    r = encspeed_here("estimate", path, "--pul", 160, "--dt", "1ms", "--method", "mt",
+                      "--start", "0.5", "--series", out)
     assert r.returncode == 0, r.stderr
     with open(out) as f:
         rows = [line.split(",") for line in f.read().splitlines()[1:]]
@@ -280,8 +280,8 @@ def test_series_holds_the_reference_at_every_dt_tick(moving, tmp_path):
     inner = (ref[:, 0] > 0.6) & (ref[:, 0] < 1.9)
     assert np.abs(ref[inner, 1] / truth.at(ref[inner, 0]) - 1).max() < 1e-3
     steady = tmp_path / "steady.csv"
-    encspeed("estimate", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", 160, "--dt", "1ms",
-             "--method", "mt", "--series", steady)
+    encspeed_here("estimate", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", 160, "--dt", "1ms",
+                  "--method", "mt", "--series", steady)
     assert "reference," not in steady.read_text()
 
 
@@ -294,7 +294,7 @@ def test_estimate_csv_with_plateaus():
     path = os.path.join(ROOT, "tests", "data", "sigrok", "smoothieware", "smoothieware.sr")
     args = ["estimate", path, "--pul", 80, "--dt", "10ms", "--channel", "3", "--method",
             "mt,sync-harmonic", "--format", "csv"]
-    rows = list(csv.DictReader(io.StringIO(encspeed(*args, "--segments", "auto").stdout)))
+    rows = list(csv.DictReader(io.StringIO(encspeed_here(*args, "--segments", "auto").stdout)))
     assert [(r["segment"], r["method"]) for r in rows] == [
         ("", "mt"), ("", "sync-harmonic"), ("1", "mt"), ("1", "sync-harmonic"), ("2", "mt"),
         ("2", "sync-harmonic")]
@@ -304,20 +304,20 @@ def test_estimate_csv_with_plateaus():
     assert float(one["duration_s"]) == pytest.approx(
         float(one["segment_end_s"]) - float(one["segment_start_s"]))
     assert int(one["edges"]) < int(rows[0]["edges"])
-    plain = list(csv.DictReader(io.StringIO(encspeed(*args).stdout)))
+    plain = list(csv.DictReader(io.StringIO(encspeed_here(*args).stdout)))
     assert "segment" not in plain[0] and len(plain) == 2
 
 
 def test_a_truth_of_another_capture_is_said():
-    doc = json.loads(encspeed("estimate", os.path.join(SAMPLE, "capture_7V.h5"), "--pul", 160,
-                              "--dt", "1ms", "--method", "mt", "--reference",
-                              os.path.join(SAMPLE, "capture_5V.truth.json"), "--format",
-                              "json").stdout)
+    doc = json.loads(encspeed_here("estimate", os.path.join(SAMPLE, "capture_7V.h5"), "--pul", 160,
+                                   "--dt", "1ms", "--method", "mt", "--reference",
+                                   os.path.join(SAMPLE, "capture_5V.truth.json"), "--format",
+                                   "json").stdout)
     assert any("truth of capture_5V.mat, not of capture_7V.h5" in w for w in doc["warnings"])
-    own = json.loads(encspeed("estimate", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", 160,
-                              "--dt", "1ms", "--method", "mt", "--reference",
-                              os.path.join(SAMPLE, "capture_5V.truth.json"), "--format",
-                              "json").stdout)
+    own = json.loads(encspeed_here("estimate", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", 160,
+                                   "--dt", "1ms", "--method", "mt", "--reference",
+                                   os.path.join(SAMPLE, "capture_5V.truth.json"), "--format",
+                                   "json").stdout)
     assert not any("truth of" in w for w in own["warnings"])
 
 
@@ -357,20 +357,20 @@ def test_the_series_encspeed_writes_reads_back_as_a_reference(tmp_path):
     """A --series file, filtered to one method and headed as encspeed heads its columns
     (time_s, speed_rev_s), is a reference in rev/s: the tool reads what it writes."""
     series = tmp_path / "s.csv"
-    r = encspeed("estimate", f"{SAMPLE}/capture_5V.mat", "--pul", 160, "--dt", "10ms",
-                 "--method", "mt", "--series", series)
+    r = encspeed_here("estimate", f"{SAMPLE}/capture_5V.mat", "--pul", 160, "--dt", "10ms",
+                      "--method", "mt", "--series", series)
     assert r.returncode == 0, r.stderr
     lines = series.read_text().splitlines()
     ref = tmp_path / "ref.csv"
     ref.write_text("time_s,speed_rev_s\n" + "\n".join(x.split(",", 1)[1] for x in lines[1:]
                                                      if x.startswith("mt,")) + "\n")
-    r = encspeed("estimate", f"{SAMPLE}/capture_5V.mat", "--pul", 160, "--dt", "10ms",
-                 "--method", "mt", "--reference", ref, "--format", "json")
+    r = encspeed_here("estimate", f"{SAMPLE}/capture_5V.mat", "--pul", 160, "--dt", "10ms",
+                      "--method", "mt", "--reference", ref, "--format", "json")
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
     assert (doc["reference"]["method"], doc["reference"]["file"]) == ("file", str(ref))
     assert abs(doc["reference"]["speed_rev_s"] - 5.03) < 0.01  # rev/s, not rpm nor rad/s
     ref.write_text(ref.read_text().replace("speed_rev_s", "speed"))
-    r = encspeed("estimate", f"{SAMPLE}/capture_5V.mat", "--pul", 160, "--dt", "10ms",
-                 "--reference", ref)
+    r = encspeed_here("estimate", f"{SAMPLE}/capture_5V.mat", "--pul", 160, "--dt", "10ms",
+                      "--reference", ref)
     assert r.returncode == 2 and "unit is not in its header" in r.stderr

@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from cli_run import ROOT, encspeed
+from cli_run import ROOT, encspeed, encspeed_here
 from encspeed_cli.sim import simulate as sim
 from encspeed_cli.analysis.pipeline import estimate_capture
 from encspeed_cli.signal.comparator import transitions
@@ -49,8 +49,8 @@ def test_smoothieware_step_dir_plateaus_have_the_moves_sign_and_size(axis, tmp_p
         between = counts[(t > 3.7) & (t < 3.9)]
         assert 190 * 80 in between.tolist() and between.min() < 190 * 80 < between.max()
     out = tmp_path / "position.csv"
-    r = encspeed("estimate", SMOOTHIE, "--pul", 80, "--dt", "10ms", "--step-dir",
-                 ",".join(pair), "--dir-invert", "--method", "mt", "--position", out)
+    r = encspeed_here("estimate", SMOOTHIE, "--pul", 80, "--dt", "10ms", "--step-dir",
+                      ",".join(pair), "--dir-invert", "--method", "mt", "--position", out)
     assert r.returncode == 0, r.stderr
     with open(out) as f:
         rows = list(csv.DictReader(f))

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cli_run import encspeed
+from cli_run import encspeed, encspeed_here
 from grbl_reports import GRBL, moves_from_reports, status_reports
 
 from encspeed_cli.estimators.decay import Overdue
@@ -31,8 +31,8 @@ PUL = 80
 @pytest.fixture(scope="module")
 def job(tmp_path_factory):
     path = tmp_path_factory.mktemp("job") / "job.h5"
-    done = encspeed("simulate", "-o", path, "--profile", GRBL_JOB, "--pul", PUL,
-                    "--duration", "48s", "--seed", 3)
+    done = encspeed_here("simulate", "-o", path, "--profile", GRBL_JOB, "--pul", PUL,
+                         "--duration", "48s", "--seed", 3)
     assert done.returncode == 0, done.stderr
     return path
 
@@ -47,7 +47,7 @@ def _edges(path):
 
 
 def _json(*args):
-    done = encspeed("estimate", *args, "--format", "json")
+    done = encspeed_here("estimate", *args, "--format", "json")
     assert done.returncode == 0, done.stderr
     return json.loads(done.stdout)
 
@@ -119,8 +119,8 @@ def test_rest_reads_zero_from_the_tick_the_stop_is_established(job, tmp_path):
 
 def test_a_stop_and_go_cycle(tmp_path):
     path = tmp_path / "stopgo.h5"
-    assert encspeed("simulate", "-o", path, "--profile", "stopgo:20:2:3", "--duration", "16s",
-                    "--pul", 160).returncode == 0
+    assert encspeed_here("simulate", "-o", path, "--profile", "stopgo:20:2:3", "--duration", "16s",
+                         "--pul", 160).returncode == 0
     t, fs = _edges(path)
     check_track_obeys_the_edges(t, fs, 1 / 160)
     doc = _json(path, "--pul", 160, "--dt", "1ms", "--method", "mt,period")
@@ -206,8 +206,8 @@ def test_grbl_moves_are_grbl_s_own_moves(grbl):
 
 def test_grbl_rests_read_zero_and_the_rule_is_printed(tmp_path):
     series = tmp_path / "s.csv"
-    done = encspeed("estimate", GRBL, "--pul", PUL, "--dt", "10ms", "--method", "mt,period",
-                    "--series", series)
+    done = encspeed_here("estimate", GRBL, "--pul", PUL, "--dt", "10ms", "--method", "mt,period",
+                         "--series", series)
     assert done.returncode == 0, done.stderr
     assert "a stop is a gap over 4.5 times the median of the 3 intervals before it" in \
         done.stdout.replace("\n", "")
@@ -223,15 +223,15 @@ def test_grbl_rests_read_zero_and_the_rule_is_printed(tmp_path):
 
 def test_moves_csv_lists_moves_and_stops(tmp_path):
     out = tmp_path / "moves.csv"
-    done = encspeed("estimate", GRBL, "--pul", PUL, "--dt", "10ms", "--method", "mt",
-                    "--moves", out)
+    done = encspeed_here("estimate", GRBL, "--pul", PUL, "--dt", "10ms", "--method", "mt",
+                         "--moves", out)
     assert done.returncode == 0, done.stderr
     with open(out) as f:
         rows = list(csv.DictReader(f))
     assert [r["kind"] for r in rows] == ["move", "stop"] * 3 + ["move"]
     assert float(rows[0]["distance_rev"]) == pytest.approx(108.7125)
     assert float(rows[1]["established_s"]) < float(rows[2]["start_s"])
-    bad = encspeed("estimate", GRBL, "--pul", PUL, "--dt", "10ms", "--moves", tmp_path / "m.txt")
+    bad = encspeed_here("estimate", GRBL, "--pul", PUL, "--dt", "10ms", "--moves", tmp_path / "m.txt")
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "error:" in bad.stderr
 
 
@@ -265,9 +265,9 @@ def test_a_sweep_writes_each_capture_s_moves_list(tmp_path):
     caps, lists = tmp_path / "caps", tmp_path / "moves"
     caps.mkdir()
     for name, motion in (("go.h5", ("--profile", "stopgo:20:1:1.5")), ("run.h5", ("--speed", 10))):
-        assert encspeed("simulate", "-o", caps / name, *motion, "--duration", "6s").returncode == 0
-    done = encspeed("sweep", caps, "--pul", 160, "--dt", "1ms", "--method", "mt", "--moves", lists,
-                    "--jobs", 1)
+        assert encspeed_here("simulate", "-o", caps / name, *motion, "--duration", "6s").returncode == 0
+    done = encspeed_here("sweep", caps, "--pul", 160, "--dt", "1ms", "--method", "mt", "--moves", lists,
+                         "--jobs", 1)
     assert done.returncode == 0, done.stderr
     with open(lists / "go.h5.moves.csv") as f:
         go = list(csv.DictReader(f))
@@ -276,7 +276,7 @@ def test_a_sweep_writes_each_capture_s_moves_list(tmp_path):
     assert [r["kind"] for r in go] == ["move", "stop", "move"]  # at 1.5 and 4 s
     assert all(abs(float(r["distance_rev"]) - 18) <= 1 / 160 for r in go if r["kind"] == "move")
     assert [r["kind"] for r in run] == ["move"] and abs(float(run[0]["plateau_rev_s"]) - 10) < 0.01
-    again = encspeed("sweep", caps, "--pul", 160, "--dt", "1ms", "--method", "mt", "--moves",
-                     lists, "--jobs", 1)
+    again = encspeed_here("sweep", caps, "--pul", 160, "--dt", "1ms", "--method", "mt", "--moves",
+                          lists, "--jobs", 1)
     assert again.returncode == 2 and "use --force" in again.stderr
     assert again.stderr.count("\n") == 1

@@ -10,7 +10,7 @@ import pytest
 
 from encspeed_cli.report.rows import read_rows
 from encspeed_cli.theory.verdict import judge, worst_near
-from cli_run import encspeed
+from cli_run import encspeed, encspeed_here
 
 PAPER_DTS = "1ms,2ms,5ms,10ms,20ms,50ms,100ms"
 
@@ -19,14 +19,14 @@ PAPER_DTS = "1ms,2ms,5ms,10ms,20ms,50ms,100ms"
 def pair(tmp_path_factory):
     """Two short simulated captures (5 V and 12 V) with their truth."""
     d = tmp_path_factory.mktemp("pair")
-    r = encspeed("simulate", "-o", d, "--voltages", "5,12", "--duration", "1s")
+    r = encspeed_here("simulate", "-o", d, "--voltages", "5,12", "--duration", "1s")
     assert r.returncode == 0, r.stderr
     return d
 
 
 def _sweep(folder, out, *extra, pul="160", dt="1ms", k="1", method="sync-harmonic,mt"):
-    return encspeed("sweep", folder, "--pul", pul, "--dt", dt, "-k", k, "--method", method,
-                    "-o", out, "--jobs", "1", *extra)
+    return encspeed_here("sweep", folder, "--pul", pul, "--dt", dt, "-k", k, "--method", method,
+                         "-o", out, "--jobs", "1", *extra)
 
 
 def _one_error_line(r):
@@ -70,8 +70,8 @@ def test_resume_redoes_only_a_capture_whose_file_changed(pair, tmp_path, ext):
     out = tmp_path / f"rows{ext}"
     assert _sweep(d, out).returncode == 0
     old = {r["capture"]: r for r in read_rows(str(out))}
-    r = encspeed("simulate", "-o", d / "capture_5V.mat", "--voltage", "7", "--duration", "1s",
-                 "--force")  # another capture under the same name
+    r = encspeed_here("simulate", "-o", d / "capture_5V.mat", "--voltage", "7", "--duration", "1s",
+                      "--force")  # another capture under the same name
     assert r.returncode == 0, r.stderr
     again = _sweep(d, out, "--resume")
     assert again.returncode == 0, again.stderr
@@ -106,7 +106,7 @@ def test_ideal_captures_against_their_truth_stay_within_the_sampled_bound(tmp_pa
     paper's bound only where the sampled bound is too and by no more than it, and the 3 V,
     1 ms, k 40 sync-harmonic row exactly 1/251."""
     d = tmp_path / "ideal"
-    r = encspeed("simulate", "-o", d, "--voltages", "3:24:0.5", "--ideal", "--duration", "2s")
+    r = encspeed_here("simulate", "-o", d, "--voltages", "3:24:0.5", "--ideal", "--duration", "2s")
     assert r.returncode == 0, r.stderr
     out = tmp_path / "rows.csv"
     r = encspeed("sweep", d, "--pul", 160, "--dt", PAPER_DTS, "-k", "1,40", "--method",
@@ -145,8 +145,8 @@ def test_truth_is_refused_without_a_truth_file_or_falls_back_to_mt(pair, tmp_pat
                for x in read_rows(str(tmp_path / "b.csv"))}
     assert methods == {"capture_5V.mat": "truth", "capture_12V.mat": "mt-whole"}
     truth = json.loads((d / "capture_5V.truth.json").read_text())["mean_speed_rev_s"]
-    est = encspeed("estimate", d / "capture_5V.mat", "--pul", 160, "--dt", "1ms",
-                   "--reference", "truth", "--format", "json")
+    est = encspeed_here("estimate", d / "capture_5V.mat", "--pul", 160, "--dt", "1ms",
+                        "--reference", "truth", "--format", "json")
     ref = json.loads(est.stdout)["reference"]
     assert (ref["method"], ref["speed_rev_s"], ref["error_rel"]) == ("truth", truth, 0.0)
 
@@ -156,10 +156,10 @@ def test_a_csv_capture_and_a_moving_one_against_their_truth(tmp_path, ext):
     """A constant truth is a constant reference, a moving one (stored in an HDF5 capture, or
     in the .truth.json of a CSV one, which cannot hold it) a moving reference."""
     csv_capture, moving = tmp_path / "c_6V.csv", tmp_path / f"ramp{ext}"
-    assert encspeed("simulate", "-o", csv_capture, "--voltage", 6, "--duration", "0.5s"
-                    ).returncode == 0
-    assert encspeed("simulate", "-o", moving, "--profile", "ramp:5:15", "--duration", "2s"
-                    ).returncode == 0
+    assert encspeed_here("simulate", "-o", csv_capture, "--voltage", 6, "--duration", "0.5s"
+                         ).returncode == 0
+    assert encspeed_here("simulate", "-o", moving, "--profile", "ramp:5:15", "--duration", "2s"
+                         ).returncode == 0
     assert ("speed_rev_s" in json.loads((tmp_path / "ramp.truth.json").read_text())) == (
         ext == ".csv")
     r = encspeed("sweep", csv_capture, moving, "--pul", 160, "--dt", "10ms", "--method", "mt",
@@ -220,7 +220,7 @@ def test_regression_cases_from_a_sweep(pair, tmp_path):
     rows = d / "rows.csv"
     r = _sweep(d, rows, "--hysteresis", "0.4", dt="1ms,10ms", k="1,40")
     assert r.returncode == 0, r.stderr
-    r = encspeed("regress", d, "--init", "--from-sweep", rows)
+    r = encspeed_here("regress", d, "--init", "--from-sweep", rows)
     assert r.returncode == 0 and "8 cases" in r.stdout, r.stdout + r.stderr
     assert "hysteresis = 0.4" in (d / "regress.toml").read_text()
     expected = json.loads((d / "expected.json").read_text())["cases"]
@@ -229,12 +229,12 @@ def test_regression_cases_from_a_sweep(pair, tmp_path):
         case = expected[f"{row['capture'].rsplit('/', 1)[1]}@{dt}/k{row['k']}"]
         assert case[f"{row['method']}.mean_rev_s"] == row["mean_rev_s"]
         assert case["reference_rev_s"] == row["reference_rev_s"]
-    assert encspeed("regress", d).returncode == 0
-    line = _one_error_line(encspeed("regress", d, "--init", "--from-sweep", rows, "--pul", 100,
-                                    "--force"))
+    assert encspeed_here("regress", d).returncode == 0
+    line = _one_error_line(encspeed_here("regress", d, "--init", "--from-sweep", rows, "--pul", 100,
+                                         "--force"))
     assert "--pul and --from-sweep exclude each other" in line
     (d / "rows.csv.settings.json").unlink()
-    line = _one_error_line(encspeed("regress", d, "--init", "--from-sweep", rows, "--force"))
+    line = _one_error_line(encspeed_here("regress", d, "--init", "--from-sweep", rows, "--force"))
     assert "settings sidecar" in line
 
 
@@ -290,10 +290,10 @@ def test_cases_from_a_sweep_whose_capture_changed_are_refused(pair, tmp_path):
     d = tmp_path / "d"
     shutil.copytree(pair, d)
     assert _sweep(d, d / "rows.csv").returncode == 0
-    r = encspeed("simulate", "-o", d / "capture_5V.mat", "--voltage", "7", "--duration", "1s",
-                 "--force")
+    r = encspeed_here("simulate", "-o", d / "capture_5V.mat", "--voltage", "7", "--duration", "1s",
+                      "--force")
     assert r.returncode == 0
-    line = _one_error_line(encspeed("regress", d, "--init", "--from-sweep", d / "rows.csv"))
+    line = _one_error_line(encspeed_here("regress", d, "--init", "--from-sweep", d / "rows.csv"))
     assert "1 of its captures changed since the sweep" in line
     assert not (d / "regress.toml").exists()
 
@@ -302,10 +302,10 @@ def test_a_reversing_shaft_against_its_truth_whose_mean_is_zero(tmp_path):
     """A moving truth is a series: a shaft that swings back and forth (true mean 0) is
     measured against it; only a constant truth must be a speed other than 0."""
     path = tmp_path / "q.mat"
-    assert encspeed("simulate", "-o", path, "--quadrature", "--profile", "sine:0:5:0.5",
-                    "--duration", "2s").returncode == 0
-    r = encspeed("estimate", path, "--pul", 160, "--dt", "10ms", "--quadrature", "x4",
-                 "--method", "mt", "--reference", "truth", "--format", "json")
+    assert encspeed_here("simulate", "-o", path, "--quadrature", "--profile", "sine:0:5:0.5",
+                         "--duration", "2s").returncode == 0
+    r = encspeed_here("estimate", path, "--pul", 160, "--dt", "10ms", "--quadrature", "x4",
+                      "--method", "mt", "--reference", "truth", "--format", "json")
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
     assert doc["reference"]["method"] == "truth" and abs(doc["reference"]["speed_rev_s"]) < 0.01
