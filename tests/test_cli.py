@@ -1,4 +1,6 @@
-"""The command line through real subprocesses: every format, every output, every bad input."""
+"""The command line: every format, every output, every bad input. In this process
+(:func:`cli_run.encspeed_here`) but for its help and the check that a real subprocess prints
+what this process does; test_hostile.py refuses bad input in real subprocesses."""
 
 import csv
 import json
@@ -10,7 +12,7 @@ import numpy as np
 import pytest
 
 import captures
-from cli_run import ROOT, SAMPLE, encspeed, invoke
+from cli_run import ROOT, SAMPLE, encspeed, encspeed_here, invoke
 from encspeed_cli.estimators import METHODS
 
 FIVE = os.path.join(SAMPLE, "capture_5V.mat")
@@ -22,7 +24,7 @@ ROW_KEYS = ["method", "count", "mean_rev_s", "min_rev_s", "max_rev_s", "max_abs_
 
 
 def estimate_json(*args):
-    r = encspeed("estimate", *args, "--format", "json")
+    r = encspeed_here("estimate", *args, "--format", "json")
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 
@@ -68,8 +70,8 @@ def test_json_fields_for_the_spec_example():
 
 
 def test_table_units_and_decimation():
-    r = encspeed("estimate", os.path.join(SAMPLE, "capture_24V.mat"), "--pul", 160, "--dt", "1ms",
-                 "-k", 40, "--units", "rpm")
+    r = encspeed_here("estimate", os.path.join(SAMPLE, "capture_24V.mat"), "--pul", 160, "--dt", "1ms",
+                      "-k", 40, "--units", "rpm")
     assert r.returncode == 0, r.stderr
     assert "mean rpm" in r.stdout and "sync-harmonic" in r.stdout
     assert "omega_lim 15000 rpm" in r.stdout
@@ -92,8 +94,8 @@ def test_reference_options():
 def test_outputs_csv_json_series_plot(tmp_path):
     out_json, out_csv = tmp_path / "r.json", tmp_path / "r.csv"
     series_csv, series_h5, png, svg = (tmp_path / n for n in ("s.csv", "s.h5", "p.png", "p.svg"))
-    r = encspeed("estimate", FIVE, "--pul", 160, "--dt", "1ms", "-o", out_json,
-                 "--series", series_csv, "--plot", png)
+    r = encspeed_here("estimate", FIVE, "--pul", 160, "--dt", "1ms", "-o", out_json,
+                      "--series", series_csv, "--plot", png)
     assert r.returncode == 0, r.stderr
     doc = json.loads(out_json.read_text())
     rows = list(csv.DictReader(open(series_csv)))
@@ -102,8 +104,8 @@ def test_outputs_csv_json_series_plot(tmp_path):
     times = [float(x["time_s"]) for x in rows if x["method"] == "sync-harmonic"]
     assert times == sorted(times) and max(times) < doc["duration_s"]
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
-    r = encspeed("estimate", FIVE, "--pul", 160, "--dt", "1ms", "-o", out_csv, "--method",
-                 "mt,period", "--series", series_h5, "--plot", svg)
+    r = encspeed_here("estimate", FIVE, "--pul", 160, "--dt", "1ms", "-o", out_csv, "--method",
+                      "mt,period", "--series", series_h5, "--plot", svg)
     assert r.returncode == 0, r.stderr
     table = list(csv.DictReader(open(out_csv)))
     assert [t["method"] for t in table] == ["mt", "period"]
@@ -118,10 +120,10 @@ def test_outputs_csv_json_series_plot(tmp_path):
 def test_existing_output_needs_force(tmp_path):
     out = tmp_path / "r.json"
     out.write_text("keep me")
-    r = encspeed("estimate", FIVE, "--pul", 160, "--dt", "1ms", "-o", out)
+    r = encspeed_here("estimate", FIVE, "--pul", 160, "--dt", "1ms", "-o", out)
     assert r.returncode == 2 and "exists" in r.stderr and "--force" in r.stderr
     assert out.read_text() == "keep me"
-    r = encspeed("estimate", FIVE, "--pul", 160, "--dt", "1ms", "-o", out, "--force")
+    r = encspeed_here("estimate", FIVE, "--pul", 160, "--dt", "1ms", "-o", out, "--force")
     assert r.returncode == 0 and json.loads(out.read_text())["schema"] == "encspeed.estimate/1"
     assert sorted(os.listdir(tmp_path)) == ["r.json"]  # no temporary left
 
@@ -211,7 +213,7 @@ def _args(args, tmp, paths):
 def test_bad_input_one_line_exit_2(bad_files, case, args, match):
     tmp, paths = bad_files
     before = sorted(os.listdir(tmp))
-    r = encspeed(*_args(args, tmp, paths))
+    r = encspeed_here(*_args(args, tmp, paths))
     assert r.returncode == 2, (r.stdout, r.stderr)
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), r.stderr
@@ -223,7 +225,7 @@ def test_bad_input_one_line_exit_2(bad_files, case, args, match):
 @pytest.mark.parametrize("case,args,match", CLICK_BAD, ids=[b[0] for b in CLICK_BAD])
 def test_bad_option_values_click_form_exit_2(bad_files, case, args, match):
     tmp, paths = bad_files
-    r = encspeed(*_args(args, tmp, paths))
+    r = encspeed_here(*_args(args, tmp, paths))
     assert r.returncode == 2
     last = r.stderr.strip().splitlines()[-1]
     assert last.startswith("Error: ") and match in last and "Traceback" not in r.stderr
@@ -309,8 +311,8 @@ class TestWarnings:
     the JSON's ``warnings``; a normal run has none."""
 
     def test_dt_and_reference_dt_longer_than_the_capture(self):
-        r = encspeed("estimate", FIVE, "--pul", 160, "--dt", "20s", "--reference-dt", "20s",
-                     "--format", "json")
+        r = encspeed_here("estimate", FIVE, "--pul", 160, "--dt", "20s", "--reference-dt", "20s",
+                          "--format", "json")
         assert r.returncode == 0
         warnings = json.loads(r.stdout)["warnings"]
         assert warnings[0].startswith("dt (20 s) is not shorter than the capture (10 s)")
@@ -318,11 +320,11 @@ class TestWarnings:
         assert warnings[2].startswith("fewer than two estimates: fixed-time (0), fixed-space (0)")
         assert "period" not in warnings[2]  # period times pulses, not windows: 8046 of them
         assert r.stderr.splitlines() == [f"warning: {w}" for w in warnings]
-        table = encspeed("estimate", FIVE, "--pul", 160, "--dt", "20s").stdout
+        table = encspeed_here("estimate", FIVE, "--pul", 160, "--dt", "20s").stdout
         assert "warning  dt (20 s) is not shorter" in table and "fell back" not in table
 
     def test_a_normal_run_has_none(self):
-        r = encspeed("estimate", FIVE, "--pul", 160, "--dt", "1ms", "--format", "json")
+        r = encspeed_here("estimate", FIVE, "--pul", 160, "--dt", "1ms", "--format", "json")
         assert json.loads(r.stdout)["warnings"] == [] and r.stderr == ""
 
 

@@ -18,7 +18,7 @@ import time
 import numpy as np
 import pytest
 
-from cli_run import ROOT, SAMPLE, encspeed
+from cli_run import ROOT, SAMPLE, encspeed, encspeed_here
 from encspeed_cli.estimators import METHODS
 
 sys.path.insert(0, os.path.join(ROOT, "bench"))
@@ -187,8 +187,8 @@ def test_voltage_is_a_trace_when_it_is_an_array(tmp_path):
     scalar = tmp_path / "s.mat"
     scipy.io.savemat(scalar, {"data": x, "voltage": 12.0, "fs": 1e5})
     for path, channel in ((csv, "voltage"), (mat, "voltage"), (scalar, "data")):
-        result = encspeed("estimate", path, "--pul", "10", "--dt", "10ms", "--method", "mt",
-                          "--format", "json")
+        result = encspeed_here("estimate", path, "--pul", "10", "--dt", "10ms", "--method", "mt",
+                               "--format", "json")
         assert result.returncode == 0, result.stderr
         assert f'"channel": "{channel}"' in result.stdout
 
@@ -226,8 +226,8 @@ def test_a_killed_run_s_temporaries_are_removed_by_the_next(tmp_path):
 def test_the_report_is_written_last(tmp_path):
     """So that a run killed between two renames never leaves a report without its series,
     position log or figure."""
-    result = encspeed(*ESTIMATE, "--format", "json", "-o", tmp_path / "o.json", "--series",
-                      tmp_path / "s.csv", "--plot", tmp_path / "f.png")
+    result = encspeed_here(*ESTIMATE, "--format", "json", "-o", tmp_path / "o.json", "--series",
+                           tmp_path / "s.csv", "--plot", tmp_path / "f.png")
     assert result.returncode == 0, result.stderr
     wrote = [line.split()[1] for line in result.stderr.splitlines()
              if line.startswith("wrote ")]
@@ -253,7 +253,7 @@ def test_rates_take_si_prefixes():
     for bad in ("10q", "inf", "0", "-5k", "1e400"):
         with pytest.raises(InputError):
             parse_rate(bad)
-    result = encspeed(*ESTIMATE, "--fs", "100k", "--method", "mt", "--format", "json")
+    result = encspeed_here(*ESTIMATE, "--fs", "100k", "--method", "mt", "--format", "json")
     assert result.returncode == 0 and '"fs_hz": 100000.0' in result.stdout
 
 
@@ -434,7 +434,7 @@ def test_estimate_reads_a_csv_capture_from_standard_input(tmp_path):
     with open(csv, "rb") as f:
         piped = subprocess.run([sys.executable, "-m", "encspeed_cli", *args], stdin=f,
                                capture_output=True, text=True)
-    named = encspeed("estimate", csv, *args[2:])
+    named = encspeed_here("estimate", csv, *args[2:])
     assert piped.returncode == 0, piped.stderr
     assert piped.stdout == named.stdout.replace(f'"capture": "{csv}"', '"capture": "-"')
     for given, says in [(os.path.join(SAMPLE, "capture_5V.mat"), "only CSV"),
@@ -461,15 +461,15 @@ def _captures(stdout: str) -> list[str]:
 def test_sweep_searches_subfolders_and_quoted_patterns(tmp_path):
     top = _tree(tmp_path)
     sweep = ["--pul", "160", "--dt", "1ms", "--method", "mt", "--jobs", "1", "-o", "-"]
-    flat = encspeed("sweep", top, *sweep, cwd=tmp_path)
-    deep = encspeed("sweep", top, "--recursive", *sweep, cwd=tmp_path)
-    pattern = encspeed("sweep", "a/**/*.mat", "-r", *sweep, cwd=tmp_path)
+    flat = encspeed_here("sweep", top, *sweep, cwd=tmp_path)
+    deep = encspeed_here("sweep", top, "--recursive", *sweep, cwd=tmp_path)
+    pattern = encspeed_here("sweep", "a/**/*.mat", "-r", *sweep, cwd=tmp_path)
     assert _captures(flat.stdout) == [f"{top}/capture_5V.mat"], flat.stderr
     assert _captures(deep.stdout) == [f"{top}/capture_5V.mat", f"{top}/b/capture_12V.mat"]
     assert sorted(_captures(pattern.stdout)) == ["a/b/capture_12V.mat", "a/capture_5V.mat"]
-    none = encspeed("sweep", "a/*.h5", *sweep, cwd=tmp_path)
+    none = encspeed_here("sweep", "a/*.h5", *sweep, cwd=tmp_path)
     assert none.returncode == 2 and none.stderr == "error: a/*.h5: no file matches this pattern\n"
-    below = encspeed("sweep", top / "b" / ".old" / "..", *sweep[:-2], cwd=tmp_path)
+    below = encspeed_here("sweep", top / "b" / ".old" / "..", *sweep[:-2], cwd=tmp_path)
     assert below.returncode == 0  # a folder named with dots is still a folder
 
 
@@ -478,27 +478,27 @@ def test_sweep_writes_its_rows_to_standard_output(tmp_path):
     those of ``-o rows.csv``/``rows.json``."""
     sweep = ["sweep", os.path.join(SAMPLE, "capture_5V.mat"), "--pul", "160", "--dt", "1ms",
              "--jobs", "1"]
-    assert encspeed(*sweep, "-o", tmp_path / "rows.csv").returncode == 0
-    assert encspeed(*sweep, "-o", tmp_path / "rows.json").returncode == 0
-    csv = encspeed(*sweep, "-o", "-")
-    js = encspeed(*sweep, "--format", "json")
+    assert encspeed_here(*sweep, "-o", tmp_path / "rows.csv").returncode == 0
+    assert encspeed_here(*sweep, "-o", tmp_path / "rows.json").returncode == 0
+    csv = encspeed_here(*sweep, "-o", "-")
+    js = encspeed_here(*sweep, "--format", "json")
     assert csv.returncode == 0 and csv.stdout == (tmp_path / "rows.csv").read_text()
     assert js.returncode == 0 and js.stdout == (tmp_path / "rows.json").read_text()
-    refused = encspeed(*sweep, "-o", "-", "--resume")
+    refused = encspeed_here(*sweep, "-o", "-", "--resume")
     assert refused.returncode == 2 and "--resume needs a rows file" in refused.stderr
 
 
 def test_two_formats_of_one_simulated_name_keep_their_truths(tmp_path):
     for ext, speed in [(".csv", "5"), (".h5", "6")]:
-        run = encspeed("simulate", "-o", f"sim{ext}", "--speed", speed, "--duration", "1",
-                       cwd=tmp_path)
+        run = encspeed_here("simulate", "-o", f"sim{ext}", "--speed", speed, "--duration", "1",
+                            cwd=tmp_path)
         assert run.returncode == 0, run.stderr
     import json
 
     assert json.loads((tmp_path / "sim.truth.json").read_text())["capture"] == "sim.csv"
     assert json.loads((tmp_path / "sim.h5.truth.json").read_text())["capture"] == "sim.h5"
-    again = encspeed("simulate", "-o", "sim.h5", "--speed", "7", "--duration", "1", "--force",
-                     cwd=tmp_path)
+    again = encspeed_here("simulate", "-o", "sim.h5", "--speed", "7", "--duration", "1", "--force",
+                          cwd=tmp_path)
     assert again.returncode == 0
     assert json.loads((tmp_path / "sim.h5.truth.json").read_text())["model"]["profile"] == \
         "constant:7.0"

@@ -1,4 +1,5 @@
-"""encspeed sweep, through real subprocesses and the library."""
+"""encspeed sweep: its worker processes, Ctrl-C, SIGKILL and exit codes through real
+subprocesses, the rest through the command in this process and the library."""
 
 import csv
 import json
@@ -12,7 +13,7 @@ import pytest
 
 from encspeed_cli.batch import sweep as sw
 from encspeed_cli.report.rows import SWEEP_FIELDS, read_rows
-from cli_run import ROOT, SAMPLE, default_sigint, encspeed
+from cli_run import ROOT, SAMPLE, default_sigint, encspeed, encspeed_here
 
 
 
@@ -20,7 +21,7 @@ from cli_run import ROOT, SAMPLE, default_sigint, encspeed
 def folder(tmp_path_factory):
     """Four short simulated captures, one broken file and one that is not a capture."""
     d = tmp_path_factory.mktemp("sweep")
-    r = encspeed("simulate", "-o", d, "--voltages", "4,9,15,22", "--duration", "2.5s")
+    r = encspeed_here("simulate", "-o", d, "--voltages", "4,9,15,22", "--duration", "2.5s")
     assert r.returncode == 0, r.stderr
     (d / "capture_30V.mat").write_bytes(b"MATLAB 5.0 MAT-file broken" + bytes(300))
     (d / "notes.txt").write_text("not a capture")
@@ -56,8 +57,8 @@ def test_sweep_rows_failure_and_skips(folder, tmp_path):
 def test_sweep_outputs_and_plot(folder, tmp_path, ext):
     out, png = tmp_path / f"rows{ext}", tmp_path / "fig.png"
     files = [folder / "capture_4V.mat", folder / "capture_22V.mat"]
-    r = encspeed("sweep", *files, "--pul", 160, "--dt", "1ms,2ms", "--method", "all",
-                 "-o", out, "--plot", png, "--jobs", 1)
+    r = encspeed_here("sweep", *files, "--pul", 160, "--dt", "1ms,2ms", "--method", "all",
+                      "-o", out, "--plot", png, "--jobs", 1)
     assert r.returncode == 0, r.stderr
     rows = read_rows(str(out))
     assert len(rows) == 2 * 2 * 8
@@ -81,12 +82,12 @@ def test_resume_after_sigkill_matches_uninterrupted(tmp_path, ext):
     from encspeed_cli.report.rows import journal_path, read_journal
 
     d = tmp_path / "caps"
-    assert encspeed("simulate", "-o", d, "--voltages", "3:24:3", "--duration",
-                    "3s").returncode == 0
+    assert encspeed_here("simulate", "-o", d, "--voltages", "3:24:3", "--duration",
+                         "3s").returncode == 0
     args = [d, "--pul", 160, "--dt", "1ms,2ms,5ms", "-k", "1,40", "--method", "all",
             "--jobs", 1]
     clean = tmp_path / f"clean{ext}"
-    assert encspeed("sweep", *args, "-o", clean).returncode == 0
+    assert encspeed_here("sweep", *args, "-o", clean).returncode == 0
     assert not os.path.exists(journal_path(str(clean)))
     out = tmp_path / f"killed{ext}"
 
@@ -105,7 +106,7 @@ def test_resume_after_sigkill_matches_uninterrupted(tmp_path, ext):
     proc.wait()
     partial = recorded()
     assert 0 < len(partial) < 8 * 48 and len(partial) % 48 == 0  # whole captures only
-    r = encspeed("sweep", *args, "-o", out, "--resume")
+    r = encspeed_here("sweep", *args, "-o", out, "--resume")
     assert r.returncode == 0 and "resumed" in r.stderr, r.stderr
     if ext == ".json":
         assert json.loads(out.read_text()) == json.loads(clean.read_text())
@@ -125,8 +126,8 @@ def test_ctrl_c_says_what_was_kept_and_resume_finishes_it(tmp_path, ext):
     from encspeed_cli.report.rows import journal_path, read_journal
 
     d = tmp_path / "caps"
-    assert encspeed("simulate", "-o", d, "--voltages", "3:24:1.5", "--duration",
-                    "3s").returncode == 0  # 15 captures: the interrupt lands far from the end
+    assert encspeed_here("simulate", "-o", d, "--voltages", "3:24:1.5", "--duration",
+                         "3s").returncode == 0  # 15 captures: the interrupt lands far from the end
     args = [d, "--pul", 160, "--dt", "1ms,2ms,5ms", "-k", "1,40", "--method", "all",
             "--jobs", 2]
     clean, out = tmp_path / f"clean{ext}", tmp_path / f"stopped{ext}"
@@ -166,16 +167,16 @@ def test_ctrl_c_says_what_was_kept_and_resume_finishes_it(tmp_path, ext):
 def test_existing_output_without_resume_or_force(folder, tmp_path):
     out = tmp_path / "x.csv"
     out.write_text("old")
-    r = encspeed("sweep", folder / "capture_4V.mat", "--pul", 160, "--dt", "1ms", "-o", out)
+    r = encspeed_here("sweep", folder / "capture_4V.mat", "--pul", 160, "--dt", "1ms", "-o", out)
     assert r.returncode == 2 and "exists" in r.stderr and out.read_text() == "old"
 
 
 def test_bad_sweep_options(folder):
-    r = encspeed("sweep", folder, "--pul", 160, "--dt", "1ms,zz")
+    r = encspeed_here("sweep", folder, "--pul", 160, "--dt", "1ms,zz")
     assert r.returncode == 2 and "Error" in r.stderr
-    r = encspeed("sweep", folder, "--pul", 160, "--dt", "1ms", "-k", "0")
+    r = encspeed_here("sweep", folder, "--pul", 160, "--dt", "1ms", "-k", "0")
     assert r.returncode == 2
-    r = encspeed("sweep", folder / "notes.txt", "--pul", 160, "--dt", "1ms")
+    r = encspeed_here("sweep", folder / "notes.txt", "--pul", 160, "--dt", "1ms")
     assert r.returncode == 2 and "no captures" in r.stderr
 
 
@@ -203,7 +204,7 @@ def test_progress_bar_on_a_terminal_quiet_otherwise(folder):
     text = out.decode(errors="replace")
     assert proc.returncode == 0 and "2/2" in text and "━" in text
     assert "sync-harmonic" in text  # the summary's method column is not truncated
-    piped = encspeed(*args[3:])
+    piped = encspeed_here(*args[3:])
     assert "━━━━━━━━━━━━━━━━━━━━" not in piped.stderr and "2/2" not in piped.stderr
 
 
@@ -239,7 +240,7 @@ def test_sweep_segments_rows_per_plateau_and_resume(tmp_path):
     out = tmp_path / "rows.csv"
     args = ["sweep", smoothie, "--pul", 80, "--dt", "10ms", "--method", "mt,sync-harmonic",
             "--channel", "3", "--segments", "auto", "-o", out, "--jobs", "1"]
-    r = encspeed(*args)
+    r = encspeed_here(*args)
     assert r.returncode == 0, r.stderr
     rows = read_rows(str(out))
     assert [(row["segment"], row["method"]) for row in rows] == [
@@ -254,7 +255,7 @@ def test_sweep_segments_rows_per_plateau_and_resume(tmp_path):
                               start=first["segment_start_s"], stop=first["segment_end_s"])
     assert window.rows[0]["count"] == first["count"]
     assert window.rows[0]["max_abs_rel_error"] == pytest.approx(first["max_abs_rel_error"])
-    again = encspeed(*args, "--resume")
+    again = encspeed_here(*args, "--resume")
     assert again.returncode == 0 and "1 captures resumed" in again.stderr
     assert read_rows(str(out)) == rows
 
@@ -262,8 +263,8 @@ def test_sweep_segments_rows_per_plateau_and_resume(tmp_path):
     short.write_text("t,v\n" + "".join(f"{i * 1e-4:.4f},{5 * ((i // 10) % 2)}\n"
                                        for i in range(500)))
     steady = os.path.join(SAMPLE, "capture_5V.mat")
-    r = encspeed("sweep", steady, short, "--pul", 160, "--dt", "1ms", "--method", "mt",
-                 "--segments", "auto", "-o", tmp_path / "two.json", "--jobs", "1")
+    r = encspeed_here("sweep", steady, short, "--pul", 160, "--dt", "1ms", "--method", "mt",
+                      "--segments", "auto", "-o", tmp_path / "two.json", "--jobs", "1")
     assert r.returncode == 1 and "short.csv: no plateau" in r.stderr
     (row,) = read_rows(str(tmp_path / "two.json"))
     assert row["segment"] == 1 and row["segment_start_s"] < 0.1 and row["segment_end_s"] > 9.9
@@ -274,17 +275,17 @@ def test_sweep_takes_quadrature_and_step_dir(tmp_path):
     file: one row per capture, dt, k and method, signed like estimate's."""
     mouse = os.path.join(ROOT, "tests", "data", "sigrok", "avago_adns_2051")
     out = tmp_path / "q.json"
-    r = encspeed("sweep", mouse, "--pul", 100, "--dt", "10ms,20ms", "--quadrature", "x4",
-                 "--method", "fixed-time,mt", "-o", out, "--jobs", "1")
+    r = encspeed_here("sweep", mouse, "--pul", 100, "--dt", "10ms,20ms", "--quadrature", "x4",
+                      "--method", "fixed-time,mt", "-o", out, "--jobs", "1")
     assert r.returncode == 0, r.stderr
     rows = read_rows(str(out))
     assert len(rows) == 2 * 2 * 2 and {r["channel"] for r in rows} == {"XA+XB"}
     assert all(r["reference_method"] == "track" for r in rows)  # reversing: the signed track
     smoothie = os.path.join(ROOT, "tests", "data", "sigrok", "smoothieware", "smoothieware.sr")
     out = tmp_path / "s.csv"
-    r = encspeed("sweep", smoothie, "--pul", 80, "--dt", "10ms", "--step-dir", "3,4",
-                 "--dir-invert", "--segments", "auto", "--method", "mt", "-o", out,
-                 "--jobs", "1")
+    r = encspeed_here("sweep", smoothie, "--pul", 80, "--dt", "10ms", "--step-dir", "3,4",
+                      "--dir-invert", "--segments", "auto", "--method", "mt", "-o", out,
+                      "--jobs", "1")
     assert r.returncode == 0, r.stderr
     refs = [row["reference_rev_s"] for row in read_rows(str(out))]
     assert refs[0] == pytest.approx(106.07, rel=0.005) and refs[1] == pytest.approx(-399.5,
@@ -295,15 +296,15 @@ def test_a_journal_left_by_a_killed_sweep_is_not_overwritten(folder, tmp_path):
     out = tmp_path / "rows.json"
     journal = tmp_path / "rows.json.journal"
     journal.write_text('{"rows": []}\n')
-    r = encspeed("sweep", folder / "capture_4V.mat", "--pul", 160, "--dt", "1ms", "-o", out)
+    r = encspeed_here("sweep", folder / "capture_4V.mat", "--pul", 160, "--dt", "1ms", "-o", out)
     assert r.returncode == 2 and "--resume" in r.stderr and "--force" in r.stderr
     assert journal.read_text() == '{"rows": []}\n' and not out.exists()
-    r = encspeed("sweep", folder / "capture_4V.mat", "--pul", 160, "--dt", "1ms", "-o", out,
-                 "--resume")  # no settings sidecar beside it: its rows' settings are unknown
+    r = encspeed_here("sweep", folder / "capture_4V.mat", "--pul", 160, "--dt", "1ms", "-o", out,
+                      "--resume")  # no settings sidecar beside it: its rows' settings are unknown
     assert r.returncode == 2 and "rows.json.settings.json" in r.stderr
     assert journal.read_text() == '{"rows": []}\n' and not out.exists()
-    assert encspeed("sweep", folder / "capture_4V.mat", "--pul", 160, "--dt", "1ms", "-o", out,
-                    "--force").returncode == 0
+    assert encspeed_here("sweep", folder / "capture_4V.mat", "--pul", 160, "--dt", "1ms", "-o", out,
+                         "--force").returncode == 0
     assert out.exists() and not journal.exists()
 
 

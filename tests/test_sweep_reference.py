@@ -1,5 +1,6 @@
 """A sweep's reference (truth, a table, a speed), the reference's own error in the verdict,
-and a resume that refuses other settings and redoes changed captures: real subprocesses."""
+and a resume that refuses other settings and redoes changed captures: the command run in
+this process (a sweep of many captures on its worker processes, a real subprocess)."""
 
 import csv
 import json
