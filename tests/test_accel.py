@@ -1,10 +1,9 @@
 """bounds --accel: how fast the speed may change (simulated triangle sweeps)."""
 
 import json
-import subprocess
-import sys
 
 from encspeed_cli.analysis import accel
+from cli_run import encspeed_here
 
 def test_slow_change_stays_in_bound_fast_change_leaves_it():
     study = accel.study(160, 1e-3, [2.0, 25.0], [1.0, 5000.0])
@@ -17,13 +16,11 @@ def test_slow_change_stays_in_bound_fast_change_leaves_it():
 
 
 def test_accel_command_json():
-    r = subprocess.run([sys.executable, "-m", "encspeed_cli", "bounds", "--accel", "--pul", "160",
-                        "--dt", "1ms", "--speeds", "2:25", "--accels", "1,100", "--format",
-                        "json"], capture_output=True, text=True)
+    r = encspeed_here("bounds", "--accel", "--pul", "160", "--dt", "1ms", "--speeds", "2:25",
+                      "--accels", "1,100", "--format", "json")
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
     assert [row["accel"] for row in doc["rows"]] == [1.0, 100.0]
     assert doc["max_accel_rev_s2"]["now"] == 1.0  # 100 rev/s^2 lags beyond the bound
-    r = subprocess.run([sys.executable, "-m", "encspeed_cli", "bounds", "--accel", "--pul", "160"],
-                       capture_output=True, text=True)
+    r = encspeed_here("bounds", "--accel", "--pul", "160")
     assert r.returncode == 2 and "--dt" in r.stderr

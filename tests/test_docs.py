@@ -14,12 +14,11 @@ the files (``make docs`` does, and rebuilds the figures).
 import os
 import re
 import shlex
-import subprocess
 import sys
 
 import pytest
 
-from cli_run import ROOT
+from cli_run import ROOT, encspeed, encspeed_here
 
 DOCS = ["README.md"] + sorted(os.path.join("docs", f) for f in os.listdir(os.path.join(ROOT, "docs"))
                               if f.endswith(".md"))
@@ -51,15 +50,17 @@ def scratch(tmp):
 
 def run(command: str, cwd) -> str:
     """What the command prints (``NAME=value`` words before ``encspeed`` set its
-    environment, as a shell does)."""
+    environment, as a shell does). In this process, but for a sweep (its worker processes)
+    and a command with an environment of its own (a switch that a process reads once), which
+    run in a real subprocess."""
     args = shlex.split(command)
     env = dict(os.environ, COLUMNS="132")
+    own = False
     while "=" in args[0] and args[0].split("=")[0].isupper():
         name, value = args.pop(0).split("=", 1)
-        env[name] = value
+        env[name], own = value, True
     assert args[0] == "encspeed"
-    r = subprocess.run([sys.executable, "-m", "encspeed_cli", *args[1:]], capture_output=True,
-                       text=True, cwd=cwd, env=env)
+    r = (encspeed if own or args[1] == "sweep" else encspeed_here)(*args[1:], cwd=cwd, env=env)
     assert r.returncode == 0, (command, r.stderr)  # an example shows a command that works
     text = r.stdout + r.stderr
     return "\n".join(line.rstrip() for line in text.rstrip("\n").split("\n"))
@@ -145,8 +146,7 @@ def test_schema_examples_are_real_output():
     for doc in blocks:
         command = SCHEMA_COMMANDS.get(doc.get("schema"))
         if command:
-            r = subprocess.run([sys.executable, "-m", "encspeed_cli", *shlex.split(command)],
-                               capture_output=True, text=True, cwd=ROOT)
+            r = encspeed_here(*shlex.split(command), cwd=ROOT)
             assert like(doc, json.loads(r.stdout)) == [], command
             checked += 1
         elif "cases" in doc:  # expected.json of sample_data

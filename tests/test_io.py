@@ -6,13 +6,12 @@ for every format), then the layouts, sample-rate sources and real recordings of 
 
 import math
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 import captures
+from cli_run import encspeed_here
 from encspeed_cli.sim import simulate as sim
 from encspeed_cli.analysis.pipeline import Settings, estimate_capture
 from encspeed_cli.capture.records import Channel
@@ -299,8 +298,7 @@ class TestSigrok:
 
     def test_no_samplerate_asks_for_fs(self):
         path = os.path.join(SIGROK, "smoothieware", "smoothieware_snippet_no_samplerate.sr")
-        r = subprocess.run([sys.executable, "-m", "encspeed_cli", "estimate", path, "--pul", "80",
-                            "--dt", "1ms"], capture_output=True, text=True)
+        r = encspeed_here("estimate", path, "--pul", "80", "--dt", "1ms")
         assert r.returncode == 2 and "--fs" in r.stderr and r.stderr.count("\n") == 1
         cap = read_capture(path, fs=12e6)
         assert edges(cap, "5").size == edges(read_capture(path.replace("_no_samplerate", "")),

@@ -3,13 +3,12 @@ reversals by one edge, the index channel; on simulated and on a real mouse senso
 
 import json
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from encspeed_cli import estimators
+from cli_run import encspeed_here
 from encspeed_cli.sim import simulate as sim
 from encspeed_cli.analysis.pipeline import Settings, estimate_capture
 from encspeed_cli.capture.records import Capture, Channel
@@ -145,22 +144,18 @@ def test_real_mouse_sensor():
 
 def test_cli_quadrature_json(tmp_path):
     path = tmp_path / "q.h5"
-    subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o", str(path),
-                    "--profile", "sine:2:6:1", "--quadrature", "--duration", "2s"], check=True,
-                   capture_output=True)
-    r = subprocess.run([sys.executable, "-m", "encspeed_cli", "estimate", str(path), "--pul",
-                        "160", "--dt", "5ms", "--quadrature", "x2", "--format", "json",
-                        "--reference", "mt"], capture_output=True, text=True)
+    assert encspeed_here("simulate", "-o", path, "--profile", "sine:2:6:1", "--quadrature",
+                         "--duration", "2s").returncode == 0
+    r = encspeed_here("estimate", path, "--pul", "160", "--dt", "5ms", "--quadrature", "x2",
+                      "--format", "json", "--reference", "mt")
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
     assert doc["quadrature"]["mode"] == "x2" and doc["quadrature"]["channels"] == ["A", "B", "Z"]
     assert doc["omega_lim_rev_s"] == pytest.approx(1 / (160 * 2 * 0.005))
     assert doc["quadrature"]["reversals"] == 4
-    r = subprocess.run([sys.executable, "-m", "encspeed_cli", "estimate",
-                        os.path.join(MOUSE, "avago_adns_2051_move_mouse_fast.sr"), "--pul", "100",
-                        "--dt", "10ms", "--quadrature", "x4", "--channel-a", "YA", "--channel-b",
-                        "YB", "--format", "json", "--reference", "mt"],
-                       capture_output=True, text=True)
+    r = encspeed_here("estimate", os.path.join(MOUSE, "avago_adns_2051_move_mouse_fast.sr"),
+                      "--pul", "100", "--dt", "10ms", "--quadrature", "x4", "--channel-a", "YA",
+                      "--channel-b", "YB", "--format", "json", "--reference", "mt")
     assert r.returncode == 0 and json.loads(r.stdout)["quadrature"]["channels"] == ["YA", "YB"]
 
 

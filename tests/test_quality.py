@@ -2,8 +2,6 @@
 
 import json
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -86,14 +84,13 @@ def test_quality_does_not_depend_on_chunks(monkeypatch, chunk):
 
 def test_repair_through_the_cli(tmp_path):
     path = tmp_path / "m.h5"
-    subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o", str(path), "--speed",
-                    "10", "--missed", "0.01", "--duration", "3s"], check=True, capture_output=True)
+    assert encspeed_here("simulate", "-o", path, "--speed", "10", "--missed", "0.01",
+                         "--duration", "3s").returncode == 0
     truth = json.load(open(tmp_path / "m.truth.json"))
-    args = [sys.executable, "-m", "encspeed_cli", "estimate", str(path), "--pul", "160", "--dt",
-            "5ms", "--method", "period,sync-harmonic", "--format", "json"]
-    plain = json.loads(subprocess.run(args, capture_output=True, text=True).stdout)
-    fixed = json.loads(subprocess.run(args + ["--repair-missing"], capture_output=True,
-                                      text=True).stdout)
+    args = ["estimate", path, "--pul", "160", "--dt", "5ms", "--method", "period,sync-harmonic",
+            "--format", "json"]
+    plain = json.loads(encspeed_here(*args).stdout)
+    fixed = json.loads(encspeed_here(*args, "--repair-missing").stdout)
     assert plain["quality"]["missed_pulses"] > 0 and plain["quality"]["repaired_pulses"] is None
     assert fixed["quality"]["repaired_pulses"] == plain["quality"]["missed_pulses"]
     per = {r["method"]: r for r in plain["estimates"]}

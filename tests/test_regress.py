@@ -11,15 +11,15 @@ import sys
 
 import pytest
 
-from cli_run import ROOT, SAMPLE
+from cli_run import ROOT, SAMPLE, encspeed, encspeed_here
 
 PERIOD, COUNT, SHA = "period.mean_rev_s", "sync-harmonic.count", "sync-harmonic.sequence_sha256"
 
 
-def regress(*args, env=None, cwd=None):
-    return subprocess.run([sys.executable, "-m", "encspeed_cli", "regress", *map(str, args)],
-                          capture_output=True, text=True, cwd=cwd,
-                          env=None if env is None else {**os.environ, **env})
+def regress(*args, env=None, cwd=None, process=False):
+    """``encspeed regress ARGS`` in this process, or with ``process`` a real subprocess."""
+    return (encspeed if process else encspeed_here)(
+        "regress", *args, cwd=cwd, env=None if env is None else {**os.environ, **env})
 
 
 def make_folder(tmp_path, case="a", extra=None, tail=""):
@@ -51,7 +51,7 @@ def drifted(folder, case="a", sha=False):
 
 def test_update_then_clean_then_drift(tmp_path):
     folder = make_folder(tmp_path)
-    r = regress(folder)
+    r = regress(folder, process=True)  # drift is exit status 1 of a real process
     assert r.returncode == 1 and "a\t(case)\tabsent\tnew\texact" in r.stdout  # no expected.json
     assert "not in expected.json: --update records them" in r.stderr
     r = regress(folder, "--update")
@@ -277,9 +277,8 @@ def test_every_setting_a_sweep_records_is_a_case_key(tmp_path):
 def test_a_quadrature_case(tmp_path):
     folder = tmp_path / "q"
     folder.mkdir()
-    r = subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o",
-                        folder / "quad.mat", "--quadrature", "--duration", "0.5s",
-                        "--profile", "sine:0:3:1"], capture_output=True, text=True)
+    r = encspeed_here("simulate", "-o", folder / "quad.mat", "--quadrature", "--duration",
+                      "0.5s", "--profile", "sine:0:3:1")
     assert r.returncode == 0, r.stderr
     r = regress("--init", folder, "--pul", "100", "--dt", "5ms", "--quadrature", "x4",
                 "--channel-a", "A", "--channel-b", "B", "--channel-z", "Z")

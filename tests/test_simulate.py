@@ -13,6 +13,7 @@ from encspeed_cli.sim import simulate as sim
 from encspeed_cli.analysis.pipeline import Settings, estimate_capture, scan_capture
 from encspeed_cli.errors import InputError
 from encspeed_cli.io import read_capture
+from cli_run import encspeed_here
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SAMPLE = os.path.join(ROOT, "sample_data")
@@ -36,8 +37,7 @@ def test_readme_commands_reproduce_sample_data(tmp_path):
     made = []
     for argv in readme_commands():
         argv = [a.replace("sample_data", str(tmp_path)) for a in argv[1:]]
-        r = subprocess.run([sys.executable, "-m", "encspeed_cli", *argv], capture_output=True,
-                           text=True)
+        r = encspeed_here(*argv)
         assert r.returncode == 0, r.stderr
         made += [line.split()[1] for line in r.stderr.splitlines() if line.startswith("wrote")]
     shipped = sorted(f for f in os.listdir(SAMPLE) if f.endswith((".mat", ".h5", ".csv")))
@@ -65,8 +65,7 @@ def test_sample_data_is_made_by_the_index_scheme():
 
 def simulate_cli(tmp_path, name, *args):
     """Run ``encspeed simulate -o tmp_path/name ARGS``: the paths it wrote."""
-    r = subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o",
-                        str(tmp_path / name), *args], capture_output=True, text=True)
+    r = encspeed_here("simulate", "-o", tmp_path / name, *args)
     assert r.returncode == 0, r.stderr
     return [line.split()[1] for line in r.stderr.splitlines() if line.startswith("wrote")]
 
@@ -164,9 +163,8 @@ def test_every_format_and_truth(tmp_path, ext):
 
 
 def test_voltage_sweep_folder(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o", str(tmp_path / "sw"),
-                        "--voltages", "3:4:0.5", "--duration", "0.5s"], capture_output=True,
-                       text=True)
+    r = encspeed_here("simulate", "-o", tmp_path / "sw", "--voltages", "3:4:0.5", "--duration",
+                      "0.5s")
     assert r.returncode == 0, r.stderr
     names = sorted(os.listdir(tmp_path / "sw"))
     assert names == ["capture_3.5V.mat", "capture_3.5V.truth.json", "capture_3V.mat",
@@ -238,15 +236,12 @@ def test_imperfections_show():
 
 
 def test_bad_options():
-    r = subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o", "x.mat"],
-                       capture_output=True, text=True)
+    r = encspeed_here("simulate", "-o", "x.mat")
     assert r.returncode == 2 and "exactly one of" in r.stderr
-    r = subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o", "x.mat",
-                        "--profile", "sine:1:5:1"], capture_output=True, text=True)
+    r = encspeed_here("simulate", "-o", "x.mat", "--profile", "sine:1:5:1")
     assert r.returncode == 2 and "below 0" in r.stderr
     for bad in (["--seed", "-1"], ["--seed-scheme", "folder"]):
-        r = subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o", "x.mat",
-                            "--speed", "5", *bad], capture_output=True, text=True)
+        r = encspeed_here("simulate", "-o", "x.mat", "--speed", "5", *bad)
         assert r.returncode == 2 and bad[0] in r.stderr, r.stderr
     with pytest.raises(InputError, match="seed_scheme"):
         sim.simulate(sim.Model(duration_s=0.01, seed_scheme="folder"))
@@ -256,14 +251,13 @@ def test_a_stop_and_go_profile(tmp_path):
     """stopgo:W:MOVE:REST: at rest, then trapezoid moves of MOVE s (a tenth ramping up, a
     tenth down) at W, REST s apart: each move turns W * 0.9 * MOVE, and the edges say so."""
     from encspeed_cli.sim.profiles import speed_profile
-    from cli_run import encspeed
 
     t = np.array([0.0, 1.0, 2.9, 3.1, 3.2, 4.0, 4.9, 5.0, 6.0, 8.2])
     w = speed_profile("stopgo:10:2:3", t, 12.0)
     assert w == pytest.approx([0, 0, 0, 5, 10, 10, 5, 0, 0, 10])
     path = tmp_path / "sg.npz"
-    r = encspeed("simulate", "-o", path, "--profile", "stopgo:10:2:3", "--duration", "12s",
-                 "--ideal", "--pul", 160)
+    r = encspeed_here("simulate", "-o", path, "--profile", "stopgo:10:2:3", "--duration", "12s",
+                      "--ideal", "--pul", 160)
     assert r.returncode == 0, r.stderr
     from encspeed_cli.io import read_capture
 
@@ -273,5 +267,5 @@ def test_a_stop_and_go_profile(tmp_path):
     assert all(abs(m - 10 * 0.9 * 2 * 160) <= 1 for m in moves), moves
     assert np.count_nonzero((rising > 5e5) & (rising < 8e5)) == 0  # at rest, no edge
     for bad in ("stopgo:10:0:3", "stopgo:10:2", "stopgo:-1:2:3"):
-        r = encspeed("simulate", "-o", tmp_path / "x.npz", "--profile", bad, "--force")
+        r = encspeed_here("simulate", "-o", tmp_path / "x.npz", "--profile", bad, "--force")
         assert r.returncode == 2 and r.stderr.count("error:") == 1, (bad, r.stderr)

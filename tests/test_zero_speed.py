@@ -2,13 +2,11 @@
 
 import json
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from cli_run import ROOT
+from cli_run import ROOT, encspeed_here
 from encspeed_cli.sim import simulate as sim
 from encspeed_cli.analysis.pipeline import Settings, estimate_capture
 from encspeed_cli.capture.records import Capture, Channel
@@ -83,15 +81,12 @@ def test_decay_starts_when_overdue(both):
 
 def test_json_says_which(tmp_path):
     path = tmp_path / "stop.h5"
-    subprocess.run([sys.executable, "-m", "encspeed_cli", "simulate", "-o", str(path),
-                    "--profile", "step:5:0:0.5", "--duration", "1s", "--ideal"], check=True,
-                   capture_output=True)
-    args = [sys.executable, "-m", "encspeed_cli", "estimate", str(path), "--pul", "160", "--dt",
-            "1ms", "--format", "json", "--reference", "5"]
-    honest = json.loads(subprocess.run(args + ["--min-speed", "0.2"], capture_output=True,
-                                       text=True).stdout)
-    strict = json.loads(subprocess.run(args + ["--zero-speed", "strict"], capture_output=True,
-                                       text=True).stdout)
+    assert encspeed_here("simulate", "-o", path, "--profile", "step:5:0:0.5", "--duration", "1s",
+                         "--ideal").returncode == 0
+    args = ["estimate", path, "--pul", "160", "--dt", "1ms", "--format", "json", "--reference",
+            "5"]
+    honest = json.loads(encspeed_here(*args, "--min-speed", "0.2").stdout)
+    strict = json.loads(encspeed_here(*args, "--zero-speed", "strict").stdout)
     assert honest["zero_speed"]["mode"] == "honest" and honest["zero_speed"]["min_speed_rev_s"] == 0.2
     assert honest["zero_speed"]["decay_estimates"]["period"] > 400
     assert strict["zero_speed"] == {"mode": "strict", "min_speed_rev_s": None,
