@@ -42,7 +42,7 @@ def _edges(path):
     from encspeed_cli.signal.pulses import choose_channel, scan
 
     capture = read_capture(str(path))
-    pulses = scan(choose_channel(capture, None), None, None, "rising", 0, [], keep=True)
+    pulses = scan(choose_channel(capture, None), None, None, "rising", 0, keep=True)
     return pulses.edges / capture.fs, capture.fs
 
 
