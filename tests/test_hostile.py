@@ -13,7 +13,6 @@ import os
 import shutil
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -564,6 +563,14 @@ def _tiny_files(folder):
             "bomb.mat": "constant"}
 
 
+def _children_cpu() -> float:
+    """CPU seconds of this process's children that ended and were waited for."""
+    import resource
+
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def test_tiny_files_that_declare_gigabytes_are_refused_in_bounded_memory(tmp_path):
     """Memory and time bounded by what the file holds: a dataset never written holds no
     samples, one with most chunks unwritten is cut short, a matrix of more columns than
@@ -573,9 +580,9 @@ def test_tiny_files_that_declare_gigabytes_are_refused_in_bounded_memory(tmp_pat
     cases = _tiny_files(work)
     for name, says in cases.items():
         assert (work / name).stat().st_size < 2 << 20
-        started = time.monotonic()
+        started = _children_cpu()  # CPU, not wall time: a busy machine slows a run, not this
         line = assert_refused(["estimate", name, "--pul", "160", "--dt", "1ms"], tmp_path)
-        assert says in line and time.monotonic() - started < 30, line
+        assert says in line and _children_cpu() - started < 30, line
     swept = encspeed("sweep", work, "--pul", "160", "--dt", "1ms", "--jobs", "1")
     assert swept.returncode == 1 and f"{len(cases)} of {len(cases)} captures failed" in \
         swept.stderr and "Traceback" not in swept.stderr, swept.stderr

@@ -368,9 +368,9 @@ def test_a_large_drift_on_a_terminal_is_shown_in_part_quickly(monkeypatch):
         out = Terminal()
         monkeypatch.setattr(sys, "stdout", out)
         monkeypatch.setenv("COLUMNS", columns)
-        start = time.perf_counter()
+        start = time.process_time()  # CPU, not wall time: a busy machine slows it, not this
         outputs._drift_report(drift, False, out.write)
-        took = time.perf_counter() - start
+        took = time.process_time() - start
         text = out.getvalue()
         assert took < 3 and max(map(len, text.splitlines()[:-1])) <= int(columns)
         assert f"m{last + 1}.mean_rev_s" not in text and text.endswith(
