@@ -17,7 +17,7 @@ run: $(STAMP)
 
 ## make test: set up, then the test suite (on every core) and the regression run on sample_data/
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n auto
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup
 	$(BIN)/encspeed regress sample_data
 
 ## make matrix: the suite on the lowest direct versions (Python 3.10) and the newest (3.11, 3.13)
