@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from cli_run import START_METHODS, command, default_sigint, encspeed
+from cli_run import START_METHODS, command, default_sigint, encspeed, encspeed_here
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
                                 reason="forkserver and /proc: Linux")
@@ -20,8 +20,8 @@ pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
 @pytest.fixture(scope="module")
 def captures(tmp_path_factory):
     folder = tmp_path_factory.mktemp("start") / "caps"
-    assert encspeed("simulate", "-o", folder, "--voltages", "3:24:3", "--duration",
-                    "2s").returncode == 0  # 8 captures
+    assert encspeed_here("simulate", "-o", folder, "--voltages", "3:24:3", "--duration",
+                         "2s").returncode == 0  # 8 captures
     (folder / "broken.mat").write_bytes(b"MATLAB 5.0 MAT-file, not one")
     return folder
 
@@ -33,7 +33,7 @@ ARGS = ("--pul", 160, "--dt", "1ms,5ms", "-k", "1,40", "--method", "mt,sync-harm
 def in_process(captures, tmp_path_factory):
     """The rows of the sweep run in this process (--jobs 1), and its stderr."""
     out = tmp_path_factory.mktemp("one") / "rows.csv"
-    r = encspeed("sweep", captures, *ARGS, "--jobs", 1, "-o", out)
+    r = encspeed_here("sweep", captures, *ARGS, "--jobs", 1, "-o", out)
     assert r.returncode == 1 and "broken.mat" in r.stderr, r.stderr  # one capture failed
     return out.read_bytes(), _failed(r.stderr)
 
