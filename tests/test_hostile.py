@@ -283,8 +283,8 @@ def test_a_truncated_capture_is_an_error_and_a_sweep_failure(ext, tmp_path):
     result = encspeed("sweep", work, "--pul", "160", "--dt", "1ms", "--method", "mt")
     assert result.returncode == 1 and "truncated" in result.stderr, result.stderr
     assert "1 of 2 captures failed" in result.stderr
-    allowed = encspeed("estimate", work / f"cut_6V{ext}", "--pul", "160", "--dt", "1ms",
-                       "--allow-truncated", "--fs", "100k", "--format", "json")
+    allowed = encspeed_here("estimate", work / f"cut_6V{ext}", "--pul", "160", "--dt", "1ms",
+                            "--allow-truncated", "--fs", "100k", "--format", "json")
     assert allowed.returncode == 0, allowed.stderr
     warned = [line for line in allowed.stderr.splitlines() if "--allow-truncated" in line]
     assert len(warned) == 1 and warned[0].startswith("warning: "), allowed.stderr
