@@ -46,3 +46,20 @@ def test_a_sweep_summary_passes_the_quick_bound_at_132_columns():
     table = to_rich(sweep_summary(summary))
     assert console._fits(table, 132) and drawn_whole(table, 132)
     assert not console._fits(table, 60) and not drawn_whole(table, 60)
+
+
+def test_an_unpadded_edge_column_is_as_wide_as_its_least_width_on_every_rich():
+    """A table whose edges are not padded (the estimate's) gives its first column its least
+    width and one space on its right, and its last column its least width and one space on
+    its left, on every rich pyproject.toml admits (before 14.3 rich made both one wider)."""
+    from encspeed_cli.report.console import render_text
+    from encspeed_cli.report.plain import Table as PlainTable
+
+    table = PlainTable(pad_edge=False)
+    table.add_column("m", justify="left", min_width=6)
+    table.add_column("n")
+    table.add_column("o", min_width=5)
+    table.add_row("mt", "1", "2")
+    lines = render_text(table).splitlines()
+    assert lines[0] == "m      ┃ n ┃     o"
+    assert lines[2] == "mt     │ 1 │     2"

@@ -5,6 +5,8 @@ them (:mod:`~encspeed_cli.report.console`)."""
 
 from __future__ import annotations
 
+import functools
+
 
 class Column:
     """A column: its header (lines split at "\\n"), how its cells are justified ("left",
@@ -59,8 +61,33 @@ def to_rich(item):
 
     table = RichTable(title=item.title, show_edge=False, header_style="bold",
                       pad_edge=item.pad_edge)
-    for c in item.columns:
-        table.add_column(c.header, justify=c.justify, no_wrap=c.no_wrap, min_width=c.min_width)
+    last = len(item.columns) - 1
+    for i, c in enumerate(item.columns):
+        least = c.min_width
+        if least is not None and not item.pad_edge:  # as rich 14.3 and later take it
+            least = max(0, least - _edge_counted() * ((i == 0) + (i == last)))
+        table.add_column(c.header, justify=c.justify, no_wrap=c.no_wrap, min_width=least)
     for i in range(item.rows):
         table.add_row(*[c.cells[i] if i < len(c.cells) else "" for c in item.columns])
     return table
+
+
+@functools.cache
+def _edge_counted() -> int:
+    """The columns this rich adds to the least width of an edge column of a table whose edges
+    are not padded: 1 before rich 14.3, which counted the padding left off at the edge
+    (Textualize/rich issue 3892; the first column of every estimate table was one wider),
+    0 since. Measured once, on two small tables, by rich's public API."""
+    import io
+
+    from rich.console import Console
+    from rich.table import Table as RichTable
+
+    def width(least, cell):
+        table = RichTable(show_edge=False, pad_edge=False)
+        table.add_column("a", min_width=least)
+        table.add_column("b")
+        table.add_row(cell, "b")
+        return Console(file=io.StringIO(), width=80).measure(table).maximum
+
+    return width(3, "x") - width(None, "xxx")
