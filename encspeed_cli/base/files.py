@@ -147,6 +147,22 @@ def write_hdf5(path: str, fill, userblock: bytes = b"") -> None:
         _in_child(path, write, tmp)
 
 
+def write_npz(path: str, arrays: dict) -> None:
+    """The one way an ``.npz`` output is written: ``arrays`` as ``numpy.savez_compressed``
+    writes them (the same archive, byte for byte), atomically, and the archive closed on a
+    failed write too: numpy before 2.2 left it open, and at exit its finalizer printed a
+    traceback (a seek of the closed file) under the one error line of a full disk."""
+    import zipfile
+
+    import numpy as np
+
+    with atomic_output(path, mode="wb") as f, zipfile.ZipFile(
+            f, mode="w", compression=zipfile.ZIP_DEFLATED, allowZip64=True) as archive:
+        for key, value in arrays.items():
+            with archive.open(f"{key}.npy", "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(value))
+
+
 def _in_child(path: str, work, *args) -> None:
     """``work(*args)`` in a forked child whose output goes nowhere; its failure (an
     exception, or a crash) raised here as OSError."""

@@ -9,7 +9,7 @@ import numpy as np
 
 from encspeed_cli.errors import InputError
 from encspeed_cli.base.fastpaths import library_path
-from encspeed_cli.base.files import atomic_output
+from encspeed_cli.base.files import atomic_output, write_npz
 from encspeed_cli.io.common import CORRUPT, ZIP_SIGNATURE, build_capture
 
 
@@ -83,9 +83,8 @@ def _array(path: str, member: str | None, budget: list, archive=None):
 def write_npy(path: str, arrays: dict, scalars: dict, truth: dict | None = None) -> None:
     """``.npz`` with the traces and the scalars (the truth is left to the ``.truth.json``
     sidecar); ``.npy`` holds the one trace alone (no rate)."""
-    with atomic_output(path, mode="wb") as f:
-        if path.lower().endswith(".npy"):
+    if path.lower().endswith(".npy"):
+        with atomic_output(path, mode="wb") as f:
             np.save(f, next(iter(arrays.values())))
-        else:
-            content = {**arrays, **{k: np.float64(v) for k, v in scalars.items()}}
-            np.savez_compressed(f, **content)
+    else:
+        write_npz(path, {**arrays, **{k: np.float64(v) for k, v in scalars.items()}})
