@@ -17,6 +17,7 @@ run: $(STAMP)
 
 ## make test: set up, then the test suite (on every core) and the regression run on sample_data/
 test: $(STAMP)
+	$(BIN)/python -m compileall -q encspeed_cli  # bytecode for its ~200 subprocesses
 	$(BIN)/python -m pytest -q -n auto --dist loadgroup
 	$(BIN)/encspeed regress sample_data
 
