@@ -6,7 +6,7 @@ import threading
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from encspeed_cli.signal import levels as levels_module
 from encspeed_cli.signal import onepass
@@ -56,6 +56,9 @@ def pulses(n, period, seed, noise, dtype):
        noise=st.floats(0.0, 0.6), dtype=st.sampled_from([np.int16, np.float64, np.float32]),
        chunk=st.integers(64, 70_000), spikes=st.integers(0, 5), min_pulse=st.integers(0, 4),
        edge=st.sampled_from(["rising", "falling", "both"]))
+# a first chunk of one level whose noise is a denormal: too narrow a span for numpy's bins
+@example(n=500, period=115.0, seed=1, noise=5e-324, dtype=np.float64, chunk=64, spikes=0,
+         min_pulse=0, edge="rising")
 def test_one_read_equals_two(n, period, seed, noise, dtype, chunk, spikes, min_pulse, edge):
     x = pulses(n, period, seed, noise, dtype)
     rng = np.random.default_rng(seed + 1)

@@ -244,6 +244,9 @@ class LevelsTally:
         counts over [min, max])."""
         counts = self.counts()
         if isinstance(counts, str):
+            edges = np.linspace(self.lo, self.hi, self.bins + 1)
+            if not (edges[1:] > edges[:-1]).all():  # fewer values in [lo, hi] than bins
+                return Levels(self.lo, self.hi, 0.0)  # (a span of denormals): as a constant
             counts = exact_counts(raw, chunk, self.bins, (self.lo, self.hi))
         lo, hi = self.lo, self.hi
         if counts is None:
